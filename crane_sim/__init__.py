@@ -1,0 +1,1 @@
+"""Simulated bridge crane: dynamics, camera, payload tracker and experiment."""

@@ -1,0 +1,1 @@
+"""Input shaping for bridge cranes: shaper design, vibration measures, streaming convolution."""

@@ -1,0 +1,141 @@
+"""Residual vibration and the robustness measures built on it.
+
+Everything here is the paper's Section II: the residual vibration of an
+impulse sequence, eqs. (1)-(3), the sensitivity curve, Insensitivity I(Vtol),
+the Efficiency of Insensitivity (Section V) and the average high-mode
+excitation (Section VI). Functions take arrays, numpy style, and never import
+ROS.
+"""
+import numpy as np
+from scipy.optimize import brentq
+
+__all__ = [
+    'residual_vibration', 'sensitivity_curve', 'damping_sensitivity',
+    'insensitivity', 'insensitivity_intervals', 'duration_periods',
+    'efficiency', 'high_mode_excitation',
+]
+
+#: Normalized-frequency range used for the average high-mode excitation.
+HIGH_MODE_RANGE = (2.0, 10.0)
+
+
+def residual_vibration(amplitudes, times, omega, damping_ratio=0.0):
+    """Residual vibration V(w, z) of an impulse sequence, eqs. (1)-(3).
+
+    Parameters
+    ----------
+    amplitudes, times : array_like, shape (n,)
+        Impulse amplitudes A_i and times t_i (seconds).
+    omega : array_like
+        Natural frequencies (rad/s) at which to evaluate V; any shape.
+    damping_ratio : float or array_like
+        Damping ratio z, broadcast against `omega`.
+
+    Returns
+    -------
+    ndarray
+        V as a fraction of the vibration of a unit impulse at t = 0, with the
+        broadcast shape of `omega` and `damping_ratio`.
+    """
+    amplitudes = np.asarray(amplitudes, dtype=float)
+    times = np.asarray(times, dtype=float)
+    omega, zeta = np.broadcast_arrays(np.asarray(omega, dtype=float),
+                                      np.asarray(damping_ratio, dtype=float))
+    w = omega[..., None]
+    z = zeta[..., None]
+    omega_d = w * np.sqrt(1.0 - z ** 2)
+    # exp(z w (t_i - t_n)) folds the e^{-z w t_n} of eq. (1) into each term.
+    decay = np.exp(z * w * (times - times[-1]))
+    c = np.sum(amplitudes * decay * np.cos(omega_d * times), axis=-1)  # eq. (2)
+    s = np.sum(amplitudes * decay * np.sin(omega_d * times), axis=-1)  # eq. (3)
+    return np.hypot(c, s)  # eq. (1)
+
+
+def sensitivity_curve(amplitudes, times, frequency_hz, normalized_frequency,
+                      damping_ratio=0.0):
+    """V against actual / modeled frequency (the paper's sensitivity curve)."""
+    omega = 2.0 * np.pi * frequency_hz * np.asarray(normalized_frequency, dtype=float)
+    return residual_vibration(amplitudes, times, omega, damping_ratio)
+
+
+def damping_sensitivity(amplitudes, times, frequency_hz, damping_ratios):
+    """V at the modeled frequency against the actual damping ratio."""
+    return residual_vibration(amplitudes, times, 2.0 * np.pi * frequency_hz,
+                              np.asarray(damping_ratios, dtype=float))
+
+
+def insensitivity_intervals(amplitudes, times, frequency_hz, vtol=0.05,
+                            damping_ratio=0.0, span=(0.0, 3.0), points=6001,
+                            slack=1e-7):
+    """Intervals of normalized frequency in `span` where V <= vtol.
+
+    The grid finds the sign changes of V - vtol; brentq refines each edge.
+    `slack` lets a hump that touches vtol (as EI shapers' humps do) join the
+    intervals on both sides of it instead of splitting them.
+
+    Returns
+    -------
+    list of (low, high) tuples, sorted.
+    """
+    limit = vtol + slack
+
+    def excess(r):
+        return float(sensitivity_curve(amplitudes, times, frequency_hz, r,
+                                       damping_ratio)) - limit
+
+    grid = np.linspace(span[0], span[1], points)
+    inside = sensitivity_curve(amplitudes, times, frequency_hz, grid,
+                               damping_ratio) <= limit
+    intervals = []
+    edges = np.flatnonzero(np.diff(inside.astype(np.int8)))
+    low = grid[0] if inside[0] else None
+    for k in edges:
+        edge = brentq(excess, grid[k], grid[k + 1], xtol=1e-12)
+        if inside[k]:
+            intervals.append((low, edge))
+        else:
+            low = edge
+    if inside[-1]:
+        intervals.append((low, grid[-1]))
+    return intervals
+
+
+def insensitivity(amplitudes, times, frequency_hz, vtol=0.05, damping_ratio=0.0,
+                  total=False, span=(0.0, 3.0)):
+    """Insensitivity I(vtol): width of the V <= vtol band / modeled frequency.
+
+    By default the contiguous band that holds the modeled frequency (0 if V
+    there exceeds vtol). With ``total=True`` the summed width of every
+    sub-vtol interval in `span`, which counts all humps of a multi-hump
+    curve even where they do not touch.
+    """
+    intervals = insensitivity_intervals(amplitudes, times, frequency_hz, vtol,
+                                        damping_ratio, span)
+    if total:
+        return float(sum(high - low for low, high in intervals))
+    for low, high in intervals:
+        if low <= 1.0 <= high:
+            return float(high - low)
+    return 0.0
+
+
+def duration_periods(times, frequency_hz, damping_ratio=0.0):
+    """Shaper duration normalized by the damped natural period (Section V)."""
+    damped_period = 1.0 / (frequency_hz * np.sqrt(1.0 - damping_ratio ** 2))
+    return float(np.max(times) / damped_period)
+
+
+def efficiency(amplitudes, times, frequency_hz, vtol=0.05, damping_ratio=0.0):
+    """Efficiency of Insensitivity: I(vtol) / normalized duration (Fig. 9)."""
+    periods = duration_periods(times, frequency_hz, damping_ratio)
+    if periods == 0.0:
+        return 0.0
+    return insensitivity(amplitudes, times, frequency_hz, vtol, damping_ratio) / periods
+
+
+def high_mode_excitation(amplitudes, times, frequency_hz, damping_ratio=0.0,
+                         span=HIGH_MODE_RANGE, points=8001):
+    """Mean of V, in percent, over 2..10 times the modeled frequency (Fig. 10)."""
+    grid = np.linspace(span[0], span[1], points)
+    return float(100.0 * np.mean(sensitivity_curve(amplitudes, times, frequency_hz,
+                                                   grid, damping_ratio)))

@@ -1,0 +1,41 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'input_shaper_ros'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(include=['input_shaper_ros', 'input_shaper_ros.*',
+                                    'crane_sim', 'crane_sim.*']),
+    package_data={'input_shaper_ros': ['data/*.json']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools', 'numpy', 'scipy', 'opencv-python-headless', 'matplotlib'],
+    extras_require={
+        # ROS 2 Jazzy from PyPI; on a full ROS install these come from apt instead.
+        'pypi': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces'],
+        'test': ['pytest', 'pytest-xdist', 'hypothesis', 'colcon-common-extensions'],
+    },
+    zip_safe=True,
+    maintainer='input_shaper_ros maintainers',
+    maintainer_email='maintainers@input-shaper-ros.invalid',
+    description='Real-time input shaping for bridge cranes (ROS 2 Jazzy).',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'shaper_node = input_shaper_ros.shaper_node:main',
+            'shaper-design = input_shaper_ros.design_cli:main',
+            'shaper-figures = input_shaper_ros.figures:main',
+            'crane_sim = crane_sim.crane_node:main',
+            'payload_camera = crane_sim.camera_node:main',
+            'payload_tracker = crane_sim.tracker_node:main',
+            'crane-experiment = crane_sim.experiment:main',
+            'crane-demo = crane_sim.demo:main',
+        ],
+    },
+)
