@@ -12,7 +12,7 @@ from scipy.optimize import brentq
 __all__ = [
     'residual_vibration', 'sensitivity_curve', 'damping_sensitivity',
     'insensitivity', 'insensitivity_intervals', 'duration_periods',
-    'efficiency', 'high_mode_excitation',
+    'efficiency', 'high_mode_excitation', 'measures',
 ]
 
 #: Normalized-frequency range used for the average high-mode excitation.
@@ -65,43 +65,49 @@ def damping_sensitivity(amplitudes, times, frequency_hz, damping_ratios):
 
 
 def insensitivity_intervals(amplitudes, times, frequency_hz, vtol=0.05,
-                            damping_ratio=0.0, span=(0.0, 3.0), points=6001,
+                            damping_ratio=0.0, span=(0.0, 2.0), points=6001,
                             slack=1e-7):
     """Intervals of normalized frequency in `span` where V <= vtol.
 
     The grid finds the sign changes of V - vtol; brentq refines each edge.
-    `slack` lets a hump that touches vtol (as EI shapers' humps do) join the
-    intervals on both sides of it instead of splitting them.
+    Two intervals split only by a hump that touches vtol to within `slack`
+    (as EI shapers' humps do by design) count as one.
 
     Returns
     -------
     list of (low, high) tuples, sorted.
     """
-    limit = vtol + slack
+    def curve(r):
+        return sensitivity_curve(amplitudes, times, frequency_hz, r, damping_ratio)
 
     def excess(r):
-        return float(sensitivity_curve(amplitudes, times, frequency_hz, r,
-                                       damping_ratio)) - limit
+        return float(curve(r)) - vtol
 
     grid = np.linspace(span[0], span[1], points)
-    inside = sensitivity_curve(amplitudes, times, frequency_hz, grid,
-                               damping_ratio) <= limit
-    intervals = []
+    inside = curve(grid) <= vtol
     edges = np.flatnonzero(np.diff(inside.astype(np.int8)))
+    intervals = []
     low = grid[0] if inside[0] else None
     for k in edges:
-        edge = brentq(excess, grid[k], grid[k + 1], xtol=1e-12)
+        edge = brentq(excess, grid[k], grid[k + 1], xtol=1e-13)
         if inside[k]:
             intervals.append((low, edge))
         else:
             low = edge
     if inside[-1]:
         intervals.append((low, grid[-1]))
-    return intervals
+    merged = intervals[:1]
+    for low, high in intervals[1:]:
+        gap = np.linspace(merged[-1][1], low, 65)
+        if np.max(curve(gap)) <= vtol + slack:
+            merged[-1] = (merged[-1][0], high)
+        else:
+            merged.append((low, high))
+    return merged
 
 
 def insensitivity(amplitudes, times, frequency_hz, vtol=0.05, damping_ratio=0.0,
-                  total=False, span=(0.0, 3.0)):
+                  total=False, span=(0.0, 2.0)):
     """Insensitivity I(vtol): width of the V <= vtol band / modeled frequency.
 
     By default the contiguous band that holds the modeled frequency (0 if V
@@ -139,3 +145,24 @@ def high_mode_excitation(amplitudes, times, frequency_hz, damping_ratio=0.0,
     grid = np.linspace(span[0], span[1], points)
     return float(100.0 * np.mean(sensitivity_curve(amplitudes, times, frequency_hz,
                                                    grid, damping_ratio)))
+
+
+def measures(amplitudes, times, frequency_hz, damping_ratio=0.0, vtol=0.05):
+    """The paper's figures of merit for one shaper, as a dict.
+
+    duration_s, duration_periods, insensitivity (contiguous I(vtol)),
+    insensitivity_total (every sub-vtol interval), efficiency and
+    high_mode_excitation (percent).
+    """
+    periods = duration_periods(times, frequency_hz, damping_ratio)
+    width = insensitivity(amplitudes, times, frequency_hz, vtol, damping_ratio)
+    return {
+        'duration_s': float(np.max(times)),
+        'duration_periods': periods,
+        'insensitivity': width,
+        'insensitivity_total': insensitivity(amplitudes, times, frequency_hz, vtol,
+                                             damping_ratio, total=True),
+        'efficiency': width / periods if periods > 0 else 0.0,
+        'high_mode_excitation': high_mode_excitation(amplitudes, times, frequency_hz,
+                                                     damping_ratio),
+    }

@@ -1,0 +1,75 @@
+"""Design benchmark: time per design (cold caches) and what each design achieves.
+
+    .venv/bin/python test/benchmarks/bench_design.py [--repeats 20] [--restarts 40]
+
+Prints, per method, design time (median, p95, ms) and the result's duration
+(periods), I(5 %) and high-mode excitation; then the SI family against a
+naive multistart (random restarts, no warm-start table) measured in the same
+run: its time and whether the library's design is as short.
+"""
+import argparse
+import time
+
+import numpy as np
+
+from input_shaper_ros import robust, vibration
+from input_shaper_ros.shapers import design_shaper
+
+FIXED = ['zv', 'zvd', 'zvdd', 'ei', '2hump_ei', '3hump_ei', 'um_zv', 'um_zvd', 'um_ei',
+         'um_2hump_ei', 'um_3hump_ei', 'sna_zv', 'sna_zvd']
+SI_CASES = [('si', 0.0), ('sna_si', 0.25), ('sna_si', 0.5), ('sna_si', 0.6), ('sna_si', 0.75),
+            ('um_si', 1.0)]
+WIDTHS = [0.2, 0.35, 0.5, 0.65]
+
+
+def timed(method, repeats, **kw):
+    times = []
+    for _ in range(repeats):
+        robust.clear_caches()
+        start = time.perf_counter()
+        shaper = design_shaper(method, 0.74, **kw)
+        times.append(time.perf_counter() - start)
+    return shaper, 1e3 * np.median(times), 1e3 * np.percentile(times, 95)
+
+
+def row(label, shaper, median, p95):
+    m = vibration.measures(shaper.amplitudes, shaper.times, 0.74)
+    print(f'{label:26s} {median:9.3f} {p95:9.3f} {len(shaper.times):4d} '
+          f"{m['duration_periods']:9.4f} {m['insensitivity']:7.3f} {m['high_mode_excitation']:8.1f}")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--repeats', type=int, default=20)
+    parser.add_argument('--restarts', type=int, default=40)
+    args = parser.parse_args()
+    design_shaper('um_si', 0.74)  # import scipy once
+    print(f"{'method':26s} {'med ms':>9s} {'p95 ms':>9s} {'n':>4s} {'periods':>9s} "
+          f"{'I(5%)':>7s} {'HM %':>8s}")
+    for method in FIXED:
+        row(method, *timed(method, args.repeats))
+    for method, a_max in SI_CASES:
+        for width in WIDTHS:
+            row(f'{method}({a_max:g}) I={width:g}',
+                *timed(method, args.repeats, insensitivity=width, negative_amplitude=a_max))
+
+    print(f'\nminimality and speed against a naive multistart ({args.restarts} random '
+          'restarts, no table), same run:')
+    print(f"{'case':26s} {'library':>9s} {'multistart':>11s} {'ratio':>7s} {'lib ms':>8s} "
+          f"{'naive s':>8s}")
+    for method, a_max in SI_CASES:
+        for width in (0.5, 0.65):
+            band = (1 - width / 2, 1 + width / 2)
+            shaper, median, _ = timed(method, 3, insensitivity=width, negative_amplitude=a_max)
+            start = time.perf_counter()
+            kind = 'positive' if a_max == 0 else 'um' if a_max == 1 else 'sna'
+            found = robust.random_restart_design(kind, a_max, band, restarts=args.restarts)
+            naive = time.perf_counter() - start
+            library = shaper.duration * 0.74
+            best = found[0][-1] if found is not None else float('nan')
+            print(f'{method}({a_max:g}) I={width:g}'.ljust(26) +
+                  f' {library:9.4f} {best:11.4f} {library / best:7.4f} {median:8.2f} {naive:8.2f}')
+
+
+if __name__ == '__main__':
+    main()
