@@ -1,0 +1,149 @@
+"""``payload_camera``: renders the trolley camera's view of the payload from joint_states.
+
+Thin rclpy adapter over `crane_sim.camera`. With ``trigger: timer`` (the
+default), every 1 / frame_rate_hz of the node's clock (ROS time, so
+``use_sim_time`` works) it renders the newest joint state not yet rendered.
+With ``trigger: state`` it renders the first joint state whose stamp reaches
+each frame time (stamps every 1 / frame_rate_hz of the crane's time): lockstep
+with a simulator stepping faster than real time, independent of how /clock
+and joint_states interleave, so sweeps are repeatable. Either way it
+publishes ``camera/camera_info`` and ``camera/image_raw`` (mono8), both
+stamped with the rendered state's stamp.
+"""
+import array
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import CameraInfo, Image, JointState
+
+from crane_sim.camera import OPTICAL_FRAME, PayloadRenderer, PinholeCamera, payload_in_camera
+
+#: Reliable, keep last 100 on both sides: a reader that falls behind a burst
+#: (a simulator stepping much faster than real time) would silently lose
+#: samples overwritten in a shorter history. 100 frames are 1.9 MB.
+QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                 reliability=ReliabilityPolicy.RELIABLE)
+
+_PARAMS = {
+    'frame_rate_hz': (30.0, 'Frames per second of the node clock (ROS time).'),
+    'trigger': ('timer', "'timer': node-clock timer; 'state': joint_states stamps."),
+    'width': (160, 'Image width, px.'),
+    'height': (120, 'Image height, px.'),
+    'fx': (75.0, 'Focal length x, px.'),
+    'fy': (75.0, 'Focal length y, px.'),
+    'cx': (79.5, 'Principal point x, px.'),
+    'cy': (59.5, 'Principal point y, px.'),
+    'payload_radius_m': (0.03, 'Radius of the payload sphere, m.'),
+    'payload_offset_m': (0.0, 'Payload centre distance beyond the hoist length, m.'),
+    'noise_std': (2.0, 'Gaussian pixel noise, grey levels.'),
+    'seed': (-1, 'Noise seed; negative for a random seed.'),
+    'frame_id': (OPTICAL_FRAME, 'frame_id of the published images.'),
+}
+
+
+def declare_parameters(node, specs):
+    """Declare read-only parameters {name: (default, description)}; return their values.
+
+    Float parameters also accept integers (``-p frame_rate_hz:=60``).
+    """
+    values = {}
+    for name, (default, desc) in specs.items():
+        is_float = isinstance(default, float)
+        value = node.declare_parameter(name, default, ParameterDescriptor(
+            description=desc, read_only=True, dynamic_typing=is_float)).value
+        values[name] = float(value) if is_float else value
+    return values
+
+
+class PayloadCameraNode(Node):
+    """Subscribes joint_states, publishes camera/image_raw and camera/camera_info."""
+
+    def __init__(self, **kwargs):
+        super().__init__('payload_camera', **kwargs)
+        p = declare_parameters(self, _PARAMS)
+        if p['frame_rate_hz'] <= 0:
+            raise ValueError('frame_rate_hz must be positive')
+        if p['trigger'] not in ('timer', 'state'):
+            raise ValueError("trigger must be 'timer' or 'state'")
+        self.camera = PinholeCamera(p['width'], p['height'], p['fx'], p['fy'], p['cx'], p['cy'])
+        self.renderer = PayloadRenderer(self.camera, p['payload_radius_m'], p['noise_std'],
+                                        seed=None if p['seed'] < 0 else p['seed'])
+        self._offset = p['payload_offset_m']
+        self._info = self._make_info(p['frame_id'])
+        self._frame_id = p['frame_id']
+        self._state = None          # (stamp msg, length, swing_x, swing_y)
+        self._rendered_stamp = None
+        self._image_pub = self.create_publisher(Image, 'camera/image_raw', QOS)
+        self._info_pub = self.create_publisher(CameraInfo, 'camera/camera_info', QOS)
+        self.create_subscription(JointState, 'joint_states', self._on_state, QOS)
+        self._period_ns = int(round(1e9 / p['frame_rate_hz']))
+        self._next_frame_ns = None
+        self._by_state = p['trigger'] == 'state'
+        if not self._by_state:
+            self.create_timer(1.0 / p['frame_rate_hz'], self._on_timer)
+        self.frames = 0
+
+    def _make_info(self, frame_id):
+        info = CameraInfo(**self.camera.camera_info_fields())
+        info.header.frame_id = frame_id
+        return info
+
+    def _on_state(self, msg):
+        try:
+            pos = dict(zip(msg.name, msg.position))
+            state = (pos['hoist'] + self._offset, pos['payload_swing_x'], pos['payload_swing_y'])
+        except KeyError as exc:
+            self.get_logger().warn(f'joint_states without {exc}', throttle_duration_sec=5.0)
+            return
+        stamp = msg.header.stamp
+        if stamp.sec == 0 and stamp.nanosec == 0:
+            stamp = self.get_clock().now().to_msg()
+        self._state = (stamp, *state)
+        if self._by_state:
+            t = stamp.sec * 1_000_000_000 + stamp.nanosec
+            if self._next_frame_ns is None:
+                self._next_frame_ns = t
+            if t >= self._next_frame_ns:
+                # Skip, never burst, frame times a coarse state stream jumped over.
+                self._next_frame_ns += self._period_ns * (
+                    1 + (t - self._next_frame_ns) // self._period_ns)
+                self._on_timer()
+
+    def _on_timer(self):
+        # Render each state once: a stalled crane gives no duplicate frames.
+        if self._state is None or self._state[0] == self._rendered_stamp:
+            return
+        stamp, length, sx, sy = self._state
+        self._rendered_stamp = stamp
+        img = self.renderer.render(payload_in_camera(length, sx, sy))
+        msg = Image(height=img.shape[0], width=img.shape[1], encoding='mono8',
+                    is_bigendian=0, step=img.shape[1])
+        msg.data = array.array('B', img.tobytes())  # array.array skips per-byte checks
+        msg.header.stamp = stamp
+        msg.header.frame_id = self._frame_id
+        self._info.header.stamp = stamp
+        self._info_pub.publish(self._info)
+        self._image_pub.publish(msg)
+        self.frames += 1
+
+
+def main(args=None):
+    """Run the camera node; SIGINT and SIGTERM exit with status 0."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PayloadCameraNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,168 @@
+"""``payload_tracker``: payload position and swing from camera frames alone.
+
+Thin rclpy adapter over `crane_sim.tracker`. Per ``camera/image_raw`` frame
+(with the K of ``camera/camera_info``) it publishes ``payload/position``
+(PointStamped, camera frame, metres) and ``payload/swing`` (Vector3Stamped:
+x, y = swing angles in rad, z = distance used, m), stamped with the frame's
+stamp. The only other input is the hoist length from ``joint_states``, the
+range to the payload (the encoder a real crane has). Frames without a
+payload publish nothing; they are counted on ``/diagnostics``.
+"""
+import bisect
+from collections import Counter, deque
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped, Vector3Stamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import CameraInfo, Image, JointState
+
+from crane_sim.camera import PinholeCamera, swing_from_payload
+from crane_sim.camera_node import QOS, declare_parameters
+from crane_sim.tracker import PayloadTracker
+
+_PARAMS = {
+    'payload_radius_m': (0.03, 'Payload radius, m (range from apparent size).'),
+    'payload_offset_m': (0.0, 'Payload centre distance beyond the hoist length, m.'),
+    'use_hoist_length': (True, 'Range from joint_states hoist; else from apparent size.'),
+    'min_contrast': (25.0, 'Least payload brightness above background, grey levels.'),
+    'min_area_px': (3, 'Smallest blob accepted, px.'),
+    'diagnostics_period_s': (1.0, 'Period of /diagnostics, s of the node clock.'),
+}
+
+
+def _ns(stamp):
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+class PayloadTrackerNode(Node):
+    """Subscribes camera/image_raw, camera/camera_info, joint_states; publishes payload/*."""
+
+    def __init__(self, **kwargs):
+        super().__init__('payload_tracker', **kwargs)
+        self.p = declare_parameters(self, _PARAMS)
+        self.tracker = None
+        self._info_key = None
+        self._pending = deque(maxlen=30)    # frames that came before any CameraInfo
+        self._waiting = deque()             # frames newer than the newest hoist sample
+        self._hoist = deque(maxlen=512)     # (stamp ns, length), in arrival order
+        self.counts = Counter()
+        self._last_failure = ('', 0.0)
+        self._pos_pub = self.create_publisher(PointStamped, 'payload/position', QOS)
+        self._swing_pub = self.create_publisher(Vector3Stamped, 'payload/swing', QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(CameraInfo, 'camera/camera_info', self._on_info, QOS)
+        self.create_subscription(Image, 'camera/image_raw', self._on_image, QOS)
+        if self.p['use_hoist_length']:
+            self.create_subscription(JointState, 'joint_states', self._on_state, QOS)
+        self.create_timer(self.p['diagnostics_period_s'], self._publish_diagnostics)
+
+    def _on_info(self, msg):
+        key = (msg.width, msg.height, tuple(msg.k))
+        if key != self._info_key:
+            self._info_key = key
+            cam = PinholeCamera.from_k(msg.width, msg.height, msg.k)
+            self.tracker = PayloadTracker(cam, self.p['payload_radius_m'],
+                                          min_contrast=self.p['min_contrast'],
+                                          min_area_px=self.p['min_area_px'])
+        while self._pending:
+            self._on_image(self._pending.popleft())
+
+    def _on_state(self, msg):
+        if 'hoist' in msg.name:
+            length = msg.position[msg.name.index('hoist')] + self.p['payload_offset_m']
+            t = _ns(msg.header.stamp)
+            self._hoist.append((t, length))
+            while self._waiting and _ns(self._waiting[0].header.stamp) <= t:
+                self._track(self._waiting.popleft())
+
+    def _range_at(self, t_ns):
+        """Hoist length at the frame time, interpolated (it changes while hoisting)."""
+        if not self._hoist:
+            return None
+        hs = sorted(self._hoist)
+        i = bisect.bisect_left(hs, (t_ns, -np.inf))
+        if i == 0:
+            return hs[0][1]
+        if i == len(hs):
+            return hs[-1][1]
+        (t0, l0), (t1, l1) = hs[i - 1], hs[i]
+        return l0 + (l1 - l0) * (t_ns - t0) / (t1 - t0) if t1 > t0 else l1
+
+    def _on_image(self, msg):
+        if self.tracker is None:
+            if len(self._pending) == self._pending.maxlen:
+                self._fail('no_camera_info', msg.header.stamp)
+            self._pending.append(msg)
+            return
+        # The frame's state reaches us on another topic, maybe later: wait
+        # for it (a few frames at most) rather than use a stale hoist length.
+        if (self.p['use_hoist_length'] and self._hoist
+                and _ns(msg.header.stamp) > self._hoist[-1][0]):
+            self._waiting.append(msg)
+            if len(self._waiting) <= 5:
+                return
+            msg = self._waiting.popleft()
+        self._track(msg)
+
+    def _track(self, msg):
+        self.counts['frames'] += 1
+        cam = self.tracker.camera
+        if msg.encoding != 'mono8' or (msg.height, msg.width) != (cam.height, cam.width):
+            return self._fail('bad_image', msg.header.stamp)
+        img = np.frombuffer(msg.data, np.uint8).reshape(msg.height, msg.step)[:, :msg.width]
+        dist = self._range_at(_ns(msg.header.stamp))
+        res = self.tracker.locate(img, range_m=dist)
+        if res is None:
+            return self._fail(self.tracker.last_failure, msg.header.stamp)
+        self.counts['tracked'] += 1
+        length, sx, sy = swing_from_payload([res.x, res.y, res.z])
+        pos = PointStamped(header=msg.header)
+        pos.point.x, pos.point.y, pos.point.z = res.x, res.y, res.z
+        swing = Vector3Stamped(header=msg.header)
+        swing.vector.x, swing.vector.y, swing.vector.z = float(sx), float(sy), float(length)
+        self._pos_pub.publish(pos)
+        self._swing_pub.publish(swing)
+
+    def _fail(self, reason, stamp):
+        self.counts[reason] += 1
+        self.counts['lost'] += 1
+        self._last_failure = (reason, _ns(stamp) * 1e-9)
+        self.get_logger().warn(f'payload not tracked ({reason}) in the frame at '
+                               f'{_ns(stamp) * 1e-9:.3f} s; {self.counts["lost"]} so far',
+                               throttle_duration_sec=2.0)
+
+    def _publish_diagnostics(self):
+        st = DiagnosticStatus(name='payload_tracker: payload', hardware_id='payload_camera')
+        lost = self.counts['lost']
+        st.level = DiagnosticStatus.OK if lost == 0 else DiagnosticStatus.WARN
+        st.message = ('tracking' if lost == 0 else f'payload not found in {lost} frames')
+        keys = ('frames', 'tracked', 'lost', 'not_found', 'too_small', 'border',
+                'bad_image', 'no_camera_info')
+        st.values = [KeyValue(key=k, value=str(self.counts[k])) for k in keys]
+        st.values += [KeyValue(key='last_failure', value=self._last_failure[0]),
+                      KeyValue(key='last_failure_stamp', value=f'{self._last_failure[1]:.9f}')]
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(arr)
+
+
+def main(args=None):
+    """Run the tracker node; SIGINT and SIGTERM exit with status 0."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PayloadTrackerNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

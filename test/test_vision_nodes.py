@@ -1,0 +1,252 @@
+"""payload_camera + payload_tracker as real processes, driven by joint_states.
+
+The test plays the crane: it publishes joint_states (and /clock under sim
+time) with known swings, and checks the tracker's published positions
+against the rendered ground truth, by stamp.
+"""
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from crane_sim.camera import PinholeCamera, payload_in_camera, swing_from_payload
+
+pytestmark = pytest.mark.ros
+
+REPO = Path(__file__).resolve().parents[1]
+CAM = PinholeCamera()
+PERIOD_NS = 33_333_334  # a hair over 1/30 s: every step crosses a frame time
+
+
+def start(module, *params):
+    env = dict(os.environ)
+    env['PYTHONPATH'] = os.pathsep.join([str(REPO), env.get('PYTHONPATH', '')])
+    env['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'  # no shared memory left behind
+    args = [sys.executable, '-m', module, '--ros-args']
+    for p in params:
+        args += ['-p', p]
+    return subprocess.Popen(args, env=env, cwd=REPO, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+
+
+def stop(proc):
+    """SIGINT, and the node must exit 0 (clean shutdown, no traceback)."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        out, _ = proc.communicate(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+        pytest.fail(f'node did not stop on SIGINT:\n{out}')
+    return proc.returncode, out
+
+
+class Harness:
+    """In-process test node: the crane's publishers and the tracker's subscribers."""
+
+    def __init__(self):
+        import rclpy
+        import rclpy.executors
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+        from geometry_msgs.msg import PointStamped, Vector3Stamped
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import Image, JointState
+
+        self.rclpy = rclpy
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx)
+        self.node = rclpy.create_node('vision_test', context=self.ctx)
+        self.ex = rclpy.executors.SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self.JointState, self.Clock, self.WARN = JointState, Clock, DiagnosticStatus.WARN
+        self.state_pub = self.node.create_publisher(JointState, 'joint_states', qos)
+        self.clock_pub = self.node.create_publisher(Clock, '/clock', qos)
+        self.images, self.positions, self.swings, self.diags = {}, {}, {}, []
+        self.min_stamp = 0  # messages of the warm-up are ignored
+        for typ, topic, store in ((Image, 'camera/image_raw', self.images),
+                                  (PointStamped, 'payload/position', self.positions),
+                                  (Vector3Stamped, 'payload/swing', self.swings)):
+            self.node.create_subscription(typ, topic, self._keeper(store), qos)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                      lambda m: self.diags.append(m), qos)
+
+    def _keeper(self, store):
+        def keep(msg):
+            t = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            if t >= self.min_stamp:
+                store[t] = msg
+        return keep
+
+    def spin_until(self, cond, timeout=10.0):
+        end = time.monotonic() + timeout
+        while not cond():
+            if time.monotonic() > end:
+                return False
+            self.ex.spin_once(timeout_sec=0.02)
+        return True
+
+    def connected(self, procs):
+        n = self.node
+        return (n.count_subscribers('joint_states') >= 2
+                and n.count_publishers('payload/position') >= 1
+                and n.count_publishers('camera/image_raw') >= 1
+                and n.count_subscribers('camera/image_raw') >= 2
+                and n.count_subscribers('camera/camera_info') >= 1
+                and all(p.poll() is None for p in procs))
+
+    def warm_up(self, procs, clock=False):
+        """Wait until camera -> tracker -> test delivers; returns the next free stamp.
+
+        The graph shows endpoints before the DDS readers and writers have
+        matched, and reliable delivery only reaches matched readers, so feed
+        frames until one comes all the way through.
+        """
+        assert self.spin_until(lambda: self.connected(procs), 20.0), [p.poll() for p in procs]
+        t = 0
+        end = time.monotonic() + 20.0
+        while not self.positions:
+            assert time.monotonic() < end, 'no frame made it through the pipeline'
+            t += PERIOD_NS
+            self.publish_state(t, 0.6, 0.0, 0.0, clock)
+            self.spin_until(lambda: bool(self.positions), 0.2)
+        self.min_stamp = t + PERIOD_NS
+        self.images.clear()
+        self.positions.clear()
+        self.swings.clear()
+        return self.min_stamp
+
+    def publish_state(self, t_ns, length, sx, sy, clock=False):
+        msg = self.JointState()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        msg.name = ['bridge', 'trolley', 'hoist', 'payload_swing_x', 'payload_swing_y']
+        msg.position = [0.0, 0.0, float(length), float(sx), float(sy)]
+        self.state_pub.publish(msg)
+        if clock:
+            c = self.Clock()
+            c.clock = msg.header.stamp
+            self.clock_pub.publish(c)
+
+    def diag_values(self):
+        if not self.diags:
+            return {}
+        return {kv.key: kv.value for kv in self.diags[-1].status[0].values}
+
+    def close(self):
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.ctx)
+
+
+@pytest.fixture
+def harness():
+    h = Harness()
+    yield h
+    h.close()
+
+
+def error_px(pos, truth):
+    return np.hypot(pos.point.x - truth[0], pos.point.y - truth[1]) * CAM.fx / truth[2]
+
+
+def test_tracker_matches_ground_truth_and_skips_lost_frames(harness):
+    procs = [start('crane_sim.camera_node', 'trigger:=state', 'seed:=3'),
+             start('crane_sim.tracker_node', 'diagnostics_period_s:=0.2')]
+    try:
+        t0 = harness.warm_up(procs)
+        n = 48
+        lost = {20, 21}  # swung out of view
+        truth = {}
+        for k in range(n):
+            t = t0 + k * PERIOD_NS
+            length = 0.45 + 1.1 * k / n  # hoisting: the tracker must follow the range
+            sx, sy = 0.12 * np.sin(0.4 * k), 0.08 * np.cos(0.3 * k)
+            if k in lost:
+                sy = 1.0
+            harness.publish_state(t, length, sx, sy)
+            truth[t] = (length, sx, sy, payload_in_camera(length, sx, sy))
+            assert harness.spin_until(lambda: t in harness.images, 10.0), k
+            if k == 30:
+                # Between frame times: no frame in 'state' trigger mode.
+                harness.publish_state(t + PERIOD_NS // 3, length, sx, sy)
+        assert harness.spin_until(lambda: len(harness.positions) >= n - len(lost)
+                                  and len(harness.swings) >= n - len(lost), 10.0), \
+            (len(harness.positions), len(harness.swings), harness.diag_values())
+        assert len(harness.images) == n
+        lost_stamps = {t0 + k * PERIOD_NS for k in lost}
+        assert set(harness.positions) == set(truth) - lost_stamps
+        worst_mm = 0.0
+        for t, pos in harness.positions.items():
+            length, sx, sy, p = truth[t]
+            assert pos.header.frame_id == 'payload_camera_optical'
+            # 0.15 px is > 5 sigma of the noise-limited centroid at 1.5 m.
+            assert error_px(pos, p) < 0.15
+            worst_mm = max(worst_mm, 1e3 * np.linalg.norm(
+                [pos.point.x - p[0], pos.point.y - p[1], pos.point.z - p[2]]))
+            sw = harness.swings[t]
+            assert sw.vector.z == pytest.approx(length, abs=1e-9)
+            assert np.degrees(abs(sw.vector.x - sx)) < 0.12
+            assert np.degrees(abs(sw.vector.y - sy)) < 0.12
+        assert worst_mm < 3.0
+        # The lost frames were reported, and the tracker kept going.
+        # (Counts include the warm-up frames, all of them in view.)
+        assert harness.spin_until(lambda: harness.diag_values().get('lost') == '2', 10.0), \
+            harness.diag_values()
+        assert harness.spin_until(
+            lambda: int(harness.diag_values()['tracked']) >= n - 2 + 1, 10.0)
+        d = harness.diag_values()
+        assert int(d['frames']) == int(d['tracked']) + 2 and d['not_found'] == '2'
+        assert d['last_failure'] == 'not_found'
+        assert float(d['last_failure_stamp']) == pytest.approx((t0 + 21 * PERIOD_NS) * 1e-9)
+        assert harness.diags[-1].status[0].level == harness.WARN
+        assert all(p.poll() is None for p in procs)
+    finally:
+        outs = [stop(p) for p in procs]
+    for code, out in outs:
+        assert code == 0, out
+        assert 'Traceback' not in out, out
+    assert 'payload not tracked (not_found)' in outs[1][1]
+
+
+def test_timer_trigger_runs_on_sim_time(harness):
+    procs = [start('crane_sim.camera_node', 'use_sim_time:=true', 'seed:=4'),
+             start('crane_sim.tracker_node', 'use_sim_time:=true')]
+    try:
+        t0 = harness.warm_up(procs, clock=True)
+        n = 30
+        truth = {}
+        for k in range(n):
+            t = t0 + k * PERIOD_NS
+            sx, sy = 0.1 * np.sin(0.5 * k), -0.05
+            truth[t] = payload_in_camera(0.8, sx, sy)
+            before = len(harness.images)
+            harness.publish_state(t, 0.8, sx, sy, clock=True)
+            harness.spin_until(lambda: len(harness.images) > before, 2.0)
+        # Timer frames render whichever state is newest when /clock ticks,
+        # so a frame may be a step late or (rarely) skipped, never invented.
+        assert harness.spin_until(lambda: len(harness.positions) >= len(harness.images)
+                                  and len(harness.swings) >= len(harness.images), 5.0)
+        assert len(harness.images) >= n // 2
+        assert set(harness.images) <= set(truth)
+        for t, pos in harness.positions.items():
+            assert error_px(pos, truth[t]) < 0.15
+            _, sx, _ = swing_from_payload(truth[t])
+            assert harness.swings[t].vector.x == pytest.approx(sx, abs=2e-3)
+        # New states without /clock advancing: the ROS-time timer does not fire.
+        count = len(harness.images)
+        last = max(truth)
+        for j in range(1, 6):
+            harness.publish_state(last + j * 1000, 0.8, 0.0, 0.0)
+        harness.spin_until(lambda: False, 0.5)
+        assert len(harness.images) == count
+        assert all(p.poll() is None for p in procs)
+    finally:
+        outs = [stop(p) for p in procs]
+    for code, out in outs:
+        assert code == 0, out
