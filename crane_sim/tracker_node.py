@@ -9,12 +9,14 @@ range to the payload (the encoder a real crane has). Frames without a
 payload publish nothing; they are counted on ``/diagnostics``.
 """
 import bisect
+import time
 from collections import Counter, deque
 
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Vector3Stamped
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -46,7 +48,7 @@ class PayloadTrackerNode(Node):
         self.tracker = None
         self._info_key = None
         self._pending = deque(maxlen=30)    # frames that came before any CameraInfo
-        self._waiting = deque()             # frames newer than the newest hoist sample
+        self._waiting = deque()             # (arrival, frame) newer than the newest hoist
         self._hoist = deque(maxlen=512)     # (stamp ns, length), in arrival order
         self.counts = Counter()
         self._last_failure = ('', 0.0)
@@ -58,6 +60,9 @@ class PayloadTrackerNode(Node):
         if self.p['use_hoist_length']:
             self.create_subscription(JointState, 'joint_states', self._on_state, QOS)
         self.create_timer(self.p['diagnostics_period_s'], self._publish_diagnostics)
+        # Wall clock: frames must not wait for a state that never comes, even
+        # when the sim clock has stopped.
+        self.create_timer(0.05, self._flush_waiting, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _on_info(self, msg):
         key = (msg.width, msg.height, tuple(msg.k))
@@ -75,8 +80,8 @@ class PayloadTrackerNode(Node):
             length = msg.position[msg.name.index('hoist')] + self.p['payload_offset_m']
             t = _ns(msg.header.stamp)
             self._hoist.append((t, length))
-            while self._waiting and _ns(self._waiting[0].header.stamp) <= t:
-                self._track(self._waiting.popleft())
+            while self._waiting and _ns(self._waiting[0][1].header.stamp) <= t:
+                self._track(self._waiting.popleft()[1])
 
     def _range_at(self, t_ns):
         """Hoist length at the frame time, interpolated (it changes while hoisting)."""
@@ -101,11 +106,16 @@ class PayloadTrackerNode(Node):
         # for it (a few frames at most) rather than use a stale hoist length.
         if (self.p['use_hoist_length'] and self._hoist
                 and _ns(msg.header.stamp) > self._hoist[-1][0]):
-            self._waiting.append(msg)
+            self._waiting.append((time.monotonic(), msg))
             if len(self._waiting) <= 5:
                 return
-            msg = self._waiting.popleft()
+            msg = self._waiting.popleft()[1]
         self._track(msg)
+
+    def _flush_waiting(self):
+        """Track frames that waited 0.2 s for their state, with the newest hoist length."""
+        while self._waiting and time.monotonic() - self._waiting[0][0] > 0.2:
+            self._track(self._waiting.popleft()[1])
 
     def _track(self, msg):
         self.counts['frames'] += 1

@@ -1,0 +1,178 @@
+"""Camera + tracker throughput: frames per second, and the sim-time speed factor.
+
+Not collected by pytest. Run from the repository root::
+
+    .venv/bin/python test/benchmarks/bench_vision.py            # in-process + ROS
+    .venv/bin/python test/benchmarks/bench_vision.py --no-ros   # in-process only
+
+In-process: PayloadRenderer.render + PayloadTracker.locate per frame.
+ROS: payload_camera (trigger=state) and payload_tracker as processes, fed
+joint_states for consecutive 30 fps frame times as fast as the pipeline
+drains them (at most --window frames in flight), and payload_tracker alone
+fed pre-rendered frames, as the crane node's embedded camera does. The
+speed factor is frames per wall second / 30: how much faster than real
+time the vision keeps up with a 30 fps camera. Medians over repeats.
+"""
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO))
+
+from crane_sim.camera import PayloadRenderer, PinholeCamera, payload_in_camera  # noqa: E402
+from crane_sim.tracker import PayloadTracker  # noqa: E402
+
+FPS = 30.0
+
+
+def bench_in_process(frames, repeats):
+    cam = PinholeCamera()
+    renderer, tracker = PayloadRenderer(cam, seed=1), PayloadTracker(cam)
+    print(f'in-process, {frames} frames x {repeats} repeats (median):')
+    for length in (0.38, 1.0, 1.6):
+        t = np.arange(frames) / FPS
+        pts = payload_in_camera(length, 0.1 * np.sin(2 * t), 0.05 * np.cos(2 * t))
+        imgs = [renderer.render(p) for p in pts]
+        rates = {'render': [], 'locate': [], 'render+locate': []}
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            for p in pts:
+                renderer.render(p)
+            t1 = time.perf_counter()
+            for img in imgs:
+                tracker.locate(img, range_m=length)
+            t2 = time.perf_counter()
+            for p in pts:
+                tracker.locate(renderer.render(p), range_m=length)
+            t3 = time.perf_counter()
+            rates['render'].append(frames / (t1 - t0))
+            rates['locate'].append(frames / (t2 - t1))
+            rates['render+locate'].append(frames / (t3 - t2))
+        line = ', '.join(f'{k} {np.median(v):7.0f} fps' for k, v in rates.items())
+        both = np.median(rates['render+locate'])
+        print(f'  L = {length:4.2f} m: {line}  -> speed factor {both / FPS:.0f}x at 30 fps')
+
+
+def _start(module, *params):
+    env = dict(os.environ)
+    env['PYTHONPATH'] = os.pathsep.join([str(REPO), env.get('PYTHONPATH', '')])
+    args = [sys.executable, '-m', module, '--ros-args']
+    for p in params:
+        args += ['-p', p]
+    return subprocess.Popen(args, env=env, cwd=REPO, stdout=subprocess.DEVNULL)
+
+
+def bench_ros(frames, repeats, window):
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ.setdefault('ROS_DOMAIN_ID', '77')
+    os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='ros_log_'))
+    import rclpy
+    from geometry_msgs.msg import PointStamped
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import CameraInfo, Image, JointState
+    import array
+
+    rclpy.init()
+    node = rclpy.create_node('bench_vision')
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    got = []
+    node.create_subscription(PointStamped, 'payload/position', got.append, qos)
+    js_pub = node.create_publisher(JointState, 'joint_states', qos)
+    img_pub = node.create_publisher(Image, 'camera/image_raw', qos)
+    info_pub = node.create_publisher(CameraInfo, 'camera/camera_info', qos)
+    ex = rclpy.executors.SingleThreadedExecutor()
+    ex.add_node(node)
+    cam = PinholeCamera()
+    renderer = PayloadRenderer(cam, seed=2)
+    info = CameraInfo(**cam.camera_info_fields())
+    period_ns = int(round(1e9 / FPS)) + 1
+    clock = [0]
+
+    def state(t_ns, length, sx, sy):
+        m = JointState(name=['bridge', 'trolley', 'hoist', 'payload_swing_x', 'payload_swing_y'],
+                       position=[0.0, 0.0, length, sx, sy])
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        return m
+
+    def frame(t_ns, length, sx, sy):
+        img = renderer.render(payload_in_camera(length, sx, sy))
+        m = Image(height=cam.height, width=cam.width, encoding='mono8', step=cam.width,
+                  data=array.array('B', img.tobytes()))
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        info.header.stamp = m.header.stamp
+        return m
+
+    def run(n, with_camera, timeout=60.0):
+        """Feed n frames with at most `window` in flight; returns frames per second."""
+        msgs = []
+        for k in range(n):
+            clock[0] += period_ns
+            args = (clock[0], 1.0, 0.1 * np.sin(0.1 * k), 0.05)
+            msgs.append((state(*args), None if with_camera else frame(*args)))
+        got.clear()
+        sent = 0
+        t0 = time.perf_counter()
+        deadline = time.monotonic() + timeout
+        while len(got) < n and time.monotonic() < deadline:
+            while sent < n and sent - len(got) < window:
+                js, img = msgs[sent]
+                js_pub.publish(js)
+                if img is not None:
+                    info_pub.publish(info)
+                    img_pub.publish(img)
+                sent += 1
+            ex.spin_once(timeout_sec=0.005)
+        dt = time.perf_counter() - t0
+        if len(got) < n and timeout >= 60.0:
+            print(f'    (only {len(got)} of {n} frames came back)')
+        return len(got) / dt
+
+    for label, with_camera, procs in (
+            ('payload_camera + payload_tracker', True,
+             lambda: [_start('crane_sim.camera_node', 'trigger:=state', 'seed:=1'),
+                      _start('crane_sim.tracker_node')]),
+            ('payload_tracker alone (frames from here)', False,
+             lambda: [_start('crane_sim.tracker_node')])):
+        ps = procs()
+        try:
+            end = time.monotonic() + 30.0
+            while time.monotonic() < end:  # warm up until frames come through
+                if run(5, with_camera, timeout=1.0) > 0 and len(got) == 5:
+                    break
+            rates = [run(frames, with_camera) for _ in range(repeats)]
+            med = float(np.median(rates))
+            print(f'  {label}: {med:6.0f} frames/s wall (min {min(rates):.0f}, max '
+                  f'{max(rates):.0f}) -> speed factor {med / FPS:.1f}x at 30 fps')
+        finally:
+            for p in ps:
+                p.send_signal(signal.SIGINT)
+            for p in ps:
+                p.wait(timeout=10)
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--frames', type=int, default=300)
+    ap.add_argument('--repeats', type=int, default=5)
+    ap.add_argument('--window', type=int, default=20, help='frames in flight (ROS)')
+    ap.add_argument('--no-ros', action='store_true')
+    a = ap.parse_args()
+    bench_in_process(a.frames, a.repeats)
+    if not a.no_ros:
+        print(f'ROS processes, {a.frames} frames x {a.repeats} repeats, '
+              f'window {a.window} (median):')
+        bench_ros(a.frames, a.repeats, a.window)
+
+
+if __name__ == '__main__':
+    main()
