@@ -1,0 +1,180 @@
+"""Command streams of the shaper node: validation, liveness, timeout, joint layout.
+
+No ROS here. :class:`CommandStream` wraps a :class:`StreamingShaper` with
+what a drive expects of a command stream: the shaped output is published
+while the input is live; a silent input's velocity channels go to zero
+through the shaper (a shaped stop) while position channels hold their last
+value; once the shaped output has settled after that, the stream goes quiet
+until the next input. :class:`JointCommandStream` adds the JointState rules
+(names, positions and/or velocities, header stamps).
+"""
+import math
+
+import numpy as np
+
+from .streaming import StreamingShaper
+
+__all__ = ['InputFault', 'CommandStream', 'JointCommandStream']
+
+
+class InputFault(ValueError):
+    """An input refused before it reaches the shaper; one-line reason."""
+
+
+def _finite(values, what):
+    u = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(u)):
+        raise InputFault(f'{what} is not finite: {u.tolist()}')
+    return u
+
+
+class CommandStream:
+    """One multichannel shaped command with liveness and timeout.
+
+    Parameters
+    ----------
+    shaper : Shaper
+        The active shaper.
+    channels : int
+    initial : array_like, optional
+        Level before the first input (zeros by default).
+    velocity : array_like of bool, optional
+        Channels that are velocities (zeroed on timeout); all by default.
+    """
+
+    def __init__(self, shaper, channels, initial=None, velocity=None):
+        self.shaper = StreamingShaper(shaper, channels=channels, initial=initial)
+        self.velocity = (np.ones(channels, bool) if velocity is None
+                         else np.asarray(velocity, bool))
+        self.last_input = -math.inf
+        self.live = False          # an input arrived within the timeout
+        self.active = False        # the output stream is being published
+        self.last_output = self.shaper.held    # output level before any input
+        self.timeouts = 0
+
+    def input(self, t, values):
+        """Take an input at `t`; return the output at `t` (first impulse applied)."""
+        u = _finite(values, 'input')
+        self.shaper.push(t, u)
+        self.last_input, self.live, self.active = t, True, True
+        return self._out(t)
+
+    def tick(self, t, timeout):
+        """The output to publish at timer time `t`, or None when quiet.
+
+        Returns
+        -------
+        (output or None, timed_out_now)
+        """
+        if not self.active:
+            return None, False
+        timed_out = False
+        if self.live and timeout > 0.0 and t - self.last_input >= timeout:
+            # Silence: velocities go to zero through the shaper, positions hold.
+            held = self.shaper.held
+            held[self.velocity] = 0.0
+            self.shaper.push(t, held)
+            self.live, timed_out = False, True
+            self.timeouts += 1
+        y = self._out(t)
+        if not self.live and self.shaper.settled():
+            self.active = False     # this settled sample is the last until new input
+        return y, timed_out
+
+    def set_shaper(self, shaper):
+        self.shaper.set_shaper(shaper)
+
+    def _out(self, t):
+        self.last_output = self.shaper.evaluate(t)
+        return self.last_output
+
+
+class JointCommandStream:
+    """JointState commands: positions and/or velocities of named joints.
+
+    The channels are the positions (if given) then the velocities (if
+    given). A change of the name list or of which fields are present starts
+    a new stream: joints that were there before start from their current
+    shaped output, so nothing jumps; a new joint's position starts where it
+    is commanded (nothing to shape yet) and a new joint's velocity from 0.
+    """
+
+    def __init__(self, shaper):
+        self._shaper = shaper
+        self.layout = None          # (names, has_position, has_velocity)
+        self.stream = None
+        self.last_stamp = None
+        self.resets = 0
+
+    def set_shaper(self, shaper):
+        self._shaper = shaper
+        if self.stream is not None:
+            self.stream.set_shaper(shaper)
+
+    def check(self, names, position, velocity, stamp, now, stale_after):
+        """Validate a JointState; raise :class:`InputFault` with the reason.
+
+        `stamp` is the header stamp in node seconds, or None if unset (0).
+        """
+        names, n = list(names), len(names)
+        if n == 0:
+            raise InputFault('joint_command has no joint names')
+        if len(set(names)) != n:
+            raise InputFault(f'joint_command has repeated names: {names}')
+        if not position and not velocity:
+            raise InputFault('joint_command has neither position nor velocity')
+        for field, values in (('position', position), ('velocity', velocity)):
+            if values and len(values) != n:
+                raise InputFault(f'joint_command has {n} names but {len(values)} {field} values')
+            _finite(values, f'joint_command {field}')
+        if stamp is not None:
+            if self.last_stamp is not None and stamp < self.last_stamp:
+                raise InputFault(f'joint_command stamp {stamp:.9f} is older than the last one '
+                                 f'{self.last_stamp:.9f} (out of order)')
+            if stale_after > 0.0 and now - stamp > stale_after:
+                raise InputFault(f'joint_command stamp is {now - stamp:.3f} s old (stale)')
+
+    def input(self, t, names, position, velocity, stamp=None):
+        """Shape a validated command; return (names, positions, velocities) at `t`."""
+        names = list(names)
+        layout = (tuple(names), bool(len(position)), bool(len(velocity)))
+        values = np.concatenate([np.asarray(position, float), np.asarray(velocity, float)])
+        if layout != self.layout:
+            self._restart(layout, np.asarray(position, float))
+        if stamp is not None:
+            self.last_stamp = stamp
+        return self._split(self.stream.input(t, values))
+
+    def tick(self, t, timeout):
+        if self.stream is None:
+            return None, False
+        y, timed_out = self.stream.tick(t, timeout)
+        return (None if y is None else self._split(y)), timed_out
+
+    def _restart(self, layout, position):
+        names, has_p, has_v = layout
+        initial = np.concatenate([position, np.zeros(len(names) if has_v else 0)])
+        if self.stream is not None:
+            old_names, old_p, old_v = self.layout
+            old = self._split(self.stream.last_output)
+            for k, name in enumerate(names):
+                if name not in old_names:
+                    continue
+                j = old_names.index(name)
+                if has_p and old_p:
+                    initial[k] = old[1][j]
+                if has_v and old_v:
+                    initial[(len(names) if has_p else 0) + k] = old[2][j]
+            self.resets += 1
+        channels = len(names) * (has_p + has_v)
+        velocity = [False] * (len(names) if has_p else 0) + [True] * (len(names) if has_v else 0)
+        self.layout = layout
+        self.stream = CommandStream(self._shaper, channels, initial, velocity)
+
+    def _split(self, y):
+        names, has_p, has_v = self.layout
+        n = len(names)
+        y = [float(v) for v in y]
+        pos = y[:n] if has_p else []
+        vel = y[n if has_p else 0:] if has_v else []
+        return list(names), pos, vel

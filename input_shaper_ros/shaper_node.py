@@ -1,0 +1,333 @@
+"""The real-time shaper node: ``ros2 run input_shaper_ros shaper_node``.
+
+A thin rclpy adapter (DESIGN.md, "The shaper node"): parameters, topics,
+QoS, clock and threads. The shaping is :mod:`input_shaper_ros.streaming`,
+the stream rules :mod:`input_shaper_ros.command_stream`, the parameter rules
+:mod:`input_shaper_ros.shaper_params`, the designing
+:mod:`input_shaper_ros.design_worker`.
+
+Threads: inputs and the output timer share one mutually exclusive callback
+group; parameter services and ``/clock`` are in a reentrant group, so a
+set-parameters call may block on a design (in a worker process) while the
+stream and the clock keep running; diagnostics have their own group.
+"""
+import math
+import sys
+import threading
+
+import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from . import shapers
+from .command_stream import CommandStream, JointCommandStream
+from .design_worker import DesignWorker
+from .shaper_params import (AXES, DESIGN_KEYS, PARAMETERS, READ_ONLY, check_setting,
+                            request_from_values, velocity_limits)
+
+_OK, _WARN = DiagnosticStatus.OK, DiagnosticStatus.WARN
+
+
+class ShaperNode(Node):
+    """Shapes ``cmd_vel`` and ``joint_command``; retunable through parameters."""
+
+    def __init__(self, **kwargs):
+        self._shared_group = ReentrantCallbackGroup()   # before Node creates its services
+        super().__init__('input_shaper', **kwargs)
+        for p in PARAMETERS:
+            self._declare(p)
+        values = {k: self.get_parameter(k).value for k in DESIGN_KEYS}
+        self._request = request_from_values(values)      # ShaperDesignError: bad config
+        self._shaper = shapers.design(self._request)
+        self._worker = DesignWorker()
+        self._lock = threading.Lock()                    # streams and counters
+        self._param_lock = threading.RLock()             # one parameter set at a time
+        self._internal = threading.local()
+        self._epoch_ns = self._last_ns = None
+        self._stats = {'cmd_vel_rejected': 0, 'joint_command_rejected': 0, 'clamped': 0,
+                       'designs_accepted': 0, 'designs_refused': 0}
+        self._last_fault = self._design_error = ''
+        self._diag_dirty = True
+        self._read_settings()
+        self._twist = CommandStream(self._shaper, 6)
+        self._joints = JointCommandStream(self._shaper)
+
+        io = MutuallyExclusiveCallbackGroup()
+        qos = QoSProfile(depth=10)
+        self._pub_twist = self.create_publisher(Twist, 'cmd_vel_shaped', qos)
+        self._pub_joints = self.create_publisher(JointState, 'joint_command_shaped', qos)
+        self._pub_active = self.create_publisher(
+            Float64MultiArray, '~/active_shaper',
+            QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos)
+        self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, qos, callback_group=io)
+        self.create_subscription(JointState, 'joint_command', self._on_joint_command, qos,
+                                 callback_group=io)
+        self._timer = self.create_timer(1.0 / self._rate, self._tick, callback_group=io)
+        self._diag_count = 0
+        self.create_timer(0.1, self._diag_tick, callback_group=MutuallyExclusiveCallbackGroup())
+        self._publish_active()
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.get_logger().info(f'active shaper: {self._describe()}')
+
+    @property
+    def default_callback_group(self):
+        # Parameter services and the /clock subscription are created here:
+        # reentrant, so a long design never holds up sim time.
+        return self._shared_group
+
+    # ----------------------------------------------------------- parameters
+    def _declare(self, p):
+        d = ParameterDescriptor(name=p.name, description=p.description)
+        if p.low is not None:
+            d.floating_point_range = [FloatingPointRange(from_value=float(p.low),
+                                                         to_value=float(p.high))]
+        if p.kind == 'any':
+            d.dynamic_typing = True
+        # Read-only parameters show the active shaper: the callback refuses
+        # outside sets; the node updates them itself, so not descriptor-read-only.
+        self.declare_parameter(p.name, p.default, d, ignore_override=p.read_only)
+
+    def _read_settings(self):
+        self._rate = self.get_parameter('publish_rate_hz').value
+        self._timeout = self.get_parameter('input_timeout_s').value
+        self._limits = velocity_limits(self.get_parameter('max_velocity').value)
+        lim = self.get_parameter('max_joint_velocity').value
+        self._joint_limit = math.inf if lim == 0.0 else lim
+        self._design_timeout = self.get_parameter('design_timeout_s').value
+
+    def _on_set_parameters(self, params):
+        if getattr(self._internal, 'active', False):
+            return SetParametersResult(successful=True)
+        with self._param_lock:
+            new = {p.name: p.value for p in params}
+            for name, value in new.items():
+                reason = check_setting(name, value)
+                if reason:
+                    return SetParametersResult(successful=False, reason=reason)
+            shaper = req = None
+            if any(k in new for k in DESIGN_KEYS):
+                values = {k: self.get_parameter(k).value for k in DESIGN_KEYS}
+                values.update({k: v for k, v in new.items() if k in DESIGN_KEYS})
+                timeout = new.get('design_timeout_s', self._design_timeout)
+                try:
+                    req = request_from_values(values)
+                    shaper = self._worker.design(req, timeout)
+                except shapers.ShaperDesignError as exc:
+                    self._design_error = f'refused {values["shaper.method"]}: {exc}'
+                    self._stats['designs_refused'] += 1
+                    self._diag_dirty = True
+                    self.get_logger().warn(self._design_error)
+                    return SetParametersResult(successful=False, reason=f'cannot design: {exc}')
+            self._apply(new, shaper, req)
+            return SetParametersResult(successful=True)
+
+    def _apply(self, new, shaper, request):
+        if 'publish_rate_hz' in new and new['publish_rate_hz'] != self._rate:
+            self._rate = new['publish_rate_hz']
+            self._timer.timer_period_ns = int(round(1e9 / self._rate))
+        self._timeout = new.get('input_timeout_s', self._timeout)
+        self._design_timeout = new.get('design_timeout_s', self._design_timeout)
+        if 'max_velocity' in new:
+            self._limits = velocity_limits(new['max_velocity'])
+        if 'max_joint_velocity' in new:
+            lim = new['max_joint_velocity']
+            self._joint_limit = math.inf if lim == 0.0 else lim
+        if shaper is not None:
+            with self._lock:
+                self._twist.set_shaper(shaper)
+                self._joints.set_shaper(shaper)
+            self._shaper, self._request = shaper, request
+            self._design_error = ''
+            self._stats['designs_accepted'] += 1
+            self._publish_active()
+            self.get_logger().info(f'active shaper: {self._describe()}')
+
+    def _publish_active(self):
+        s = self._shaper
+        n = len(s.times)
+        msg = Float64MultiArray()
+        msg.layout.dim = [MultiArrayDimension(label='row', size=2, stride=2 * n),
+                          MultiArrayDimension(label='impulse', size=n, stride=n)]
+        msg.data = [float(v) for v in s.times] + [float(v) for v in s.amplitudes]
+        self._pub_active.publish(msg)
+        self._internal.active = True
+        try:
+            self.set_parameters([Parameter('shaper.amplitudes', value=msg.data[n:]),
+                                 Parameter('shaper.times', value=msg.data[:n])])
+        finally:
+            self._internal.active = False
+        self._diag_dirty = True
+
+    def _describe(self):
+        s = self._shaper
+        return (f'{s.method} at {s.frequency_hz:g} Hz, damping {s.damping_ratio:g}: '
+                f'{len(s.times)} impulses over {s.duration:.4f} s')
+
+    # --------------------------------------------------------------- inputs
+    def _now(self):
+        """Node time in seconds since the first reading; resets streams on a jump back."""
+        ns = self.get_clock().now().nanoseconds
+        if self._epoch_ns is None:
+            self._epoch_ns = ns
+        if self._last_ns is not None and ns < self._last_ns:
+            self._twist = CommandStream(self._shaper, 6)
+            self._joints = JointCommandStream(self._shaper)
+            self._epoch_ns = ns
+            self._fault('clock', 'time jumped back; streams reset')
+        self._last_ns = ns
+        return (ns - self._epoch_ns) * 1e-9
+
+    def _on_cmd_vel(self, msg):
+        u = (msg.linear.x, msg.linear.y, msg.linear.z,
+             msg.angular.x, msg.angular.y, msg.angular.z)
+        with self._lock:
+            t = self._now()
+            try:
+                y = self._twist.input(t, u)
+            except ValueError as exc:
+                return self._fault('cmd_vel', exc)
+            out = self._twist_msg(y)
+        self._pub_twist.publish(out)
+
+    def _on_joint_command(self, msg):
+        with self._lock:
+            t = self._now()
+            ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            stamp = None if ns == 0 else (ns - self._epoch_ns) * 1e-9
+            try:
+                self._joints.check(msg.name, msg.position, msg.velocity, stamp, t,
+                                   self._timeout)
+                y = self._joints.input(t, msg.name, msg.position, msg.velocity, stamp)
+            except ValueError as exc:
+                return self._fault('joint_command', exc)
+            out = self._joint_msg(y)
+        self._pub_joints.publish(out)
+
+    def _tick(self):
+        with self._lock:
+            t = self._now()
+            y, stop1 = self._twist.tick(t, self._timeout)
+            j, stop2 = self._joints.tick(t, self._timeout)
+            twist = None if y is None else self._twist_msg(y)
+            joints = None if j is None else self._joint_msg(j)
+        if stop1 or stop2:
+            self.get_logger().info(
+                f'{"cmd_vel" if stop1 else "joint_command"} silent for {self._timeout:g} s: '
+                'velocity to zero (shaped stop), positions held')
+            self._diag_dirty = True
+        if twist is not None:
+            self._pub_twist.publish(twist)
+        if joints is not None:
+            self._pub_joints.publish(joints)
+
+    def _fault(self, source, exc):
+        self._stats[f'{source}_rejected'] = self._stats.get(f'{source}_rejected', 0) + 1
+        self._last_fault = f'{source}: {exc}'
+        self._diag_dirty = True
+        self.get_logger().warn(f'refused {self._last_fault}', throttle_duration_sec=1.0)
+
+    # --------------------------------------------------------------- output
+    def _clamp(self, value, limit, what):
+        if abs(value) <= limit:
+            return value
+        self._stats['clamped'] += 1
+        self._diag_dirty = True
+        self.get_logger().warn(f'{what} clamped to {limit:g}', throttle_duration_sec=1.0)
+        return math.copysign(limit, value)
+
+    def _twist_msg(self, y):
+        v = [self._clamp(float(y[k]), self._limits[k], AXES[k]) for k in range(6)]
+        msg = Twist()
+        msg.linear.x, msg.linear.y, msg.linear.z = v[:3]
+        msg.angular.x, msg.angular.y, msg.angular.z = v[3:]
+        return msg
+
+    def _joint_msg(self, y):
+        names, pos, vel = y
+        msg = JointState()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.name = names
+        msg.position = pos
+        msg.velocity = [self._clamp(v, self._joint_limit, f'{n} velocity')
+                        for n, v in zip(names, vel)]
+        return msg
+
+    # ---------------------------------------------------------- diagnostics
+    def _diag_tick(self):
+        self._diag_count += 1
+        if not self._diag_dirty and self._diag_count % 10:
+            return                  # full report once a second, or at once on news
+        self._diag_dirty = False
+        s, req = self._shaper, self._request
+        with self._lock:
+            stats = dict(self._stats)
+            states = [self._state(self._twist), self._state(self._joints.stream)]
+            fault, self._last_fault = self._last_fault, ''
+        kv = [('method', s.method), ('frequency_hz', req.frequency_hz),
+              ('damping_ratio', req.damping_ratio), ('vtol', req.vtol),
+              ('insensitivity', req.insensitivity), ('band', req.band),
+              ('negative_amplitude', req.negative_amplitude), ('impulses', len(s.times)),
+              ('duration_s', s.duration), ('amplitudes', list(s.amplitudes)),
+              ('times', list(s.times)), ('designs_accepted', stats['designs_accepted']),
+              ('designs_refused', stats['designs_refused']),
+              ('last_design_error', self._design_error)]
+        shaper = DiagnosticStatus(
+            level=_WARN if self._design_error else _OK, name='input_shaper: shaper',
+            message=self._design_error or self._describe(),
+            values=[KeyValue(key=k, value=str(v)) for k, v in kv])
+        kv = [('cmd_vel', states[0]), ('joint_command', states[1]),
+              ('cmd_vel_rejected', stats['cmd_vel_rejected']),
+              ('joint_command_rejected', stats['joint_command_rejected']),
+              ('velocity_clamped', stats['clamped']), ('last_fault', fault),
+              ('input_timeout_s', self._timeout), ('publish_rate_hz', self._rate)]
+        inputs = DiagnosticStatus(
+            level=_WARN if fault else _OK, name='input_shaper: inputs',
+            message=fault or 'ok', values=[KeyValue(key=k, value=str(v)) for k, v in kv])
+        msg = DiagnosticArray(status=[shaper, inputs])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._pub_diag.publish(msg)
+
+    @staticmethod
+    def _state(stream):
+        if stream is None or not stream.active:
+            return 'idle'
+        return 'live' if stream.live else 'stopping'
+
+    def close(self):
+        self._worker.close()
+
+
+def main(args=None):
+    """Entry point of ``ros2 run input_shaper_ros shaper_node``."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = ShaperNode()
+        executor = MultiThreadedExecutor(num_threads=3)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (shapers.ShaperDesignError, ValueError) as exc:
+        print(f'shaper_node: {exc}', file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,224 @@
+"""Drive a shaper node in a subprocess on a test-owned /clock (use_sim_time).
+
+The test is the only source of time, so every output's time is known: after
+the clock is published, the node's timer output for that time is awaited
+before anything else happens, and an input's immediate output is awaited
+before the clock moves again. Waits are bounded by a generous wall-clock
+timeout that only catches a hung node; nothing here depends on how fast the
+machine is.
+"""
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Twist
+from rcl_interfaces.msg import ParameterEvent
+from rcl_interfaces.srv import SetParameters
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+WAIT_S = 30.0          # a hung node, not a slow one
+PERIOD_NS = 10_000_000  # publish_rate_hz 100
+T0_NS = 100 * 1_000_000_000
+
+
+def node_env():
+    env = dict(os.environ)
+    env['PYTHONPATH'] = str(ROOT) + os.pathsep + env.get('PYTHONPATH', '')
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+def start_node(*ros_args, cmd=None, log=None):
+    """Start the shaper node; `ros_args` go after ``--ros-args``."""
+    cmd = cmd or [sys.executable, '-m', 'input_shaper_ros.shaper_node']
+    out = open(log, 'w') if log else subprocess.DEVNULL
+    return subprocess.Popen(cmd + ['--ros-args', *ros_args], cwd=ROOT, env=node_env(),
+                            stdout=out, stderr=subprocess.STDOUT)
+
+
+def stop_node(proc):
+    """SIGINT, as Ctrl-C does; return the exit code."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            return proc.wait(15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+            return None
+    return proc.returncode
+
+
+def to_time(ns):
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def twist_values(msg):
+    return [msg.linear.x, msg.linear.y, msg.linear.z, msg.angular.x, msg.angular.y,
+            msg.angular.z]
+
+
+def make_twist(u):
+    m = Twist()
+    m.linear.x, m.linear.y, m.linear.z, m.angular.x, m.angular.y, m.angular.z = map(float, u)
+    return m
+
+
+class Client:
+    """The test's own rclpy node: clock, inputs, outputs, parameter calls."""
+
+    def __init__(self, node_name='input_shaper'):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('shaper_test_client', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        n = self.node
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.pub_clock = n.create_publisher(Clock, '/clock', 10)
+        self.pub_twist = n.create_publisher(Twist, 'cmd_vel', 10)
+        self.pub_joint = n.create_publisher(JointState, 'joint_command', 10)
+        self.twists, self.joints, self.active, self.diags, self.events = [], [], [], [], []
+        n.create_subscription(Twist, 'cmd_vel_shaped', self.twists.append, 100)
+        n.create_subscription(JointState, 'joint_command_shaped', self.joints.append, 100)
+        n.create_subscription(Float64MultiArray, f'/{node_name}/active_shaper',
+                              self.active.append, latched)
+        n.create_subscription(DiagnosticArray, '/diagnostics', self.diags.append, 100)
+        n.create_subscription(ParameterEvent, '/parameter_events', self.events.append, 100)
+        self.set_client = n.create_client(SetParameters, f'/{node_name}/set_parameters')
+        self.now_ns = None
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+    def spin_until(self, cond, what, timeout=WAIT_S):
+        deadline = time.monotonic() + timeout
+        while not cond():
+            if time.monotonic() > deadline:
+                raise AssertionError(f'timed out waiting for {what}')
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def wait_ready(self, proc):
+        """The node is up, has published its shaper and sees our topics."""
+        def ready():
+            if proc.poll() is not None:
+                raise AssertionError(f'node exited with {proc.returncode}')
+            return (self.active and self.set_client.service_is_ready()
+                    and self.pub_clock.get_subscription_count() > 0
+                    and self.pub_twist.get_subscription_count() > 0
+                    and self.pub_joint.get_subscription_count() > 0
+                    and self.node.count_publishers('cmd_vel_shaped') > 0
+                    and self.node.count_publishers('joint_command_shaped') > 0)
+        self.spin_until(ready, 'the node to come up', 60.0)
+
+    # ------------------------------------------------------------- time
+    def set_clock(self, ns):
+        self.now_ns = ns
+        self.pub_clock.publish(Clock(clock=to_time(ns)))
+
+    def sync_clock(self, ns):
+        """Publish the clock until a parameter event stamped `ns` proves the node has it."""
+        self.set_clock(ns)
+        for _ in range(200):
+            self.events.clear()
+            self.set_parameters(max_joint_velocity=0.0)
+            self.spin_until(lambda: any(e.node == '/input_shaper' for e in self.events),
+                            'a parameter event')
+            stamp = [e.stamp for e in self.events if e.node == '/input_shaper'][-1]
+            if stamp.sec * 1_000_000_000 + stamp.nanosec == ns:
+                return
+            self.set_clock(ns)
+        raise AssertionError('the node never took the test clock')
+
+    # ------------------------------------------------------- parameters
+    def set_parameters(self, **values):
+        """Call set_parameters (what `ros2 param set` does); return the results."""
+        req = SetParameters.Request()
+        req.parameters = [Parameter(k.replace('__', '.'), value=v).to_parameter_msg()
+                          for k, v in values.items()]
+        future = self.set_client.call_async(req)
+        self.spin_until(future.done, 'set_parameters')
+        return future.result().results
+
+
+class TwistRig:
+    """A timeline on the clock: ticks, inputs, retunes; every output recorded.
+
+    ``log`` holds (time_ns, kind, payload) for the reference: kind 'in' with the
+    6-vector, 'shaper' with (amplitudes, times); ``outputs`` holds
+    (time_ns, 6-vector) for every message the node published.
+    """
+
+    def __init__(self, client, period_ns=PERIOD_NS):
+        self.c = client
+        self.period = period_ns
+        self.active = False
+        self.outputs, self.log = [], []
+
+    def _expect(self, n, what):
+        target = len(self.outputs) + n
+        self.c.spin_until(lambda: len(self.c.twists) >= target, what)
+        assert len(self.c.twists) == target, f'extra output while waiting for {what}'
+        for m in self.c.twists[len(self.outputs):]:
+            self.outputs.append((self.c.now_ns, twist_values(m)))
+
+    def advance_to(self, ns):
+        old = self.c.now_ns
+        assert ns > old
+        self.c.set_clock(ns)
+        if self.active and ns // self.period > old // self.period:
+            self._expect(1, f'the timer output at {ns}')
+
+    def send(self, u):
+        self.c.pub_twist.publish(make_twist(u))
+        self.log.append((self.c.now_ns, 'in', [float(v) for v in u]))
+        self.active = True
+        self._expect(1, f'the immediate output at {self.c.now_ns}')
+
+    def retune(self, **values):
+        n = len(self.c.active)
+        results = self.c.set_parameters(**values)
+        if all(r.successful for r in results):
+            self.c.spin_until(lambda: len(self.c.active) > n, 'the new active shaper')
+            m = self.c.active[-1]
+            k = m.layout.dim[1].size
+            self.log.append((self.c.now_ns, 'shaper', (list(m.data[k:]), list(m.data[:k]))))
+        return results
+
+
+def reference(log, shaper, t_ns, initial=None):
+    """sum_i A_i u(t - t_i) over every change, each with the shaper active at its arrival."""
+    amps, times = list(shaper.amplitudes), list(shaper.times)
+    held = list(initial) if initial is not None else None
+    t = t_ns * 1e-9
+    y = None
+    for ns, kind, payload in log:
+        if kind == 'shaper':
+            amps, times = payload
+            continue
+        if held is None:
+            held = [0.0] * len(payload)
+        if y is None:
+            y = list(held)
+        du = [a - b for a, b in zip(payload, held)]
+        held = list(payload)
+        tau = ns * 1e-9
+        for a, off in zip(amps, times):
+            if tau + off <= t:
+                y = [yy + a * d for yy, d in zip(y, du)]
+    return y

@@ -1,0 +1,367 @@
+"""Topic-level tests of the shaper node: a real node in a subprocess, on sim time.
+
+The test owns /clock, so every output's time is known and the node's output
+is checked against the convolution, sum_i A_i u(t - t_i), to 1e-9 at every
+published sample.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from input_shaper_ros.shapers import design_shaper
+from node_harness import (PERIOD_NS, T0_NS, Client, TwistRig, make_twist, reference,
+                          start_node, stop_node, to_time)
+from sensor_msgs.msg import JointState
+
+pytestmark = pytest.mark.ros
+
+MS = 1_000_000
+ZVD = design_shaper('zvd', 0.74)
+EI = design_shaper('ei', 0.74)
+
+
+@pytest.fixture
+def sim_node(tmp_path, request):
+    """A shaper node on the test's clock; yields (client, process)."""
+    args = list(getattr(request, 'param', ()))
+    proc = start_node('-p', 'use_sim_time:=true', '-p', 'publish_rate_hz:=100.0', *args,
+                      log=tmp_path / 'node.log')
+    client = Client()
+    try:
+        client.wait_ready(proc)
+        client.sync_clock(T0_NS)
+        yield client, proc
+    finally:
+        client.close()
+        rc = stop_node(proc)
+        print((tmp_path / 'node.log').read_text())
+        assert rc == 0, f'node exit code {rc}'
+
+
+def check_exact(rig, shaper, initial=None):
+    worst = 0.0
+    for ns, y in rig.outputs:
+        ref = reference(rig.log, shaper, ns, initial)
+        worst = max(worst, max(abs(a - b) for a, b in zip(y, ref)))
+    assert worst <= 1e-9, f'largest deviation from the convolution {worst:g}'
+    return worst
+
+
+def run(rig, events):
+    """events: (time_ns, kind, payload) in time order; ticks every period between."""
+    for ns, kind, payload in events:
+        # Every period boundary up to `ns` is a timer tick.
+        nxt = (rig.c.now_ns // rig.period + 1) * rig.period
+        while nxt < ns:
+            rig.advance_to(nxt)
+            nxt += rig.period
+        if ns > rig.c.now_ns:
+            rig.advance_to(ns)
+        if kind == 'in':
+            rig.send(payload)
+        elif kind == 'retune':
+            results = rig.retune(**payload)
+            assert all(r.successful for r in results), results
+
+
+# --------------------------------------------------------------------------
+@pytest.mark.parametrize('sim_node', [('-p', 'shaper.method:=zvd', '-p',
+                                       'input_timeout_s:=1000.0')], indirect=True)
+def test_step_and_trapezoid_come_out_as_the_exact_convolution(sim_node):
+    client, _ = sim_node
+    rig = TwistRig(client)
+    t = T0_NS + 23 * MS + 417                      # inputs off the timer grid
+    step = [1.0, 0.0, 0.0, 0.0, 0.0, -0.5]
+    events = [(t, 'in', step)]
+    # Probe 1 us either side of each impulse of the step (a repeated value
+    # changes nothing): an impulse time rounded to the output period shows.
+    for off in ZVD.times[1:]:
+        due = t + off * 1e9
+        events += [(math.floor(due) - 1000, 'in', step), (math.ceil(due) + 1000, 'in', step)]
+    # Trapezoid on linear.y: 10 increments up at 20 Hz, hold, 10 down.
+    t += 1700 * MS
+    for k in range(1, 11):
+        events.append((t + k * 50 * MS, 'in', [1.0, 0.08 * k, 0, 0, 0, -0.5]))
+    t += 550 * MS + 500 * MS
+    for k in range(9, -1, -1):
+        t += 50 * MS + 3
+        events.append((t, 'in', [1.0, 0.08 * k, 0, 0, 0, -0.5]))
+    events.append((t + 1500 * MS, 'in', [0.0] * 6))
+    events.append((t + 3000 * MS, 'end', None))
+    run(rig, events)
+    # The first impulse is passed on at once: the step's immediate output.
+    first = rig.outputs[0]
+    probes = [y for ns, y in rig.outputs if ns in {e[0] for e in events[1:5]}]
+    assert [p[0] for p in probes] == pytest.approx([0.25, 0.75, 0.75, 1.0], abs=1e-12)
+    assert first[0] == events[0][0]
+    np.testing.assert_allclose(first[1], np.array(step) * ZVD.amplitudes[0], rtol=0, atol=1e-15)
+    assert len(rig.outputs) > 500
+    check_exact(rig, ZVD)
+    assert rig.outputs[-1][1] == pytest.approx([0.0] * 6, abs=1e-12)
+
+
+# --------------------------------------------------------------------------
+def joint_msg(names, position=(), velocity=(), stamp_ns=None):
+    m = JointState()
+    m.name = list(names)
+    m.position = [float(v) for v in position]
+    m.velocity = [float(v) for v in velocity]
+    if stamp_ns is not None:
+        m.header.stamp = to_time(stamp_ns)
+    return m
+
+
+class JointRig(TwistRig):
+    """As TwistRig, for joint_command; outputs are (stamp_ns, names, pos, vel)."""
+
+    def _expect(self, n, what):
+        c = self.c
+        target = len(self.outputs) + n
+        c.spin_until(lambda: len(c.joints) >= target, what)
+        assert len(c.joints) == target, f'extra output while waiting for {what}'
+        for m in c.joints[len(self.outputs):]:
+            ns = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+            assert ns == c.now_ns            # the output is stamped with the node's clock
+            self.outputs.append((ns, list(m.name), list(m.position), list(m.velocity)))
+
+    def send_joint(self, msg, values, expect=1):
+        self.c.pub_joint.publish(msg)
+        if expect:
+            self.log.append((self.c.now_ns, 'in', values))
+            self.active = True
+            self._expect(1, f'the joint output at {self.c.now_ns}')
+
+
+@pytest.mark.parametrize('sim_node', [('-p', 'shaper.method:=ei', '-p',
+                                       'input_timeout_s:=1000.0')], indirect=True)
+def test_joint_command_is_shaped_exactly_and_a_new_name_set_restarts_smoothly(sim_node):
+    client, _ = sim_node
+    rig = JointRig(client)
+    names = ['hoist', 'trolley']
+    start = T0_NS + 5 * MS + 11
+    rig.advance_to(start)
+    # First message: positions start where commanded, velocities from 0.
+    rig.send_joint(joint_msg(names, [0.3, -1.0], [0.0, 0.2], start), [0.3, -1.0, 0.0, 0.2])
+    initial = [0.3, -1.0, 0.0, 0.0]
+    t = start
+    moves = [([0.5, -1.0], [0.0, 0.2]), ([0.5, 0.4], [-0.1, 0.2]), ([0.5, 0.4], [0.0, 0.0])]
+    for pos, vel in moves:
+        t += 400 * MS + 7
+        while (rig.c.now_ns // PERIOD_NS + 1) * PERIOD_NS < t:
+            rig.advance_to((rig.c.now_ns // PERIOD_NS + 1) * PERIOD_NS)
+        rig.advance_to(t)
+        rig.send_joint(joint_msg(names, pos, vel, t), pos + vel)
+    for _ in range(150):
+        rig.advance_to((rig.c.now_ns // PERIOD_NS + 1) * PERIOD_NS)
+    worst = 0.0
+    for ns, got_names, pos, vel in rig.outputs:
+        assert got_names == names
+        ref = reference(rig.log, EI, ns, initial)
+        worst = max(worst, max(abs(a - b) for a, b in zip(pos + vel, ref)))
+    assert worst <= 1e-9
+    assert rig.outputs[0][2] == [0.3, -1.0]
+    assert rig.outputs[0][3] == pytest.approx([0.0, 0.2 * EI.amplitudes[0]], abs=1e-15)
+    # Mid-move, a third joint appears: old joints continue from their current
+    # output (shaped from there), the new joint starts where it is commanded.
+    rig.send_joint(joint_msg(names, [1.5, 0.4], [0.0, 0.0], rig.c.now_ns), [1.5, 0.4, 0, 0])
+    rig.advance_to(rig.c.now_ns + 200 * MS + 5)
+    last = rig.outputs[-1]
+    ns = rig.c.now_ns
+    rig.send_joint(joint_msg(names + ['slew'], [1.5, 0.4, 2.0], [], ns), [1.5, 0.4, 2.0])
+    _, got_names, pos, vel = rig.outputs[-1]
+    assert got_names == names + ['slew'] and vel == []
+    a1 = EI.amplitudes[0]
+    assert pos[0] == pytest.approx(last[2][0] + a1 * (1.5 - last[2][0]), abs=1e-12)
+    assert pos[1] == pytest.approx(0.4, abs=1e-12)
+    assert pos[2] == 2.0
+    for _ in range(160):
+        rig.advance_to((rig.c.now_ns // PERIOD_NS + 1) * PERIOD_NS)
+    assert rig.outputs[-1][2] == pytest.approx([1.5, 0.4, 2.0], abs=1e-12)
+
+
+# --------------------------------------------------------------------------
+@pytest.mark.parametrize('sim_node', [('-p', 'shaper.method:=zvd', '-p',
+                                       'input_timeout_s:=1000.0')], indirect=True)
+def test_retune_mid_move_is_bumpless_and_keeps_final_velocity_and_travel(sim_node):
+    """ZVD -> EI through set_parameters while the ZVD impulses of a step are pending.
+
+    Both are symmetric about half their duration, so each change keeps the
+    same mean delay and the travel is the unshaped command's exactly.
+    """
+    client, _ = sim_node
+    rig = TwistRig(client)
+    up = T0_NS + 31 * MS + 5
+    switch = up + 400 * MS + 9                       # ZVD impulses 2, 3 still to come
+    down = up + 2000 * MS + 13
+    v = [0.8, 0.0, 0.0, 0.0, 0.0, 0.3]
+    breakpoints = sorted([up + off * 1e9 for off in ZVD.times]
+                         + [down + off * 1e9 for off in EI.times])
+    events = [(up, 'in', v), (switch, 'retune', {'shaper__method': 'ei'})]
+    # Probe just after every breakpoint with a repeated value: the output is
+    # constant between breakpoints, so the probes integrate it exactly.
+    for b in breakpoints:
+        held = v if b < down else [0.0] * 6
+        if b != down:
+            events.append((math.ceil(b) + 1000, 'in', held))
+    events.append((down, 'in', [0.0] * 6))
+    events.sort(key=lambda e: e[0])
+    first = [e for e in events if e[0] <= switch]
+    run(rig, first + [(switch, 'in', v)])            # probe just after the switch too
+    before = [y for ns, y in rig.outputs if ns == switch]
+    assert len(before) == 1
+    assert rig.log[-2][1] == 'shaper'
+    np.testing.assert_allclose(rig.log[-2][2][1], EI.times, rtol=0, atol=1e-12)
+    run(rig, events[len(first):] + [(down + 2000 * MS, 'end', None)])
+    check_exact(rig, ZVD)
+    # No jump at the switch: the output just after the retune is the one before it.
+    just_after = [y for ns, y in rig.outputs if ns == switch][-1]
+    last_tick_before = [y for ns, y in rig.outputs if ns < switch][-1]
+    np.testing.assert_allclose(just_after, last_tick_before, rtol=0, atol=1e-12)
+    # Final velocity and travel: integrate the node's own outputs at the probes.
+    probes = {ns: y for ns, y in rig.outputs}
+    pts = [up] + [down if b == down else math.ceil(b) + 1000 for b in breakpoints if b != up]
+    knots = [up * 1e-9] + [b * 1e-9 for b in breakpoints if b != up]
+    travel = np.zeros(6)
+    for k in range(len(knots) - 1):
+        travel += np.array(probes[pts[k]]) * (knots[k + 1] - knots[k])
+    unshaped = np.array(v) * (down - up) * 1e-9
+    np.testing.assert_allclose(travel, unshaped, rtol=0, atol=1e-9)
+    assert rig.outputs[-1][1] == pytest.approx([0.0] * 6, abs=1e-12)
+
+
+@pytest.mark.parametrize('sim_node', [('-p', 'shaper.method:=zv', '-p',
+                                       'input_timeout_s:=1000.0')], indirect=True)
+def test_refused_sets_leave_the_active_shaper_and_designing_never_stalls_the_stream(sim_node):
+    client, _ = sim_node
+    rig = TwistRig(client)
+    rig.send([0.5, 0, 0, 0, 0, 0])
+    n_active = len(client.active)
+    zv_times = list(client.active[-1].data)
+    cases = [
+        (dict(shaper__method='nonsense'), 'unknown method'),
+        (dict(shaper__vtol=1.0), 'vtol'),                          # in range, not designable
+        (dict(shaper__frequency_hz=-1.0), ''),                     # out of the descriptor range
+        (dict(shaper__band=[1.2, 0.8]), 'band'),
+        (dict(shaper__amplitudes=[1.0]), 'read-only'),
+        (dict(max_velocity=[1.0, 2.0]), 'max_velocity'),
+        (dict(publish_rate_hz=0.0), ''),
+        (dict(shaper__damping_ratio=1.0), 'damping_ratio'),
+    ]
+    for values, reason in cases:
+        (result,) = client.set_parameters(**values)
+        assert not result.successful, values
+        assert reason in result.reason and result.reason, (values, result.reason)
+    # A refused design is reported on /diagnostics.
+    rig.advance_to(rig.c.now_ns + 150 * MS)
+    client.spin_until(lambda: any(s.name == 'input_shaper: shaper' and s.level == s.WARN
+                                  and 'damping_ratio' in s.message
+                                  for d in client.diags for s in d.status), 'a design error')
+    # A slow design (a numerical optimisation, in the worker process) while
+    # the clock runs: every timer tick still gets its output at once.
+    future = client.set_client.call_async(_request(shaper__method='si'))
+    ticks_during_design = 0
+    while not future.done():
+        rig.advance_to((rig.c.now_ns // PERIOD_NS + 1) * PERIOD_NS)
+        ticks_during_design += not future.done()
+    assert future.result().results[0].successful
+    assert ticks_during_design >= 5, ticks_during_design
+    client.spin_until(lambda: len(client.active) > n_active, 'the si shaper')
+    si = design_shaper('si', 0.74)
+    k = len(si.times)
+    np.testing.assert_allclose(client.active[-1].data[:k], si.times, atol=1e-9)
+    # The refused sets published nothing in between.
+    assert len(client.active) == n_active + 1 and zv_times == list(client.active[-2].data)
+
+
+def _request(**values):
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    req = SetParameters.Request()
+    req.parameters = [Parameter(k.replace('__', '.'), value=v).to_parameter_msg()
+                      for k, v in values.items()]
+    return req
+
+
+# --------------------------------------------------------------------------
+@pytest.mark.parametrize('sim_node', [('-p', 'shaper.method:=zv', '-p',
+                                       'input_timeout_s:=0.5')], indirect=True)
+def test_bad_inputs_never_reach_the_output_and_are_reported(sim_node):
+    client, _ = sim_node
+    rig = TwistRig(client)
+    jrig = JointRig(client)
+    nan, inf = float('nan'), float('inf')
+    good = [0.2, 0, 0, 0, 0, 0]
+    rig.send(good)
+    for bad in ([nan, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, inf], [0, -inf, 0, 0, 0, 0]):
+        client.pub_twist.publish(make_twist(bad))
+    rig.send(good)                                # the only output after the bad ones
+    assert all(math.isfinite(v) for _, y in rig.outputs for v in y)
+    assert rig.outputs[-1][1][0] == pytest.approx(0.2 * design_shaper('zv').amplitudes[0])
+    now = rig.c.now_ns
+    names = ['a', 'b']
+    jrig.send_joint(joint_msg(names, [1.0, 2.0], [], now), [1.0, 2.0])
+    bad_joints = [
+        joint_msg(names, [1.0], [], now),                          # mismatched arrays
+        joint_msg(names, [1.0, 2.0], [0.1], now),
+        joint_msg(names, [nan, 2.0], [], now),
+        joint_msg(names, [1.0, inf], [], now),
+        joint_msg(names, [5.0, 2.0], [], now - 1),                 # out of order
+        joint_msg(names, [5.0, 2.0], [], now - 600 * MS),          # stale (> 0.5 s)
+        joint_msg(['a', 'a'], [1.0, 2.0], [], now),
+        joint_msg(names, [], [], now),
+        joint_msg([], [], [], now),
+    ]
+    for m in bad_joints:
+        jrig.send_joint(m, None, expect=0)
+    jrig.send_joint(joint_msg(names, [1.5, 2.0], [], now), [1.5, 2.0])
+    assert len(jrig.outputs) == 2
+    assert jrig.outputs[-1][2][0] == pytest.approx(1.0 + 0.5 * design_shaper('zv').amplitudes[0])
+    for _ in range(12):                           # let a diagnostics report go out
+        jrig.advance_to((rig.c.now_ns // PERIOD_NS + 1) * PERIOD_NS)
+        rig.outputs.append(None)                  # (twist timer outputs: not checked here)
+    client.spin_until(lambda: _counter(client, 'joint_command_rejected') == len(bad_joints)
+                      and _counter(client, 'cmd_vel_rejected') == 3, 'the rejection counts')
+
+
+def _counter(client, key):
+    for d in reversed(client.diags):
+        for s in d.status:
+            for kv in s.values:
+                if kv.key == key:
+                    return int(kv.value)
+    return None
+
+
+# --------------------------------------------------------------------------
+@pytest.mark.parametrize('sim_node', [('-p', 'shaper.method:=zvd', '-p',
+                                       'input_timeout_s:=0.3')], indirect=True)
+def test_silence_is_a_shaped_stop_then_the_stream_goes_quiet(sim_node):
+    client, _ = sim_node
+    rig = TwistRig(client)
+    v = [1.0, 0.0, 0.0, 0.0, 0.0, 0.5]
+    rig.advance_to(T0_NS + 3 * MS)
+    rig.send(v)
+    sent = rig.c.now_ns
+    timeout_tick = None
+    settle = None
+    while True:
+        nxt = (rig.c.now_ns // PERIOD_NS + 1) * PERIOD_NS
+        if timeout_tick is None and nxt - sent >= 300 * MS:
+            timeout_tick = nxt
+            rig.log.append((nxt, 'in', [0.0] * 6))   # what the node must do: a zero command
+            settle = nxt + ZVD.duration * 1e9
+        rig.advance_to(nxt)
+        if settle is not None and nxt >= settle:
+            rig.active = False                       # the settled sample was the last
+            break
+    check_exact(rig, ZVD)
+    assert rig.outputs[-1][1] == [0.0] * 6
+    ys = [y[0] for _, y in rig.outputs]
+    # The stop began before the step's second impulse: the output never got past A_2.
+    assert max(ys) == pytest.approx(ZVD.amplitudes[1], abs=1e-12)
+    n = len(rig.outputs)
+    for _ in range(30):                              # quiet: no output for these ticks
+        rig.advance_to((rig.c.now_ns // PERIOD_NS + 1) * PERIOD_NS)
+    rig.send([0.0] * 6)                              # outputs arrive in order: none in between
+    assert len(rig.outputs) == n + 1
