@@ -33,18 +33,19 @@ PERIOD_NS = 10_000_000  # publish_rate_hz 100
 T0_NS = 100 * 1_000_000_000
 
 
-def node_env():
-    env = dict(os.environ)
+def node_env(**extra):
+    env = dict(os.environ, **extra)
     env['PYTHONPATH'] = str(ROOT) + os.pathsep + env.get('PYTHONPATH', '')
     env['PYTHONUNBUFFERED'] = '1'
     return env
 
 
-def start_node(*ros_args, cmd=None, log=None):
+def start_node(*ros_args, cmd=None, log=None, cwd=ROOT, env=None):
     """Start the shaper node; `ros_args` go after ``--ros-args``."""
     cmd = cmd or [sys.executable, '-m', 'input_shaper_ros.shaper_node']
     out = open(log, 'w') if log else subprocess.DEVNULL
-    return subprocess.Popen(cmd + ['--ros-args', *ros_args], cwd=ROOT, env=node_env(),
+    return subprocess.Popen(cmd + ['--ros-args', *ros_args], cwd=cwd,
+                            env=node_env() if env is None else env,
                             stdout=out, stderr=subprocess.STDOUT)
 
 
@@ -79,9 +80,9 @@ def make_twist(u):
 class Client:
     """The test's own rclpy node: clock, inputs, outputs, parameter calls."""
 
-    def __init__(self, node_name='input_shaper'):
+    def __init__(self, node_name='input_shaper', domain_id=None):
         self.context = rclpy.Context()
-        rclpy.init(context=self.context)
+        rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node('shaper_test_client', context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -113,13 +114,13 @@ class Client:
                 raise AssertionError(f'timed out waiting for {what}')
             self.executor.spin_once(timeout_sec=0.05)
 
-    def wait_ready(self, proc):
+    def wait_ready(self, proc, sim_time=True):
         """The node is up, has published its shaper and sees our topics."""
         def ready():
             if proc.poll() is not None:
                 raise AssertionError(f'node exited with {proc.returncode}')
             return (self.active and self.set_client.service_is_ready()
-                    and self.pub_clock.get_subscription_count() > 0
+                    and (self.pub_clock.get_subscription_count() > 0 or not sim_time)
                     and self.pub_twist.get_subscription_count() > 0
                     and self.pub_joint.get_subscription_count() > 0
                     and self.node.count_publishers('cmd_vel_shaped') > 0

@@ -1,0 +1,11 @@
+# um_zvd shaper as in the paper's bridge-crane experiment: 0.74 Hz, zero damping.
+# ros2 run input_shaper_ros shaper_node --ros-args --params-file $(ros2 pkg prefix input_shaper_ros)/share/input_shaper_ros/config/um_zvd.yaml
+input_shaper:
+  ros__parameters:
+    shaper:
+      method: um_zvd
+      frequency_hz: 0.74
+      damping_ratio: 0.0
+      vtol: 0.05
+    publish_rate_hz: 100.0
+    input_timeout_s: 0.5

@@ -1,0 +1,112 @@
+"""Every config/*.yaml loads into the real node and gives the shaper it names.
+
+Also: the node stops cleanly (exit 0) on SIGINT and SIGTERM. The nodes start
+at once, each on its own ROS domain with its own client, so the slow robust
+designs overlap.
+"""
+import os
+import pathlib
+import signal
+
+import numpy as np
+import pytest
+import yaml
+
+from input_shaper_ros.shapers import design_shaper
+from node_harness import ROOT, Client, node_env, start_node, stop_node
+
+pytestmark = pytest.mark.ros
+
+CONFIGS = sorted((ROOT / 'config').glob('*.yaml'))
+PAPER = {'um_zv', 'um_zvd', 'um_ei', 'um_2hump_ei', 'um_si', 'sna_si_025', 'sna_si_050',
+         'sna_si_075'}
+
+
+SLOW = {'um_si', 'sna_si', 'si'}
+
+
+def _request_of(client):
+    """The design request the node reports on /diagnostics, or None."""
+    for d in reversed(client.diags):
+        for st in d.status:
+            if st.name == 'input_shaper: shaper':
+                return {kv.key: kv.value for kv in st.values}
+    return None
+
+
+def _domain(k):
+    worker = int(os.environ.get('PYTEST_XDIST_WORKER', 'gw0').lstrip('gw') or 0)
+    return 100 + 20 * worker + k
+
+
+def test_the_paper_shapers_have_config_files():
+    assert PAPER <= {p.stem for p in CONFIGS}
+
+
+def test_each_config_file_loads_into_the_node(tmp_path):
+    runs = []
+    try:
+        for k, path in enumerate(CONFIGS):
+            domain = _domain(k)
+            proc = start_node('--params-file', str(path), log=tmp_path / f'{path.stem}.log',
+                              env=node_env(ROS_DOMAIN_ID=str(domain)))
+            runs.append((path, proc, Client(domain_id=domain)))
+        for path, proc, client in runs:
+            params = yaml.safe_load(path.read_text())['input_shaper']['ros__parameters']
+            design = params['shaper']
+            client.spin_until(lambda: (client.active and _request_of(client))
+                              or proc.poll() is not None, f'{path.name}: the active shaper',
+                              120.0)
+            assert proc.poll() is None, (tmp_path / f'{path.stem}.log').read_text()
+            msg = client.active[-1]
+            n = msg.layout.dim[1].size
+            assert [d.label for d in msg.layout.dim] == ['row', 'impulse']
+            assert msg.layout.dim[0].size == 2 and len(msg.data) == 2 * n
+            times, amps = np.array(msg.data[:n]), np.array(msg.data[n:])
+            # The node designed what the file asks for ...
+            got = _request_of(client)
+            assert got['method'] == design['method'], path.name
+            for key in ('frequency_hz', 'damping_ratio', 'vtol', 'insensitivity',
+                        'negative_amplitude'):
+                if key in design:
+                    assert float(got[key]) == design[key], (path.name, key)
+            # ... and its active shaper is that design.
+            if design['method'] in SLOW:
+                # Optimisations of seconds: check what the method specifies
+                # rather than design it a second time here.
+                assert times[0] == 0.0 and abs(amps.sum() - 1.0) < 1e-9
+                negative = -1.0 if design['method'] == 'um_si' else -design['negative_amplitude']
+                np.testing.assert_allclose(amps[amps < 0], negative, atol=1e-6)
+            else:
+                expected = design_shaper(**design)
+                assert n == len(expected.times), path.name
+                np.testing.assert_allclose(times, expected.times, rtol=0, atol=1e-9)
+                np.testing.assert_allclose(amps, expected.amplitudes, rtol=0, atol=1e-9)
+    finally:
+        for path, proc, client in runs:
+            client.close()
+            assert stop_node(proc) == 0, (tmp_path / f'{path.stem}.log').read_text()
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_node_exits_zero_on_sigint_and_sigterm(tmp_path, sig):
+    proc = start_node(log=tmp_path / 'node.log')
+    client = Client()
+    try:
+        client.wait_ready(proc, sim_time=False)
+        proc.send_signal(sig)
+        rc = proc.wait(20)
+    finally:
+        client.close()
+        if proc.poll() is None:
+            proc.kill()
+    log = (tmp_path / 'node.log').read_text()
+    assert rc == 0, log
+    assert 'Traceback' not in log, log
+
+
+def test_a_config_that_cannot_be_designed_fails_fast_with_a_reason(tmp_path):
+    proc = start_node('-p', 'shaper.method:=no_such_shaper', log=tmp_path / 'node.log')
+    rc = proc.wait(60)
+    log = (tmp_path / 'node.log').read_text()
+    assert rc == 2 and 'unknown method' in log and 'Traceback' not in log, log
