@@ -104,8 +104,8 @@ class PayloadTrackerNode(Node):
             return
         # The frame's state reaches us on another topic, maybe later: wait
         # for it (a few frames at most) rather than use a stale hoist length.
-        if (self.p['use_hoist_length'] and self._hoist
-                and _ns(msg.header.stamp) > self._hoist[-1][0]):
+        if self.p['use_hoist_length'] and (not self._hoist
+                                           or _ns(msg.header.stamp) > self._hoist[-1][0]):
             self._waiting.append((time.monotonic(), msg))
             if len(self._waiting) <= 5:
                 return

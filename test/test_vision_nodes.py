@@ -112,11 +112,14 @@ class Harness:
         assert self.spin_until(lambda: self.connected(procs), 20.0), [p.poll() for p in procs]
         t = 0
         end = time.monotonic() + 20.0
-        while not self.positions:
+        # Through, and with the hoist length: joint_states reach the tracker too.
+        def through():
+            return any(abs(m.vector.z - 0.6) < 1e-9 for m in self.swings.values())
+        while not through():
             assert time.monotonic() < end, 'no frame made it through the pipeline'
             t += PERIOD_NS
             self.publish_state(t, 0.6, 0.0, 0.0, clock)
-            self.spin_until(lambda: bool(self.positions), 0.2)
+            self.spin_until(through, 0.2)
         self.min_stamp = t + PERIOD_NS
         self.images.clear()
         self.positions.clear()
