@@ -6,20 +6,22 @@ the stream rules :mod:`input_shaper_ros.command_stream`, the parameter rules
 :mod:`input_shaper_ros.shaper_params`, the designing
 :mod:`input_shaper_ros.design_worker`.
 
-Threads: inputs and the output timer share one mutually exclusive callback
-group; parameter services and ``/clock`` are in a reentrant group, so a
-set-parameters call may block on a design (in a worker process) while the
-stream and the clock keep running; diagnostics have their own group.
+Threads (a MultiThreadedExecutor): inputs and the output timer share one
+mutually exclusive callback group; the parameter services have their own, so
+a set-parameters call may block on a design (run in a worker process) while
+the stream keeps running; ``/clock`` (use_sim_time) and diagnostics have
+theirs, so sim time keeps moving during a design too.
 """
 import math
 import sys
 import threading
 
 import rclpy
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.parameter_service import ParameterService
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -40,8 +42,14 @@ class ShaperNode(Node):
     """Shapes ``cmd_vel`` and ``joint_command``; retunable through parameters."""
 
     def __init__(self, **kwargs):
-        self._shared_group = ReentrantCallbackGroup()   # before Node creates its services
-        super().__init__('input_shaper', **kwargs)
+        # Node.__init__ creates the /clock subscription (use_sim_time) in the
+        # default group; it gets a group of its own, apart from the parameter
+        # services, which may block on a design.
+        self._defaults = MutuallyExclusiveCallbackGroup()
+        super().__init__('input_shaper', start_parameter_services=False, **kwargs)
+        self._defaults, clock_group = MutuallyExclusiveCallbackGroup(), self._defaults
+        self._param_services = ParameterService(self)    # set_parameters & co. here
+        self._defaults = clock_group
         for p in PARAMETERS:
             self._declare(p)
         values = {k: self.get_parameter(k).value for k in DESIGN_KEYS}
@@ -81,9 +89,7 @@ class ShaperNode(Node):
 
     @property
     def default_callback_group(self):
-        # Parameter services and the /clock subscription are created here:
-        # reentrant, so a long design never holds up sim time.
-        return self._shared_group
+        return self._defaults
 
     # ----------------------------------------------------------- parameters
     def _declare(self, p):
@@ -313,7 +319,7 @@ def main(args=None):
     node = None
     try:
         node = ShaperNode()
-        executor = MultiThreadedExecutor(num_threads=3)
+        executor = MultiThreadedExecutor(num_threads=4)   # one per callback group
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):

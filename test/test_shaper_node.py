@@ -236,11 +236,15 @@ def test_refused_sets_leave_the_active_shaper_and_designing_never_stalls_the_str
     client, _ = sim_node
     rig = TwistRig(client)
     rig.send([0.5, 0, 0, 0, 0, 0])
+    (ok,) = rig.retune(shaper__damping_ratio=0.95)                # a damped ZV: accepted
+    assert ok.successful
     n_active = len(client.active)
     zv_times = list(client.active[-1].data)
+    assert zv_times[:2] == pytest.approx(design_shaper('zv', 0.74, 0.95).times)
     cases = [
         (dict(shaper__method='nonsense'), 'unknown method'),
         (dict(shaper__vtol=1.0), 'vtol'),                          # in range, not designable
+        (dict(shaper__method='ei'), 'no solution'),                # infeasible at damping 0.95
         (dict(shaper__frequency_hz=-1.0), ''),                     # out of the descriptor range
         (dict(shaper__band=[1.2, 0.8]), 'band'),
         (dict(shaper__amplitudes=[1.0]), 'read-only'),
@@ -259,19 +263,24 @@ def test_refused_sets_leave_the_active_shaper_and_designing_never_stalls_the_str
                                   for d in client.diags for s in d.status), 'a design error')
     # A slow design (a numerical optimisation, in the worker process) while
     # the clock runs: every timer tick still gets its output at once.
-    future = client.set_client.call_async(_request(shaper__method='si'))
+    # The refused sets published no shaper.
+    assert len(client.active) == n_active and zv_times == list(client.active[-1].data)
+    (ok,) = rig.retune(shaper__damping_ratio=0.0)
+    assert ok.successful
+    n_active = len(client.active)
+    future = client.set_client.call_async(_request(shaper__method='sna_zvd'))
     ticks_during_design = 0
     while not future.done():
         rig.advance_to((rig.c.now_ns // PERIOD_NS + 1) * PERIOD_NS)
         ticks_during_design += not future.done()
     assert future.result().results[0].successful
-    assert ticks_during_design >= 5, ticks_during_design
-    client.spin_until(lambda: len(client.active) > n_active, 'the si shaper')
-    si = design_shaper('si', 0.74)
-    k = len(si.times)
-    np.testing.assert_allclose(client.active[-1].data[:k], si.times, atol=1e-9)
-    # The refused sets published nothing in between.
-    assert len(client.active) == n_active + 1 and zv_times == list(client.active[-2].data)
+    # (sna_zvd takes some 0.1-0.5 s here; a tick round trip a few ms.)
+    assert ticks_during_design >= 3, ticks_during_design
+    client.spin_until(lambda: len(client.active) > n_active, 'the sna_zvd shaper')
+    expected = design_shaper('sna_zvd', 0.74)
+    k = len(expected.times)
+    np.testing.assert_allclose(client.active[-1].data[:k], expected.times, atol=1e-9)
+    assert len(client.active) == n_active + 1
 
 
 def _request(**values):

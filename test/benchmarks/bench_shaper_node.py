@@ -1,0 +1,332 @@
+#!/usr/bin/env python3
+"""Benchmark the shaper node against a plain rclpy relay, in one run.
+
+    .venv/bin/python test/benchmarks/bench_shaper_node.py [--seconds 6] [--redesign um_si]
+
+Measures, for the shaper node and for a plain relay node (SingleThreadedExecutor,
+subscribe -> publish in the callback) under the same machine load:
+
+* added latency of the first impulse (send -> receive of the output that
+  carries the input), p50 / p99, at 100 Hz, 500 Hz and 1 kHz input;
+* output period jitter (|interval - period| between timer outputs, p50 / p99)
+  at publish_rate_hz 100 and 500, against a plain rclpy timer publisher;
+* messages lost;
+
+while a redesign (UM-SI / SNA-SI by default, --redesign to switch) is
+requested from the shaper node every second by a separate process.
+
+How the first impulse of each input is found in the shaped stream: each
+phase drives one Twist channel with u = 1, 2, 3, ... and the shapers are
+designed for 0.001 Hz, so no impulse but the first is due within a phase
+(UM-SI's second impulse comes after 53 s): every change of that channel
+in the output is an input's first impulse, in order; timer outputs repeat
+the last value. The per-sample cost does not depend on the design frequency
+(it is O(channels x impulses)). Sender, receiver, nodes and the redesigning
+client are separate processes; times are CLOCK_MONOTONIC, system-wide.
+"""
+import argparse
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+FREQ = 0.001
+REDESIGNS = {
+    'um_si': [dict(method='um_si', insensitivity=0.5), dict(method='sna_si', insensitivity=0.5,
+              negative_amplitude=0.5), dict(method='um_si', insensitivity=0.45),
+              dict(method='sna_si', insensitivity=0.5, negative_amplitude=0.25)],
+    'ei': [dict(method='ei'), dict(method='zvd'), dict(method='um_zv'), dict(method='um_ei')],
+}
+CHANNELS = ['linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z']
+
+
+# ------------------------------------------------------------------ roles
+def role_baseline(args):
+    """Plain rclpy: a relay and a timer publisher, SingleThreadedExecutor."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from geometry_msgs.msg import Twist
+    rclpy.init()
+    node = rclpy.create_node('bench_baseline')
+    pub = node.create_publisher(Twist, 'relay_out', 10)
+    node.create_subscription(Twist, 'relay_in', pub.publish, 10)
+    tick = node.create_publisher(Twist, 'tick_out', 10)
+    if args.rate:
+        node.create_timer(1.0 / args.rate, lambda: tick.publish(Twist()))
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def role_sender(args):
+    """Publish u = 1..N on one channel at a rate; write the send times."""
+    import rclpy
+    from geometry_msgs.msg import Twist
+    rclpy.init()
+    node = rclpy.create_node('bench_sender')
+    pub = node.create_publisher(Twist, args.topic, 10)
+    deadline = time.monotonic() + 5.0
+    while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+        time.sleep(0.01)            # the node under test
+    time.sleep(0.2)
+    group, attr = CHANNELS[args.channel].split('.')
+    sent = []
+    period = 1.0 / args.rate
+    start = time.monotonic() + 0.05
+    for k in range(args.first, args.first + args.count):
+        target = start + (k - 1) * period
+        delay = target - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+        msg = Twist()
+        setattr(getattr(msg, group), attr, float(k))
+        sent.append(time.monotonic_ns())
+        pub.publish(msg)
+    json.dump(sent, open(args.out, 'w'))
+    time.sleep(0.3)
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def role_redesigner(args):
+    """Ask the shaper node for a new design every second; log the call times."""
+    import rclpy
+    from rclpy.parameter import Parameter
+    from rcl_interfaces.srv import SetParameters
+    rclpy.init()
+    node = rclpy.create_node('bench_redesigner')
+    cli = node.create_client(SetParameters, '/input_shaper/set_parameters')
+    cli.wait_for_service(10.0)
+    stop = []
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: stop.append(1))
+    log, k = [], 0
+    while not stop:
+        t0 = time.monotonic()
+        req = SetParameters.Request()
+        design = dict(REDESIGNS[args.redesign][k % 4])
+        req.parameters = [Parameter(f'shaper.{key}', value=v).to_parameter_msg()
+                          for key, v in design.items()]
+        fut = cli.call_async(req)
+        while not fut.done() and not stop:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        if fut.done():
+            ok = all(r.successful for r in fut.result().results)
+            log.append((time.monotonic() - t0, ok))
+        k += 1
+        time.sleep(max(0.0, 1.0 - (time.monotonic() - t0)))
+    json.dump(log, open(args.out, 'w'))
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+# --------------------------------------------------------------- receiver
+class Receiver:
+    def __init__(self):
+        import rclpy
+        from geometry_msgs.msg import Twist
+        from rcl_interfaces.srv import SetParameters
+        self.rclpy = rclpy
+        rclpy.init()
+        self.node = rclpy.create_node('bench_receiver')
+        self.got = {'relay_out': [], 'shaped_out': [], 'tick_out': []}
+        for topic, box in self.got.items():
+            self.node.create_subscription(
+                Twist, topic, lambda m, box=box: box.append((time.monotonic_ns(), m)), 100)
+        self.params = self.node.create_client(SetParameters, '/input_shaper/set_parameters')
+
+    def spin_while(self, proc):
+        while proc.poll() is None:
+            self.rclpy.spin_once(self.node, timeout_sec=0.01)
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            self.rclpy.spin_once(self.node, timeout_sec=0.01)
+
+    def set(self, **values):
+        from rclpy.parameter import Parameter
+        from rcl_interfaces.srv import SetParameters
+        self.params.wait_for_service(10.0)
+        req = SetParameters.Request()
+        req.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
+        fut = self.params.call_async(req)
+        while not fut.done():
+            self.rclpy.spin_once(self.node, timeout_sec=0.05)
+        assert all(r.successful for r in fut.result().results), fut.result()
+
+
+def value(msg, channel):
+    group, attr = CHANNELS[channel].split('.')
+    return getattr(getattr(msg, group), attr)
+
+
+def percentiles(xs):
+    import numpy as np
+    if not xs:
+        return float('nan'), float('nan')
+    return float(np.percentile(xs, 50)), float(np.percentile(xs, 99))
+
+
+def first_impulses(received, channel, start):
+    """recv_ns of every input's first output, in order (values change only then)."""
+    out, last = [], start
+    for ns, m in received:
+        v = value(m, channel)
+        if v != last:
+            out.append(ns)
+            last = v
+    return out
+
+
+def run_phase(rx, env, topic_in, box, channel, rate, seconds, first, tmp):
+    """Send `rate * seconds` inputs u = first, first+1, ...; latencies (ms) and losses."""
+    out = tmp / f'sent_{topic_in}_{rate}_{first}.json'
+    received = rx.got[box]
+    start = len(received)
+    before = value(received[-1][1], channel) if received else 0.0
+    count = int(rate * seconds)
+    sender = subprocess.Popen([sys.executable, __file__, 'sender', '--topic', topic_in,
+                               '--rate', str(rate), '--count', str(count), '--first', str(first),
+                               '--channel', str(channel), '--out', str(out)], env=env)
+    rx.spin_while(sender)
+    sent = json.load(open(out))
+    got = received[start:]
+    firsts = first_impulses(got, channel, before)
+    n = min(len(sent), len(firsts))
+    lat = [(firsts[k] - sent[k]) * 1e-6 for k in range(n)]
+    return lat, len(sent) - len(firsts), got
+
+
+def jitter(received, rate, channel=None):
+    """|interval - period| (ms) between timer outputs (value unchanged ones)."""
+    times, last = [], 0.0
+    for ns, m in received:
+        if channel is not None:
+            v = value(m, channel)
+            if v != last:          # an input's first impulse, not a timer output
+                last = v
+                continue
+        times.append(ns)
+    period = 1e3 / rate
+    return [abs((b - a) * 1e-6 - period) for a, b in zip(times[:-1], times[1:])]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('role', nargs='?', default='main',
+                    choices=['main', 'baseline', 'sender', 'redesigner'])
+    ap.add_argument('--seconds', type=float, default=6.0, help='per latency phase')
+    ap.add_argument('--redesign', default='um_si', choices=sorted(REDESIGNS),
+                    help='um_si: UM-SI/SNA-SI designs; ei: closed-form ones')
+    ap.add_argument('--topic'), ap.add_argument('--rate', type=float, default=0.0)
+    ap.add_argument('--count', type=int), ap.add_argument('--channel', type=int)
+    ap.add_argument('--out'), ap.add_argument('--first', type=int, default=1)
+    ap.add_argument('--rounds', type=int, default=3, help='relay/shaper alternations per rate')
+    args = ap.parse_args()
+    if args.role != 'main':
+        return {'baseline': role_baseline, 'sender': role_sender,
+                'redesigner': role_redesigner}[args.role](args)
+
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ.setdefault('ROS_DOMAIN_ID', '61')
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix='bench_shaper_'))
+    os.environ.setdefault('ROS_LOG_DIR', str(tmp / 'ros_log'))
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    first = REDESIGNS[args.redesign][0]
+    shaper_args = [f'shaper.{k}:={v}' for k, v in first.items()] + [
+        f'shaper.frequency_hz:={FREQ}', 'input_timeout_s:=0.0', 'publish_rate_hz:=100.0']
+    cmd = [sys.executable, '-m', 'input_shaper_ros.shaper_node', '--ros-args',
+           '-r', 'cmd_vel:=shaped_in', '-r', 'cmd_vel_shaped:=shaped_out']
+    for a in shaper_args:
+        cmd += ['-p', a]
+    procs = []
+    load = os.getloadavg()
+    try:
+        shaper = subprocess.Popen(cmd, env=env, cwd=ROOT)
+        baseline = subprocess.Popen([sys.executable, __file__, 'baseline'], env=env)
+        procs += [shaper, baseline]
+        rx = Receiver()
+        rx.set(**{'shaper.frequency_hz': FREQ})       # the service is up: the node is
+        redesigner = subprocess.Popen([sys.executable, __file__, 'redesigner', '--redesign',
+                                       args.redesign, '--out', str(tmp / 'redesign.json')],
+                                      env=env)
+        procs.append(redesigner)
+        rows, channel = [], 0
+        for rate in (100, 500, 1000):
+            # Relay and shaper alternate, so both see the same machine load.
+            r_lat, s_lat, r_lost, s_lost, first = [], [], 0, 0, 1
+            for _ in range(args.rounds):
+                sub = args.seconds / args.rounds
+                lat, lost, _ = run_phase(rx, env, 'relay_in', 'relay_out', channel, rate, sub,
+                                         first, tmp)
+                r_lat += lat
+                r_lost += lost
+                lat, lost, _ = run_phase(rx, env, 'shaped_in', 'shaped_out', channel, rate,
+                                         sub, first, tmp)
+                s_lat += lat
+                s_lost += lost
+                first += int(rate * sub)
+            rows.append((f'latency @ {rate} Hz input', r_lat, s_lat, r_lost, s_lost))
+            channel += 1
+        jit = []
+        for rate in (100, 500):
+            rx.set(publish_rate_hz=float(rate))
+            base = subprocess.Popen([sys.executable, __file__, 'baseline', '--rate',
+                                     str(rate)], env=env)
+            procs.append(base)
+            time.sleep(1.0)
+            rx.got['tick_out'].clear()
+            _, lost, got = run_phase(rx, env, 'shaped_in', 'shaped_out', channel, 20,
+                                     args.seconds, 1, tmp)
+            ticks = list(rx.got['tick_out'])
+            base.send_signal(signal.SIGINT)
+            base.wait(10)
+            jit.append((rate, jitter(ticks, rate), jitter(got, rate, channel), lost))
+            channel += 1
+    finally:
+        for p in reversed(procs):
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in procs:
+            try:
+                p.wait(15)
+            except subprocess.TimeoutExpired:
+                p.kill()
+    redesigns = json.load(open(tmp / 'redesign.json')) if (tmp / 'redesign.json').exists() else []
+
+    print(f'\nshaper node vs plain rclpy relay, {args.seconds:g} s per phase, '
+          f'redesign every 1 s: {args.redesign} family at {FREQ} Hz; load average '
+          f'{load[0]:.1f} at start, {os.getloadavg()[0]:.1f} at end ({os.cpu_count()} CPUs)')
+    print(f'{"":28s} {"relay p50":>10s} {"relay p99":>10s} {"shaper p50":>10s} '
+          f'{"shaper p99":>10s} {"p50 ratio":>9s} {"p99 ratio":>9s} {"lost r/s":>9s}')
+    for name, r, s, rl, sl in rows:
+        r50, r99 = percentiles(r)
+        s50, s99 = percentiles(s)
+        print(f'{name + " (ms)":28s} {r50:10.3f} {r99:10.3f} {s50:10.3f} {s99:10.3f} '
+              f'{s50 / r50:9.2f} {s99 / r99:9.2f} {rl:>4d}/{sl:<4d}')
+    print(f'\n{"":28s} {"timer p50":>10s} {"timer p99":>10s} {"shaper p50":>10s} '
+          f'{"shaper p99":>10s} {"p50 ratio":>9s} {"p99 ratio":>9s} {"lost":>9s}')
+    for rate, b, s, lost in jit:
+        b50, b99 = percentiles(b)
+        s50, s99 = percentiles(s)
+        print(f'{f"period jitter @ {rate} Hz (ms)":28s} {b50:10.3f} {b99:10.3f} {s50:10.3f} '
+              f'{s99:10.3f} {s50 / b50 if b50 else float("nan"):9.2f} '
+              f'{s99 / b99 if b99 else float("nan"):9.2f} {lost:9d}')
+    ok = [d for d, good in redesigns if good]
+    if redesigns:
+        print(f'\nredesigns: {len(redesigns)} requested, {len(ok)} accepted, '
+              f'set_parameters round trip p50 {percentiles(ok)[0] * 1e3:.0f} ms, '
+              f'max {max(ok) * 1e3 if ok else float("nan"):.0f} ms')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

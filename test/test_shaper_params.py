@@ -1,0 +1,137 @@
+"""Parameter rules, command streams and the design worker, without ROS."""
+import math
+import os
+
+import numpy as np
+import pytest
+
+from input_shaper_ros.command_stream import CommandStream, InputFault, JointCommandStream
+from input_shaper_ros.design_worker import DesignWorker
+from input_shaper_ros.shaper_params import (DESIGN_KEYS, PARAMETERS, check_setting, is_cheap,
+                                            request_from_values, velocity_limits)
+from input_shaper_ros.shapers import DesignRequest, ShaperDesignError, design_shaper
+
+ZV = design_shaper('zv', 0.74)
+
+
+def test_every_design_parameter_is_declared_with_a_description_and_default():
+    names = {p.name for p in PARAMETERS}
+    for key in ('method', 'frequency_hz', 'damping_ratio', 'vtol', 'insensitivity', 'band',
+                'negative_amplitude', 'amplitudes', 'times'):
+        assert f'shaper.{key}' in names
+    assert {'publish_rate_hz', 'input_timeout_s', 'max_velocity'} <= names
+    assert all(p.description for p in PARAMETERS)
+    defaults = request_from_values({p.name: p.default for p in PARAMETERS})
+    assert defaults == DesignRequest()           # DESIGN.md defaults
+    assert 'shaper.amplitudes' not in DESIGN_KEYS
+
+
+@pytest.mark.parametrize('values, expected', [
+    ({'shaper.insensitivity': 0.0}, dict(insensitivity=None)),
+    ({'shaper.insensitivity': 0.4}, dict(insensitivity=0.4)),
+    ({'shaper.band': []}, dict(band=None)),
+    ({'shaper.band': None}, dict(band=None)),
+    ({'shaper.band': [0.7, 1.4]}, dict(band=(0.7, 1.4))),
+    ({'shaper.method': 'UM-ZV'}, dict(method='um_zv')),
+])
+def test_request_mapping(values, expected):
+    req = request_from_values(values)
+    for k, v in expected.items():
+        assert getattr(req, k) == v
+
+
+@pytest.mark.parametrize('values, reason', [
+    ({'shaper.method': 'bogus'}, 'unknown method'),
+    ({'shaper.band': [0.7]}, 'band'),
+    ({'shaper.band': ['a', 'b']}, 'band'),
+    ({'shaper.band': [1.2, 0.8]}, 'band'),
+    ({'shaper.vtol': 0.0}, 'vtol'),
+    ({'shaper.damping_ratio': 1.0}, 'damping_ratio'),
+])
+def test_bad_requests_have_a_one_line_reason(values, reason):
+    with pytest.raises(ShaperDesignError, match=reason) as info:
+        request_from_values(values)
+    assert '\n' not in str(info.value)
+
+
+def test_settings_checks():
+    assert 'read-only' in check_setting('shaper.times', [0.0])
+    assert check_setting('max_velocity', [1.0, 2.0])
+    assert check_setting('max_velocity', [-1.0])
+    assert check_setting('max_velocity', [0.0] * 6) is None
+    assert velocity_limits([2.0]) == [2.0] * 6
+    assert velocity_limits([0.0, 1, 0, 0, 0, 3]) == [math.inf, 1, math.inf, math.inf,
+                                                     math.inf, 3]
+    assert is_cheap(DesignRequest('zvd')) and is_cheap(DesignRequest('ei'))
+    assert not is_cheap(DesignRequest('ei', damping_ratio=0.1))
+    assert not is_cheap(DesignRequest('um_si'))
+
+
+def test_command_stream_times_out_to_a_shaped_stop_and_goes_quiet():
+    s = CommandStream(ZV, 2, velocity=[True, False])       # a velocity and a position
+    assert s.tick(0.0, 0.5) == (None, False)                # quiet before any input
+    y = s.input(1.0, [2.0, 3.0])
+    np.testing.assert_allclose(y, [1.0, 1.5])
+    y, stopped = s.tick(1.4, 0.5)
+    assert not stopped and s.live
+    y, stopped = s.tick(1.5, 0.5)
+    assert stopped and not s.live and s.timeouts == 1
+    np.testing.assert_allclose(y, [0.0, 1.5])               # velocity stop begins, position holds
+    y, _ = s.tick(1.5 + ZV.duration, 0.5)
+    np.testing.assert_allclose(y, [0.0, 3.0])
+    assert not s.active and s.tick(3.0, 0.5) == (None, False)
+
+
+def test_command_stream_without_timeout_keeps_publishing():
+    s = CommandStream(ZV, 1)
+    s.input(0.0, [1.0])
+    for t in np.arange(0.01, 100.0, 7.0):
+        y, stopped = s.tick(t, 0.0)
+        assert y is not None and not stopped
+
+
+def test_joint_checks():
+    j = JointCommandStream(ZV)
+    ok = dict(names=['a', 'b'], position=[1.0, 2.0], velocity=[], stamp=10.0, now=10.0,
+              stale_after=0.5)
+    j.check(**ok)
+    for change, reason in [(dict(names=[]), 'no joint names'), (dict(names=['a', 'a']), 'repeated'),
+                           (dict(position=[1.0]), '2 names but 1 position'),
+                           (dict(velocity=[1.0, 2.0, 3.0]), 'velocity'),
+                           (dict(position=[], velocity=[]), 'neither'),
+                           (dict(position=[math.nan, 1.0]), 'not finite'),
+                           (dict(stamp=9.0), 'stale')]:
+        with pytest.raises(InputFault, match=reason):
+            j.check(**dict(ok, **change))
+    j.input(10.0, ['a', 'b'], [1.0, 2.0], [], stamp=10.0)
+    with pytest.raises(InputFault, match='out of order'):
+        j.check(**dict(ok, stamp=9.99, now=10.0))
+    j.check(**dict(ok, stamp=None))                          # unstamped: no stamp checks
+
+
+def test_joint_layout_change_continues_from_the_current_output():
+    j = JointCommandStream(ZV)
+    names, pos, vel = j.input(0.0, ['a'], [1.0], [0.5])
+    assert pos == [1.0] and vel == [0.5 * ZV.amplitudes[0]]
+    names, pos, vel = j.input(0.1, ['b', 'a'], [7.0, 1.0], [1.0, 0.5])
+    assert names == ['b', 'a'] and j.resets == 1
+    assert pos == [7.0, 1.0]
+    assert vel == pytest.approx([1.0 * ZV.amplitudes[0], 0.25 + 0.25 * ZV.amplitudes[0]])
+
+
+def test_design_worker_designs_off_process_and_reports_reasons():
+    w = DesignWorker()
+    try:
+        cheap = w.design(DesignRequest('zvd'))
+        assert w._proc is None                               # closed forms stay inline
+        np.testing.assert_allclose(cheap.amplitudes, [0.25, 0.5, 0.25])
+        robust = w.design(DesignRequest('um_zv'), timeout=60.0)
+        assert w._proc is not None and w._proc.pid != os.getpid()
+        np.testing.assert_allclose(robust.amplitudes, design_shaper('um_zv').amplitudes,
+                                   atol=1e-9)
+        with pytest.raises(ShaperDesignError, match='no solution'):   # infeasible
+            w.design(DesignRequest('ei', damping_ratio=0.95, vtol=0.5), timeout=60.0)
+        assert w._proc.is_alive()                            # a failed design: worker lives on
+    finally:
+        w.close()
+    assert w._proc is None
