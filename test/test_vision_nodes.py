@@ -34,16 +34,16 @@ def start(module, *params):
                             stderr=subprocess.STDOUT, text=True)
 
 
-def stop(proc):
-    """SIGINT, and the node must exit 0 (clean shutdown, no traceback)."""
+def stop(proc, sig=signal.SIGINT):
+    """SIGINT or SIGTERM, and the node must exit 0 (clean shutdown, no traceback)."""
     if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(sig)
     try:
         out, _ = proc.communicate(timeout=10)
     except subprocess.TimeoutExpired:
         proc.kill()
         out, _ = proc.communicate()
-        pytest.fail(f'node did not stop on SIGINT:\n{out}')
+        pytest.fail(f'node did not stop on {sig!r}:\n{out}')
     return proc.returncode, out
 
 
@@ -250,6 +250,7 @@ def test_timer_trigger_runs_on_sim_time(harness):
         assert len(harness.images) == count
         assert all(p.poll() is None for p in procs)
     finally:
-        outs = [stop(p) for p in procs]
+        outs = [stop(p, signal.SIGTERM) for p in procs]
     for code, out in outs:
         assert code == 0, out
+        assert 'Traceback' not in out, out
