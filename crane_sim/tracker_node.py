@@ -99,7 +99,8 @@ class PayloadTrackerNode(Node):
     def _on_image(self, msg):
         if self.tracker is None:
             if len(self._pending) == self._pending.maxlen:
-                self._fail('no_camera_info', msg.header.stamp)
+                self.counts['frames'] += 1
+                self._fail('no_camera_info', self._pending.popleft().header.stamp)
             self._pending.append(msg)
             return
         # The frame's state reaches us on another topic, maybe later: wait

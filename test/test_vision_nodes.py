@@ -254,3 +254,53 @@ def test_timer_trigger_runs_on_sim_time(harness):
     for code, out in outs:
         assert code == 0, out
         assert 'Traceback' not in out, out
+
+
+def test_tracker_node_callbacks_in_process():
+    """Frames before any CameraInfo wait for it; the range is interpolated by stamp."""
+    import array
+
+    import rclpy
+    from sensor_msgs.msg import CameraInfo, Image, JointState
+
+    from crane_sim.camera import PayloadRenderer
+    from crane_sim.tracker_node import PayloadTrackerNode
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        node = PayloadTrackerNode(context=ctx)
+        published = []
+        node._pos_pub.publish = published.append
+        renderer = PayloadRenderer(CAM, seed=1)
+
+        def state(t_ns, length):
+            m = JointState(name=['hoist'], position=[length])
+            m.header.stamp.sec, m.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+            return m
+
+        def frame(t_ns, length):
+            img = renderer.render(payload_in_camera(length, 0.1, -0.05))
+            m = Image(height=120, width=160, encoding='mono8', step=160,
+                      data=array.array('B', img.tobytes()))
+            m.header.stamp.sec, m.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+            return m
+
+        node._on_state(state(1_000_000_000, 0.8))
+        node._on_state(state(2_000_000_000, 1.2))
+        node._on_image(frame(1_500_000_000, 1.0))   # no CameraInfo yet: held
+        assert published == [] and node.counts['frames'] == 0
+        node._on_info(CameraInfo(**CAM.camera_info_fields()))
+        assert len(published) == 1
+        p = published[0].point
+        assert np.linalg.norm([p.x, p.y, p.z]) == pytest.approx(1.0, abs=1e-12)
+        node._on_image(frame(2_500_000_000, 1.3))   # newer than any state: waits
+        assert len(published) == 1
+        node._on_state(state(2_600_000_000, 1.3))
+        assert len(published) == 2
+        p = published[1].point
+        assert np.linalg.norm([p.x, p.y, p.z]) == pytest.approx(1.2 + 0.1 * 5 / 6, abs=1e-12)
+        assert node.counts['frames'] == node.counts['tracked'] == 2
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
