@@ -81,9 +81,9 @@ class PinholeCamera:
     The defaults (160 x 120 px, f = 75 px, principal point at the image
     centre) give a field of view of 93.7 deg x 77.3 deg (bridge x trolley
     axis). A 3 cm payload at depth z >= 0.38 m stays wholly in view, with at
-    least 4 px to spare, for |x| <= 0.25 m and |y| <= 0.25 m; measured as
-    swing on a cable of length L that is |swing_y| <= 32 deg at L = 0.38 m
-    and 36 deg at L = 1.6 m (x allows more). The payload's image radius is
+    least 4 px to spare, for |x| <= 0.25 m and |y| <= 0.25 m; as swing on a
+    cable of length L, |swing_y| <= 33 deg (0.21 m) at L = 0.38 m and 36 deg
+    at L = 1.6 m, |swing_x| <= 43 and 45 deg. The payload's image radius is
     5.9 px at 0.38 m and 1.4 px at 1.6 m; one pixel at the image centre is
     5.1 mm at 0.38 m and 21 mm at 1.6 m.
     """
