@@ -15,8 +15,10 @@ out     ``joint_states``         sensor_msgs/JointState          bridge, trolley
 out     ``camera/image_raw``     sensor_msgs/Image (mono8)       embedded camera
 out     ``camera/camera_info``   sensor_msgs/CameraInfo
 out     ``/clock``               rosgraph_msgs/Clock             when ``publish_clock``
-srv     ``~/reset``              std_srvs/Trigger                payload at rest, cable at
-                                                                 ``cable_length_m``
+srv     ``~/reset``              std_srvs/Trigger                payload at rest under the
+                                                                 trolley, cable at
+                                                                 ``cable_length_m``, axes
+                                                                 coasting at the command
 ======  =======================  ==============================  ==========================
 
 Time (see :mod:`crane_sim.simclock`): with ``publish_clock`` false the crane
@@ -157,14 +159,16 @@ class CraneNode(Node):
             self.get_logger().warning('sim/schedule needs [run_until, camera_from, events...]')
             return
         self.schedule = (data[0], data[1], data[2:])
+        # An event at the current time is a barrier: the command computed for
+        # now (e.g. the shaper's pass-through of a new input) must have arrived.
+        self._barrier = any(abs(e - self.crane.state.t) < 1e-6 for e in data[2:])
         self._ticks = plan_ticks(self.crane.state.t, data[0], 1.0 / self.p('clock_rate_hz'),
                                  data[2:])
 
     def _on_reset(self, request, response):
         length = float(self.p('cable_length_m'))
         try:
-            self.crane.reset(length, t=self.crane.state.t)
-            self.crane.set_command(0.0, 0.0, 0.0)
+            self.crane.reset(length, t=self.crane.state.t, keep_motion=True)
         except ValueError as exc:
             response.success, response.message = False, str(exc)
             return response
@@ -248,6 +252,7 @@ class CraneNode(Node):
                 return
 
     def wait_for_change(self, executor, changes_before):
+        """Spin until a command differing from the held one arrives (bounded wait)."""
         deadline = time.monotonic() + self.p('event_timeout_s')
         while self._changes == changes_before and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=max(0.0, min(0.05, deadline - time.monotonic())))
@@ -257,6 +262,8 @@ class CraneNode(Node):
     def run(self, executor):
         """Main loop: callbacks between ticks, integration between them."""
         self._ticks = []
+        self._barrier = False
+        mark = 0                       # command changes seen when the last run ended
         while rclpy.ok():
             # One callback per tick (spin_once costs ~0.2 ms): commands arrive
             # at most about once per tick, and event ticks wait for theirs.
@@ -265,8 +272,12 @@ class CraneNode(Node):
                 self._free_step(executor)
                 continue
             if not self._ticks:
+                mark = self._changes
                 executor.spin_once(timeout_sec=0.02)
                 continue
+            if self._barrier:
+                self._barrier = False
+                self.wait_for_change(executor, mark)
             t_tick, is_event = self._ticks.pop(0)
             self.integrate_to(t_tick, camera_from=self.schedule[1])
             self._publish_clock(tick_ns(t_tick, event=is_event))

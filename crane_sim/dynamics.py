@@ -208,15 +208,29 @@ class Crane:
         self.params = params or CraneParams()
         self.reset()
 
-    def reset(self, length=None, t=0.0):
-        """Payload at rest below a still trolley; cable `length` (default params.length)."""
+    def reset(self, length=None, t=0.0, keep_motion=False):
+        """Payload at rest below the trolley, cable `length` (default params.length).
+
+        With `keep_motion` the axes keep their positions and move steadily at
+        the held command (servo settled, hoist still), as if the payload had
+        come to rest during a long coast: the start of a move that changes
+        the velocity. Otherwise everything is at rest at the origin.
+        """
         p = self.params
         length = p.length if length is None else float(length)
         if not p.length_min <= length <= p.length_max:
             raise ValueError(f'length {length:g} m is outside '
                              f'[{p.length_min:g}, {p.length_max:g}] m')
+        old = getattr(self, 'state', None)
         self.state = CraneState(t=float(t), length=length)
-        self.command = (0.0, 0.0, 0.0)
+        if keep_motion and old is not None:
+            vx, vy, _ = self.command
+            clip = lambda v: min(max(v, -p.velocity_limit), p.velocity_limit)  # noqa: E731
+            self.state.x, self.state.y = old.x, old.y
+            self.state.vx, self.state.vy = clip(vx), clip(vy)
+            self.command = (vx, vy, 0.0)
+        else:
+            self.command = (0.0, 0.0, 0.0)
 
     def set_command(self, vx, vy, hoist_rate=0.0):
         """Hold this velocity reference (bridge, trolley m/s; hoist m/s) from now on."""
@@ -329,8 +343,12 @@ class Crane:
         return self.state
 
     def advance_to(self, t):
-        """Integrate up to absolute time `t` (no-op if already there)."""
-        return self.advance(max(0.0, float(t) - self.state.t))
+        """Integrate up to absolute time `t` (no-op if already there); lands on `t` exactly."""
+        t = float(t)
+        if t > self.state.t:
+            self.advance(t - self.state.t)
+            self.state.t = t
+        return self.state
 
     # ------------------------------------------------------------ read-outs
     def payload_offset(self):

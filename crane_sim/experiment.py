@@ -80,15 +80,16 @@ class ShaperSpec:
 
     def node_parameters(self):
         """``shaper.*`` parameters for the shaper node (defaults for the rest)."""
+        # Every design parameter is sent, so nothing is left over from the last spec
+        # (insensitivity 0 = the method's own, as in the node).
         p = {'shaper.method': self.method,
              'shaper.frequency_hz': float(self.params.get('frequency_hz', DESIGN_FREQUENCY_HZ)),
              'shaper.damping_ratio': float(self.params.get('damping_ratio', 0.0)),
              'shaper.vtol': float(self.params.get('vtol', 0.05)),
              'shaper.negative_amplitude': float(self.params.get('negative_amplitude', 0.5))}
-        if 'insensitivity' in self.params:
-            p['shaper.insensitivity'] = float(self.params['insensitivity'])
-        if 'band' in self.params:
-            p['shaper.band'] = [float(b) for b in self.params['band']]
+        p['shaper.insensitivity'] = float(self.params.get('insensitivity', 0.0))
+        # An empty band means none (insensitivity applies).
+        p['shaper.band'] = [float(b) for b in self.params.get('band', ())]
         return p
 
 
@@ -265,10 +266,15 @@ class Rig:
         default runs ``input_shaper_ros.shaper_node`` with this interpreter.
     log : callable
         Progress messages (stderr by default).
+    chunk_frames : int
+        Frames per measurement chunk (flow control; the tracker queues 10).
+    record_truth : bool
+        Also record ``joint_states`` (ground truth) and ``payload/swing``.
     """
 
     def __init__(self, namespace=None, camera_rate_hz=30.0, shaper_command=None,
-                 velocity=MOVE_VELOCITY, log=None, startup_timeout=30.0):
+                 velocity=MOVE_VELOCITY, log=None, startup_timeout=30.0, chunk_frames=5,
+                 record_truth=False):
         self.ns = namespace or f'/crane_experiment_{os.getpid()}'
         self.camera_rate_hz = float(camera_rate_hz)
         self.velocity = float(velocity)
@@ -276,8 +282,11 @@ class Rig:
         self.shaper_command = shaper_command or [sys.executable, '-m',
                                                  'input_shaper_ros.shaper_node']
         self.startup_timeout = startup_timeout
+        self.chunk_frames = int(chunk_frames)
+        self.record_truth = bool(record_truth)
         self.procs = []
         self.node = None
+        self.level = 0.0          # bridge velocity command held now
 
     # ------------------------------------------------------------ lifecycle
     def _ros_args(self, *params):
@@ -302,9 +311,9 @@ class Rig:
         env = _child_env()
         devnull = subprocess.DEVNULL
         crane = [sys.executable, '-m', 'crane_sim.crane_node'] + self._ros_args(
-            'publish_clock:=true', 'use_sim_time:=false', 'clock_rate_hz:=20.0',
-            f'camera_rate_hz:={self.camera_rate_hz}', 'joint_state_rate_hz:=' +
-            str(2.0 * self.camera_rate_hz), 'max_step_s:=0.004', 'event_timeout_s:=1.0') + \
+            'publish_clock:=true', 'use_sim_time:=false', 'clock_rate_hz:=5.0',
+            f'camera_rate_hz:={self.camera_rate_hz}',
+            f'joint_state_rate_hz:={self.camera_rate_hz}', 'max_step_s:=0.005', 'event_timeout_s:=1.0') + \
             ['-r', 'cmd_vel:=cmd_vel_shaped']
         tracker = [sys.executable, '-m', 'crane_sim.tracker_node'] + self._ros_args(
             'use_sim_time:=true')
@@ -330,11 +339,18 @@ class Rig:
         self.t_clock = None
         self.shaped = []          # (wall arrival, (x, y, z)) of cmd_vel_shaped
         self.samples = []         # (stamp s, x, y) from payload/position
+        self.truth = []           # (stamp s, hoist m, swing_x, swing_y) if record_truth
+        self.swings = []          # (stamp s, swing_x, swing_y, distance) if record_truth
         self.active = None        # (times, amplitudes) of the shaper node
         reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         node.create_subscription(Clock, 'clock', self._on_clock, 10)
         node.create_subscription(Twist, 'cmd_vel_shaped', self._on_shaped, 100)
         node.create_subscription(PointStamped, 'payload/position', self._on_position, reliable)
+        if self.record_truth:
+            from geometry_msgs.msg import Vector3Stamped
+            from sensor_msgs.msg import JointState
+            node.create_subscription(JointState, 'joint_states', self._on_truth, reliable)
+            node.create_subscription(Vector3Stamped, 'payload/swing', self._on_swing, reliable)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         node.create_subscription(Float64MultiArray, 'input_shaper/active_shaper',
@@ -403,6 +419,16 @@ class Rig:
         st = msg.header.stamp
         self.samples.append((st.sec + st.nanosec * 1e-9, msg.point.x, msg.point.y))
 
+    def _on_truth(self, msg):
+        st = msg.header.stamp
+        pos = dict(zip(msg.name, msg.position))
+        self.truth.append((st.sec + st.nanosec * 1e-9, pos['hoist'], pos['payload_swing_x'],
+                           pos['payload_swing_y']))
+
+    def _on_swing(self, msg):
+        st, v = msg.header.stamp, msg.vector
+        self.swings.append((st.sec + st.nanosec * 1e-9, v.x, v.y, v.z))
+
     def _on_active(self, msg):
         data = list(msg.data)
         n = len(data) // 2
@@ -427,11 +453,12 @@ class Rig:
         self._wait(future.done, what, timeout)
         return future.result()
 
-    def set_parameters(self, client, values, what):
+    def set_parameters(self, client, values, what, timeout=60.0):
         req = self._SetParameters.Request()
-        req.parameters = [self._Parameter(k, value=v).to_parameter_msg()
-                          for k, v in values.items()]
-        res = self._call(client, req, what)
+        P = self._Parameter
+        req.parameters = [(P(k, P.Type.DOUBLE_ARRAY, v) if isinstance(v, list)
+                           else P(k, value=v)).to_parameter_msg() for k, v in values.items()]
+        res = self._call(client, req, what, timeout)   # a design may take a while
         bad = [r.reason for r in res.results if not r.successful]
         if bad:
             raise ExperimentError(f'{what} refused: {bad[0]}')
@@ -442,31 +469,39 @@ class Rig:
         msg.data = [float(run_until), float(camera_from)] + [float(e) for e in events]
         self.sched_pub.publish(msg)
 
-    def run_to_end(self, timeout=60.0):
-        """Wait until the crane has ticked the schedule's last tick and the shaper answered."""
+    def run_to_end(self, timeout=60.0, answer=True):
+        """Wait until the crane has ticked the schedule's last tick (and the shaper answered)."""
         target = self._run_until
         self._wait(lambda: self.t_clock is not None and self.t_clock >= target - 1e-6,
                    f'sim time {target:.3f} s', timeout)
+        if not answer:
+            return
         # The shaper's timer answers the last tick: after that it surely stamps
         # a new input with this time (bounded: it may have nothing due).
         n0 = len(self.shaped)
-        deadline = time.monotonic() + 0.05
+        deadline = time.monotonic() + 0.5
         while len(self.shaped) == n0 and time.monotonic() < deadline:
             self.executor.spin_once(timeout_sec=0.005)
+        # ... and a short quiet spell, so a late answer to an older tick was not it.
+        quiet = time.monotonic() + 0.005
+        while time.monotonic() < quiet:
+            self.executor.spin_once(timeout_sec=0.002)
 
-    def command(self, vx):
-        """Publish a bridge velocity step and wait for the shaper's pass-through."""
+    def command(self, vx, expect):
+        """Publish a bridge velocity step; wait for the shaper's pass-through, `expect`."""
         n0 = len(self.shaped)
         msg = self._Twist()
         msg.linear.x = float(vx)
         self.cmd_pub.publish(msg)
-        self._wait(lambda: len(self.shaped) > n0, 'the shaper\'s output')
+        self._wait(lambda: any(abs(m[1][0] - expect) < 1e-9 for m in self.shaped[n0:]),
+                   'the shaper\'s pass-through output')
 
     def configure(self, shaper_params, length, seed):
-        """Retune the shaper, set the crane's cable length and camera seed, reset it."""
+        """Retune the shaper (if `shaper_params`), set the crane's length and seed, reset it."""
         before = self.active
-        self.set_parameters(self.shaper_params, shaper_params, 'shaper retune')
-        if before is not None:
+        if shaper_params:
+            self.set_parameters(self.shaper_params, shaper_params, 'shaper retune')
+        if shaper_params and before is not None:
             # Same design twice gives no new message; a new one replaces `active`.
             t_end = time.monotonic() + 0.5
             while self.active is before and time.monotonic() < t_end:
@@ -476,36 +511,70 @@ class Rig:
         res = self._call(self.crane_reset, self._Trigger.Request(), 'crane reset')
         if not res.success:
             raise ExperimentError(f'crane reset failed: {res.message}')
+        del self.shaped[:]
 
     def move(self, length, periods=1.5):
-        """One move from rest with the active shaper; returns the residual swing (m)."""
+        """One move with the active shaper; returns (residual swing m, fit, samples).
+
+        Moves alternate between starting (0 -> v) and stopping (v -> 0) the
+        bridge: after a reset the payload is at rest relative to the coasting
+        trolley, so a stop is a start mirrored (the servo is linear) and no
+        unobserved return move is needed.
+        """
         times, amps = self.active
         t0 = self.t_clock
         plan = plan_move(times[-1], length, periods)
-        self.command(self.velocity)
-        events = [t0 + ti for ti in times[1:]]
+        old, new = self.level, (0.0 if self.level else self.velocity)
+        self.command(new, old + amps[0] * (new - old))
+        self.level = new
+        # t0 itself is a barrier: the crane starts only once it holds the pass-through.
+        events = [t0 + ti for ti in times]
         self.samples = []
-        self.schedule(t0 + plan.measure_end, camera_from=t0 + plan.measure_start,
-                      events=events)
-        self.run_to_end()
-        last_frame = math.floor((t0 + plan.measure_end) * self.camera_rate_hz + 1e-9) \
-            / self.camera_rate_hz
-        deadline = time.monotonic() + 2.0
-        while (not self.samples or self.samples[-1][0] < last_frame - 1e-6) \
-                and time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
+        start, end = t0 + plan.measure_start, t0 + plan.measure_end
+        self.schedule(start, camera_from=start, events=events)
+        self.run_to_end(answer=False)
+        self.run_observed(start, end)
         data = np.array(self.samples) if self.samples else np.zeros((0, 3))
         expected = int(plan.window * self.camera_rate_hz)
         if len(data) < 0.8 * expected:
             raise ExperimentError(f'the tracker gave {len(data)} of ~{expected} frames')
-        amp, fit = measure_residual(data[:, 0], data[:, 1], data[:, 2],
-                                    t0 + plan.measure_start, t0 + plan.measure_end)
-        # Stop (shaped, fast, unobserved) so the shaper is idle for the next retune.
-        self.command(0.0)
-        t1 = self.t_clock
-        self.schedule(t1 + times[-1] + 0.02)
-        self.run_to_end()
+        amp, fit = measure_residual(data[:, 0], data[:, 1], data[:, 2], start, end)
+        # Let the shaper see the last tick before the next input (it stamps it so).
+        self.run_to_end(answer=True)
         return amp, fit, len(data)
+
+    def run_observed(self, start, end, events=()):
+        """Run the sim from `start` to `end` with the camera on, every frame tracked."""
+        # Chunks of a few frames with one chunk in flight: flow control, so
+        # the tracker (queue depth 10) never drops a frame.
+        rate, step = self.camera_rate_hz, self.chunk_frames / self.camera_rate_hz
+        ends = list(np.arange(start + step, end - 1e-9, step)) + [end]
+        for k, t in enumerate(ends):
+            self.schedule(t, camera_from=start, events=[e for e in events if e <= t])
+            self.run_to_end(answer=False)
+            if k > 0:
+                self._wait_frames(math.floor(ends[k - 1] * rate + 1e-6) / rate)
+        self._wait_frames(math.floor(end * rate + 1e-6) / rate)
+
+    def drive(self, vx=0.0, hoist_rate=0.0, duration=1.0):
+        """Command (bridge, hoist) velocities through the shaper and run `duration` s observed."""
+        n0 = len(self.shaped)
+        msg = self._Twist()
+        msg.linear.x, msg.linear.z = float(vx), float(hoist_rate)
+        self.cmd_pub.publish(msg)
+        self._wait(lambda: len(self.shaped) > n0, "the shaper's output")
+        self.level = float(vx)
+        t0 = self.t_clock
+        times = self.active[0]
+        self.run_observed(t0, t0 + duration, events=[t0 + ti for ti in times])
+        self.run_to_end(answer=True)
+
+    def _wait_frames(self, last_frame, timeout=1.0):
+        """Until the tracker has reported the frame at `last_frame` (bounded: it may miss one)."""
+        deadline = time.monotonic() + timeout
+        while (not self.samples or self.samples[-1][0] < last_frame - 1e-6) \
+                and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.005)
 
 
 # Near-identity design for the unshaped references: a ZV shaper at 50 Hz has
@@ -522,30 +591,41 @@ def run_experiment(specs, lengths, trials=3, rig=None, log=None, progress=True):
     done = 0
     wall0 = time.monotonic()
     rows = []
+    # Retuning designs a shaper (up to ~1 s for the robust ones), so each
+    # shaper is set once for all its lengths and trials; the crane's length
+    # and camera seed change with a reset, which is cheap.
+    ref = {}
     for length in lengths:
-        unshaped = []
+        amps = []
         for trial in range(trials):
-            rig.configure(UNSHAPED_PARAMETERS, length, seed=1000 * trial + 1)
-            amp, _, _ = rig.move(length)
-            unshaped.append(amp)
+            rig.configure(UNSHAPED_PARAMETERS if not amps and length == lengths[0] else None,
+                          length, seed=1000 * trial + 1)
+            amps.append(rig.move(length)[0])
             done += 1
-        ref = float(np.mean(unshaped))
-        for spec in specs:
+        ref[length] = float(np.mean(amps))
+    if progress:
+        log(f'crane-experiment: {done}/{total} moves (unshaped references) done, '
+            f'{time.monotonic() - wall0:.0f} s elapsed')
+    for spec in specs:
+        first = True
+        for length in lengths:
             nf, v_theory = theoretical_vibration(spec.shaper, length)
             for trial in range(trials):
-                rig.configure(spec.node_parameters(), length, seed=1000 * trial + 7)
-                amp, _, _ = rig.move(length)
+                rig.configure(spec.node_parameters() if first else None, length,
+                              seed=1000 * trial + 7)
+                first = False
+                amp = rig.move(length)[0]
                 rows.append({'shaper': spec.text, 'method': spec.method,
                              'length_m': float(length), 'trial': trial + 1,
                              'normalized_frequency': float(nf),
-                             'measured_vibration': 100.0 * amp / ref,
+                             'measured_vibration': 100.0 * amp / ref[length],
                              'theoretical_vibration': float(v_theory),
                              'residual_swing_mm': 1000.0 * amp,
-                             'unshaped_swing_mm': 1000.0 * ref})
+                             'unshaped_swing_mm': 1000.0 * ref[length]})
                 done += 1
         if progress:
             el = time.monotonic() - wall0
-            log(f'crane-experiment: {done}/{total} moves, L = {length:.3f} m done, '
+            log(f'crane-experiment: {done}/{total} moves, {spec.text} done, '
                 f'{el:.0f} s elapsed, ~{el / done * (total - done):.0f} s left')
     return rows
 

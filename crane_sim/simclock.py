@@ -55,7 +55,8 @@ def plan_ticks(t_now, run_until, grid_period, events=(), min_gap=MIN_TICK_GAP_S)
     grid_period : float
         Period of the uniform ticks (on multiples of it), s; <= 0 for none.
     events : iterable of float
-        Event times, s; those in (t_now, run_until] are included and flagged.
+        Event times, s; those in (t_now, run_until] are included and flagged
+        (one within 1 us of `t_now` is the present, not a tick).
     min_gap : float
         Uniform ticks less than this before an event tick are dropped.
 
@@ -66,7 +67,7 @@ def plan_ticks(t_now, run_until, grid_period, events=(), min_gap=MIN_TICK_GAP_S)
     """
     if run_until <= t_now:
         return []
-    ev = sorted({float(e) for e in events if t_now < e <= run_until})
+    ev = sorted({float(e) for e in events if t_now + 1e-6 < e <= run_until})
     ticks = [(e, True) for e in ev]
     if grid_period > 0:
         k = math.floor(t_now / grid_period + 1e-9) + 1

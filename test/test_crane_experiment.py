@@ -1,0 +1,114 @@
+"""crane-experiment: pure core (specs, timeline, theory, fit, aggregation) and the CLI contract."""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from crane_sim.dynamics import DESIGN_LENGTH, natural_frequency_hz
+from crane_sim.experiment import (PAPER_LENGTHS, PAPER_SHAPERS, ExperimentError, aggregate,
+                                  main, max_deviation, measure_residual, parse_spec, plan_move,
+                                  plot_results, theoretical_vibration)
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def test_specs_parse_and_design_at_074_hz():
+    spec = parse_spec('sna_si:negative_amplitude=0.25,insensitivity=0.5')
+    assert spec.method == 'sna_si' and spec.params == {'negative_amplitude': 0.25,
+                                                       'insensitivity': 0.5}
+    assert min(spec.shaper.amplitudes) == pytest.approx(-0.25, abs=1e-6)
+    p = spec.node_parameters()
+    assert p['shaper.frequency_hz'] == 0.74 and p['shaper.damping_ratio'] == 0.0
+    assert p['shaper.insensitivity'] == 0.5 and p['shaper.band'] == []
+    assert parse_spec('UM-ZV').method == 'um_zv'
+    assert parse_spec('si:band=0.7/1.4').params['band'] == (0.7, 1.4)
+    assert len(PAPER_SHAPERS) == 8 and len(PAPER_LENGTHS) == 10
+    assert PAPER_LENGTHS[0] == 0.38 and PAPER_LENGTHS[-1] == 1.57
+
+
+@pytest.mark.parametrize('bad', ['', 'nope', 'zv:frequency_hz', 'zv:speed=3',
+                                 'sna_si:negative_amplitude=2', 'zv:frequency_hz=abc'])
+def test_bad_specs_are_one_line_errors(bad):
+    with pytest.raises(ExperimentError) as err:
+        parse_spec(bad)
+    assert '\n' not in str(err.value)
+
+
+def test_theory_and_timeline():
+    zv = parse_spec('zv').shaper
+    nf, v = theoretical_vibration(zv, DESIGN_LENGTH)
+    assert nf == pytest.approx(1.0, abs=1e-9) and v < 1e-6
+    nf, v = theoretical_vibration(zv, 4 * DESIGN_LENGTH)     # half the frequency
+    assert nf == pytest.approx(0.5) and v == pytest.approx(100 * np.cos(np.pi / 4), rel=1e-6)
+    plan = plan_move(1.0, 1.0)
+    assert plan.measure_start == pytest.approx(1.4)
+    assert plan.window == pytest.approx(1.5 / natural_frequency_hz(1.0))
+
+
+def test_residual_from_noisy_samples_recovers_the_amplitude():
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 3.0, 1 / 30)
+    f, amp = natural_frequency_hz(1.0), 0.040
+    x = amp * np.cos(2 * np.pi * f * t + 0.3) + 0.002 + rng.normal(0, 3e-4, t.size)
+    y = rng.normal(0, 3e-4, t.size)
+    measured, fit = measure_residual(t, x, y, 0.5, 2.9)
+    assert measured == pytest.approx(amp, rel=0.01)
+    assert fit.frequency_hz == pytest.approx(f, rel=0.01)
+
+
+def test_aggregate_and_plot(tmp_path):
+    spec = parse_spec('um_zv')
+    rows = [{'shaper': 'um_zv', 'method': 'um_zv', 'length_m': L, 'trial': k,
+             'normalized_frequency': 0.9, 'measured_vibration': m,
+             'theoretical_vibration': 10.0} for L in (0.4, 0.8) for k, m in
+            enumerate((9.0, 10.0, 12.5), 1)]
+    agg = aggregate(rows)
+    assert len(agg) == 2 and agg[0]['mean'] == pytest.approx(31.5 / 3)
+    assert agg[0]['min'] == 9.0 and agg[0]['max'] == 12.5 and agg[0]['trials'] == 3
+    assert max_deviation(rows) == {'um_zv': pytest.approx(2.5)}
+    out = tmp_path / 'fig.png'
+    plot_results(rows, [spec], str(out))
+    assert out.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize('argv, text', [
+    (['--lengths', '0.5'], 'required'),
+    (['--shaper', 'bogus', '--lengths', '0.5'], "unknown method 'bogus'"),
+    (['--shaper', 'zv', '--lengths', '7'], 'outside'),
+    (['--shaper', 'zv', '--lengths', '0.5', '--trials', '0'], 'trials'),
+    (['--shaper', 'zv', '--lengths', 'x'], 'invalid float'),
+    (['--shaper', 'zv', '--lengths', '0.5', '--plot', 'out.pdf'], '.png'),
+])
+def test_bad_input_gives_one_line_error_and_nonzero_exit(argv, text, capsys):
+    assert main(argv) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert any(text in line for line in err)
+    assert not any('Traceback' in line for line in err)
+    assert err[-1].startswith('crane-experiment: error:')
+
+
+def test_cli_json_contract_on_a_small_sweep(tmp_path):
+    plot = tmp_path / 'sweep.png'
+    res = subprocess.run(
+        [sys.executable, '-m', 'crane_sim.experiment', '--shaper', 'zv',
+         '--shaper', 'sna_si:negative_amplitude=0.5,insensitivity=0.5',
+         '--lengths', str(DESIGN_LENGTH), '1.0', '--trials', '2', '--json', '--plot', str(plot)],
+        cwd=ROOT, capture_output=True, text=True, timeout=240)
+    assert res.returncode == 0, res.stderr[-2000:]
+    rows = json.loads(res.stdout)
+    assert len(rows) == 2 * 2 * 2
+    keys = {'shaper', 'method', 'length_m', 'normalized_frequency', 'measured_vibration',
+            'theoretical_vibration'}
+    assert all(keys <= set(r) for r in rows)
+    assert {r['shaper'] for r in rows} == {'zv', 'sna_si:negative_amplitude=0.5,insensitivity=0.5'}
+    for r in rows:
+        # The camera-measured points follow theory (single mode: 2 points).
+        assert abs(r['measured_vibration'] - r['theoretical_vibration']) < 2.0, r
+    zv_long = [r for r in rows if r['shaper'] == 'zv' and r['length_m'] == 1.0]
+    assert zv_long[0]['normalized_frequency'] == pytest.approx(0.6735, abs=1e-3)
+    assert zv_long[0]['theoretical_vibration'] == pytest.approx(49.07, abs=0.05)
+    assert plot.stat().st_size > 10_000
+    assert 'moves' in res.stderr                    # progress on stderr
