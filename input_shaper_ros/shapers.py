@@ -270,7 +270,8 @@ def design_shaper(method='zv', frequency_hz=0.74, damping_ratio=0.0, vtol=0.05,
     band : (float, float), optional
         Unsymmetric [low, high] normalized band; overrides `insensitivity`.
     negative_amplitude : float
-        A_max of the SNA methods, eq. (5), in [0, 1].
+        A_max of the SNA methods, eq. (5), in [0, 1]; below 1e-9 the SNA
+        methods return the positive shaper (SNA-SI(0) is SI).
 
     Returns
     -------

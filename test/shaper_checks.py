@@ -39,7 +39,7 @@ def violations(shaper, method, frequency_hz, zeta=0.0, vtol=0.05, band=None,
         expected = (-1.0) ** np.arange(len(a))
         if not np.allclose(a, expected, atol=1e-12):
             bad.append(f'UM amplitudes do not alternate +1/-1: {a}')
-    if method in SNA and a_max > 0:
+    if method in SNA and a_max > 1e-9:  # below that, SNA designs as the positive shaper
         odd, even = a[0::2], a[1::2]
         if np.any(odd <= 0) or np.any(odd > 1 + 1e-12):
             bad.append(f'SNA odd impulses outside (0, 1]: {odd}')
