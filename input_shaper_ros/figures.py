@@ -61,12 +61,15 @@ def sensitivity_figure(path, shapers, near=(0.0, 2.0), far=10.0, title=''):
 
 
 def insensitivity_duration(a_max, widths):
-    """(duration in periods, measured I(5 %)) of SNA-SI designs over `widths`."""
+    """(duration in periods, I(5 %)) of minimum-duration SNA-SI designs.
+
+    The I is the design's requirement: the shortest shaper that holds it.
+    (Its measured band can be wider where a design snaps to a structure.)
+    """
     points = []
     for width in widths:
         s = _design('sna_si', insensitivity=width, negative_amplitude=a_max)
-        points.append((vibration.duration_periods(s.times, 1.0),
-                       vibration.insensitivity(s.amplitudes, s.times, 1.0, VTOL)))
+        points.append((vibration.duration_periods(s.times, 1.0), width))
     return np.array(points)
 
 
@@ -128,7 +131,7 @@ def bar_figures(out, width=0.65):
         plt.close(fig)
 
 
-def make_all(out, widths=np.round(np.arange(0.05, 1.0001, 0.05), 3)):
+def make_all(out, widths=np.round(np.arange(0.04, 1.0001, 0.02), 3)):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     named = {m: (m.upper().replace('_', '-'), _design(m)) for m in
