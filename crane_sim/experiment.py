@@ -267,13 +267,14 @@ class Rig:
     log : callable
         Progress messages (stderr by default).
     chunk_frames : int
-        Frames per measurement chunk (flow control; the tracker queues 10).
+        Frames per measurement chunk (flow control: at most two chunks are in
+        flight, well inside the camera publisher's reliable history of 200).
     record_truth : bool
         Also record ``joint_states`` (ground truth) and ``payload/swing``.
     """
 
     def __init__(self, namespace=None, camera_rate_hz=30.0, shaper_command=None,
-                 velocity=MOVE_VELOCITY, log=None, startup_timeout=30.0, chunk_frames=5,
+                 velocity=MOVE_VELOCITY, log=None, startup_timeout=30.0, chunk_frames=30,
                  record_truth=False):
         self.ns = namespace or f'/crane_experiment_{os.getpid()}'
         self.camera_rate_hz = float(camera_rate_hz)
@@ -287,6 +288,7 @@ class Rig:
         self.procs = []
         self.node = None
         self.level = 0.0          # bridge velocity command held now
+        self.frames_tracked = 0
 
     # ------------------------------------------------------------ lifecycle
     def _ros_args(self, *params):
@@ -380,6 +382,21 @@ class Rig:
         self.run_to_end()
         return self
 
+    def cpu_seconds(self):
+        """CPU time (user + system, s) used so far by each node process and by this one."""
+        out = {}
+        tick = os.sysconf('SC_CLK_TCK') if hasattr(os, 'sysconf') else 100
+        for name, p in zip(('crane_sim', 'payload_tracker', 'input_shaper'), self.procs):
+            try:
+                with open(f'/proc/{p.pid}/stat') as f:
+                    fields = f.read().rsplit(')', 1)[1].split()
+                out[name] = (int(fields[11]) + int(fields[12])) / tick
+            except (OSError, IndexError, ValueError):
+                out[name] = float('nan')
+        t = os.times()
+        out['experiment'] = t.user + t.system
+        return out
+
     def close(self):
         import rclpy
         if self.node is not None:
@@ -418,6 +435,7 @@ class Rig:
     def _on_position(self, msg):
         st = msg.header.stamp
         self.samples.append((st.sec + st.nanosec * 1e-9, msg.point.x, msg.point.y))
+        self.frames_tracked += 1
 
     def _on_truth(self, msg):
         st = msg.header.stamp
@@ -513,8 +531,10 @@ class Rig:
             raise ExperimentError(f'crane reset failed: {res.message}')
         del self.shaped[:]
 
-    def move(self, length, periods=1.5):
+    def move(self, length, periods=1.5, whole=False):
         """One move with the active shaper; returns (residual swing m, fit, samples).
+
+        The camera runs over the fit window only, or from the step on if `whole`.
 
         Moves alternate between starting (0 -> v) and stopping (v -> 0) the
         bridge: after a reset the payload is at rest relative to the coasting
@@ -531,9 +551,12 @@ class Rig:
         events = [t0 + ti for ti in times]
         self.samples = []
         start, end = t0 + plan.measure_start, t0 + plan.measure_end
-        self.schedule(start, camera_from=start, events=events)
-        self.run_to_end(answer=False)
-        self.run_observed(start, end)
+        if whole:
+            self.run_observed(t0, end, events=events)
+        else:
+            self.schedule(start, camera_from=start, events=events)
+            self.run_to_end(answer=False)
+            self.run_observed(start, end)
         data = np.array(self.samples) if self.samples else np.zeros((0, 3))
         expected = int(plan.window * self.camera_rate_hz)
         if len(data) < 0.8 * expected:
@@ -545,12 +568,16 @@ class Rig:
 
     def run_observed(self, start, end, events=()):
         """Run the sim from `start` to `end` with the camera on, every frame tracked."""
-        # Chunks of a few frames with one chunk in flight: flow control, so
-        # the tracker (queue depth 10) never drops a frame.
+        # Chunks of frames with one chunk in flight: flow control, so frames
+        # never outrun the camera publisher's reliable history (200) while the
+        # tracker catches up; it then loses none.
         rate, step = self.camera_rate_hz, self.chunk_frames / self.camera_rate_hz
         ends = list(np.arange(start + step, end - 1e-9, step)) + [end]
+        prev = -math.inf
         for k, t in enumerate(ends):
-            self.schedule(t, camera_from=start, events=[e for e in events if e <= t])
+            # Each event once: the first chunk also takes the barrier at `start`.
+            self.schedule(t, camera_from=start, events=[e for e in events if prev < e <= t])
+            prev = t
             self.run_to_end(answer=False)
             if k > 0:
                 self._wait_frames(math.floor(ends[k - 1] * rate + 1e-6) / rate)

@@ -65,6 +65,19 @@ def test_residual_ratio_follows_linear_theory_within_one_point(method, length):
     assert measured == pytest.approx(theory, abs=1.0)
 
 
+@pytest.mark.parametrize('method', ['um_zv', 'um_2hump_ei'])
+def test_the_experiments_5_ms_step_keeps_the_same_agreement(method):
+    shaper = design_shaper(method, 0.74)
+    for length in (0.38, 1.57):
+        ref = shaped_move(length, [1.0], [0.0], max_step=0.005)
+        shaped = shaped_move(length, shaper.amplitudes, shaper.times, max_step=0.005)
+        fine = shaped_move(length, shaper.amplitudes, shaper.times)
+        fine_ref = shaped_move(length, [1.0], [0.0])
+        ratio = shaped.swing_amplitude() / ref.swing_amplitude()
+        assert ratio == pytest.approx(fine.swing_amplitude() / fine_ref.swing_amplitude(),
+                                      abs=1e-4)
+
+
 def test_zv_at_design_length_nearly_cancels_and_unshaped_swing_is_v_over_omega():
     ref = shaped_move(DESIGN_LENGTH, [1.0], [0.0])
     w = math.sqrt(GRAVITY / DESIGN_LENGTH)
