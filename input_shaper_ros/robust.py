@@ -37,7 +37,15 @@ from . import vibration
 TWO_PI = 2.0 * math.pi
 #: V may exceed Vtol by at most this much on the dense check of the band.
 BAND_SLACK = 1e-7
+SOLVER_MARGIN = 2e-8
+HUMP_SPREAD = 2e-4
+#: A screened start this far above Vtol is refined only after the others.
+SCREEN_EXCESS = 1e-3
+#: SLSQP iterations per exchange round; a round that stops short still progresses.
+REFINE_ITERATIONS = 300
 MAX_IMPULSES = 15
+#: A negative amplitude this small designs as zero: the positive shaper.
+NEGLIGIBLE_AMPLITUDE = 1e-9
 _FAMILY_NAMES = {'positive': 'positive', 'um': 'unity-magnitude',
                  'sna': 'specified-negative-amplitude'}
 
@@ -177,17 +185,18 @@ def _solve(spec, amps, x0, n, grid=None, maxiter=300):
     expand = amps.expand_jacobian(n)
     if spec.kind == 'band':
         omega = TWO_PI * grid
-        limit = spec.vtol ** 2
+        limit = (spec.vtol - SOLVER_MARGIN) ** 2  # SLSQP meets constraints to ~1e-9 only
+        scale = 10.0  # well-conditioned QP steps for V^2 ~ Vtol^2
 
         def band(x):
             t, a = _split(x, n, amps)
             v_sq, _, _ = _vibration_sq_and_grad(t, a, omega, zeta)
-            return (limit - v_sq) / limit
+            return scale * (limit - v_sq)
 
         def band_jac(x):
             t, a = _split(x, n, amps)
             _, d_t, d_a = _vibration_sq_and_grad(t, a, omega, zeta)
-            return -np.hstack([_times_to_gaps_jacobian(d_t), d_a @ expand]) / limit
+            return -scale * np.hstack([_times_to_gaps_jacobian(d_t), d_a @ expand])
 
         cons.append({'type': 'ineq', 'fun': band, 'jac': band_jac})
     else:
@@ -220,7 +229,7 @@ def _solve(spec, amps, x0, n, grid=None, maxiter=300):
     bounds = [(0.0, None)] * (n - 1) + amps.bounds(n)
     result = minimize(lambda x: objective @ x, x0, jac=lambda x: objective,
                       bounds=bounds, constraints=cons, method='SLSQP',
-                      options={'maxiter': maxiter, 'ftol': 1e-12})
+                      options={'maxiter': maxiter, 'ftol': 1e-10})
     return result.x if np.all(np.isfinite(result.x)) else None
 
 
@@ -230,9 +239,12 @@ def _check_grid(band):
 
 
 def _band_excess(spec, amps, x, n, dense):
+    """V - vtol on the dense grid (its humps refined in place), and V."""
     t, a = _split(x, n, amps)
     v = vibration.residual_vibration(a, t, TWO_PI * dense, spec.zeta)
-    return v - spec.vtol, v
+    humps = _humps(dense, v)
+    v_humps = vibration.residual_vibration(a, t, TWO_PI * humps, spec.zeta)
+    return np.concatenate([v, v_humps]) - spec.vtol, v
 
 
 def _feasible(spec, amps, x, n, dense=None):
@@ -257,23 +269,37 @@ def _feasible(spec, amps, x, n, dense=None):
     return bool(v < 1e-9)
 
 
-def _refine_band(spec, amps, x, n, base_points=13, rounds=8):
+def _humps(grid, v):
+    """Frequencies of the local maxima of V: grid maxima, parabola-refined."""
+    k = 1 + np.flatnonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:]))
+    left, mid, right = v[k - 1], v[k], v[k + 1]
+    curvature = left - 2 * mid + right
+    shift = np.where(curvature < 0, 0.5 * (left - right) / np.where(curvature < 0, curvature, 1),
+                     0.0)
+    return grid[k] + np.clip(shift, -0.5, 0.5) * (grid[1] - grid[0])
+
+
+def _refine_band(spec, amps, x, n, base_points=13, rounds=6):
     """Solve on a coarse grid plus the dense check's humps until the band holds.
 
     A semi-infinite constraint handled by exchange: each round adds every
     local maximum of V on the dense grid, so few constraints stay in the QP.
     """
-    grid = np.linspace(spec.band[0], spec.band[1], base_points)
     dense = _check_grid(spec.band)
+    _, v = _band_excess(spec, amps, x, n, dense)
+    grid = np.union1d(np.linspace(spec.band[0], spec.band[1], base_points), _humps(dense, v))
     for _ in range(rounds):
-        x = _solve(spec, amps, x, n, grid)
+        x = _solve(spec, amps, x, n, grid, maxiter=REFINE_ITERATIONS)
         if x is None:
             return None
         excess, v = _band_excess(spec, amps, x, n, dense)
-        if np.max(excess) <= BAND_SLACK * 0.5:
+        if np.max(excess) <= BAND_SLACK:
             return x
-        peaks = np.flatnonzero((v >= np.roll(v, 1)) & (v >= np.roll(v, -1)))
-        grid = np.union1d(grid, dense[peaks])
+        # the humps move as the design moves: pin a small cluster round each
+        humps = _humps(dense, v)
+        grid = np.union1d(grid, np.concatenate([humps - HUMP_SPREAD, humps,
+                                                humps + HUMP_SPREAD]))
+        grid = grid[(grid >= spec.band[0]) & (grid <= spec.band[1])]
     return x if _feasible(spec, amps, x, n, dense) else None
 
 
@@ -296,7 +322,60 @@ def _optimise(spec, amps, guesses):
     if best is None:
         return None
     _, x, n = best
-    return _split(x, n, amps)
+    return tidy(*_split(x, n, amps))
+
+
+def _optimise_screened(spec, amps, guesses, screen_iterations=40):
+    """Warm starts for a band design: screen each briefly, refine the best.
+
+    Every guess gets a short SLSQP run on the coarse grid; the shortest
+    (fewest impulses on a tie) is refined to the dense check, the next ones
+    only if that fails. One full refinement instead of one per guess.
+    """
+    dense = _check_grid(spec.band)
+    screened = []
+    for times0, amps0 in guesses:
+        n = len(times0)
+        x0 = np.concatenate([np.diff(times0), _free_part(amps, amps0)])
+        _, v = _band_excess(spec, amps, x0, n, dense)
+        grid = np.union1d(np.linspace(spec.band[0], spec.band[1], 13), _humps(dense, v))
+        x = _solve(spec, amps, x0, n, grid, maxiter=screen_iterations)
+        if x is not None:
+            excess, _ = _band_excess(spec, amps, x, n, dense)
+            near_feasible = bool(np.max(excess) <= SCREEN_EXCESS)
+            screened.append((not near_feasible, round(float(np.sum(x[:n - 1])), 5), n, x))
+    for *_, n, x in sorted(screened, key=lambda row: row[:3]):
+        x = _refine_band(spec, amps, x, n)
+        if _feasible(spec, amps, x, n, dense):
+            return tidy(*_split(x, n, amps))
+    return None
+
+
+def tidy(times, amplitudes, time_tol=1e-9):
+    """Drop what an optimum left degenerate, keeping the family's structure.
+
+    Two impulses at one instant that cancel (a +A_max between -A_max ones
+    sliding onto a neighbour) are removed together; coincident impulses of
+    one sign are summed at the first instant; zero-amplitude impulses go.
+    """
+    times = list(np.asarray(times, dtype=float))
+    amplitudes = list(np.asarray(amplitudes, dtype=float))
+    k = 0
+    while k < len(times) - 1:
+        if times[k + 1] - times[k] <= time_tol:
+            total = amplitudes[k] + amplitudes[k + 1]
+            if abs(total) <= 1e-9:
+                del times[k:k + 2], amplitudes[k:k + 2]
+                k = max(k - 1, 0)
+                continue
+            if amplitudes[k] * amplitudes[k + 1] > 0:
+                amplitudes[k] = total
+                del times[k + 1], amplitudes[k + 1]
+                continue
+        k += 1
+    keep = [i for i, a in enumerate(amplitudes) if abs(a) > 1e-12]
+    times = np.array([times[i] for i in keep])
+    return times - times[0], np.array([amplitudes[i] for i in keep])
 
 
 def _free_part(amps, full):
@@ -381,8 +460,8 @@ def _table():
     if not TABLE_PATH.exists():
         return {}
     raw = json.loads(TABLE_PATH.read_text())
-    return {float(a_max): [(row['insensitivity'], np.array(row['times']),
-                            np.array(row['amplitudes'])) for row in rows]
+    return {float(a_max): [(row['insensitivity'],) + tidy(row['times'], row['amplitudes'])
+                           for row in rows]
             for a_max, rows in raw['families'].items()}
 
 
@@ -398,21 +477,33 @@ def _table_guesses(amps, band):
     centre = 0.5 * (band[0] + band[1])
     width = (band[1] - band[0]) / centre
     key = _table_key(amps)
-    keys = [key] if key in table else sorted(table, key=lambda k: abs(k - key))[:2]
-    guesses = []
+    # positive designs are no start for negative ones, nor the reverse
+    usable = [k for k in table if (k == 0.0) == (key == 0.0)]
+    keys = [key] if key in table else sorted(usable, key=lambda k: abs(k - key))[:2]
+    per_key = []
     for k in keys:
         rows = table[k]
         widths = np.array([row[0] for row in rows])
         upper = int(np.clip(np.searchsorted(widths, width), 1, len(rows) - 1))
-        for (w0, t0, a0), (w1, t1, a1) in [(rows[upper - 1], rows[upper])]:
-            if len(t0) == len(t1) and w1 > w0:
-                f = np.clip((width - w0) / (w1 - w0), 0.0, 1.0)
-                guesses.append(((1 - f) * t0 + f * t1, (1 - f) * a0 + f * a1))
-            guesses.extend([(t1, a1), (t0, a0)])
-    out = []
+        (w0, t0, a0), (w1, t1, a1) = rows[upper - 1], rows[upper]
+        near = [(t1, a1), (t0, a0)] if w1 - width < width - w0 else [(t0, a0), (t1, a1)]
+        if len(t0) == len(t1):
+            f = np.clip((width - w0) / (w1 - w0), 0.0, 1.0)
+            near.insert(0, ((1 - f) * t0 + f * t1, (1 - f) * a0 + f * a1))
+        per_key.append(near)
+    guesses = []
+    if len(keys) == 2 and len(per_key[0][0][0]) == len(per_key[1][0][0]):
+        # between two tabulated A_max with the same structure: interpolate there too
+        f = (key - keys[0]) / (keys[1] - keys[0])
+        (t0, a0), (t1, a1) = per_key[0][0], per_key[1][0]
+        guesses.append(((1 - f) * t0 + f * t1, (1 - f) * a0 + f * a1))
+    for near in per_key:
+        guesses.extend(near)
+    out, counts = [], set()
     for times, full in guesses:
         n = len(times)
-        if amps.valid_count(n):
+        if amps.valid_count(n) and n not in counts:  # one start per impulse count
+            counts.add(n)
             full = full if len(full) == n else _guess_amplitudes(amps, n)
             if amps.kind != 'positive':
                 full = amps.expand(n, _free_part(amps, full))
@@ -420,11 +511,11 @@ def _table_guesses(amps, band):
     return out
 
 
-def build_table(restarts=12, seed=1, progress=None):
-    """Minimum-duration designs over TABLE_A_MAX x TABLE_WIDTHS (Vtol 5 %)."""
+def build_table(restarts=12, seed=1, progress=None, a_max_values=TABLE_A_MAX):
+    """Minimum-duration designs over a_max_values x TABLE_WIDTHS (Vtol 5 %)."""
     rng = np.random.default_rng(seed)
     families = {}
-    for a_max in TABLE_A_MAX:
+    for a_max in a_max_values:
         amps = _amplitudes_for('sna', a_max)
         rows, previous = [], None
         for width in TABLE_WIDTHS:
@@ -444,7 +535,36 @@ def build_table(restarts=12, seed=1, progress=None):
                 progress(f'A_max {a_max:.2f} I {width:.2f}: {len(found[0])} impulses, '
                          f'{found[0][-1]:.4f} periods')
         families[f'{a_max:g}'] = rows
-    return {'vtol': 0.05, 'damping_ratio': 0.0, 'families': families}
+    return polish_table({'vtol': 0.05, 'damping_ratio': 0.0, 'families': families})
+
+
+def _degenerate(times, amplitudes):
+    times, _ = tidy(times, amplitudes)
+    return len(times) > 1 and np.min(np.diff(times)) < 1e-6
+
+
+def polish_table(table, tolerance=1e-5):
+    """Replace degenerate rows (impulses that coincide without cancelling).
+
+    Such optima have an equally short twin with fewer impulses; the twin is a
+    better warm start. Each is re-solved from its non-degenerate neighbours
+    and kept if it is no longer than the row by more than `tolerance`.
+    """
+    for key, rows in table['families'].items():
+        amps = _amplitudes_for('sna', float(key))
+        clean = [r for r in rows if not _degenerate(r['times'], r['amplitudes'])]
+        for row in rows:
+            if not _degenerate(row['times'], row['amplitudes']):
+                continue
+            width = row['insensitivity']
+            near = sorted(clean, key=lambda r: abs(r['insensitivity'] - width))[:2]
+            band = (1.0 - width / 2.0, 1.0 + width / 2.0)
+            found = _optimise(Spec('band', 0.0, 0.05, band), amps,
+                              [(np.array(r['times']), np.array(r['amplitudes'])) for r in near])
+            if found is not None and found[0][-1] <= row['times'][-1] + tolerance \
+                    and not _degenerate(*found):
+                row['times'], row['amplitudes'] = found[0].tolist(), found[1].tolist()
+    return table
 
 
 def _insert_impulses(amps, times, full):
@@ -466,7 +586,7 @@ def _insert_impulses(amps, times, full):
 # --------------------------------------------------------------------------
 def _amplitudes_for(kind, a_max):
     if kind == 'sna':
-        if a_max <= 0.0:
+        if a_max <= NEGLIGIBLE_AMPLITUDE:  # SNA(0) is the positive family
             return Amplitudes('positive')
         if a_max >= 1.0:
             return Amplitudes('um')
@@ -477,7 +597,7 @@ def _amplitudes_for(kind, a_max):
 def _normalized_band_design(kind, a_max, zeta, vtol, band):
     amps = _amplitudes_for(kind, a_max)
     spec = Spec('band', zeta, vtol, band)
-    found = _optimise(spec, amps, _table_guesses(amps, band))
+    found = _optimise_screened(spec, amps, _table_guesses(amps, band))
     if found is None:  # outside the table's reach: the slower generic starts
         found = _optimise(spec, amps, _band_guesses(amps, band))
     if found is None:
@@ -551,7 +671,7 @@ def um_zvd(req):
 def sna_zv(req):
     """SNA-ZV; undamped, t3 = 2 acos(A / (1 + A)) / w, amplitudes (1+A)/2, -A, (1+A)/2."""
     a_max = req.negative_amplitude
-    if req.damping_ratio == 0.0 and a_max > 0.0:
+    if req.damping_ratio == 0.0 and a_max > NEGLIGIBLE_AMPLITUDE:
         t3 = 2.0 * math.acos(a_max / (1.0 + a_max)) / TWO_PI
         return (np.array([(1 + a_max) / 2, -a_max, (1 + a_max) / 2]),
                 np.array([0.0, t3 / 2, t3]) / req.frequency_hz)
@@ -802,8 +922,16 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=main.__doc__)
     parser.add_argument('--build-table', action='store_true', required=True)
     parser.add_argument('--restarts', type=int, default=12)
+    parser.add_argument('--a-max', type=float, nargs='+', default=list(TABLE_A_MAX),
+                        help='rebuild only these families, keeping the others')
     args = parser.parse_args(argv)
-    table = build_table(args.restarts, progress=lambda line: print(line, file=sys.stderr))
+    table = build_table(args.restarts, progress=lambda line: print(line, file=sys.stderr),
+                        a_max_values=args.a_max)
+    if TABLE_PATH.exists():
+        kept = json.loads(TABLE_PATH.read_text())
+        kept['families'].update(table['families'])
+        table = kept
+    table['families'] = dict(sorted(table['families'].items(), key=lambda kv: float(kv[0])))
     TABLE_PATH.parent.mkdir(exist_ok=True)
     TABLE_PATH.write_text(json.dumps(table, indent=1))
 
