@@ -9,6 +9,7 @@ stream. Closed-form designs are computed inline: they take microseconds.
 
 No ROS here.
 """
+import concurrent.futures
 import multiprocessing
 import os
 import signal
@@ -50,49 +51,103 @@ def _one_line(exc):
 class DesignWorker:
     """Designs shapers; expensive ones in a persistent worker process.
 
-    Calls are serialised; a call blocks only its own thread. A design that
-    takes longer than its timeout is refused and the worker is restarted.
+    :meth:`submit` returns at once with a ``concurrent.futures.Future``; one
+    design runs at a time, and a request still waiting when a newer one
+    arrives is superseded (its future fails with that reason). A design that
+    takes longer than its timeout is refused and the worker restarted.
     """
 
     def __init__(self):
-        self._lock = threading.Lock()
         self._ctx = multiprocessing.get_context('spawn')
+        self._cv = threading.Condition()
+        self._pending = None           # (request, timeout, future) not started yet
+        self._thread = None
+        self._closed = False
         self._proc = None
         self._conn = None
 
+    def submit(self, request, timeout=30.0):
+        """Start designing `request`; a Future of the Shaper (or ShaperDesignError)."""
+        future = concurrent.futures.Future()
+        if is_cheap(request):
+            try:
+                future.set_result(shapers.design(request))
+            except shapers.ShaperDesignError as exc:
+                future.set_exception(exc)
+            return future
+        with self._cv:
+            if self._closed:
+                future.set_exception(shapers.ShaperDesignError('the design worker is closed'))
+                return future
+            if self._pending is not None:
+                self._pending[2].set_exception(
+                    shapers.ShaperDesignError('superseded by a newer design request'))
+            self._pending = (request, timeout, future)
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._run, name='shaper-design',
+                                                daemon=True)
+                self._thread.start()
+            self._cv.notify()
+        return future
+
     def design(self, request, timeout=30.0):
-        """The :class:`~input_shaper_ros.shapers.Shaper` for `request`.
+        """The :class:`~input_shaper_ros.shapers.Shaper` for `request` (blocking).
 
         Raises
         ------
         ShaperDesignError
             The request cannot be designed (one-line reason), or timed out.
         """
-        if is_cheap(request):
-            return shapers.design(request)
-        with self._lock:
-            self._start()
+        return self.submit(request, timeout).result()
+
+    def close(self):
+        """Stop the worker thread and process; fail a request still waiting."""
+        with self._cv:
+            self._closed = True
+            if self._pending is not None:
+                self._pending[2].set_exception(shapers.ShaperDesignError('shutting down'))
+                self._pending = None
+            self._cv.notify()
+            thread = self._thread
+        if thread is not None:
+            thread.join(5.0)
+        self._stop()
+
+    def _run(self):
+        while True:
+            with self._cv:
+                while self._pending is None and not self._closed:
+                    self._cv.wait()
+                if self._closed:
+                    return
+                request, timeout, future = self._pending
+                self._pending = None
+                future.set_running_or_notify_cancel()
             try:
-                self._conn.send(request)
-                ready = self._conn.poll(timeout)
-                reply = self._conn.recv() if ready else None
-            except (EOFError, OSError, BrokenPipeError):
-                self._stop()
-                raise shapers.ShaperDesignError('the design worker died') from None
-            if reply is None:
-                self._stop()     # it is still optimising: kill it, next call restarts
-                raise shapers.ShaperDesignError(
-                    f'{request.method} design did not finish within {timeout:g} s')
+                future.set_result(self._design_in_process(request, timeout))
+            except shapers.ShaperDesignError as exc:
+                future.set_exception(exc)
+            except Exception as exc:        # a broken worker must not kill this thread
+                future.set_exception(shapers.ShaperDesignError(_one_line(exc)))
+
+    def _design_in_process(self, request, timeout):
+        self._start()
+        try:
+            self._conn.send(request)
+            ready = self._conn.poll(timeout)
+            reply = self._conn.recv() if ready else None
+        except (EOFError, OSError):
+            self._stop()
+            raise shapers.ShaperDesignError('the design worker died') from None
+        if reply is None:
+            self._stop()          # still optimising: kill it, the next request restarts it
+            raise shapers.ShaperDesignError(
+                f'{request.method} design did not finish within {timeout:g} s')
         ok, payload = reply
         if not ok:
             raise shapers.ShaperDesignError(payload)
         amplitudes, times, method, frequency_hz, damping_ratio = payload
         return shapers.Shaper(amplitudes, times, method, frequency_hz, damping_ratio)
-
-    def close(self):
-        """Stop the worker process, if any."""
-        with self._lock:
-            self._stop()
 
     def _start(self):
         if self._proc is not None and self._proc.is_alive():
@@ -109,7 +164,7 @@ class DesignWorker:
             return
         try:
             self._conn.send(None)
-        except (OSError, BrokenPipeError):
+        except OSError:
             pass
         self._proc.join(0.5)
         if self._proc.is_alive():

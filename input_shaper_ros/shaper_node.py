@@ -6,22 +6,27 @@ the stream rules :mod:`input_shaper_ros.command_stream`, the parameter rules
 :mod:`input_shaper_ros.shaper_params`, the designing
 :mod:`input_shaper_ros.design_worker`.
 
-Threads (a MultiThreadedExecutor): inputs and the output timer share one
-mutually exclusive callback group; the parameter services have their own, so
-a set-parameters call may block on a design (run in a worker process) while
-the stream keeps running; ``/clock`` (use_sim_time) and diagnostics have
-theirs, so sim time keeps moving during a design too.
+One thread (a SingleThreadedExecutor: the lowest latency rclpy offers).
+Designing never holds it: the ``set_parameters`` and
+``set_parameters_atomically`` services are served by coroutines that hand the
+design to a worker process and ``await`` it, so inputs, the output timer and
+``/clock`` are served while an optimisation runs; the reply (accept, or
+refuse with the reason) goes out when the design is done. Design sets are
+taken in order; one still waiting when a newer one arrives is refused as
+superseded.
 """
 import math
 import sys
 import threading
 
 import rclpy
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.exceptions import ParameterNotDeclaredException
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.parameter_service import ParameterService
+from rclpy.task import Future
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -42,14 +47,12 @@ class ShaperNode(Node):
     """Shapes ``cmd_vel`` and ``joint_command``; retunable through parameters."""
 
     def __init__(self, **kwargs):
-        # Node.__init__ creates the /clock subscription (use_sim_time) in the
-        # default group; it gets a group of its own, apart from the parameter
-        # services, which may block on a design.
-        self._defaults = MutuallyExclusiveCallbackGroup()
-        super().__init__('input_shaper', start_parameter_services=False, **kwargs)
-        self._defaults, clock_group = MutuallyExclusiveCallbackGroup(), self._defaults
-        self._param_services = ParameterService(self)    # set_parameters & co. here
-        self._defaults = clock_group
+        # rclpy puts every entity without a group, the parameter services and
+        # /clock included, in one mutually exclusive group, which a service
+        # coroutine holds while it awaits a design. Reentrant instead: with one
+        # thread, callbacks still run one at a time, and interleave only there.
+        self._group = ReentrantCallbackGroup()
+        super().__init__('input_shaper', **kwargs)
         for p in PARAMETERS:
             self._declare(p)
         values = {k: self.get_parameter(k).value for k in DESIGN_KEYS}
@@ -57,8 +60,9 @@ class ShaperNode(Node):
         self._shaper = shapers.design(self._request)
         self._worker = DesignWorker()
         self._lock = threading.Lock()                    # streams and counters
-        self._param_lock = threading.RLock()             # one parameter set at a time
         self._internal = threading.local()
+        self._prepared = None                            # (request, shaper) designed ahead
+        self._design_busy, self._design_queue = False, []
         self._epoch_ns = self._last_ns = None
         self._stats = {'cmd_vel_rejected': 0, 'joint_command_rejected': 0, 'clamped': 0,
                        'designs_accepted': 0, 'designs_refused': 0}
@@ -68,7 +72,6 @@ class ShaperNode(Node):
         self._twist = CommandStream(self._shaper, 6)
         self._joints = JointCommandStream(self._shaper)
 
-        io = MutuallyExclusiveCallbackGroup()
         qos = QoSProfile(depth=10)
         self._pub_twist = self.create_publisher(Twist, 'cmd_vel_shaped', qos)
         self._pub_joints = self.create_publisher(JointState, 'joint_command_shaped', qos)
@@ -77,19 +80,23 @@ class ShaperNode(Node):
             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos)
-        self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, qos, callback_group=io)
-        self.create_subscription(JointState, 'joint_command', self._on_joint_command, qos,
-                                 callback_group=io)
-        self._timer = self.create_timer(1.0 / self._rate, self._tick, callback_group=io)
+        self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, qos)
+        self.create_subscription(JointState, 'joint_command', self._on_joint_command, qos)
+        self._timer = self.create_timer(1.0 / self._rate, self._tick)
         self._diag_count = 0
-        self.create_timer(0.1, self._diag_tick, callback_group=MutuallyExclusiveCallbackGroup())
+        self.create_timer(0.1, self._diag_tick)
         self._publish_active()
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        for srv in self.services:       # serve parameter sets without blocking the thread
+            if srv.service_name.endswith('/set_parameters'):
+                srv.callback = self._srv_set_parameters
+            elif srv.service_name.endswith('/set_parameters_atomically'):
+                srv.callback = self._srv_set_parameters_atomically
         self.get_logger().info(f'active shaper: {self._describe()}')
 
     @property
     def default_callback_group(self):
-        return self._defaults
+        return self._group
 
     # ----------------------------------------------------------- parameters
     def _declare(self, p):
@@ -111,31 +118,103 @@ class ShaperNode(Node):
         self._joint_limit = math.inf if lim == 0.0 else lim
         self._design_timeout = self.get_parameter('design_timeout_s').value
 
-    def _on_set_parameters(self, params):
-        if getattr(self._internal, 'active', False):
-            return SetParametersResult(successful=True)
-        with self._param_lock:
-            new = {p.name: p.value for p in params}
-            for name, value in new.items():
-                reason = check_setting(name, value)
-                if reason:
-                    return SetParametersResult(successful=False, reason=reason)
-            shaper = req = None
-            if any(k in new for k in DESIGN_KEYS):
-                values = {k: self.get_parameter(k).value for k in DESIGN_KEYS}
-                values.update({k: v for k, v in new.items() if k in DESIGN_KEYS})
-                timeout = new.get('design_timeout_s', self._design_timeout)
+    async def _srv_set_parameters(self, request, response):
+        # As rclpy's handler: each parameter on its own, in order.
+        for msg in request.parameters:
+            response.results.append(await self._set_async([Parameter.from_parameter_msg(msg)]))
+        return response
+
+    async def _srv_set_parameters_atomically(self, request, response):
+        response.result = await self._set_async(
+            [Parameter.from_parameter_msg(m) for m in request.parameters])
+        return response
+
+    async def _set_async(self, params):
+        """Design first (awaited, off this thread), then set through rclpy."""
+        new = {p.name: p.value for p in params}
+        design = any(k in new for k in DESIGN_KEYS)
+        if design:
+            if not await self._design_turn():
+                return self._refuse(new, 'superseded by a newer set_parameters request')
+        try:
+            if design:
+                values = self._design_values(new)
                 try:
                     req = request_from_values(values)
-                    shaper = self._worker.design(req, timeout)
+                    timeout = new.get('design_timeout_s', self._design_timeout)
+                    done = Future(executor=self.executor)
+                    done.add_done_callback(lambda _: None)       # wakes the executor
+                    self._worker.submit(req, timeout).add_done_callback(done.set_result)
+                    self._prepared = (req, (await done).result())
                 except shapers.ShaperDesignError as exc:
-                    self._design_error = f'refused {values["shaper.method"]}: {exc}'
-                    self._stats['designs_refused'] += 1
-                    self._diag_dirty = True
-                    self.get_logger().warn(self._design_error)
-                    return SetParametersResult(successful=False, reason=f'cannot design: {exc}')
-            self._apply(new, shaper, req)
+                    return self._refuse(new, f'cannot design: {exc}')
+            try:
+                return self.set_parameters_atomically(params)   # descriptors, then the callback
+            except ParameterNotDeclaredException as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        finally:
+            self._prepared = None
+            if design:
+                self._design_release()
+
+    async def _design_turn(self):
+        """Wait for earlier design sets; False if a newer one came meanwhile."""
+        if not self._design_busy:
+            self._design_busy = True
+            return True
+        turn = Future(executor=self.executor)
+        turn.add_done_callback(lambda _: None)
+        self._design_queue.append(turn)
+        return await turn
+
+    def _design_release(self):
+        if self._design_queue:
+            *older, newest = self._design_queue
+            self._design_queue = []
+            for f in older:
+                f.set_result(False)
+            newest.set_result(True)                             # stays busy: handed on
+        else:
+            self._design_busy = False
+
+    def _design_values(self, new):
+        values = {k: self.get_parameter(k).value for k in DESIGN_KEYS}
+        values.update({k: v for k, v in new.items() if k in DESIGN_KEYS})
+        return values
+
+    def _refuse(self, new, reason):
+        if any(k in new for k in DESIGN_KEYS):
+            method = self._design_values(new)['shaper.method']
+            self._design_error = f'refused {method}: {reason}'
+            self._stats['designs_refused'] += 1
+            self._diag_dirty = True
+            self.get_logger().warn(self._design_error)
+        return SetParametersResult(successful=False, reason=reason)
+
+    def _on_set_parameters(self, params):
+        # Every set ends here, after rclpy's descriptor checks: from the
+        # services (already designed, see _set_async) or from code (designed
+        # now, blocking the caller).
+        if getattr(self._internal, 'active', False):
             return SetParametersResult(successful=True)
+        new = {p.name: p.value for p in params}
+        for name, value in new.items():
+            reason = check_setting(name, value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        shaper = req = None
+        if any(k in new for k in DESIGN_KEYS):
+            try:
+                req = request_from_values(self._design_values(new))
+                if self._prepared is not None and self._prepared[0] == req:
+                    shaper = self._prepared[1]
+                else:
+                    shaper = self._worker.design(
+                        req, new.get('design_timeout_s', self._design_timeout))
+            except shapers.ShaperDesignError as exc:
+                return self._refuse(new, f'cannot design: {exc}')
+        self._apply(new, shaper, req)
+        return SetParametersResult(successful=True)
 
     def _apply(self, new, shaper, request):
         if 'publish_rate_hz' in new and new['publish_rate_hz'] != self._rate:
@@ -318,12 +397,16 @@ def main(args=None):
     rclpy.init(args=args)
     node = None
     try:
+        executor = SingleThreadedExecutor()
         node = ShaperNode()
-        executor = MultiThreadedExecutor(num_threads=4)   # one per callback group
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        if rclpy.ok():
+            raise
+        # SIGINT/SIGTERM during start-up shut the context down under us: a clean stop.
     except (shapers.ShaperDesignError, ValueError) as exc:
         print(f'shaper_node: {exc}', file=sys.stderr)
         return 2

@@ -30,7 +30,9 @@ where ``V_g`` is that generation's held (relative) signal, frozen at
 increments means no rounding accumulates however long the stream runs.
 
 Each generation keeps one cursor per impulse (the newest sample that impulse
-has reached), so an evaluation costs O(channels x impulses) amortised.
+has reached) and the time its next cursor moves, so an evaluation costs
+O(channels x impulses) amortised for the generations with an impulse due and
+one comparison for each of the others.
 Samples every impulse has passed are dropped, and a superseded generation
 whose last impulse has passed its last sample is folded into the base, so
 memory holds only the samples younger than the longest shaper still in use.
@@ -65,7 +67,8 @@ def _as_shaper(amplitudes, times):
 class _Generation:
     """The samples pushed while one shaper was active, relative to ``ref``."""
 
-    __slots__ = ('amps', 'offsets', 'ref', 'times', 'buf', 'lo', 'hi', 'cursors', 'frozen')
+    __slots__ = ('amps', 'offsets', 'ref', 'times', 'buf', 'lo', 'hi', 'cursors', 'frozen',
+                 'next_due', 'cache')
 
     def __init__(self, amps, offsets, ref, capacity=16):
         self.amps = amps
@@ -77,6 +80,8 @@ class _Generation:
         self.lo, self.hi = 0, 1                  # live rows are buf[lo:hi]
         self.cursors = [0] * len(self.offsets)   # newest row each impulse has reached
         self.frozen = False
+        self.next_due = math.inf                 # when a cursor next moves
+        self.cache = np.zeros(ref.size)          # contribution at the cursors
 
     def append(self, t, rel):
         if self.hi == self.buf.shape[0]:
@@ -92,23 +97,32 @@ class _Generation:
         self.buf[self.hi] = rel
         self.times.append(t)
         self.hi += 1
+        self.next_due = min(self.next_due, t + self.offsets[0])
 
     def advance(self, t):
-        """Move every impulse's cursor to the newest sample due at ``t``."""
+        """Move every impulse's cursor to the newest sample due at ``t``.
+
+        Returns True if the contribution changed (then ``cache`` is updated).
+        """
+        if t < self.next_due:
+            return False                         # nothing due: O(1)
         times, hi, cursors = self.times, self.hi, self.cursors
         base = self.lo
+        nxt = math.inf
         for i, off in enumerate(self.offsets):
             c = cursors[i]
             while c + 1 < hi and times[c + 1 - base] + off <= t:
                 c += 1
             cursors[i] = c
+            if c + 1 < hi:
+                nxt = min(nxt, times[c + 1 - base] + off)
+        self.next_due = nxt
         # Impulse times increase, so the last impulse lags furthest behind:
         # rows before its cursor can never be read again.
         self.lo = cursors[-1]
         del times[:self.lo - base]
-
-    def contribution(self):
-        return self.amps @ self.buf[self.cursors]
+        self.cache = self.amps @ self.buf[cursors]
+        return True
 
     def done(self):
         """Every impulse has reached the newest sample."""
@@ -157,6 +171,8 @@ class StreamingShaper:
         level = np.zeros(self.channels) if initial is None else self._vector(initial, 'initial')
         self._held = level.copy()
         self._gens = [_Generation(self._amps, self._offsets, level)]
+        self._total = level.copy()       # the output at the last evaluation
+        self._evals = 0
         self._last_push = -math.inf
         self._last_eval = -math.inf
 
@@ -207,6 +223,7 @@ class StreamingShaper:
             # Nothing was pushed under the active shaper: just swap it.
             active.amps, active.offsets = amps, offsets.tolist()
             active.cursors = [0] * len(active.offsets)
+            active.next_due = math.inf
         else:
             active.frozen = True
             self._gens.append(_Generation(amps, offsets, self._held))
@@ -233,20 +250,32 @@ class StreamingShaper:
         if t < self._last_eval:
             raise ValueError(f'output time {t!r} is earlier than the last one {self._last_eval!r}')
         self._last_eval = t
+        # Only generations with an impulse due do any work, so shapers still
+        # finishing after many retunes cost one comparison each.
         for g in self._gens:
-            g.advance(t)
-        self._retire()
-        out = self._gens[0].ref.copy()
-        for g in self._gens:
-            out += g.contribution()
-        return out
+            old = g.cache
+            if g.advance(t):
+                self._total += g.cache - old
+        self._evals += 1
+        if not self._retire() and self._evals % 1024 == 0:
+            self._resum()               # bound the rounding of the running sum
+        return self._total.copy()
 
     # --------------------------------------------------------------- helpers
     def _retire(self):
         # A superseded generation whose every impulse has passed its last
         # sample now contributes a constant: the next generation's reference.
+        retired = False
         while len(self._gens) > 1 and self._gens[0].frozen and self._gens[0].done():
             self._gens.pop(0)
+            retired = True
+        if retired:
+            self._resum()
+        return retired
+
+    def _resum(self):
+        # The output afresh from the generations, so no rounding accumulates.
+        self._total = self._gens[0].ref + sum(g.cache for g in self._gens)
 
     def _vector(self, values, what):
         u = np.asarray(values, dtype=float)

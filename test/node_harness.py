@@ -62,6 +62,31 @@ def stop_node(proc):
     return proc.returncode
 
 
+_count = [0]
+
+
+def private_ns():
+    """A namespace no one else's node uses, and the remaps that keep us in it.
+
+    Other test runs on this machine may share the ROS domain: the node's
+    absolute topics (/clock, /diagnostics) move into the namespace too.
+    """
+    _count[0] += 1
+    ns = f'/shaper_test_{os.getpid()}_{_count[0]}'
+    return ns, ['-r', f'__ns:={ns}', '-r', f'/clock:={ns}/clock',
+                '-r', f'/diagnostics:={ns}/diagnostics']
+
+
+def domain_of(k):
+    """A ROS domain of its own for node `k` of this xdist worker (k < 20).
+
+    For nodes a params file names (``input_shaper:``), which cannot be moved
+    into a namespace.
+    """
+    worker = int(os.environ.get('PYTEST_XDIST_WORKER', 'gw0').lstrip('gw') or 0)
+    return 100 + 20 * worker + k
+
+
 def to_time(ns):
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
@@ -80,26 +105,29 @@ def make_twist(u):
 class Client:
     """The test's own rclpy node: clock, inputs, outputs, parameter calls."""
 
-    def __init__(self, node_name='input_shaper', domain_id=None):
+    def __init__(self, ns='', domain_id=None):
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node('shaper_test_client', context=self.context)
+        self.ns = ns
+        self.fqn = f'{ns}/input_shaper'
+        self.node = rclpy.create_node('shaper_test_client', namespace=ns or None,
+                                      context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         n = self.node
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.pub_clock = n.create_publisher(Clock, '/clock', 10)
+        self.pub_clock = n.create_publisher(Clock, f'{ns}/clock', 10)
         self.pub_twist = n.create_publisher(Twist, 'cmd_vel', 10)
         self.pub_joint = n.create_publisher(JointState, 'joint_command', 10)
         self.twists, self.joints, self.active, self.diags, self.events = [], [], [], [], []
         n.create_subscription(Twist, 'cmd_vel_shaped', self.twists.append, 100)
         n.create_subscription(JointState, 'joint_command_shaped', self.joints.append, 100)
-        n.create_subscription(Float64MultiArray, f'/{node_name}/active_shaper',
+        n.create_subscription(Float64MultiArray, f'{self.fqn}/active_shaper',
                               self.active.append, latched)
-        n.create_subscription(DiagnosticArray, '/diagnostics', self.diags.append, 100)
+        n.create_subscription(DiagnosticArray, f'{ns}/diagnostics', self.diags.append, 100)
         n.create_subscription(ParameterEvent, '/parameter_events', self.events.append, 100)
-        self.set_client = n.create_client(SetParameters, f'/{node_name}/set_parameters')
+        self.set_client = n.create_client(SetParameters, f'{self.fqn}/set_parameters')
         self.now_ns = None
 
     def close(self):
@@ -109,9 +137,16 @@ class Client:
 
     def spin_until(self, cond, what, timeout=WAIT_S):
         deadline = time.monotonic() + timeout
+        nudge = time.monotonic() + 0.5
         while not cond():
-            if time.monotonic() > deadline:
+            now = time.monotonic()
+            if now > deadline:
                 raise AssertionError(f'timed out waiting for {what}')
+            if now > nudge and self.now_ns is not None:
+                # /clock is best effort: a sample lost on a loaded machine is
+                # sent again (the same time again changes nothing).
+                self.pub_clock.publish(Clock(clock=to_time(self.now_ns)))
+                nudge = now + 0.5
             self.executor.spin_once(timeout_sec=0.05)
 
     def wait_ready(self, proc, sim_time=True):
@@ -138,9 +173,9 @@ class Client:
         for _ in range(200):
             self.events.clear()
             self.set_parameters(max_joint_velocity=0.0)
-            self.spin_until(lambda: any(e.node == '/input_shaper' for e in self.events),
+            self.spin_until(lambda: any(e.node == self.fqn for e in self.events),
                             'a parameter event')
-            stamp = [e.stamp for e in self.events if e.node == '/input_shaper'][-1]
+            stamp = [e.stamp for e in self.events if e.node == self.fqn][-1]
             if stamp.sec * 1_000_000_000 + stamp.nanosec == ns:
                 return
             self.set_clock(ns)

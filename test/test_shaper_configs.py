@@ -4,8 +4,6 @@ Also: the node stops cleanly (exit 0) on SIGINT and SIGTERM. The nodes start
 at once, each on its own ROS domain with its own client, so the slow robust
 designs overlap.
 """
-import os
-import pathlib
 import signal
 
 import numpy as np
@@ -13,7 +11,8 @@ import pytest
 import yaml
 
 from input_shaper_ros.shapers import design_shaper
-from node_harness import ROOT, Client, node_env, start_node, stop_node
+from node_harness import (ROOT, Client, domain_of, node_env, private_ns, start_node,
+                          stop_node)
 
 pytestmark = pytest.mark.ros
 
@@ -34,11 +33,6 @@ def _request_of(client):
     return None
 
 
-def _domain(k):
-    worker = int(os.environ.get('PYTEST_XDIST_WORKER', 'gw0').lstrip('gw') or 0)
-    return 100 + 20 * worker + k
-
-
 def test_the_paper_shapers_have_config_files():
     assert PAPER <= {p.stem for p in CONFIGS}
 
@@ -47,7 +41,7 @@ def test_each_config_file_loads_into_the_node(tmp_path):
     runs = []
     try:
         for k, path in enumerate(CONFIGS):
-            domain = _domain(k)
+            domain = domain_of(k)
             proc = start_node('--params-file', str(path), log=tmp_path / f'{path.stem}.log',
                               env=node_env(ROS_DOMAIN_ID=str(domain)))
             runs.append((path, proc, Client(domain_id=domain)))
@@ -90,8 +84,9 @@ def test_each_config_file_loads_into_the_node(tmp_path):
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_node_exits_zero_on_sigint_and_sigterm(tmp_path, sig):
-    proc = start_node(log=tmp_path / 'node.log')
-    client = Client()
+    ns, remaps = private_ns()
+    proc = start_node(*remaps, log=tmp_path / 'node.log')
+    client = Client(ns)
     try:
         client.wait_ready(proc, sim_time=False)
         proc.send_signal(sig)

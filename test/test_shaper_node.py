@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from input_shaper_ros.shapers import design_shaper
-from node_harness import (PERIOD_NS, T0_NS, Client, TwistRig, make_twist, reference,
-                          start_node, stop_node, to_time)
+from node_harness import (PERIOD_NS, T0_NS, Client, TwistRig, make_twist, private_ns,
+                          reference, start_node, stop_node, to_time)
 from sensor_msgs.msg import JointState
 
 pytestmark = pytest.mark.ros
@@ -25,9 +25,10 @@ EI = design_shaper('ei', 0.74)
 def sim_node(tmp_path, request):
     """A shaper node on the test's clock; yields (client, process)."""
     args = list(getattr(request, 'param', ()))
-    proc = start_node('-p', 'use_sim_time:=true', '-p', 'publish_rate_hz:=100.0', *args,
-                      log=tmp_path / 'node.log')
-    client = Client()
+    ns, remaps = private_ns()
+    proc = start_node(*remaps, '-p', 'use_sim_time:=true', '-p', 'publish_rate_hz:=100.0',
+                      *args, log=tmp_path / 'node.log')
+    client = Client(ns)
     try:
         client.wait_ready(proc)
         client.sync_clock(T0_NS)

@@ -1,6 +1,7 @@
 """Parameter rules, command streams and the design worker, without ROS."""
 import math
 import os
+import time
 
 import numpy as np
 import pytest
@@ -135,3 +136,19 @@ def test_design_worker_designs_off_process_and_reports_reasons():
     finally:
         w.close()
     assert w._proc is None
+
+
+def test_a_waiting_design_is_superseded_by_a_newer_one():
+    w = DesignWorker()
+    try:
+        first = w.submit(DesignRequest('um_zvd'), timeout=60.0)     # starts the worker
+        while not (first.running() or first.done()):
+            time.sleep(0.001)
+        waiting = w.submit(DesignRequest('um_ei'), timeout=60.0)
+        newest = w.submit(DesignRequest('um_zv'), timeout=60.0)
+        assert len(first.result(60).times) > 1
+        with pytest.raises(ShaperDesignError, match='superseded'):
+            waiting.result(60)
+        np.testing.assert_allclose(newest.result(60).amplitudes, [1.0, -1.0, 1.0], atol=1e-9)
+    finally:
+        w.close()

@@ -154,6 +154,29 @@ def test_memory_is_bounded_by_the_longest_shaper_in_use():
     assert s.history_len <= ZV.duration / dt + 3
 
 
+def test_running_sum_does_not_drift_and_idle_generations_cost_nothing():
+    rng = np.random.default_rng(7)
+    slow = design_shaper('zvd', 0.001)             # impulses 500 s apart
+    s = StreamingShaper(slow, channels=3)
+    ref = Reference(slow.amplitudes, slow.times, 3)
+    for k in range(3000):
+        t = k * 1e-3
+        u = rng.normal(size=3) * 1e3
+        s.push(t, u)
+        ref.push(t, u)
+        s.evaluate(t)
+        if k % 100 == 0:
+            s.set_shaper(slow if k % 200 else ZVD)
+            ref.set_shaper(*((slow.amplitudes, slow.times) if k % 200 else
+                             (ZVD.amplitudes, ZVD.times)))
+    assert s.generations > 20                      # many shapers still finishing
+    g = s._gens[0]
+    assert not g.advance(g.next_due - 1e-6)        # nothing due: no work
+    for t in (3.0, 250.0, 1000.0, 2000.0):
+        np.testing.assert_allclose(s.evaluate(t), ref.evaluate(t), rtol=0, atol=1e-9)
+    assert s.generations == 1
+
+
 def test_switch_without_changes_does_not_pile_up_generations():
     s = StreamingShaper(ZV, channels=1)
     s.push(0.0, [1.0])
