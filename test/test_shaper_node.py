@@ -375,3 +375,30 @@ def test_silence_is_a_shaped_stop_then_the_stream_goes_quiet(sim_node):
         rig.advance_to((rig.c.now_ns // PERIOD_NS + 1) * PERIOD_NS)
     rig.send([0.0] * 6)                              # outputs arrive in order: none in between
     assert len(rig.outputs) == n + 1
+
+
+# --------------------------------------------------------------------------
+@pytest.mark.parametrize('sim_node', [('-p', 'shaper.method:=um_zv', '-p',
+                                       'input_timeout_s:=1000.0', '-p',
+                                       'max_velocity:=[0.0, 0.0, 0.0, 0.0, 0.0, 0.6]')],
+                         indirect=True)
+def test_velocity_limit_clamps_the_negative_shaper_overshoot_and_reports_it(sim_node):
+    """UM-ZV (1, -1, 1) on an on-off-on command doubles it; the limit clamps one axis."""
+    client, _ = sim_node
+    rig = TwistRig(client)
+    um = design_shaper('um_zv', 0.74)
+    t = T0_NS + 1 * MS + 3
+    on, off = [0.5, 0, 0, 0, 0, 0.5], [0.0] * 6
+    gap = int(um.times[2] * 1e9)                     # back on one shaper length later
+    run(rig, [(t, 'in', on), (t + 100 * MS, 'in', off), (t + gap, 'in', on),
+              (t + 2000 * MS, 'end', None)])
+    x = [y[0] for _, y in rig.outputs]
+    wz = [y[5] for _, y in rig.outputs]
+    assert max(x) == pytest.approx(1.0, abs=1e-9)    # twice the command: negative impulses ...
+    assert max(wz) == 0.6                            # ... held at the limit on this axis
+    for (ns, y) in rig.outputs:
+        ref = reference(rig.log, um, ns)
+        assert y[0] == pytest.approx(ref[0], abs=1e-9)
+        assert y[5] == pytest.approx(max(-0.6, min(0.6, ref[5])), abs=1e-9)
+    client.spin_until(lambda: (_counter(client, 'velocity_clamped') or 0) > 0,
+                      'the clamp report')

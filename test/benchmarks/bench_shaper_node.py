@@ -180,7 +180,7 @@ def first_impulses(received, channel, start):
     out, last = [], start
     for ns, m in received:
         v = value(m, channel)
-        if v != last:
+        if abs(v - last) > 1e-6:     # each input adds A_1 >= 0.3; rounding is ~1e-12
             out.append(ns)
             last = v
     return out
@@ -211,7 +211,7 @@ def jitter(received, rate, channel=None):
     for ns, m in received:
         if channel is not None:
             v = value(m, channel)
-            if v != last:          # an input's first impulse, not a timer output
+            if abs(v - last) > 1e-6:   # an input's first impulse, not a timer output
                 last = v
                 continue
         times.append(ns)
