@@ -333,25 +333,36 @@ def _optimise_screened(spec, amps, guesses, screen_iterations=40):
     only if that fails. One full refinement instead of one per guess.
     """
     dense = _check_grid(spec.band)
+    if len(guesses) == 1:  # nothing to choose between
+        return _optimise(spec, amps, guesses)
     screened = []
     for times0, amps0 in guesses:
         n = len(times0)
         x0 = np.concatenate([np.diff(times0), _free_part(amps, amps0)])
-        _, v = _band_excess(spec, amps, x0, n, dense)
-        grid = np.union1d(np.linspace(spec.band[0], spec.band[1], 13), _humps(dense, v))
-        x = _solve(spec, amps, x0, n, grid, maxiter=screen_iterations)
+        excess, v = _band_excess(spec, amps, x0, n, dense)
+        if np.max(excess) <= 0.0:
+            x = x0  # already holds the band (a table hit): refine from it as it is
+        else:
+            grid = np.union1d(np.linspace(spec.band[0], spec.band[1], 13), _humps(dense, v))
+            x = _solve(spec, amps, x0, n, grid, maxiter=screen_iterations)
         if x is not None:
             excess, _ = _band_excess(spec, amps, x, n, dense)
             near_feasible = bool(np.max(excess) <= SCREEN_EXCESS)
-            screened.append((not near_feasible, round(float(np.sum(x[:n - 1])), 5), n, x))
-    for *_, n, x in sorted(screened, key=lambda row: row[:3]):
+            times, _ = tidy(*_split(x, n, amps), time_tol=1e-5, amplitude_tol=1e-3)
+            # a start collapsing onto fewer impulses duplicates a shorter structure
+            structure = len(times)
+            screened.append((not near_feasible, round(float(np.sum(x[:n - 1])), 5), structure,
+                             n, x))
+    counts = {row[2] for row in screened if row[2] == row[3]}
+    screened = [row for row in screened if row[2] == row[3] or row[2] not in counts]
+    for *_, n, x in sorted(screened, key=lambda row: row[:4]):
         x = _refine_band(spec, amps, x, n)
         if _feasible(spec, amps, x, n, dense):
             return tidy(*_split(x, n, amps))
     return None
 
 
-def tidy(times, amplitudes, time_tol=1e-9):
+def tidy(times, amplitudes, time_tol=1e-9, amplitude_tol=1e-9):
     """Drop what an optimum left degenerate, keeping the family's structure.
 
     Two impulses at one instant that cancel (a +A_max between -A_max ones
@@ -364,7 +375,7 @@ def tidy(times, amplitudes, time_tol=1e-9):
     while k < len(times) - 1:
         if times[k + 1] - times[k] <= time_tol:
             total = amplitudes[k] + amplitudes[k + 1]
-            if abs(total) <= 1e-9:
+            if abs(total) <= amplitude_tol:
                 del times[k:k + 2], amplitudes[k:k + 2]
                 k = max(k - 1, 0)
                 continue

@@ -53,6 +53,18 @@ def main():
             row(f'{method}({a_max:g}) I={width:g}',
                 *timed(method, args.repeats, insensitivity=width, negative_amplitude=a_max))
 
+    print('\nonline retuning: cold SNA-SI / UM-SI designs over A_max 0..1 (step 0.1) x '
+          'I 0.10..0.65 (step 0.05), Vtol 5 %:')
+    samples = []
+    for a_max in np.round(np.arange(0.0, 1.0001, 0.1), 2):
+        for width in np.round(np.arange(0.10, 0.6501, 0.05), 2):
+            _, median, _ = timed('sna_si', 1, insensitivity=width, negative_amplitude=a_max)
+            samples.append(median)
+    samples = np.array(samples)
+    print(f'  {len(samples)} designs: median {np.median(samples):.1f} ms, '
+          f'p95 {np.percentile(samples, 95):.1f} ms, max {samples.max():.1f} ms, '
+          f'{np.mean(samples < 50) * 100:.0f} % under 50 ms')
+
     print(f'\nminimality and speed against a naive multistart ({args.restarts} random '
           'restarts, no table), same run:')
     print(f"{'case':26s} {'library':>9s} {'multistart':>11s} {'ratio':>7s} {'lib ms':>8s} "
