@@ -48,8 +48,10 @@ from std_srvs.srv import Trigger
 from .dynamics import DESIGN_LENGTH, Crane, CraneParams
 from .simclock import plan_ticks, tick_ns
 
+
 def _desc(text, lo=None, hi=None, read_only=False):
-    d = ParameterDescriptor(description=text, read_only=read_only)
+    # Float ranges also take integers on the command line (-p clock_rate_hz:=200).
+    d = ParameterDescriptor(description=text, read_only=read_only, dynamic_typing=lo is not None)
     if lo is not None:
         d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi))]
     return d
@@ -72,7 +74,8 @@ _PARAMS = {
                                     0.0, 1000.0)),
     'clock_rate_hz': (100.0, _desc('Uniform /clock tick rate (Hz of sim time)', 1.0, 1000.0)),
     'joint_state_rate_hz': (60.0, _desc('joint_states rate (Hz of sim time)', 1.0, 1000.0)),
-    'camera_enabled': (True, _desc('Render and publish camera frames in-process')),
+    'camera_enabled': (True, _desc('Render and publish camera frames in-process '
+                                   '(a change applies at the next ~/reset)')),
     'camera_rate_hz': (30.0, _desc('Camera frame rate (Hz of sim time)', 1.0, 240.0)),
     'camera_noise_std': (2.0, _desc('Camera pixel noise (grey levels)', 0.0, 50.0)),
     'camera_seed': (-1, ParameterDescriptor(description='Camera noise seed; -1 = random')),
@@ -98,7 +101,7 @@ class CraneNode(Node):
         self._wall0 = time.monotonic()
         self._sim0 = 0.0
         self._stamp0_ns = 0 if self.own_clock else self.get_clock().now().nanoseconds
-        self.schedule = None            # (run_until, camera_on, events) once scheduled
+        self.schedule = None            # (run_until, camera_from, events) once scheduled
         self._changes = 0               # commands received that changed the command
         self._next_js = 0.0
         self._next_frame = 0.0
@@ -139,7 +142,10 @@ class CraneNode(Node):
         return info
 
     def _on_params(self, params):
-        if {q.name for q in params} & {'camera_enabled', 'camera_noise_std', 'camera_seed'}:
+        names = {q.name for q in params}
+        if 'real_time_factor' in names:     # pace from here on at the new factor
+            self._wall0, self._sim0 = time.monotonic(), self.crane.state.t
+        if names & {'camera_enabled', 'camera_noise_std', 'camera_seed'}:
             self._camera_stale = True     # rebuilt at the next ~/reset (values set by then)
         return SetParametersResult(successful=True)
 

@@ -271,11 +271,13 @@ class Rig:
         flight, well inside the camera publisher's reliable history of 200).
     record_truth : bool
         Also record ``joint_states`` (ground truth) and ``payload/swing``.
+    camera_seed : int
+        Seed of the camera noise (the sweep is repeatable).
     """
 
     def __init__(self, namespace=None, camera_rate_hz=30.0, shaper_command=None,
-                 velocity=MOVE_VELOCITY, log=None, startup_timeout=30.0, chunk_frames=30,
-                 record_truth=False):
+                 velocity=MOVE_VELOCITY, log=None, startup_timeout=30.0, chunk_frames=60,
+                 record_truth=False, camera_seed=1):
         self.ns = namespace or f'/crane_experiment_{os.getpid()}'
         self.camera_rate_hz = float(camera_rate_hz)
         self.velocity = float(velocity)
@@ -285,9 +287,11 @@ class Rig:
         self.startup_timeout = startup_timeout
         self.chunk_frames = int(chunk_frames)
         self.record_truth = bool(record_truth)
+        self.camera_seed = int(camera_seed)
         self.procs = []
         self.node = None
         self.level = 0.0          # bridge velocity command held now
+        self._crane_set = {}      # crane parameters as last set
         self.frames_tracked = 0
 
     # ------------------------------------------------------------ lifecycle
@@ -315,7 +319,8 @@ class Rig:
         crane = [sys.executable, '-m', 'crane_sim.crane_node'] + self._ros_args(
             'publish_clock:=true', 'use_sim_time:=false', 'clock_rate_hz:=5.0',
             f'camera_rate_hz:={self.camera_rate_hz}',
-            f'joint_state_rate_hz:={self.camera_rate_hz}', 'max_step_s:=0.005', 'event_timeout_s:=1.0') + \
+            f'joint_state_rate_hz:={self.camera_rate_hz}', f'camera_seed:={self.camera_seed}',
+            'max_step_s:=0.005', 'event_timeout_s:=1.0') + \
             ['-r', 'cmd_vel:=cmd_vel_shaped']
         tracker = [sys.executable, '-m', 'crane_sim.tracker_node'] + self._ros_args(
             'use_sim_time:=true')
@@ -514,8 +519,12 @@ class Rig:
         self._wait(lambda: any(abs(m[1][0] - expect) < 1e-9 for m in self.shaped[n0:]),
                    'the shaper\'s pass-through output')
 
-    def configure(self, shaper_params, length, seed):
-        """Retune the shaper (if `shaper_params`), set the crane's length and seed, reset it."""
+    def configure(self, shaper_params, length, seed=None):
+        """Retune the shaper (if `shaper_params`), set the crane's length (and seed), reset it.
+
+        Crane parameters are sent only when they change: trials at one length
+        differ by the camera noise, whose stream runs on from move to move.
+        """
         before = self.active
         if shaper_params:
             self.set_parameters(self.shaper_params, shaper_params, 'shaper retune')
@@ -524,8 +533,12 @@ class Rig:
             t_end = time.monotonic() + 0.5
             while self.active is before and time.monotonic() < t_end:
                 self.executor.spin_once(timeout_sec=0.01)
-        self.set_parameters(self.crane_params, {'cable_length_m': float(length),
-                                                'camera_seed': int(seed)}, 'crane settings')
+        crane = {'cable_length_m': float(length)}
+        if seed is not None:
+            crane['camera_seed'] = int(seed)
+        if crane != {k: self._crane_set.get(k) for k in crane}:
+            self.set_parameters(self.crane_params, crane, 'crane settings')
+            self._crane_set.update(crane)
         res = self._call(self.crane_reset, self._Trigger.Request(), 'crane reset')
         if not res.success:
             raise ExperimentError(f'crane reset failed: {res.message}')
@@ -551,12 +564,7 @@ class Rig:
         events = [t0 + ti for ti in times]
         self.samples = []
         start, end = t0 + plan.measure_start, t0 + plan.measure_end
-        if whole:
-            self.run_observed(t0, end, events=events)
-        else:
-            self.schedule(start, camera_from=start, events=events)
-            self.run_to_end(answer=False)
-            self.run_observed(start, end)
+        self.run_observed(t0, end, camera_from=t0 if whole else start, events=events)
         data = np.array(self.samples) if self.samples else np.zeros((0, 3))
         expected = int(plan.window * self.camera_rate_hz)
         if len(data) < 0.8 * expected:
@@ -566,20 +574,22 @@ class Rig:
         self.run_to_end(answer=True)
         return amp, fit, len(data)
 
-    def run_observed(self, start, end, events=()):
-        """Run the sim from `start` to `end` with the camera on, every frame tracked."""
+    def run_observed(self, start, end, camera_from=None, events=()):
+        """Run the sim from `start` to `end`, camera on from `camera_from`, all frames tracked."""
+        camera_from = start if camera_from is None else camera_from
         # Chunks of frames with one chunk in flight: flow control, so frames
         # never outrun the camera publisher's reliable history (200) while the
         # tracker catches up; it then loses none.
         rate, step = self.camera_rate_hz, self.chunk_frames / self.camera_rate_hz
-        ends = list(np.arange(start + step, end - 1e-9, step)) + [end]
+        ends = list(np.arange(camera_from + step, end - 1e-9, step)) + [end]
         prev = -math.inf
         for k, t in enumerate(ends):
             # Each event once: the first chunk also takes the barrier at `start`.
-            self.schedule(t, camera_from=start, events=[e for e in events if prev < e <= t])
+            self.schedule(t, camera_from=camera_from,
+                          events=[e for e in events if prev < e <= t])
             prev = t
             self.run_to_end(answer=False)
-            if k > 0:
+            if k > 0 and ends[k - 1] >= camera_from:
                 self._wait_frames(math.floor(ends[k - 1] * rate + 1e-6) / rate)
         self._wait_frames(math.floor(end * rate + 1e-6) / rate)
 
@@ -626,7 +636,7 @@ def run_experiment(specs, lengths, trials=3, rig=None, log=None, progress=True):
         amps = []
         for trial in range(trials):
             rig.configure(UNSHAPED_PARAMETERS if not amps and length == lengths[0] else None,
-                          length, seed=1000 * trial + 1)
+                          length)
             amps.append(rig.move(length)[0])
             done += 1
         ref[length] = float(np.mean(amps))
@@ -638,8 +648,7 @@ def run_experiment(specs, lengths, trials=3, rig=None, log=None, progress=True):
         for length in lengths:
             nf, v_theory = theoretical_vibration(spec.shaper, length)
             for trial in range(trials):
-                rig.configure(spec.node_parameters() if first else None, length,
-                              seed=1000 * trial + 7)
+                rig.configure(spec.node_parameters() if first else None, length)
                 first = False
                 amp = rig.move(length)[0]
                 rows.append({'shaper': spec.text, 'method': spec.method,

@@ -4,7 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from crane_sim.dynamics import (DESIGN_LENGTH, GRAVITY, Crane, CraneParams, double_pendulum_frequencies_hz,
+from crane_sim.dynamics import (DESIGN_LENGTH, GRAVITY, Crane, CraneParams,
+                                double_pendulum_frequencies_hz,
                                 length_for_frequency, natural_frequency_hz)
 from crane_sim.simclock import EVENT_MARGIN_NS, plan_ticks, tick_ns
 from input_shaper_ros.shapers import design_shaper
