@@ -177,3 +177,14 @@ def test_shaper_rejects_malformed_sequences():
         Shaper([0.5, 0.5], [0.1, 0.5])
     with pytest.raises(ShaperDesignError):
         Shaper([0.5, 0.5], [0.0, float('inf')])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('kind,a_max,width', [('um', 1.0, 0.5), ('sna', 0.5, 0.65),
+                                              ('positive', 0.0, 0.5)])
+def test_designs_are_no_longer_than_the_best_of_random_restarts(kind, a_max, width):
+    from input_shaper_ros import robust
+    band = (1 - width / 2, 1 + width / 2)
+    best_times, _ = robust.random_restart_design(kind, a_max, band, restarts=16, seed=5)
+    s = design_shaper('sna_si', 1.0, insensitivity=width, negative_amplitude=a_max)
+    assert s.duration <= best_times[-1] + 1e-6
