@@ -618,6 +618,29 @@ def _normalized_band_design(kind, a_max, zeta, vtol, band):
     return found
 
 
+#: Undamped 5-impulse SNA-ZVD designs (periods; odd amplitudes) at A_max 0
+#: (ZVD with empty negative slots), 0.5 and 1 (UM-ZVD), found by multistart;
+#: other A_max start from their interpolation and need one polish.
+SNA_ZVD_SEEDS = {
+    0.0: ((0.0, 0.25, 0.5, 0.75, 1.0), (0.25, 0.5, 0.25)),
+    0.5: ((0.0, 0.1342, 0.4037, 0.6731, 0.8073), (0.5822, 0.8356, 0.5822)),
+    1.0: ((0.0, 0.0895, 0.3662, 0.6430, 0.7325), (1.0, 1.0, 1.0)),
+}
+
+
+def _sna_zvd_seed(amps):
+    """Interpolated SNA_ZVD_SEEDS start for this A_max (UM is A_max 1)."""
+    a_max = amps.a_max if amps.kind == 'sna' else 1.0
+    low = max(k for k in SNA_ZVD_SEEDS if k <= a_max)
+    high = min(k for k in SNA_ZVD_SEEDS if k >= a_max)
+    f = 0.0 if high == low else (a_max - low) / (high - low)
+    (t_low, a_low), (t_high, a_high) = SNA_ZVD_SEEDS[low], SNA_ZVD_SEEDS[high]
+    times = (1 - f) * np.array(t_low) + f * np.array(t_high)
+    odd = (1 - f) * np.array(a_low) + f * np.array(a_high)
+    free = np.clip(odd, a_max, 1.0) if amps.kind == 'sna' else []
+    return times, amps.expand(5, free)
+
+
 @lru_cache(maxsize=128)
 def _normalized_zero_design(kind, a_max, zeta, order):
     """Minimum-duration ZV (order 1) or ZVD (order 2) shaper, normalized."""
@@ -625,6 +648,10 @@ def _normalized_zero_design(kind, a_max, zeta, order):
     spec = Spec('zv' if order == 1 else 'zvd', zeta)
     if zeta > 0.0:  # continue from the undamped design: one polish
         found = _optimise(spec, amps, [_normalized_zero_design(kind, a_max, 0.0, order)])
+        if found is not None:
+            return found
+    elif order == 2 and amps.kind != 'positive':
+        found = _optimise(spec, amps, [_sna_zvd_seed(amps)])
         if found is not None:
             return found
     n_min = {1: 2 if amps.kind == 'positive' else 3, 2: 3 if amps.kind == 'positive' else 5}[order]
