@@ -22,7 +22,9 @@ designed for 0.001 Hz, so no impulse but the first is due within a phase
 in the output is an input's first impulse, in order; timer outputs repeat
 the last value. The per-sample cost does not depend on the design frequency
 (it is O(channels x impulses)). Sender, receiver, nodes and the redesigning
-client are separate processes; times are CLOCK_MONOTONIC, system-wide.
+client are separate processes; a latency is the system clock at the
+publish call in the sender to DDS's reception time of the output in the
+receiver (so the receiver's own Python queueing is not counted).
 """
 import argparse
 import json
@@ -89,7 +91,7 @@ def role_sender(args):
             time.sleep(delay)
         msg = Twist()
         setattr(getattr(msg, group), attr, float(k))
-        sent.append(time.monotonic_ns())
+        sent.append(time.time_ns())     # the clock DDS stamps receptions with
         pub.publish(msg)
     json.dump(sent, open(args.out, 'w'))
     time.sleep(0.3)
@@ -140,8 +142,10 @@ class Receiver:
         self.node = rclpy.create_node('bench_receiver')
         self.got = {'relay_out': [], 'shaped_out': [], 'tick_out': []}
         for topic, box in self.got.items():
+            # DDS's reception time, so the receiver's own queueing is not counted.
             self.node.create_subscription(
-                Twist, topic, lambda m, box=box: box.append((time.monotonic_ns(), m)), 100)
+                Twist, topic,
+                lambda m, info, box=box: box.append((info['received_timestamp'], m)), 100)
         self.params = self.node.create_client(SetParameters, '/input_shaper/set_parameters')
 
     def spin_while(self, proc):
