@@ -54,8 +54,7 @@ class CommandStream:
 
     def input(self, t, values):
         """Take an input at `t`; return the output at `t` (first impulse applied)."""
-        u = _finite(values, 'input')
-        self.shaper.push(t, u)
+        self.shaper.push(t, values)      # validates: ValueError, state unchanged
         self.last_input, self.live, self.active = t, True, True
         return self._out(t)
 

@@ -71,6 +71,7 @@ class ShaperNode(Node):
         self._read_settings()
         self._twist = CommandStream(self._shaper, 6)
         self._joints = JointCommandStream(self._shaper)
+        self._twist_out = Twist()
 
         qos = QoSProfile(depth=10)
         self._pub_twist = self.create_publisher(Twist, 'cmd_vel_shaped', qos)
@@ -332,7 +333,7 @@ class ShaperNode(Node):
 
     def _twist_msg(self, y):
         v = [self._clamp(float(y[k]), self._limits[k], AXES[k]) for k in range(6)]
-        msg = Twist()
+        msg = self._twist_out      # reused: publish() serialises it at once (one thread)
         msg.linear.x, msg.linear.y, msg.linear.z = v[:3]
         msg.angular.x, msg.angular.y, msg.angular.z = v[3:]
         return msg
