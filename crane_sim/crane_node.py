@@ -278,7 +278,6 @@ class CraneNode(Node):
                 self._free_step(executor)
                 continue
             if not self._ticks:
-                mark = self._changes
                 executor.spin_once(timeout_sec=0.02)
                 continue
             if self._barrier:
@@ -289,6 +288,8 @@ class CraneNode(Node):
             self._publish_clock(tick_ns(t_tick, event=is_event))
             if is_event:
                 self.wait_for_change(executor, self._changes)
+            if not self._ticks:
+                mark = self._changes     # the run is over: later changes are news
 
     def _free_step(self, executor):
         t_next = self.crane.state.t + 1.0 / self.p('clock_rate_hz')

@@ -6,14 +6,13 @@ move unshaped and with a few shapers, prints the residual swing the camera
 measured (mm, and percent of the unshaped move's) and writes a figure of the
 tracked swing against time.
 """
-import argparse
 import sys
 
 import numpy as np
 
 from .dynamics import DESIGN_LENGTH, natural_frequency_hz
 from .experiment import (DESIGN_FREQUENCY_HZ, UNSHAPED_PARAMETERS, ExperimentError, Rig,
-                         parse_spec, theoretical_vibration)
+                         _OneLineParser, parse_spec, theoretical_vibration)
 
 #: The demo's shapers: a positive one, a unity-magnitude one, a robust SNA-SI.
 DEMO_SHAPERS = ('zv', 'um_zv', 'sna_si:negative_amplitude=0.5,insensitivity=0.5')
@@ -63,7 +62,7 @@ def plot_demo(results, length, path):
 
 def main(argv=None):
     """Entry point; exits 0 on success, 1 with a one-line reason otherwise."""
-    ap = argparse.ArgumentParser(prog='crane-demo', description=__doc__.splitlines()[0])
+    ap = _OneLineParser(prog='crane-demo', description=__doc__.splitlines()[0])
     ap.add_argument('--length', type=float, default=DESIGN_LENGTH,
                     help=f'cable length, m (default {DESIGN_LENGTH:.4f}: the 0.74 Hz design)')
     ap.add_argument('--shaper', action='append', metavar='SPEC',
@@ -71,7 +70,10 @@ def main(argv=None):
     ap.add_argument('--plot', default='crane_demo.png', metavar='FILE.png',
                     help='figure path (default crane_demo.png)')
     ap.add_argument('--quiet', action='store_true', help='no progress on stderr')
-    args = ap.parse_args(argv)
+    try:
+        args = ap.parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
 
     def log(msg):
         if not args.quiet:
@@ -80,8 +82,8 @@ def main(argv=None):
         if not 0.2 <= args.length <= 2.0:
             raise ExperimentError(f'cable length {args.length:g} m is outside 0.2-2.0 m')
         shapers = args.shaper or list(DEMO_SHAPERS)
-        for s in shapers:
-            parse_spec(s)
+        for spec in shapers:
+            parse_spec(spec)
         results = run_demo(args.length, shapers, log)
     except ExperimentError as exc:
         print(f'crane-demo: error: {exc}', file=sys.stderr)

@@ -345,6 +345,7 @@ class Rig:
         self.executor.add_node(node)
         self.t_clock = None
         self.shaped = []          # (wall arrival, (x, y, z)) of cmd_vel_shaped
+        self._shaped_at_clock = -1
         self.samples = []         # (stamp s, x, y) from payload/position
         self.truth = []           # (stamp s, hoist m, swing_x, swing_y) if record_truth
         self.swings = []          # (stamp s, swing_x, swing_y, distance) if record_truth
@@ -433,6 +434,7 @@ class Rig:
     # ------------------------------------------------------------ callbacks
     def _on_clock(self, msg):
         self.t_clock = msg.clock.sec + msg.clock.nanosec * 1e-9
+        self._shaped_at_clock = len(self.shaped)   # answers to this tick come after
 
     def _on_shaped(self, msg):
         self.shaped.append((time.monotonic(), (msg.linear.x, msg.linear.y, msg.linear.z)))
@@ -501,9 +503,8 @@ class Rig:
             return
         # The shaper's timer answers the last tick: after that it surely stamps
         # a new input with this time (bounded: it may have nothing due).
-        n0 = len(self.shaped)
         deadline = time.monotonic() + 0.5
-        while len(self.shaped) == n0 and time.monotonic() < deadline:
+        while len(self.shaped) <= self._shaped_at_clock and time.monotonic() < deadline:
             self.executor.spin_once(timeout_sec=0.005)
         # ... and a short quiet spell, so a late answer to an older tick was not it.
         quiet = time.monotonic() + 0.005
@@ -543,6 +544,7 @@ class Rig:
         if not res.success:
             raise ExperimentError(f'crane reset failed: {res.message}')
         del self.shaped[:]
+        self._shaped_at_clock = -1      # (the last answer was already seen)
 
     def move(self, length, periods=1.5, whole=False):
         """One move with the active shaper; returns (residual swing m, fit, samples).
@@ -666,8 +668,15 @@ def run_experiment(specs, lengths, trials=3, rig=None, log=None, progress=True):
     return rows
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse whose errors are one line (no usage dump), exit status 2."""
+
+    def error(self, message):
+        self.exit(2, f'{self.prog}: error: {message}\n')
+
+
 def _parser():
-    ap = argparse.ArgumentParser(
+    ap = _OneLineParser(
         prog='crane-experiment',
         description="Reproduce the paper's bridge-crane experiment in simulation: residual "
                     'swing measured by the camera tracker, percent of the unshaped move.')

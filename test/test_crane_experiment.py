@@ -85,9 +85,8 @@ def test_aggregate_and_plot(tmp_path):
 def test_bad_input_gives_one_line_error_and_nonzero_exit(argv, text, capsys):
     assert main(argv) != 0
     err = capsys.readouterr().err.strip().splitlines()
-    assert any(text in line for line in err)
-    assert not any('Traceback' in line for line in err)
-    assert err[-1].startswith('crane-experiment: error:')
+    assert len(err) == 1 and text in err[0]
+    assert err[0].startswith('crane-experiment: error:')
 
 
 def test_cli_json_contract_on_a_small_sweep(tmp_path):
