@@ -111,3 +111,18 @@ def test_cli_json_contract_on_a_small_sweep(tmp_path):
     assert zv_long[0]['theoretical_vibration'] == pytest.approx(49.07, abs=0.05)
     assert plot.stat().st_size > 10_000
     assert 'moves' in res.stderr                    # progress on stderr
+
+
+@pytest.mark.slow
+def test_paper_sweep_one_trial_every_point_within_2_points_of_theory():
+    from crane_sim.experiment import Rig, run_experiment
+    specs = [parse_spec(s) for s in PAPER_SHAPERS]
+    with Rig(log=lambda msg: None) as rig:
+        rows = run_experiment(specs, list(PAPER_LENGTHS), 1, rig, progress=False)
+    assert len(rows) == 8 * 10
+    dev = max_deviation(rows)
+    assert set(dev) == set(PAPER_SHAPERS)
+    assert max(dev.values()) < 2.0, dev
+    # The sweep spans the paper's frequency range, both sides of the design.
+    nf = sorted({r['normalized_frequency'] for r in rows})
+    assert nf[0] < 0.55 and nf[-1] > 1.05
