@@ -30,9 +30,9 @@ where ``V_g`` is that generation's held (relative) signal, frozen at
 increments means no rounding accumulates however long the stream runs.
 
 Each generation keeps one cursor per impulse (the newest sample that impulse
-has reached) and the time its next cursor moves, so an evaluation costs
-O(channels x impulses) amortised for the generations with an impulse due and
-one comparison for each of the others.
+has reached) and the time its next cursor moves; an evaluation costs
+O(channels x impulses) amortised for the generations with an impulse due,
+and the superseded ones are only visited when the earliest of them is due.
 Samples every impulse has passed are dropped, and a superseded generation
 whose last impulse has passed its last sample is folded into the base, so
 memory holds only the samples younger than the longest shaper still in use.
@@ -172,6 +172,7 @@ class StreamingShaper:
         self._held = level.copy()
         self._gens = [_Generation(self._amps, self._offsets, level)]
         self._total = level.copy()       # the output at the last evaluation
+        self._frozen_due = math.inf      # earliest next impulse of a superseded shaper
         self._evals = 0
         self._last_push = -math.inf
         self._last_eval = -math.inf
@@ -226,6 +227,7 @@ class StreamingShaper:
             active.next_due = math.inf
         else:
             active.frozen = True
+            self._frozen_due = min(self._frozen_due, active.next_due)
             self._gens.append(_Generation(amps, offsets, self._held))
         self._amps, self._offsets = amps, offsets
         self._retire()
@@ -250,12 +252,21 @@ class StreamingShaper:
         if t < self._last_eval:
             raise ValueError(f'output time {t!r} is earlier than the last one {self._last_eval!r}')
         self._last_eval = t
-        # Only generations with an impulse due do any work, so shapers still
-        # finishing after many retunes cost one comparison each.
-        for g in self._gens:
-            old = g.cache
-            if g.advance(t):
-                self._total += g.cache - old
+        # Only generations with an impulse due do any work, and the finishing
+        # ones are visited only when the earliest of them is due: many retunes
+        # in flight cost nothing between their impulses.
+        active = self._gens[-1]
+        old = active.cache
+        if active.advance(t):
+            self._total += active.cache - old
+        if t >= self._frozen_due:
+            nxt = math.inf
+            for g in self._gens[:-1]:
+                old = g.cache
+                if g.advance(t):
+                    self._total += g.cache - old
+                nxt = min(nxt, g.next_due)
+            self._frozen_due = nxt
         self._evals += 1
         if not self._retire() and self._evals % 1024 == 0:
             self._resum()               # bound the rounding of the running sum
