@@ -19,7 +19,7 @@ setup(
     extras_require={
         # ROS 2 Jazzy from PyPI; on a full ROS install these come from apt instead.
         'pypi': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces'],
-        'test': ['pytest', 'pytest-xdist', 'hypothesis', 'colcon-common-extensions'],
+        'test': ['pytest', 'pytest-xdist', 'hypothesis', 'pyyaml', 'colcon-common-extensions'],
     },
     zip_safe=True,
     maintainer='input_shaper_ros maintainers',

@@ -227,9 +227,10 @@ def _solve(spec, amps, x0, n, grid=None, maxiter=300):
     n_free = amps.count_free(n)
     objective = np.concatenate([np.ones(n - 1), np.zeros(n_free)])
     bounds = [(0.0, None)] * (n - 1) + amps.bounds(n)
-    result = minimize(lambda x: objective @ x, x0, jac=lambda x: objective,
-                      bounds=bounds, constraints=cons, method='SLSQP',
-                      options={'maxiter': maxiter, 'ftol': 1e-10})
+    with np.errstate(over='ignore', invalid='ignore'):  # heavy damping: exp overflows
+        result = minimize(lambda x: objective @ x, x0, jac=lambda x: objective,
+                          bounds=bounds, constraints=cons, method='SLSQP',
+                          options={'maxiter': maxiter, 'ftol': 1e-10})
     return result.x if np.all(np.isfinite(result.x)) else None
 
 
@@ -657,7 +658,7 @@ def _normalized_zero_design(kind, a_max, zeta, order):
     n_min = {1: 2 if amps.kind == 'positive' else 3, 2: 3 if amps.kind == 'positive' else 5}[order]
     rng = np.random.default_rng(7)
     guesses = []
-    for n in (n_min, n_min + amps.step()):
+    for n in (n_min,):  # the family's own count: UM-ZV is three impulses, UM-ZVD five
         for duration in np.linspace(0.2, 1.2, 6) * order:
             guesses.append((np.linspace(0.0, duration, n), _guess_amplitudes(amps, n)))
             times = np.sort(rng.uniform(0.0, duration, n))

@@ -268,17 +268,22 @@ def test_refused_sets_leave_the_active_shaper_and_designing_never_stalls_the_str
     assert len(client.active) == n_active and zv_times == list(client.active[-1].data)
     (ok,) = rig.retune(shaper__damping_ratio=0.0)
     assert ok.successful
+    # Vtol 1 % over I = 0.8 is beyond the library's warm-start table: its
+    # generic multistart takes a second or more.
+    for values in (dict(shaper__vtol=0.01), dict(shaper__insensitivity=0.8)):
+        (ok,) = rig.retune(**values)
+        assert ok.successful
     n_active = len(client.active)
-    future = client.set_client.call_async(_request(shaper__method='sna_zvd'))
+    future = client.set_client.call_async(_request(shaper__method='um_si'))
     ticks_during_design = 0
     while not future.done():
         rig.advance_to((rig.c.now_ns // PERIOD_NS + 1) * PERIOD_NS)
         ticks_during_design += not future.done()
     assert future.result().results[0].successful
-    # (sna_zvd takes some 0.1-0.5 s here; a tick round trip a few ms.)
+    # (the design takes a second or more here; a tick round trip a few ms.)
     assert ticks_during_design >= 3, ticks_during_design
-    client.spin_until(lambda: len(client.active) > n_active, 'the sna_zvd shaper')
-    expected = design_shaper('sna_zvd', 0.74)
+    client.spin_until(lambda: len(client.active) > n_active, 'the um_si shaper')
+    expected = design_shaper('um_si', 0.74, vtol=0.01, insensitivity=0.8)
     k = len(expected.times)
     np.testing.assert_allclose(client.active[-1].data[:k], expected.times, atol=1e-9)
     assert len(client.active) == n_active + 1
