@@ -14,7 +14,7 @@ import numpy as np
 
 from .streaming import StreamingShaper
 
-__all__ = ['InputFault', 'CommandStream', 'JointCommandStream']
+__all__ = ['InputFault', 'CommandStream', 'JointCommandStream', 'TravelKeeper']
 
 
 class InputFault(ValueError):
@@ -49,6 +49,7 @@ class CommandStream:
         self.last_input = -math.inf
         self.live = False          # an input arrived within the timeout
         self.active = False        # the output stream is being published
+        self.travel = TravelKeeper(channels)
         self.last_output = self.shaper.held    # output level before any input
         self.timeouts = 0
 
@@ -76,16 +77,58 @@ class CommandStream:
             self.live, timed_out = False, True
             self.timeouts += 1
         y = self._out(t)
-        if not self.live and self.shaper.settled():
+        if not self.live and self.shaper.settled() and self.travel.settled():
             self.active = False     # this settled sample is the last until new input
         return y, timed_out
 
     def set_shaper(self, shaper):
+        """Retune; the velocity channels keep their travel (see TravelKeeper)."""
+        area = self.shaper.lag_change(shaper) * self.velocity
+        now = self.shaper.last_time
         self.shaper.set_shaper(shaper)
+        self.travel.add(now, area, shaper)
 
     def _out(self, t):
-        self.last_output = self.shaper.evaluate(t)
+        self.last_output = self.shaper.evaluate(t) + self.travel.evaluate(t)
         return self.last_output
+
+
+class TravelKeeper:
+    """Smooth, shaped corrections that give a retune its travel back.
+
+    A retune while a velocity is held changes the travel by the held
+    change times the difference of the shapers' mean delays
+    (:meth:`StreamingShaper.lag_change`). Each correction adds that area as
+    a raised-cosine pulse b (zero at both ends, so nothing jumps) lasting
+    twice the new shaper (at least 0.1 s), convolved with the new shaper so
+    it excites no vibration the shaper removes: sum_i A_i b(t - t0 - t_i).
+    """
+
+    def __init__(self, channels):
+        self.channels = channels
+        self.pending = []        # (start, area vector, amplitudes, times, width)
+
+    def add(self, start, area, shaper):
+        if np.any(area != 0.0) and math.isfinite(start):
+            width = max(2.0 * float(shaper.times[-1]), 0.1)
+            self.pending.append((start, np.asarray(area, float), np.asarray(shaper.amplitudes),
+                                 np.asarray(shaper.times), width))
+
+    def evaluate(self, t):
+        out = np.zeros(self.channels)
+        keep = []
+        for start, area, amps, times, width in self.pending:
+            s = t - start - times
+            inside = (s > 0.0) & (s < width)
+            pulse = np.where(inside, (1.0 - np.cos(2.0 * np.pi * s / width)) / width, 0.0)
+            out += area * float(amps @ pulse)
+            if t < start + times[-1] + width:
+                keep.append((start, area, amps, times, width))
+        self.pending = keep
+        return out
+
+    def settled(self):
+        return not self.pending
 
 
 class JointCommandStream:

@@ -16,8 +16,10 @@ Write the held input as its first value plus its changes. Each change is
 shaped by the shaper that was active when the change arrived; changes that
 arrived earlier finish under the shaper they started with. A retune therefore
 never makes the output jump, and since every shaper's amplitudes sum to one
-the final value and the integral of the output (the travel, for a velocity)
-are those of the unshaped input.
+the final value is the unshaped input's. The integral (the travel, for a
+velocity) of each change lags by its shaper's mean delay; :meth:`lag_change`
+gives what a retune would cost, for the caller to add back
+(:class:`~input_shaper_ros.command_stream.CommandStream` does, smoothly).
 
 This is kept as a list of *generations*, one per shaper. Generation ``g``
 starts at the input level ``r_g`` held when its shaper became active and
@@ -193,6 +195,11 @@ class StreamingShaper:
         return self._held.copy()
 
     @property
+    def last_time(self):
+        """Time of the last push or evaluation (-inf before any)."""
+        return max(self._last_push, self._last_eval)
+
+    @property
     def generations(self):
         """Number of shapers still in use (active plus those finishing)."""
         return len(self._gens)
@@ -210,6 +217,21 @@ class StreamingShaper:
     def settled(self):
         """True if, as of the last evaluation, no impulse is still pending."""
         return len(self._gens) == 1 and self._gens[0].done()
+
+    def lag_change(self, amplitudes, times=None):
+        """Travel the held input would lose if `amplitudes, times` became active.
+
+        A change shaped by a shaper of mean delay c = sum A_i t_i lags the
+        unshaped input's integral by (change) x c. Changes made so far keep
+        their shapers' delays, the ones to come get the new delay, so the
+        integral ends short by sum_g (change carried by g) x (c_g - c_new):
+        the area a caller adds back to keep the travel (per channel).
+        """
+        amps, offsets = _as_shaper(amplitudes, times)
+        c_new = float(amps @ offsets)
+        levels = [g.ref for g in self._gens[1:]] + [self._held]
+        return sum((level - g.ref) * (float(g.amps @ np.asarray(g.offsets)) - c_new)
+                   for g, level in zip(self._gens, levels))
 
     # ------------------------------------------------------------ operations
     def set_shaper(self, amplitudes, times=None):
