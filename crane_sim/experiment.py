@@ -325,7 +325,10 @@ class Rig:
         tracker = [sys.executable, '-m', 'crane_sim.tracker_node'] + self._ros_args(
             'use_sim_time:=true')
         shaper = list(self.shaper_command) + self._ros_args(
-            'use_sim_time:=true', 'publish_rate_hz:=1000.0', 'input_timeout_s:=1000.0')
+            'use_sim_time:=true', 'publish_rate_hz:=1000.0', 'input_timeout_s:=1000.0',
+            # retunes happen with the velocity held between runs; the crane samples the
+            # command at impulse times only, so no smooth travel pulse may be added
+            'keep_travel:=false')
         for cmd in (crane, tracker, shaper):
             self.procs.append(subprocess.Popen(cmd, env=env, cwd=_ROOT, stdin=devnull,
                                                stdout=devnull, stderr=None))

@@ -81,12 +81,13 @@ class CommandStream:
             self.active = False     # this settled sample is the last until new input
         return y, timed_out
 
-    def set_shaper(self, shaper):
-        """Retune; the velocity channels keep their travel (see TravelKeeper)."""
+    def set_shaper(self, shaper, keep_travel=True):
+        """Retune; with `keep_travel` velocity channels keep their travel (TravelKeeper)."""
         area = self.shaper.lag_change(shaper) * self.velocity
         now = self.shaper.last_time
         self.shaper.set_shaper(shaper)
-        self.travel.add(now, area, shaper)
+        if keep_travel:
+            self.travel.add(now, area, shaper)
 
     def _out(self, t):
         self.last_output = self.shaper.evaluate(t) + self.travel.evaluate(t)
@@ -148,10 +149,10 @@ class JointCommandStream:
         self.last_stamp = None
         self.resets = 0
 
-    def set_shaper(self, shaper):
+    def set_shaper(self, shaper, keep_travel=True):
         self._shaper = shaper
         if self.stream is not None:
-            self.stream.set_shaper(shaper)
+            self.stream.set_shaper(shaper, keep_travel)
 
     def check(self, names, position, velocity, stamp, now, stale_after):
         """Validate a JointState; raise :class:`InputFault` with the reason.

@@ -118,6 +118,7 @@ class ShaperNode(Node):
         lim = self.get_parameter('max_joint_velocity').value
         self._joint_limit = math.inf if lim == 0.0 else lim
         self._design_timeout = self.get_parameter('design_timeout_s').value
+        self._keep_travel = self.get_parameter('keep_travel').value
 
     async def _srv_set_parameters(self, request, response):
         # As rclpy's handler: each parameter on its own, in order.
@@ -228,10 +229,11 @@ class ShaperNode(Node):
         if 'max_joint_velocity' in new:
             lim = new['max_joint_velocity']
             self._joint_limit = math.inf if lim == 0.0 else lim
+        self._keep_travel = new.get('keep_travel', self._keep_travel)
         if shaper is not None:
             with self._lock:
-                self._twist.set_shaper(shaper)
-                self._joints.set_shaper(shaper)
+                self._twist.set_shaper(shaper, self._keep_travel)
+                self._joints.set_shaper(shaper, self._keep_travel)
             self._shaper, self._request = shaper, request
             self._design_error = ''
             self._stats['designs_accepted'] += 1

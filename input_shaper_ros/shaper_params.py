@@ -26,7 +26,7 @@ class Param:
     description: str
     low: float = None
     high: float = None
-    kind: str = 'double'        # double, string, double_array, any (dynamically typed)
+    kind: str = 'double'        # double, string, bool, double_array, any (dynamically typed)
     read_only: bool = False
 
 
@@ -56,6 +56,10 @@ PARAMETERS = (
           '0 = no limit', kind='double_array'),
     Param('max_joint_velocity', 0.0,
           'Limits |velocity| of joint_command_shaped, every joint; 0 = no limit', 0.0, math.inf),
+    Param('keep_travel', True,
+          'On a retune while moving, add back the travel the change of mean delay would '
+          'cost, as a smooth shaped pulse; false: each change keeps its own shaper only',
+          kind='bool'),
     Param('design_timeout_s', 30.0, 'A design taking longer than this is refused, s',
           0.1, 3600.0),
 )

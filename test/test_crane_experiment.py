@@ -126,3 +126,23 @@ def test_paper_sweep_one_trial_every_point_within_2_points_of_theory():
     # The sweep spans the paper's frequency range, both sides of the design.
     nf = sorted({r['normalized_frequency'] for r in rows})
     assert nf[0] < 0.55 and nf[-1] > 1.05
+
+
+def test_demo_reduces_the_swing_as_theory_says(tmp_path):
+    # The README's main job: every shaped move within 2 points of theory.
+    plot = tmp_path / 'demo.png'
+    res = subprocess.run([sys.executable, '-m', 'crane_sim.demo', '--quiet', '--plot', str(plot)],
+                         cwd=ROOT, capture_output=True, text=True, timeout=240)
+    assert res.returncode == 0, res.stderr[-2000:]
+    rows = {}
+    for line in res.stdout.splitlines():
+        parts = line.split()
+        if len(parts) == 4 and parts[0] in ('unshaped', 'zv', 'um_zv') or \
+                (parts and parts[0].startswith('sna_si')):
+            rows[parts[0]] = [float(x) for x in parts[1:]]
+    assert set(rows) == {'unshaped', 'zv', 'um_zv',
+                         'sna_si:negative_amplitude=0.5,insensitivity=0.5'}, res.stdout
+    for name, (mm, percent, theory) in rows.items():
+        assert abs(percent - theory) < 2.0, (name, percent, theory)
+    assert rows['unshaped'][0] > 20.0        # a real swing to remove
+    assert plot.stat().st_size > 10_000
