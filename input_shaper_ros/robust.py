@@ -230,7 +230,7 @@ def _solve(spec, amps, x0, n, grid=None, maxiter=300):
     with np.errstate(over='ignore', invalid='ignore'):  # heavy damping: exp overflows
         result = minimize(lambda x: objective @ x, x0, jac=lambda x: objective,
                           bounds=bounds, constraints=cons, method='SLSQP',
-                          options={'maxiter': maxiter, 'ftol': 1e-10})
+                          options={'maxiter': maxiter, 'ftol': 1e-8})
     return result.x if np.all(np.isfinite(result.x)) else None
 
 
@@ -506,7 +506,7 @@ def _table_guesses(amps, band):
     guesses = []
     if len(keys) == 2 and len(per_key[0][0][0]) == len(per_key[1][0][0]):
         # between two tabulated A_max with the same structure: interpolate there too
-        f = (key - keys[0]) / (keys[1] - keys[0])
+        f = float(np.clip((key - keys[0]) / (keys[1] - keys[0]), 0.0, 1.0))  # no extrapolation
         (t0, a0), (t1, a1) = per_key[0][0], per_key[1][0]
         guesses.append(((1 - f) * t0 + f * t1, (1 - f) * a0 + f * a1))
     for near in per_key:
