@@ -12,9 +12,8 @@ stamped with the rendered state's stamp.
 """
 import array
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
+from crane_sim.ros_main import spin_node
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -132,17 +131,7 @@ class PayloadCameraNode(Node):
 
 def main(args=None):
     """Run the camera node; SIGINT and SIGTERM exit with status 0."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PayloadCameraNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(PayloadCameraNode, args)
 
 
 if __name__ == '__main__':

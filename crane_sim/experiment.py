@@ -34,7 +34,8 @@ import time
 
 import numpy as np
 
-from input_shaper_ros.shapers import ShaperDesignError, design_shaper
+from input_shaper_ros.shaper_params import request_from_values
+from input_shaper_ros.shapers import ShaperDesignError, design, design_shaper
 from input_shaper_ros.vibration import residual_vibration, sensitivity_curve
 
 from .dynamics import GRAVITY, natural_frequency_hz
@@ -529,14 +530,14 @@ class Rig:
         Crane parameters are sent only when they change: trials at one length
         differ by the camera noise, whose stream runs on from move to move.
         """
-        before = self.active
         if shaper_params:
+            # The node designs each parameter of a set in turn and publishes
+            # each result; the schedule needs the final one, whenever it comes.
+            expected = design(request_from_values(shaper_params)).times
             self.set_parameters(self.shaper_params, shaper_params, 'shaper retune')
-        if shaper_params and before is not None:
-            # Same design twice gives no new message; a new one replaces `active`.
-            t_end = time.monotonic() + 0.5
-            while self.active is before and time.monotonic() < t_end:
-                self.executor.spin_once(timeout_sec=0.01)
+            self._wait(lambda: self.active is not None and len(self.active[0]) == len(expected)
+                       and np.allclose(self.active[0], expected, rtol=0.0, atol=1e-9),
+                       'the retuned shaper on ~/active_shaper', 30.0)
         crane = {'cable_length_m': float(length)}
         if seed is not None:
             crane['camera_seed'] = int(seed)

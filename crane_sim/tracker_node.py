@@ -13,11 +13,10 @@ import time
 from collections import Counter, deque
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
+from crane_sim.ros_main import spin_node
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
@@ -162,17 +161,7 @@ class PayloadTrackerNode(Node):
 
 def main(args=None):
     """Run the tracker node; SIGINT and SIGTERM exit with status 0."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PayloadTrackerNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(PayloadTrackerNode, args)
 
 
 if __name__ == '__main__':

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares, minimize
 
-from .shapers import DEFAULT_INSENSITIVITY, ShaperDesignError
+from .shapers import ShaperDesignError
 from . import vibration
 
 TWO_PI = 2.0 * math.pi
@@ -43,6 +43,8 @@ HUMP_SPREAD = 2e-4
 SCREEN_EXCESS = 1e-3
 #: SLSQP iterations per exchange round; a round that stops short still progresses.
 REFINE_ITERATIONS = 300
+#: SLSQP ftol from a warm start (durations to ~1e-6 periods); cold starts use 1e-10.
+WARM_FTOL = 1e-8
 MAX_IMPULSES = 15
 #: A negative amplitude this small designs as zero: the positive shaper.
 NEGLIGIBLE_AMPLITUDE = 1e-9
@@ -178,7 +180,7 @@ class Spec:
     band: tuple = (1.0, 1.0)
 
 
-def _solve(spec, amps, x0, n, grid=None, maxiter=300):
+def _solve(spec, amps, x0, n, grid=None, maxiter=300, ftol=1e-10):
     """One SLSQP run from x0; returns the design vector or None."""
     zeta = spec.zeta
     cons = list(amps.linear_constraints(n))
@@ -230,7 +232,7 @@ def _solve(spec, amps, x0, n, grid=None, maxiter=300):
     with np.errstate(over='ignore', invalid='ignore'):  # heavy damping: exp overflows
         result = minimize(lambda x: objective @ x, x0, jac=lambda x: objective,
                           bounds=bounds, constraints=cons, method='SLSQP',
-                          options={'maxiter': maxiter, 'ftol': 1e-8})
+                          options={'maxiter': maxiter, 'ftol': ftol})
     return result.x if np.all(np.isfinite(result.x)) else None
 
 
@@ -280,7 +282,7 @@ def _humps(grid, v):
     return grid[k] + np.clip(shift, -0.5, 0.5) * (grid[1] - grid[0])
 
 
-def _refine_band(spec, amps, x, n, base_points=13, rounds=6):
+def _refine_band(spec, amps, x, n, base_points=13, rounds=6, ftol=1e-10):
     """Solve on a coarse grid plus the dense check's humps until the band holds.
 
     A semi-infinite constraint handled by exchange: each round adds every
@@ -290,7 +292,7 @@ def _refine_band(spec, amps, x, n, base_points=13, rounds=6):
     _, v = _band_excess(spec, amps, x, n, dense)
     grid = np.union1d(np.linspace(spec.band[0], spec.band[1], base_points), _humps(dense, v))
     for _ in range(rounds):
-        x = _solve(spec, amps, x, n, grid, maxiter=REFINE_ITERATIONS)
+        x = _solve(spec, amps, x, n, grid, maxiter=REFINE_ITERATIONS, ftol=ftol)
         if x is None:
             return None
         excess, v = _band_excess(spec, amps, x, n, dense)
@@ -304,7 +306,7 @@ def _refine_band(spec, amps, x, n, base_points=13, rounds=6):
     return x if _feasible(spec, amps, x, n, dense) else None
 
 
-def _optimise(spec, amps, guesses):
+def _optimise(spec, amps, guesses, ftol=1e-10):
     """Best feasible design over the initial guesses: (times, amplitudes)."""
     best = None
     dense = _check_grid(spec.band) if spec.kind == 'band' else None
@@ -312,7 +314,7 @@ def _optimise(spec, amps, guesses):
         n = len(times0)
         x0 = np.concatenate([np.diff(times0), _free_part(amps, amps0)])
         if spec.kind == 'band':
-            x = _refine_band(spec, amps, x0, n)
+            x = _refine_band(spec, amps, x0, n, ftol=ftol)
         else:
             x = _solve(spec, amps, x0, n)
         if not _feasible(spec, amps, x, n, dense):
@@ -335,7 +337,7 @@ def _optimise_screened(spec, amps, guesses, screen_iterations=40):
     """
     dense = _check_grid(spec.band)
     if len(guesses) == 1:  # nothing to choose between
-        return _optimise(spec, amps, guesses)
+        return _optimise(spec, amps, guesses, ftol=WARM_FTOL)
     screened = []
     for times0, amps0 in guesses:
         n = len(times0)
@@ -345,7 +347,7 @@ def _optimise_screened(spec, amps, guesses, screen_iterations=40):
             x = x0  # already holds the band (a table hit): refine from it as it is
         else:
             grid = np.union1d(np.linspace(spec.band[0], spec.band[1], 13), _humps(dense, v))
-            x = _solve(spec, amps, x0, n, grid, maxiter=screen_iterations)
+            x = _solve(spec, amps, x0, n, grid, maxiter=screen_iterations, ftol=WARM_FTOL)
         if x is not None:
             excess, _ = _band_excess(spec, amps, x, n, dense)
             near_feasible = bool(np.max(excess) <= SCREEN_EXCESS)
@@ -357,7 +359,7 @@ def _optimise_screened(spec, amps, guesses, screen_iterations=40):
     counts = {row[2] for row in screened if row[2] == row[3]}
     screened = [row for row in screened if row[2] == row[3] or row[2] not in counts]
     for *_, n, x in sorted(screened, key=lambda row: row[:4]):
-        x = _refine_band(spec, amps, x, n)
+        x = _refine_band(spec, amps, x, n, ftol=WARM_FTOL)
         if _feasible(spec, amps, x, n, dense):
             return tidy(*_split(x, n, amps))
     return None

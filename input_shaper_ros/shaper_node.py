@@ -37,7 +37,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from . import shapers
 from .command_stream import CommandStream, JointCommandStream
 from .design_worker import DesignWorker
-from .shaper_params import (AXES, DESIGN_KEYS, PARAMETERS, READ_ONLY, check_setting,
+from .shaper_params import (AXES, DESIGN_KEYS, PARAMETERS, check_setting,
                             request_from_values, velocity_limits)
 
 _OK, _WARN = DiagnosticStatus.OK, DiagnosticStatus.WARN
