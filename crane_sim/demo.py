@@ -10,9 +10,11 @@ import sys
 
 import numpy as np
 
+from input_shaper_ros.design_cli import OneLineParser
+
 from .dynamics import DESIGN_LENGTH, natural_frequency_hz
 from .experiment import (DESIGN_FREQUENCY_HZ, UNSHAPED_PARAMETERS, ExperimentError, Rig,
-                         _OneLineParser, parse_spec, theoretical_vibration)
+                         parse_spec, theoretical_vibration)
 
 #: The demo's shapers: a positive one, a unity-magnitude one, a robust SNA-SI.
 DEMO_SHAPERS = ('zv', 'um_zv', 'sna_si:negative_amplitude=0.5,insensitivity=0.5')
@@ -62,7 +64,7 @@ def plot_demo(results, length, path):
 
 def main(argv=None):
     """Entry point; exits 0 on success, 1 with a one-line reason otherwise."""
-    ap = _OneLineParser(prog='crane-demo', description=__doc__.splitlines()[0])
+    ap = OneLineParser(prog='crane-demo', description=__doc__.splitlines()[0])
     ap.add_argument('--length', type=float, default=DESIGN_LENGTH,
                     help=f'cable length, m (default {DESIGN_LENGTH:.4f}: the 0.74 Hz design)')
     ap.add_argument('--shaper', action='append', metavar='SPEC',

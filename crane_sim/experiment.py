@@ -23,7 +23,6 @@ and the crane is put back at rest with its ``~/reset`` service.
 The first half of this module is the pure core (specs, timeline, theory,
 residual fit, aggregation, plotting), testable without ROS.
 """
-import argparse
 from dataclasses import dataclass
 import json
 import math
@@ -34,6 +33,7 @@ import time
 
 import numpy as np
 
+from input_shaper_ros.design_cli import OneLineParser
 from input_shaper_ros.shaper_params import request_from_values
 from input_shaper_ros.shapers import ShaperDesignError, design, design_shaper
 from input_shaper_ros.vibration import residual_vibration, sensitivity_curve
@@ -672,15 +672,8 @@ def run_experiment(specs, lengths, trials=3, rig=None, log=None, progress=True):
     return rows
 
 
-class _OneLineParser(argparse.ArgumentParser):
-    """argparse whose errors are one line (no usage dump), exit status 2."""
-
-    def error(self, message):
-        self.exit(2, f'{self.prog}: error: {message}\n')
-
-
 def _parser():
-    ap = _OneLineParser(
+    ap = OneLineParser(
         prog='crane-experiment',
         description="Reproduce the paper's bridge-crane experiment in simulation: residual "
                     'swing measured by the camera tracker, percent of the unshaped move.')
