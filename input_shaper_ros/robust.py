@@ -660,11 +660,11 @@ def _normalized_zero_design(kind, a_max, zeta, order):
     n_min = {1: 2 if amps.kind == 'positive' else 3, 2: 3 if amps.kind == 'positive' else 5}[order]
     rng = np.random.default_rng(7)
     guesses = []
-    for n in (n_min,):  # the family's own count: UM-ZV is three impulses, UM-ZVD five
-        for duration in np.linspace(0.2, 1.2, 6) * order:
-            guesses.append((np.linspace(0.0, duration, n), _guess_amplitudes(amps, n)))
-            times = np.sort(rng.uniform(0.0, duration, n))
-            guesses.append((times - times[0], _guess_amplitudes(amps, n)))
+    n = n_min  # the family's own count: UM-ZV is three impulses, UM-ZVD five
+    for duration in np.linspace(0.2, 1.2, 6) * order:
+        guesses.append((np.linspace(0.0, duration, n), _guess_amplitudes(amps, n)))
+        times = np.sort(rng.uniform(0.0, duration, n))
+        guesses.append((times - times[0], _guess_amplitudes(amps, n)))
     found = _optimise(spec, amps, guesses)
     if found is None:
         raise ShaperDesignError(f'no {kind} zero-vibration shaper found for damping {zeta:g}')

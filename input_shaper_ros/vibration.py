@@ -117,12 +117,19 @@ def insensitivity(amplitudes, times, frequency_hz, vtol=0.05, damping_ratio=0.0,
     """
     intervals = insensitivity_intervals(amplitudes, times, frequency_hz, vtol,
                                         damping_ratio, span)
-    if total:
-        return float(sum(high - low for low, high in intervals))
+    return _total_width(intervals) if total else _contiguous_width(intervals)
+
+
+def _contiguous_width(intervals):
+    """Width of the interval that holds the modeled frequency (0 if none)."""
     for low, high in intervals:
         if low <= 1.0 <= high:
             return float(high - low)
     return 0.0
+
+
+def _total_width(intervals):
+    return float(sum(high - low for low, high in intervals))
 
 
 def duration_periods(times, frequency_hz, damping_ratio=0.0):
@@ -155,13 +162,13 @@ def measures(amplitudes, times, frequency_hz, damping_ratio=0.0, vtol=0.05):
     high_mode_excitation (percent).
     """
     periods = duration_periods(times, frequency_hz, damping_ratio)
-    width = insensitivity(amplitudes, times, frequency_hz, vtol, damping_ratio)
+    intervals = insensitivity_intervals(amplitudes, times, frequency_hz, vtol, damping_ratio)
+    width = _contiguous_width(intervals)
     return {
         'duration_s': float(np.max(times)),
         'duration_periods': periods,
         'insensitivity': width,
-        'insensitivity_total': insensitivity(amplitudes, times, frequency_hz, vtol,
-                                             damping_ratio, total=True),
+        'insensitivity_total': _total_width(intervals),
         'efficiency': width / periods if periods > 0 else 0.0,
         'high_mode_excitation': high_mode_excitation(amplitudes, times, frequency_hz,
                                                      damping_ratio),
