@@ -11,9 +11,10 @@ publishes ``camera/camera_info`` and ``camera/image_raw`` (mono8), both
 stamped with the rendered state's stamp.
 """
 import array
+import sys
 
 from rcl_interfaces.msg import ParameterDescriptor
-from crane_sim.ros_main import spin_node
+from input_shaper_ros.ros_main import spin_node
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -131,8 +132,8 @@ class PayloadCameraNode(Node):
 
 def main(args=None):
     """Run the camera node; SIGINT and SIGTERM exit with status 0."""
-    spin_node(PayloadCameraNode, args)
+    return spin_node(PayloadCameraNode, args)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

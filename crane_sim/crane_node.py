@@ -34,7 +34,6 @@ import time
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
@@ -44,6 +43,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
+
+from input_shaper_ros.ros_main import spin_node
 
 from .dynamics import DESIGN_LENGTH, Crane, CraneParams
 from .simclock import plan_ticks, tick_ns
@@ -308,24 +309,7 @@ class CraneNode(Node):
 
 def main(args=None):
     """Entry point: run until SIGINT/SIGTERM, exit 0."""
-    rclpy.init(args=args)   # rclpy's handlers turn SIGINT/SIGTERM into a shutdown
-    node = None
-    try:
-        node = CraneNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        node.run(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        if rclpy.ok():
-            raise          # a real error; one raised by a shutdown mid-publish is not
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.try_shutdown()
-    return 0
+    return spin_node(CraneNode, args, run=CraneNode.run)
 
 
 if __name__ == '__main__':

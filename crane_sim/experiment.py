@@ -390,7 +390,31 @@ class Rig:
         self._wait(lambda: self.active is not None, 'the shaper\'s active_shaper',
                    self.startup_timeout)
         self.run_to_end()
+        self._probe_camera_path(time.monotonic() + self.startup_timeout)
         return self
+
+    def _probe_camera_path(self, deadline):
+        """Run the camera until a frame comes back tracked: crane -> tracker -> us matched.
+
+        Graph discovery seen from this node says nothing of whether the crane's
+        image writer has matched the tracker's reader (or the tracker's writer
+        ours); frames sent before that are lost, so measure only once one came through.
+        """
+        period = 1.0 / self.camera_rate_hz
+        while True:
+            t0 = self.t_clock
+            n0 = len(self.samples)
+            self.schedule(t0 + 3 * period, camera_from=t0)
+            self.run_to_end(answer=False)
+            self._wait_frames(math.floor((t0 + 3 * period) * self.camera_rate_hz + 1e-6)
+                              * period, timeout=0.5)
+            if len(self.samples) > n0:
+                del self.samples[:]
+                self.frames_tracked = 0
+                return
+            self._check_procs()
+            if time.monotonic() > deadline:
+                raise ExperimentError('timed out waiting for the first tracked camera frame')
 
     def cpu_seconds(self):
         """CPU time (user + system, s) used so far by each node process and by this one."""
@@ -613,11 +637,17 @@ class Rig:
         self.run_to_end(answer=True)
 
     def _wait_frames(self, last_frame, timeout=1.0):
-        """Until the tracker has reported the frame at `last_frame` (bounded: it may miss one)."""
-        deadline = time.monotonic() + timeout
+        """Until the tracker has reported the frame at `last_frame`.
+
+        Bounded, as it may miss a frame: gives up after `timeout` s in which no
+        frame came, however long a loaded machine keeps it catching up.
+        """
+        deadline, seen = time.monotonic() + timeout, len(self.samples)
         while (not self.samples or self.samples[-1][0] < last_frame - 1e-6) \
                 and time.monotonic() < deadline:
             self.executor.spin_once(timeout_sec=0.005)
+            if len(self.samples) > seen:
+                deadline, seen = time.monotonic() + timeout, len(self.samples)
 
 
 # Near-identity design for the unshaped references: a ZV shaper at 50 Hz has

@@ -9,6 +9,7 @@ range to the payload (the encoder a real crane has). Frames without a
 payload publish nothing; they are counted on ``/diagnostics``.
 """
 import bisect
+import sys
 import time
 from collections import Counter, deque
 
@@ -16,7 +17,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rclpy.clock import Clock, ClockType
-from crane_sim.ros_main import spin_node
+from input_shaper_ros.ros_main import spin_node
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
@@ -161,8 +162,8 @@ class PayloadTrackerNode(Node):
 
 def main(args=None):
     """Run the tracker node; SIGINT and SIGTERM exit with status 0."""
-    spin_node(PayloadTrackerNode, args)
+    return spin_node(PayloadTrackerNode, args)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

@@ -19,11 +19,8 @@ import math
 import sys
 import threading
 
-import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import ParameterNotDeclaredException
-from rclpy._rclpy_pybind11 import RCLError
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
@@ -37,6 +34,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from . import shapers
 from .command_stream import CommandStream, JointCommandStream
 from .design_worker import DesignWorker
+from .ros_main import spin_node
 from .shaper_params import (AXES, DESIGN_KEYS, PARAMETERS, check_setting,
                             request_from_values, velocity_limits)
 
@@ -397,28 +395,8 @@ class ShaperNode(Node):
 
 def main(args=None):
     """Entry point of ``ros2 run input_shaper_ros shaper_node``."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        executor = SingleThreadedExecutor()
-        node = ShaperNode()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RCLError:
-        if rclpy.ok():
-            raise
-        # SIGINT/SIGTERM during start-up shut the context down under us: a clean stop.
-    except (shapers.ShaperDesignError, ValueError) as exc:
-        print(f'shaper_node: {exc}', file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(ShaperNode, args, config_errors=(shapers.ShaperDesignError, ValueError),
+                     name='shaper_node')
 
 
 if __name__ == '__main__':
