@@ -57,7 +57,7 @@ class DesignWorker:
     takes longer than its timeout is refused and the worker restarted.
     """
 
-    def __init__(self):
+    def __init__(self, start_now=False):
         self._ctx = multiprocessing.get_context('spawn')
         self._cv = threading.Condition()
         self._pending = None           # (request, timeout, future) not started yet
@@ -65,6 +65,14 @@ class DesignWorker:
         self._closed = False
         self._proc = None
         self._conn = None
+        if start_now:
+            # Spawn the process at once (from the worker thread), not at the
+            # first robust design: a spawn is a fork of this whole process.
+            self._start_thread()
+
+    def _start_thread(self):
+        self._thread = threading.Thread(target=self._run, name='shaper-design', daemon=True)
+        self._thread.start()
 
     def submit(self, request, timeout=30.0):
         """Start designing `request`; a Future of the Shaper (or ShaperDesignError)."""
@@ -84,9 +92,7 @@ class DesignWorker:
                     shapers.ShaperDesignError('superseded by a newer design request'))
             self._pending = (request, timeout, future)
             if self._thread is None:
-                self._thread = threading.Thread(target=self._run, name='shaper-design',
-                                                daemon=True)
-                self._thread.start()
+                self._start_thread()
             self._cv.notify()
         return future
 
@@ -114,6 +120,10 @@ class DesignWorker:
         self._stop()
 
     def _run(self):
+        try:
+            self._start()
+        except Exception:           # retried at the first design, which reports it
+            pass
         while True:
             with self._cv:
                 while self._pending is None and not self._closed:

@@ -1,11 +1,24 @@
-"""The one way this project's nodes run: spin until SIGINT/SIGTERM, exit 0."""
+"""How this project's nodes run: spin until SIGINT/SIGTERM, exit 0.
+
+Also :class:`ParameterHost`, which serves a node's parameter services on a
+thread of their own, so the node itself can run under the EventsExecutor.
+"""
+import signal
 import sys
+import threading
 
 import rclpy
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.parameter_service import ParameterService
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 
-def spin_node(node_class, args=None, config_errors=(), name=None, run=None):
+def spin_node(node_class, args=None, config_errors=(), name=None, run=None,
+              events_executor=False):
     """Create `node_class()`, spin it, stop cleanly on SIGINT/SIGTERM; return the exit status.
 
     Parameters
@@ -21,17 +34,35 @@ def spin_node(node_class, args=None, config_errors=(), name=None, run=None):
         Prefix of that line (default: the class name).
     run : callable, optional
         ``run(node, executor)`` in place of ``executor.spin()`` (own main loops).
+    events_executor : bool or callable
+        Spin under rclpy's EventsExecutor instead of a SingleThreadedExecutor;
+        a callable decides from the node, ``events_executor(node) -> bool``.
     """
-    rclpy.init(args=args)
+    stop = []
+    if events_executor:
+        # rclpy 7.1.6's EventsExecutor busy-loops once a signal has shut the
+        # context down under it: take the signals here and leave the loop first.
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda *_: stop.append(True))
+    else:
+        rclpy.init(args=args)      # rclpy's handlers shut the context down
     node = None
     try:
         node = node_class()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        if run is None:
-            executor.spin()
+        if events_executor and not (callable(events_executor) and not events_executor(node)):
+            executor = EventsExecutor()
         else:
+            executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        if run is not None:
             run(node, executor)
+        elif events_executor:
+            never = Future()
+            while not stop:         # back in Python 4 times a second to see a signal
+                executor.spin_until_future_complete(never, timeout_sec=0.25)
+        else:
+            executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except config_errors as exc:
@@ -49,3 +80,82 @@ def spin_node(node_class, args=None, config_errors=(), name=None, run=None):
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+class _HostNode(Node):
+    # Reentrant: a set_parameters coroutine awaiting a design must not hold
+    # the other services; with one thread they still run one at a time.
+    def __init__(self, *args, **kwargs):
+        self._group = ReentrantCallbackGroup()
+        super().__init__(*args, **kwargs)
+
+    @property
+    def default_callback_group(self):
+        return self._group
+
+
+class _ServedNode:
+    """`node` as rclpy's ParameterService sees it, with services created on `host`."""
+
+    def __init__(self, node, host):
+        self._node, self._host = node, host
+
+    def create_service(self, *args, **kwargs):
+        return self._host.create_service(*args, **kwargs)
+
+    def __getattr__(self, name):
+        return getattr(self._node, name)
+
+
+class ParameterHost:
+    """Serves `node`'s six parameter services from a hidden helper node on its own thread.
+
+    rclpy's EventsExecutor (C++) costs a quarter of the SingleThreadedExecutor's
+    CPU per callback, but in rclpy 7.1.6 (the Jazzy wheels) it cannot await
+    in a service callback, which a parameter set that designs a shaper must.
+    So `node` (made with ``start_parameter_services=False``) runs under the
+    EventsExecutor, and ``<node>/get_parameters``, ``set_parameters``, ...
+    are rclpy's own handlers on a helper node ``_<name>_parameters`` in the
+    same namespace, spun by a SingleThreadedExecutor on a daemon thread. The
+    handlers act on `node`'s parameters, so ``ros2 param`` works unchanged.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node whose parameters are served.
+    set_parameters, set_parameters_atomically : coroutine functions, optional
+        ``(request, response) -> response`` in place of rclpy's handlers.
+    """
+
+    def __init__(self, node, set_parameters=None, set_parameters_atomically=None):
+        self.node = _HostNode(f'_{node.get_name()}_parameters', namespace=node.get_namespace(),
+                              context=node.context, use_global_arguments=False,
+                              start_parameter_services=False, enable_rosout=False)
+        self._served = _ServedNode(node, self.node)      # ParameterService keeps a weakref
+        ParameterService(self._served)
+        handlers = {'/set_parameters': set_parameters,
+                    '/set_parameters_atomically': set_parameters_atomically}
+        for srv in self.node.services:
+            for suffix, handler in handlers.items():
+                if handler is not None and srv.service_name.endswith(suffix):
+                    srv.callback = handler
+        self.executor = SingleThreadedExecutor(context=node.context)
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, name='parameter_services',
+                                        daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        try:
+            self.executor.spin()
+        except (ExternalShutdownException, KeyboardInterrupt):
+            pass
+        except Exception:
+            if self.node.context.ok():
+                raise
+
+    def close(self):
+        """Stop serving and destroy the helper node."""
+        self.executor.shutdown(timeout_sec=1.0)
+        self._thread.join(timeout=2.0)
+        self.node.destroy_node()

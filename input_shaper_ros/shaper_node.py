@@ -6,20 +6,22 @@ the stream rules :mod:`input_shaper_ros.command_stream`, the parameter rules
 :mod:`input_shaper_ros.shaper_params`, the designing
 :mod:`input_shaper_ros.design_worker`.
 
-One thread (a SingleThreadedExecutor: the lowest latency rclpy offers).
-Designing never holds it: the ``set_parameters`` and
-``set_parameters_atomically`` services are served by coroutines that hand the
-design to a worker process and ``await`` it, so inputs, the output timer and
-``/clock`` are served while an optimisation runs; the reply (accept, or
-refuse with the reason) goes out when the design is done. Design sets are
-taken in order; one still waiting when a newer one arrives is refused as
-superseded.
+Two threads. The streams (inputs, output timer) run under rclpy's
+EventsExecutor, whose per-callback cost is a third of the
+SingleThreadedExecutor's (on ``use_sim_time``, under the latter: see
+:meth:`ShaperNode.on_wall_clock`). The parameter services are served beside them by
+:class:`~input_shaper_ros.ros_main.ParameterHost` on a thread of their own:
+``set_parameters`` and ``set_parameters_atomically`` are coroutines that
+hand the design to a worker process and ``await`` it, so an optimisation
+never holds the stream; the reply (accept, or refuse with the reason) goes
+out when the design is done. Design sets are taken in order; one still
+waiting when a newer one arrives is refused as superseded. The streams are
+guarded by one lock, held for microseconds.
 """
 import math
 import sys
 import threading
 
-from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -34,7 +36,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from . import shapers
 from .command_stream import CommandStream, JointCommandStream
 from .design_worker import DesignWorker
-from .ros_main import spin_node
+from .ros_main import ParameterHost, spin_node
 from .shaper_params import (AXES, DESIGN_KEYS, PARAMETERS, check_setting,
                             request_from_values, velocity_limits)
 
@@ -45,18 +47,13 @@ class ShaperNode(Node):
     """Shapes ``cmd_vel`` and ``joint_command``; retunable through parameters."""
 
     def __init__(self, **kwargs):
-        # rclpy puts every entity without a group, the parameter services and
-        # /clock included, in one mutually exclusive group, which a service
-        # coroutine holds while it awaits a design. Reentrant instead: with one
-        # thread, callbacks still run one at a time, and interleave only there.
-        self._group = ReentrantCallbackGroup()
-        super().__init__('input_shaper', **kwargs)
+        super().__init__('input_shaper', start_parameter_services=False, **kwargs)
         for p in PARAMETERS:
             self._declare(p)
         values = {k: self.get_parameter(k).value for k in DESIGN_KEYS}
         self._request = request_from_values(values)      # ShaperDesignError: bad config
         self._shaper = shapers.design(self._request)
-        self._worker = DesignWorker()
+        self._worker = DesignWorker(start_now=True)
         self._lock = threading.Lock()                    # streams and counters
         self._internal = threading.local()
         self._prepared = None                            # (request, shaper) designed ahead
@@ -86,16 +83,9 @@ class ShaperNode(Node):
         self.create_timer(0.1, self._diag_tick)
         self._publish_active()
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        for srv in self.services:       # serve parameter sets without blocking the thread
-            if srv.service_name.endswith('/set_parameters'):
-                srv.callback = self._srv_set_parameters
-            elif srv.service_name.endswith('/set_parameters_atomically'):
-                srv.callback = self._srv_set_parameters_atomically
+        self._params = ParameterHost(self, self._srv_set_parameters,
+                                     self._srv_set_parameters_atomically)
         self.get_logger().info(f'active shaper: {self._describe()}')
-
-    @property
-    def default_callback_group(self):
-        return self._group
 
     # ----------------------------------------------------------- parameters
     def _declare(self, p):
@@ -142,7 +132,7 @@ class ShaperNode(Node):
                 try:
                     req = request_from_values(values)
                     timeout = new.get('design_timeout_s', self._design_timeout)
-                    done = Future(executor=self.executor)
+                    done = Future(executor=self._params.executor)
                     done.add_done_callback(lambda _: None)       # wakes the executor
                     self._worker.submit(req, timeout).add_done_callback(done.set_result)
                     self._prepared = (req, (await done).result())
@@ -162,7 +152,7 @@ class ShaperNode(Node):
         if not self._design_busy:
             self._design_busy = True
             return True
-        turn = Future(executor=self.executor)
+        turn = Future(executor=self._params.executor)
         turn.add_done_callback(lambda _: None)
         self._design_queue.append(turn)
         return await turn
@@ -220,6 +210,7 @@ class ShaperNode(Node):
         if 'publish_rate_hz' in new and new['publish_rate_hz'] != self._rate:
             self._rate = new['publish_rate_hz']
             self._timer.timer_period_ns = int(round(1e9 / self._rate))
+            self._timer.reset()     # else the EventsExecutor waits out the old period
         self._timeout = new.get('input_timeout_s', self._timeout)
         self._design_timeout = new.get('design_timeout_s', self._design_timeout)
         if 'max_velocity' in new:
@@ -389,14 +380,21 @@ class ShaperNode(Node):
             return 'idle'
         return 'live' if stream.live else 'stopping'
 
+    def on_wall_clock(self):
+        """True unless ``use_sim_time``: rclpy 7.1.6's EventsExecutor can miss a
+        /clock update and leave a sim-time timer asleep (seen in this package's
+        tests), so on sim time the node runs under the SingleThreadedExecutor."""
+        return not self.get_parameter('use_sim_time').value
+
     def close(self):
+        self._params.close()
         self._worker.close()
 
 
 def main(args=None):
     """Entry point of ``ros2 run input_shaper_ros shaper_node``."""
     return spin_node(ShaperNode, args, config_errors=(shapers.ShaperDesignError, ValueError),
-                     name='shaper_node')
+                     name='shaper_node', events_executor=ShaperNode.on_wall_clock)
 
 
 if __name__ == '__main__':

@@ -22,7 +22,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from rcl_interfaces.msg import ParameterEvent
-from rcl_interfaces.srv import SetParameters
+from rcl_interfaces.srv import GetParameters, SetParameters
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -128,6 +128,7 @@ class Client:
         n.create_subscription(DiagnosticArray, f'{ns}/diagnostics', self.diags.append, 100)
         n.create_subscription(ParameterEvent, '/parameter_events', self.events.append, 100)
         self.set_client = n.create_client(SetParameters, f'{self.fqn}/set_parameters')
+        self.get_client = n.create_client(GetParameters, f'{self.fqn}/get_parameters')
         self.now_ns = None
 
     def close(self):
@@ -190,6 +191,15 @@ class Client:
         future = self.set_client.call_async(req)
         self.spin_until(future.done, 'set_parameters')
         return future.result().results
+
+
+    def get_parameter(self, name):
+        """The node's value of parameter `name` (what `ros2 param get` asks)."""
+        from rclpy.parameter import parameter_value_to_python
+        self.spin_until(self.get_client.service_is_ready, 'get_parameters')
+        future = self.get_client.call_async(GetParameters.Request(names=[name]))
+        self.spin_until(future.done, 'get_parameters')
+        return parameter_value_to_python(future.result().values[0])
 
 
 class TwistRig:

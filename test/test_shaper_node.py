@@ -5,6 +5,7 @@ is checked against the convolution, sum_i A_i u(t - t_i), to 1e-9 at every
 published sample.
 """
 import math
+import time
 
 import numpy as np
 import pytest
@@ -231,6 +232,41 @@ def test_retune_mid_move_is_bumpless_and_keeps_final_velocity_and_travel(sim_nod
     assert rig.outputs[-1][1] == pytest.approx([0.0] * 6, abs=1e-12)
 
 
+@pytest.mark.parametrize('sim_node', [
+    ('-p', 'shaper.method:=zv', '-p', 'input_timeout_s:=1000.0', '-p', 'publish_rate_hz:=500.0',
+     '-p', f'keep_travel:={keep}') for keep in ('true', 'false')], indirect=True,
+    ids=['keep_travel', 'no_keep_travel'])
+def test_retune_to_a_shorter_mean_delay_keeps_the_travel_only_with_keep_travel(sim_node):
+    """ZV (mean delay T/4) -> UM-ZV (T/6) mid-move, then a stop: the stop comes
+    out T/12 earlier, a travel deficit of v T/12 unless keep_travel adds it back."""
+    client, _ = sim_node
+    keep = client.get_parameter('keep_travel')
+    period = 2 * MS
+    rig = TwistRig(client, period_ns=period)
+    v = [0.8, 0.0, 0.0, 0.0, 0.0, 0.0]
+    up = T0_NS + 3 * MS + 1
+    switch = up + 300 * MS + 7                  # ZV's second impulse still to come
+    down = up + 1500 * MS + 3
+    end = down + 3000 * MS
+    run(rig, [(up, 'in', v), (switch, 'retune', {'shaper__method': 'um_zv'}),
+              (switch, 'in', v), (down, 'in', [0.0] * 6), (end, 'in', [0.0] * 6)])
+    just_after = [y for ns, y in rig.outputs if ns == switch][-1]
+    last_tick_before = [y for ns, y in rig.outputs if ns < switch][-1]
+    # No jump (one would be ~0.1 or more): keep_travel's pulse starts from zero
+    # with zero slope at the last sample, so 2 ms on it has risen by ~1e-6.
+    np.testing.assert_allclose(just_after, last_tick_before, rtol=0, atol=1e-4)
+    assert rig.outputs[-1][1] == pytest.approx([0.0] * 6, abs=1e-12)
+    # Each output holds until the next: the travel of the sampled stream.
+    ts = np.array([ns for ns, _ in rig.outputs]) * 1e-9
+    xs = np.array([y[0] for _, y in rig.outputs])
+    travel = float(np.sum(xs[:-1] * np.diff(ts)))
+    unshaped = v[0] * (down - up) * 1e-9
+    deficit = v[0] * (1.0 / 0.74) / 12.0        # 0.090
+    # Sampling the exact-time jumps on a 2 ms grid errs by < 2 ms x 0.8 per jump.
+    expected = unshaped if keep else unshaped - deficit
+    assert abs(travel - expected) < 0.2 * deficit, (travel, expected, unshaped)
+
+
 @pytest.mark.parametrize('sim_node', [('-p', 'shaper.method:=zv', '-p',
                                        'input_timeout_s:=1000.0')], indirect=True)
 def test_refused_sets_leave_the_active_shaper_and_designing_never_stalls_the_stream(sim_node):
@@ -407,3 +443,55 @@ def test_velocity_limit_clamps_the_negative_shaper_overshoot_and_reports_it(sim_
         assert y[5] == pytest.approx(max(-0.6, min(0.6, ref[5])), abs=1e-9)
     client.spin_until(lambda: (_counter(client, 'velocity_clamped') or 0) > 0,
                       'the clamp report')
+
+
+# --------------------------------------------------------------------------
+def test_on_the_wall_clock_the_node_streams_retunes_and_changes_rate(tmp_path):
+    """The node as a crane runs it (wall clock, EventsExecutor, parameter thread)."""
+    ns, remaps = private_ns()
+    proc = start_node(*remaps, '-p', 'shaper.method:=zvd', '-p', 'publish_rate_hz:=50.0',
+                      '-p', 'input_timeout_s:=0.0', log=tmp_path / 'node.log')
+    client = Client(ns)
+
+    def outputs_in(seconds):
+        """Outputs received over `seconds` of wall time."""
+        n0, end = len(client.twists), time.monotonic() + seconds
+        client.spin_until(lambda: time.monotonic() > end, 'the window')
+        return len(client.twists) - n0
+
+    try:
+        client.wait_ready(proc, sim_time=False)
+        client.pub_twist.publish(make_twist([1.0, 0, 0, 0, 0, 0]))
+        client.spin_until(lambda: client.twists, 'the immediate output')
+        # The first impulse of the step passes at once (ZVD's A_1 is exactly 1/4).
+        assert client.twists[0].linear.x == ZVD.amplitudes[0] == 0.25
+        client.spin_until(lambda: client.twists[-1].linear.x == pytest.approx(1.0, abs=1e-12),
+                          'the end of the shaped step', 10.0)
+        at_50 = outputs_in(1.0)
+        assert client.set_parameters(publish_rate_hz=200.0)[0].successful
+        outputs_in(0.1)
+        at_200 = outputs_in(1.0)
+        # A timer never runs ahead of its period; the new rate applies at once
+        # (not after the old period), with room for a loaded machine.
+        assert 25 <= at_50 <= 55 and at_200 >= 100, (at_50, at_200)
+        # A robust design through the worker, answered from the parameter thread.
+        n_active = len(client.active)
+        res = client.set_parameters(shaper__method='um_si', shaper__insensitivity=0.5)
+        assert all(r.successful for r in res), res
+        client.spin_until(lambda: len(client.active) > n_active
+                          and len(client.active[-1].data) > 6, 'the UM-SI shaper')
+        msg = client.active[-1]
+        n = msg.layout.dim[1].size
+        amps = np.array(msg.data[n:])
+        np.testing.assert_allclose(amps, [(-1.0) ** k for k in range(n)], atol=1e-9)
+        refused = client.set_parameters(shaper__vtol=2.0)[0]
+        assert not refused.successful and refused.reason
+        assert outputs_in(0.5) >= 40          # streaming on through all of it
+        # Retuned while moving: keep_travel's pulse, then the held velocity again.
+        client.spin_until(lambda: client.twists[-1].linear.x == pytest.approx(1.0, abs=1e-12),
+                          'the held velocity after the retune', 20.0)
+    finally:
+        client.close()
+        rc = stop_node(proc)
+    log = (tmp_path / 'node.log').read_text()
+    assert rc == 0 and 'Traceback' not in log, log

@@ -15,16 +15,19 @@ subscribe -> publish in the callback) under the same machine load:
 while a redesign (UM-SI / SNA-SI by default, --redesign to switch) is
 requested from the shaper node every second by a separate process.
 
-How the first impulse of each input is found in the shaped stream: each
-phase drives one Twist channel with u = 1, 2, 3, ... and the shapers are
-designed for 0.001 Hz, so no impulse but the first is due within a phase
-(UM-SI's second impulse comes after 53 s): every change of that channel
-in the output is an input's first impulse, in order; timer outputs repeat
-the last value. The per-sample cost does not depend on the design frequency
-(it is O(channels x impulses)). Sender, receiver, nodes and the redesigning
-client are separate processes; a latency is the system clock at the
-publish call in the sender to DDS's reception time of the output in the
-receiver (so the receiver's own Python queueing is not counted).
+How each output is matched to its input: a phase drives a pair of Twist
+channels with (u, u^2) for u = 1, 2, 3, ..., and the shapers are designed
+for 0.001 Hz, so no impulse but the first is due within a phase (UM-SI's
+second impulse comes after 53 s). An input u = k arriving after u = j then
+changes the pair by A_1 (k - j, k^2 - j^2), whatever A_1 the active shaper
+has, so k = dy / dx - j names the input exactly even when inputs were lost
+on the way; timer outputs repeat the last value. The per-sample cost does
+not depend on the design frequency (it is O(channels x impulses)). Sender,
+receiver, nodes and the redesigning client are separate processes; a
+latency is the system clock at the publish call in the sender to DDS's
+reception time of the output in the receiver (so the receiver's own Python
+queueing is not counted). The jitter phases run on a restarted shaper node,
+so no earlier input's later impulse falls due in them.
 """
 import argparse
 import json
@@ -70,8 +73,9 @@ def role_baseline(args):
 
 
 def role_sender(args):
-    """Publish u = 1..N on one channel at a rate; write the send times."""
+    """Publish (u, u^2) for u = first.. on one channel pair at a rate; write the send times."""
     import rclpy
+    from rclpy.duration import Duration
     from geometry_msgs.msg import Twist
     rclpy.init()
     node = rclpy.create_node('bench_sender')
@@ -79,21 +83,31 @@ def role_sender(args):
     deadline = time.monotonic() + 5.0
     while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
         time.sleep(0.01)            # the node under test
-    time.sleep(0.2)
-    group, attr = CHANNELS[args.channel].split('.')
-    sent = []
+    # Until the node's reader has matched us (acknowledged a sample), inputs
+    # would be dropped or repaired late; the held value changes no output.
+    held = make_input(args.channel, args.first - 1)
+    while time.monotonic() < deadline + 5.0:
+        pub.publish(held)
+        if pub.wait_for_all_acked(Duration(seconds=0.2)):
+            break
+    time.sleep(0.1)
+    sent, stalls = [], 0
     period = 1.0 / args.rate
-    start = time.monotonic() + 0.05
+    target = time.monotonic() + 0.05
     for k in range(args.first, args.first + args.count):
-        target = start + (k - 1) * period
         delay = target - time.monotonic()
         if delay > 0:
             time.sleep(delay)
-        msg = Twist()
-        setattr(getattr(msg, group), attr, float(k))
+        elif delay < -period:
+            # This process was descheduled: go on from now rather than send
+            # the backlog in a burst no real source makes (and depth 10 drops).
+            stalls += 1
+            target = time.monotonic()
+        target += period
+        msg = make_input(args.channel, k)
         sent.append(time.time_ns())     # the clock DDS stamps receptions with
         pub.publish(msg)
-    json.dump(sent, open(args.out, 'w'))
+    json.dump({'sent': sent, 'stalls': stalls}, open(args.out, 'w'))
     time.sleep(0.3)
     node.destroy_node()
     rclpy.try_shutdown()
@@ -147,6 +161,8 @@ class Receiver:
                 Twist, topic,
                 lambda m, info, box=box: box.append((info['received_timestamp'], m)), 100)
         self.params = self.node.create_client(SetParameters, '/input_shaper/set_parameters')
+        self.pair_state = {}       # (box, pair) -> (x, y, last input) seen in the output
+        self.sender_stalls = 0
 
     def spin_while(self, proc):
         while proc.poll() is None:
@@ -158,13 +174,34 @@ class Receiver:
     def set(self, **values):
         from rclpy.parameter import Parameter
         from rcl_interfaces.srv import SetParameters
-        self.params.wait_for_service(10.0)
         req = SetParameters.Request()
         req.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
-        fut = self.params.call_async(req)
-        while not fut.done():
-            self.rclpy.spin_once(self.node, timeout_sec=0.05)
-        assert all(r.successful for r in fut.result().results), fut.result()
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline:      # a node just (re)started may miss the first
+            self.params.wait_for_service(10.0)
+            fut = self.params.call_async(req)
+            answer = time.monotonic() + 2.0
+            while not fut.done() and time.monotonic() < answer:
+                self.rclpy.spin_once(self.node, timeout_sec=0.05)
+            if fut.done():
+                assert all(r.successful for r in fut.result().results), fut.result()
+                return
+        raise RuntimeError('the shaper node does not answer set_parameters')
+
+
+def pair(p):
+    """The two Twist channels of pair `p` (0, 1 or 2)."""
+    return 2 * p, 2 * p + 1
+
+
+def make_input(p, k):
+    """The Twist input number `k` on pair `p`: (k, k^2), other channels 0."""
+    from geometry_msgs.msg import Twist
+    msg = Twist()
+    for ch, v in zip(pair(p), (k, k * k)):
+        group, attr = CHANNELS[ch].split('.')
+        setattr(getattr(msg, group), attr, float(v))
+    return msg
 
 
 def value(msg, channel):
@@ -179,42 +216,76 @@ def percentiles(xs):
     return float(np.percentile(xs, 50)), float(np.percentile(xs, 99))
 
 
-def first_impulses(received, channel, start):
-    """recv_ns of every input's first output, in order (values change only then)."""
-    out, last = [], start
+def first_impulses(received, p, state):
+    """{k: recv_ns} of each input's first output on pair `p`; `state` = (x, y, j) carried on."""
+    out = {}
+    cx, cy = pair(p)
+    x0, y0, j = state
     for ns, m in received:
-        v = value(m, channel)
-        if abs(v - last) > 1e-6:     # each input adds A_1 >= 0.3; rounding is ~1e-12
-            out.append(ns)
-            last = v
-    return out
+        x, y = value(m, cx), value(m, cy)
+        if abs(x - x0) > 1e-6:     # each input adds A_1 (k - j), A_1 >= 0.3; rounding ~1e-9
+            k = int(round((y - y0) / (x - x0) - j))
+            out.setdefault(k, ns)
+            x0, y0, j = x, y, k
+    return out, (x0, y0, j)
 
 
-def run_phase(rx, env, topic_in, box, channel, rate, seconds, first, tmp):
-    """Send `rate * seconds` inputs u = first, first+1, ...; latencies (ms) and losses."""
+def run_phase(rx, env, topic_in, box, p, rate, seconds, first, tmp):
+    """Send `rate * seconds` inputs k = first, first+1, ...; latencies (ms), lost inputs."""
     out = tmp / f'sent_{topic_in}_{rate}_{first}.json'
     received = rx.got[box]
     start = len(received)
-    before = value(received[-1][1], channel) if received else 0.0
     count = int(rate * seconds)
     sender = subprocess.Popen([sys.executable, __file__, 'sender', '--topic', topic_in,
                                '--rate', str(rate), '--count', str(count), '--first', str(first),
-                               '--channel', str(channel), '--out', str(out)], env=env)
+                               '--channel', str(p), '--out', str(out)], env=env)
     rx.spin_while(sender)
-    sent = json.load(open(out))
+    record = json.load(open(out))
+    sent = record['sent']
+    rx.sender_stalls += record['stalls']
     got = received[start:]
-    firsts = first_impulses(got, channel, before)
-    n = min(len(sent), len(firsts))
-    lat = [(firsts[k] - sent[k]) * 1e-6 for k in range(n)]
-    return lat, len(sent) - len(firsts), got
+    key = (box, p)
+    firsts, rx.pair_state[key] = first_impulses(got, p, rx.pair_state.get(key, (0.0, 0.0, 0)))
+    lat, lost = [], []
+    for i, t_sent in enumerate(sent):
+        k = first + i
+        if k in firsts:
+            lat.append((firsts[k] - t_sent) * 1e-6)
+        else:
+            lost.append(i)
+    json.dump({'lat_ms': lat, 'lost': lost}, open(tmp / f'latency_{topic_in}_{rate}_{first}.json', 'w'))
+    return lat, lost, got
 
 
-def jitter(received, rate, channel=None):
+def describe_runs(indices):
+    """'3-9, 40' for [3, 4, ..., 9, 40]."""
+    runs, start = [], indices[0]
+    for a, b in zip(indices, indices[1:] + [None]):
+        if b != a + 1:
+            runs.append(f'{start}' if a == start else f'{start}-{a}')
+            start = b
+    return ', '.join(runs)
+
+
+def stop(procs):
+    """SIGINT, as a user's Ctrl-C; kill what does not stop in 15 s."""
+    for p in reversed(procs):
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(15)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def jitter(received, rate, p=None):
     """|interval - period| (ms) between timer outputs (value unchanged ones)."""
     times, last = [], 0.0
     for ns, m in received:
-        if channel is not None:
-            v = value(m, channel)
+        if p is not None:
+            v = value(m, pair(p)[0])
             if abs(v - last) > 1e-6:   # an input's first impulse, not a timer output
                 last = v
                 continue
@@ -233,7 +304,7 @@ def main():
     ap.add_argument('--topic'), ap.add_argument('--rate', type=float, default=0.0)
     ap.add_argument('--count', type=int), ap.add_argument('--channel', type=int)
     ap.add_argument('--out'), ap.add_argument('--first', type=int, default=1)
-    ap.add_argument('--rounds', type=int, default=3, help='relay/shaper alternations per rate')
+    ap.add_argument('--rounds', type=int, default=6, help='relay/shaper alternations per rate')
     args = ap.parse_args()
     if args.role != 'main':
         return {'baseline': role_baseline, 'sender': role_sender,
@@ -246,76 +317,85 @@ def main():
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get('PYTHONPATH', ''))
     first = REDESIGNS[args.redesign][0]
     shaper_args = [f'shaper.{k}:={v}' for k, v in first.items()] + [
-        f'shaper.frequency_hz:={FREQ}', 'input_timeout_s:=0.0', 'publish_rate_hz:=100.0']
+        f'shaper.frequency_hz:={FREQ}', 'input_timeout_s:=0.0', 'publish_rate_hz:=100.0',
+        # retunes while 'moving' would add travel pulses: output changes that are not inputs
+        'keep_travel:=false']
     cmd = [sys.executable, '-m', 'input_shaper_ros.shaper_node', '--ros-args',
            '-r', 'cmd_vel:=shaped_in', '-r', 'cmd_vel_shaped:=shaped_out']
     for a in shaper_args:
         cmd += ['-p', a]
     procs = []
+    redesign_logs = []
+
+    def start_shaper():
+        """A fresh shaper node and a redesigner asking it for a design every second."""
+        node = subprocess.Popen(cmd, env=env, cwd=ROOT)
+        rx.set(**{'shaper.frequency_hz': FREQ})       # the service answers: the node is up
+        log = tmp / f'redesign_{len(redesign_logs)}.json'
+        redesign_logs.append(log)
+        redesigner = subprocess.Popen([sys.executable, __file__, 'redesigner', '--redesign',
+                                       args.redesign, '--out', str(log)], env=env)
+        procs.extend([node, redesigner])
+        return [node, redesigner]
+
     load = os.getloadavg()
     try:
-        shaper = subprocess.Popen(cmd, env=env, cwd=ROOT)
         baseline = subprocess.Popen([sys.executable, __file__, 'baseline'], env=env)
-        procs += [shaper, baseline]
+        procs.append(baseline)
         rx = Receiver()
-        rx.set(**{'shaper.frequency_hz': FREQ})       # the service is up: the node is
-        redesigner = subprocess.Popen([sys.executable, __file__, 'redesigner', '--redesign',
-                                       args.redesign, '--out', str(tmp / 'redesign.json')],
-                                      env=env)
-        procs.append(redesigner)
-        rows, channel = [], 0
-        for rate in (100, 500, 1000):
+        shaper = start_shaper()
+        rows = []
+        for p, rate in enumerate((100, 500, 1000)):
             # Relay and shaper alternate, so both see the same machine load.
-            r_lat, s_lat, r_lost, s_lost, first = [], [], 0, 0, 1
+            r_lat, s_lat, r_lost, s_lost, first = [], [], [], [], 1
             for _ in range(args.rounds):
                 sub = args.seconds / args.rounds
-                lat, lost, _ = run_phase(rx, env, 'relay_in', 'relay_out', channel, rate, sub,
+                lat, lost, _ = run_phase(rx, env, 'relay_in', 'relay_out', p, rate, sub,
                                          first, tmp)
                 r_lat += lat
                 r_lost += lost
-                lat, lost, _ = run_phase(rx, env, 'shaped_in', 'shaped_out', channel, rate,
+                lat, lost, _ = run_phase(rx, env, 'shaped_in', 'shaped_out', p, rate,
                                          sub, first, tmp)
                 s_lat += lat
-                s_lost += lost
+                s_lost.append(lost)
                 first += int(rate * sub)
-            rows.append((f'latency @ {rate} Hz input', r_lat, s_lat, r_lost, s_lost))
-            channel += 1
+            rows.append((rate, r_lat, s_lat, len(r_lost), s_lost))
+        stop(shaper)
+        rx.pair_state.clear()
+        shaper = start_shaper()
         jit = []
-        for rate in (100, 500):
+        for p, rate in enumerate((100, 500)):
             rx.set(publish_rate_hz=float(rate))
             base = subprocess.Popen([sys.executable, __file__, 'baseline', '--rate',
                                      str(rate)], env=env)
             procs.append(base)
             time.sleep(1.0)
             rx.got['tick_out'].clear()
-            _, lost, got = run_phase(rx, env, 'shaped_in', 'shaped_out', channel, 20,
+            _, lost, got = run_phase(rx, env, 'shaped_in', 'shaped_out', p, 20,
                                      args.seconds, 1, tmp)
             ticks = list(rx.got['tick_out'])
-            base.send_signal(signal.SIGINT)
-            base.wait(10)
-            jit.append((rate, jitter(ticks, rate), jitter(got, rate, channel), lost))
-            channel += 1
+            stop([base])
+            jit.append((rate, jitter(ticks, rate), jitter(got, rate, p), len(lost)))
     finally:
-        for p in reversed(procs):
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for p in procs:
-            try:
-                p.wait(15)
-            except subprocess.TimeoutExpired:
-                p.kill()
-    redesigns = json.load(open(tmp / 'redesign.json')) if (tmp / 'redesign.json').exists() else []
+        stop(procs)
+    redesigns = [r for log in redesign_logs if log.exists() for r in json.load(open(log))]
 
     print(f'\nshaper node vs plain rclpy relay, {args.seconds:g} s per phase, '
           f'redesign every 1 s: {args.redesign} family at {FREQ} Hz; load average '
           f'{load[0]:.1f} at start, {os.getloadavg()[0]:.1f} at end ({os.cpu_count()} CPUs)')
     print(f'{"":28s} {"relay p50":>10s} {"relay p99":>10s} {"shaper p50":>10s} '
           f'{"shaper p99":>10s} {"p50 ratio":>9s} {"p99 ratio":>9s} {"lost r/s":>9s}')
-    for name, r, s, rl, sl in rows:
+    for rate, r, s, rl, sl in rows:
         r50, r99 = percentiles(r)
         s50, s99 = percentiles(s)
-        print(f'{name + " (ms)":28s} {r50:10.3f} {r99:10.3f} {s50:10.3f} {s99:10.3f} '
-              f'{s50 / r50:9.2f} {s99 / r99:9.2f} {rl:>4d}/{sl:<4d}')
+        name = f'latency @ {rate} Hz input (ms)'
+        print(f'{name:28s} {r50:10.3f} {r99:10.3f} {s50:10.3f} {s99:10.3f} '
+              f'{s50 / r50:9.2f} {s99 / r99:9.2f} {rl:>4d}/{sum(map(len, sl)):<4d}')
+    for rate, _, _, _, sl in rows:
+        for k, lost in enumerate(sl):
+            if lost:
+                print(f'  shaper lost @ {rate} Hz, round {k + 1}: inputs {describe_runs(lost)} '
+                      f'of the phase (0-based)')
     print(f'\n{"":28s} {"timer p50":>10s} {"timer p99":>10s} {"shaper p50":>10s} '
           f'{"shaper p99":>10s} {"p50 ratio":>9s} {"p99 ratio":>9s} {"lost":>9s}')
     for rate, b, s, lost in jit:
@@ -324,6 +404,8 @@ def main():
         print(f'{f"period jitter @ {rate} Hz (ms)":28s} {b50:10.3f} {b99:10.3f} {s50:10.3f} '
               f'{s99:10.3f} {s50 / b50 if b50 else float("nan"):9.2f} '
               f'{s99 / b99 if b99 else float("nan"):9.2f} {lost:9d}')
+    print(f'\nsender: {rx.sender_stalls} stalls of more than one input period '
+          '(the schedule then went on from the late send)')
     ok = [d for d, good in redesigns if good]
     if redesigns:
         print(f'\nredesigns: {len(redesigns)} requested, {len(ok)} accepted, '
