@@ -393,6 +393,9 @@ class ShaperNode(Node):
 
 def main(args=None):
     """Entry point of ``ros2 run input_shaper_ros shaper_node``."""
+    # The parameter thread and the design worker's reply thread hand the GIL
+    # back to the stream within 0.5 ms (Python's default is 5 ms).
+    sys.setswitchinterval(5e-4)
     return spin_node(ShaperNode, args, config_errors=(shapers.ShaperDesignError, ValueError),
                      name='shaper_node', events_executor=ShaperNode.on_wall_clock)
 

@@ -22,12 +22,16 @@ second impulse comes after 53 s). An input u = k arriving after u = j then
 changes the pair by A_1 (k - j, k^2 - j^2), whatever A_1 the active shaper
 has, so k = dy / dx - j names the input exactly even when inputs were lost
 on the way; timer outputs repeat the last value. The per-sample cost does
-not depend on the design frequency (it is O(channels x impulses)). Sender,
-receiver, nodes and the redesigning client are separate processes; a
-latency is the system clock at the publish call in the sender to DDS's
-reception time of the output in the receiver (so the receiver's own Python
-queueing is not counted). The jitter phases run on a restarted shaper node,
-so no earlier input's later impulse falls due in them.
+not depend on the design frequency (it is O(channels x impulses)).
+
+Sender (one process for all phases, each phase starting once the node's
+reader has acknowledged it), receiver, nodes and the redesigning client are
+separate processes; relay and shaper phases alternate (--rounds per rate)
+so both see the same load. A latency is the system clock at the publish
+call in the sender to DDS's reception time of the output in the receiver
+(so the receiver's own Python queueing is not counted). The jitter phases
+run on a restarted shaper node, so no earlier input's later impulse falls
+due in them. Raw latencies stay in the run's temporary directory (printed).
 """
 import argparse
 import json
@@ -73,42 +77,51 @@ def role_baseline(args):
 
 
 def role_sender(args):
-    """Publish (u, u^2) for u = first.. on one channel pair at a rate; write the send times."""
+    """One process for every phase: reads a phase per stdin line, answers on stdout.
+
+    A phase publishes (u, u^2) for u = first.. on one channel pair at a rate;
+    the answer is the send times. One long-lived sender keeps process
+    start-up and DDS discovery out of the measured phases.
+    """
     import rclpy
     from rclpy.duration import Duration
     from geometry_msgs.msg import Twist
     rclpy.init()
     node = rclpy.create_node('bench_sender')
-    pub = node.create_publisher(Twist, args.topic, 10)
-    deadline = time.monotonic() + 5.0
-    while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-        time.sleep(0.01)            # the node under test
-    # Until the node's reader has matched us (acknowledged a sample), inputs
-    # would be dropped or repaired late; the held value changes no output.
-    held = make_input(args.channel, args.first - 1)
-    while time.monotonic() < deadline + 5.0:
-        pub.publish(held)
-        if pub.wait_for_all_acked(Duration(seconds=0.2)):
-            break
-    time.sleep(0.1)
-    sent, stalls = [], 0
-    period = 1.0 / args.rate
-    target = time.monotonic() + 0.05
-    for k in range(args.first, args.first + args.count):
-        delay = target - time.monotonic()
-        if delay > 0:
-            time.sleep(delay)
-        elif delay < -period:
-            # This process was descheduled: go on from now rather than send
-            # the backlog in a burst no real source makes (and depth 10 drops).
-            stalls += 1
-            target = time.monotonic()
-        target += period
-        msg = make_input(args.channel, k)
-        sent.append(time.time_ns())     # the clock DDS stamps receptions with
-        pub.publish(msg)
-    json.dump({'sent': sent, 'stalls': stalls}, open(args.out, 'w'))
-    time.sleep(0.3)
+    pubs = {topic: node.create_publisher(Twist, topic, 10) for topic in ('relay_in', 'shaped_in')}
+    signal.signal(signal.SIGINT, signal.SIG_DFL)     # stopped between phases: no traceback
+    for line in sys.stdin:
+        phase = json.loads(line)
+        pub = pubs[phase['topic']]
+        deadline = time.monotonic() + 10.0
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            time.sleep(0.01)            # the node under test (a restarted one too)
+        # Until the node's reader has matched us (acknowledged a sample), inputs
+        # would be dropped or repaired late; the held value changes no output.
+        held = make_input(phase['pair'], phase['first'] - 1)
+        while time.monotonic() < deadline:
+            pub.publish(held)
+            if pub.wait_for_all_acked(Duration(seconds=0.2)):
+                break
+        time.sleep(0.1)
+        sent, stalls = [], 0
+        period = 1.0 / phase['rate']
+        target = time.monotonic() + 0.05
+        for k in range(phase['first'], phase['first'] + phase['count']):
+            delay = target - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            elif delay < -period:
+                # This process was descheduled: go on from now rather than send
+                # the backlog in a burst no real source makes (and depth 10 drops).
+                stalls += 1
+                target = time.monotonic()
+            target += period
+            msg = make_input(phase['pair'], k)
+            sent.append(time.time_ns())     # the clock DDS stamps receptions with
+            pub.publish(msg)
+        time.sleep(0.3)                     # the last outputs reach the receiver
+        print(json.dumps({'sent': sent, 'stalls': stalls}), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
 
@@ -164,12 +177,28 @@ class Receiver:
         self.pair_state = {}       # (box, pair) -> (x, y, last input) seen in the output
         self.sender_stalls = 0
 
-    def spin_while(self, proc):
-        while proc.poll() is None:
+    def start_sender(self, env):
+        import queue
+        import threading
+        self.sender = subprocess.Popen([sys.executable, __file__, 'sender'], env=env,
+                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        self._answers = queue.Queue()
+        threading.Thread(target=lambda: [self._answers.put(line) for line in self.sender.stdout],
+                         daemon=True).start()
+        return self.sender
+
+    def run_sender(self, **phase):
+        """One phase in the sender process, receiving meanwhile; its answer."""
+        import queue
+        self.sender.stdin.write(json.dumps(phase) + '\n')
+        self.sender.stdin.flush()
+        while True:
             self.rclpy.spin_once(self.node, timeout_sec=0.01)
-        end = time.monotonic() + 0.5
-        while time.monotonic() < end:
-            self.rclpy.spin_once(self.node, timeout_sec=0.01)
+            try:
+                return json.loads(self._answers.get_nowait())
+            except queue.Empty:
+                if self.sender.poll() is not None:
+                    raise RuntimeError('the sender exited') from None
 
     def set(self, **values):
         from rclpy.parameter import Parameter
@@ -230,17 +259,12 @@ def first_impulses(received, p, state):
     return out, (x0, y0, j)
 
 
-def run_phase(rx, env, topic_in, box, p, rate, seconds, first, tmp):
+def run_phase(rx, topic_in, box, p, rate, seconds, first, tmp):
     """Send `rate * seconds` inputs k = first, first+1, ...; latencies (ms), lost inputs."""
-    out = tmp / f'sent_{topic_in}_{rate}_{first}.json'
     received = rx.got[box]
     start = len(received)
-    count = int(rate * seconds)
-    sender = subprocess.Popen([sys.executable, __file__, 'sender', '--topic', topic_in,
-                               '--rate', str(rate), '--count', str(count), '--first', str(first),
-                               '--channel', str(p), '--out', str(out)], env=env)
-    rx.spin_while(sender)
-    record = json.load(open(out))
+    record = rx.run_sender(topic=topic_in, pair=p, rate=rate, count=int(rate * seconds),
+                           first=first)
     sent = record['sent']
     rx.sender_stalls += record['stalls']
     got = received[start:]
@@ -301,9 +325,8 @@ def main():
     ap.add_argument('--seconds', type=float, default=6.0, help='per latency phase')
     ap.add_argument('--redesign', default='um_si', choices=sorted(REDESIGNS),
                     help='um_si: UM-SI/SNA-SI designs; ei: closed-form ones')
-    ap.add_argument('--topic'), ap.add_argument('--rate', type=float, default=0.0)
-    ap.add_argument('--count', type=int), ap.add_argument('--channel', type=int)
-    ap.add_argument('--out'), ap.add_argument('--first', type=int, default=1)
+    ap.add_argument('--rate', type=float, default=0.0, help='(baseline) timer rate')
+    ap.add_argument('--out', help='(redesigner) log file')
     ap.add_argument('--rounds', type=int, default=6, help='relay/shaper alternations per rate')
     args = ap.parse_args()
     if args.role != 'main':
@@ -343,6 +366,7 @@ def main():
         baseline = subprocess.Popen([sys.executable, __file__, 'baseline'], env=env)
         procs.append(baseline)
         rx = Receiver()
+        procs.append(rx.start_sender(env))
         shaper = start_shaper()
         rows = []
         for p, rate in enumerate((100, 500, 1000)):
@@ -350,11 +374,11 @@ def main():
             r_lat, s_lat, r_lost, s_lost, first = [], [], [], [], 1
             for _ in range(args.rounds):
                 sub = args.seconds / args.rounds
-                lat, lost, _ = run_phase(rx, env, 'relay_in', 'relay_out', p, rate, sub,
+                lat, lost, _ = run_phase(rx, 'relay_in', 'relay_out', p, rate, sub,
                                          first, tmp)
                 r_lat += lat
                 r_lost += lost
-                lat, lost, _ = run_phase(rx, env, 'shaped_in', 'shaped_out', p, rate,
+                lat, lost, _ = run_phase(rx, 'shaped_in', 'shaped_out', p, rate,
                                          sub, first, tmp)
                 s_lat += lat
                 s_lost.append(lost)
@@ -363,6 +387,7 @@ def main():
         stop(shaper)
         rx.pair_state.clear()
         shaper = start_shaper()
+        time.sleep(3.0)             # its design worker's start-up (importing scipy) is done
         jit = []
         for p, rate in enumerate((100, 500)):
             rx.set(publish_rate_hz=float(rate))
@@ -371,7 +396,7 @@ def main():
             procs.append(base)
             time.sleep(1.0)
             rx.got['tick_out'].clear()
-            _, lost, got = run_phase(rx, env, 'shaped_in', 'shaped_out', p, 20,
+            _, lost, got = run_phase(rx, 'shaped_in', 'shaped_out', p, 20,
                                      args.seconds, 1, tmp)
             ticks = list(rx.got['tick_out'])
             stop([base])
@@ -404,7 +429,8 @@ def main():
         print(f'{f"period jitter @ {rate} Hz (ms)":28s} {b50:10.3f} {b99:10.3f} {s50:10.3f} '
               f'{s99:10.3f} {s50 / b50 if b50 else float("nan"):9.2f} '
               f'{s99 / b99 if b99 else float("nan"):9.2f} {lost:9d}')
-    print(f'\nsender: {rx.sender_stalls} stalls of more than one input period '
+    print(f'\nraw latencies: {tmp}/latency_*.json')
+    print(f'sender: {rx.sender_stalls} stalls of more than one input period '
           '(the schedule then went on from the late send)')
     ok = [d for d, good in redesigns if good]
     if redesigns:
