@@ -8,8 +8,8 @@ the stream rules :mod:`input_shaper_ros.command_stream`, the parameter rules
 
 Two threads. The streams (inputs, output timer) run under rclpy's
 EventsExecutor, whose per-callback cost is a third of the
-SingleThreadedExecutor's (on ``use_sim_time``, under the latter: see
-:meth:`ShaperNode.on_wall_clock`). The parameter services are served beside them by
+SingleThreadedExecutor's (on ``use_sim_time`` under the latter, see
+:meth:`ShaperNode.on_wall_clock`). The parameter services are served by
 :class:`~input_shaper_ros.ros_main.ParameterHost` on a thread of their own:
 ``set_parameters`` and ``set_parameters_atomically`` are coroutines that
 hand the design to a worker process and ``await`` it, so an optimisation
@@ -381,9 +381,11 @@ class ShaperNode(Node):
         return 'live' if stream.live else 'stopping'
 
     def on_wall_clock(self):
-        """True unless ``use_sim_time``: rclpy 7.1.6's EventsExecutor can miss a
-        /clock update and leave a sim-time timer asleep (seen in this package's
-        tests), so on sim time the node runs under the SingleThreadedExecutor."""
+        """True unless ``use_sim_time`` (then the SingleThreadedExecutor runs the node).
+
+        rclpy 7.1.6's EventsExecutor can miss a /clock update and leave a
+        sim-time timer asleep (seen in this package's tests).
+        """
         return not self.get_parameter('use_sim_time').value
 
     def close(self):

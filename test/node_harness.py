@@ -130,6 +130,7 @@ class Client:
         self.set_client = n.create_client(SetParameters, f'{self.fqn}/set_parameters')
         self.get_client = n.create_client(GetParameters, f'{self.fqn}/get_parameters')
         self.now_ns = None
+        self.clock_confirmed = False
 
     def close(self):
         self.executor.shutdown()
@@ -166,6 +167,7 @@ class Client:
     # ------------------------------------------------------------- time
     def set_clock(self, ns):
         self.now_ns = ns
+        self.clock_confirmed = False    # until an answer shows the node has it
         self.pub_clock.publish(Clock(clock=to_time(ns)))
 
     def sync_clock(self, ns):
@@ -178,6 +180,7 @@ class Client:
                             'a parameter event')
             stamp = [e.stamp for e in self.events if e.node == self.fqn][-1]
             if stamp.sec * 1_000_000_000 + stamp.nanosec == ns:
+                self.clock_confirmed = True
                 return
             self.set_clock(ns)
         raise AssertionError('the node never took the test clock')
@@ -227,10 +230,19 @@ class TwistRig:
         old = self.c.now_ns
         assert ns > old
         self.c.set_clock(ns)
+        # A timer output at `ns` proves the node has the new clock; without
+        # one, an input sent next could overtake /clock (another topic).
         if self.active and ns // self.period > old // self.period:
             self._expect(1, f'the timer output at {ns}')
+            self.c.clock_confirmed = True
+
+    def ensure_clock(self):
+        """Before an input: make sure the node's clock is `now_ns`."""
+        if not self.c.clock_confirmed:
+            self.c.sync_clock(self.c.now_ns)
 
     def send(self, u):
+        self.ensure_clock()
         self.c.pub_twist.publish(make_twist(u))
         self.log.append((self.c.now_ns, 'in', [float(v) for v in u]))
         self.active = True

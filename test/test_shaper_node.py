@@ -128,6 +128,7 @@ class JointRig(TwistRig):
             self.outputs.append((ns, list(m.name), list(m.position), list(m.velocity)))
 
     def send_joint(self, msg, values, expect=1):
+        self.ensure_clock()
         self.c.pub_joint.publish(msg)
         if expect:
             self.log.append((self.c.now_ns, 'in', values))
