@@ -2,6 +2,7 @@
 """Benchmark the shaper node against a plain rclpy relay, in one run.
 
     .venv/bin/python test/benchmarks/bench_shaper_node.py [--seconds 6] [--redesign um_si]
+        [--min-inputs 1200]
 
 Measures, for the shaper node and for a plain relay node (SingleThreadedExecutor,
 subscribe -> publish in the callback) under the same machine load:
@@ -277,8 +278,9 @@ def run_phase(rx, topic_in, box, p, rate, seconds, first, tmp):
             lat.append((firsts[k] - t_sent) * 1e-6)
         else:
             lost.append(i)
-    json.dump({'lat_ms': lat, 'lost': lost}, open(tmp / f'latency_{topic_in}_{rate}_{first}.json', 'w'))
-    return lat, lost, got
+    json.dump({'lat_ms': lat, 'lost': lost},
+              open(tmp / f'latency_{topic_in}_{rate}_{first}.json', 'w'))
+    return lat, lost, got, (sent[0], sent[-1])
 
 
 def describe_runs(indices):
@@ -323,6 +325,8 @@ def main():
     ap.add_argument('role', nargs='?', default='main',
                     choices=['main', 'baseline', 'sender', 'redesigner'])
     ap.add_argument('--seconds', type=float, default=6.0, help='per latency phase')
+    ap.add_argument('--min-inputs', type=int, default=1200,
+                    help='inputs per node and rate at least (longer phases at 100 Hz)')
     ap.add_argument('--redesign', default='um_si', choices=sorted(REDESIGNS),
                     help='um_si: UM-SI/SNA-SI designs; ei: closed-form ones')
     ap.add_argument('--rate', type=float, default=0.0, help='(baseline) timer rate')
@@ -372,18 +376,24 @@ def main():
         for p, rate in enumerate((100, 500, 1000)):
             # Relay and shaper alternate, so both see the same machine load.
             r_lat, s_lat, r_lost, s_lost, first = [], [], [], [], 1
+            block_start = time.monotonic()
             for _ in range(args.rounds):
-                sub = args.seconds / args.rounds
-                lat, lost, _ = run_phase(rx, 'relay_in', 'relay_out', p, rate, sub,
+                # At least --min-inputs per node and rate: a p99 of 600 would be the 6th worst.
+                sub = max(args.seconds, args.min_inputs / rate) / args.rounds
+                lat, lost, _, _ = run_phase(rx, 'relay_in', 'relay_out', p, rate, sub,
                                          first, tmp)
                 r_lat += lat
                 r_lost += lost
-                lat, lost, _ = run_phase(rx, 'shaped_in', 'shaped_out', p, rate,
+                lat, lost, _, _ = run_phase(rx, 'shaped_in', 'shaped_out', p, rate,
                                          sub, first, tmp)
                 s_lat += lat
                 s_lost.append(lost)
                 first += int(rate * sub)
             rows.append((rate, r_lat, s_lat, len(r_lost), s_lost))
+            if time.monotonic() - block_start > 45.0:
+                print(f'warning: the {rate} Hz phases took over 45 s; past 53 s the second '
+                      'UM-SI impulse falls due and outputs can no longer be matched to inputs',
+                      file=sys.stderr)
         stop(shaper)
         rx.pair_state.clear()
         shaper = start_shaper()
@@ -396,16 +406,20 @@ def main():
             procs.append(base)
             time.sleep(1.0)
             rx.got['tick_out'].clear()
-            _, lost, got = run_phase(rx, 'shaped_in', 'shaped_out', p, 20,
-                                     args.seconds, 1, tmp)
+            _, lost, got, (t0, t1) = run_phase(rx, 'shaped_in', 'shaped_out', p, 20,
+                                               args.seconds, 1, tmp)
             ticks = list(rx.got['tick_out'])
             stop([base])
+            # From the first to the last measured input: the sender's sync
+            # messages before them would pass for extra timer outputs.
+            ticks, got = ([(ns, m) for ns, m in xs if t0 <= ns <= t1] for xs in (ticks, got))
             jit.append((rate, jitter(ticks, rate), jitter(got, rate, p), len(lost)))
     finally:
         stop(procs)
     redesigns = [r for log in redesign_logs if log.exists() for r in json.load(open(log))]
 
-    print(f'\nshaper node vs plain rclpy relay, {args.seconds:g} s per phase, '
+    print(f'\nshaper node vs plain rclpy relay, at least {args.seconds:g} s and '
+          f'{args.min_inputs} inputs per node and rate, '
           f'redesign every 1 s: {args.redesign} family at {FREQ} Hz; load average '
           f'{load[0]:.1f} at start, {os.getloadavg()[0]:.1f} at end ({os.cpu_count()} CPUs)')
     print(f'{"":28s} {"relay p50":>10s} {"relay p99":>10s} {"shaper p50":>10s} '
