@@ -47,7 +47,7 @@ from std_srvs.srv import Trigger
 from input_shaper_ros.ros_main import spin_node
 
 from .dynamics import DESIGN_LENGTH, Crane, CraneParams
-from .simclock import plan_ticks, tick_ns
+from .simclock import NOW_TOLERANCE_S, plan_ticks, tick_ns
 
 
 def _desc(text, lo=None, hi=None, read_only=False):
@@ -168,7 +168,7 @@ class CraneNode(Node):
         self.schedule = (data[0], data[1], data[2:])
         # An event at the current time is a barrier: the command computed for
         # now (e.g. the shaper's pass-through of a new input) must have arrived.
-        self._barrier = any(abs(e - self.crane.state.t) < 1e-6 for e in data[2:])
+        self._barrier = any(abs(e - self.crane.state.t) < NOW_TOLERANCE_S for e in data[2:])
         self._ticks = plan_ticks(self.crane.state.t, data[0], 1.0 / self.p('clock_rate_hz'),
                                  data[2:])
 

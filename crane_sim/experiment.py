@@ -400,14 +400,10 @@ class Rig:
         image writer has matched the tracker's reader (or the tracker's writer
         ours); frames sent before that are lost, so measure only once one came through.
         """
-        period = 1.0 / self.camera_rate_hz
         while True:
             t0 = self.t_clock
             n0 = len(self.samples)
-            self.schedule(t0 + 3 * period, camera_from=t0)
-            self.run_to_end(answer=False)
-            self._wait_frames(math.floor((t0 + 3 * period) * self.camera_rate_hz + 1e-6)
-                              * period, timeout=0.5)
+            self.run_observed(t0, t0 + 3.0 / self.camera_rate_hz)     # three frames
             if len(self.samples) > n0:
                 del self.samples[:]
                 self.frames_tracked = 0
@@ -610,7 +606,7 @@ class Rig:
         # Chunks of frames with one chunk in flight: flow control, so frames
         # never outrun the camera publisher's reliable history (200) while the
         # tracker catches up; it then loses none.
-        rate, step = self.camera_rate_hz, self.chunk_frames / self.camera_rate_hz
+        step = self.chunk_frames / self.camera_rate_hz
         ends = list(np.arange(camera_from + step, end - 1e-9, step)) + [end]
         prev = -math.inf
         for k, t in enumerate(ends):
@@ -620,8 +616,8 @@ class Rig:
             prev = t
             self.run_to_end(answer=False)
             if k > 0 and ends[k - 1] >= camera_from:
-                self._wait_frames(math.floor(ends[k - 1] * rate + 1e-6) / rate)
-        self._wait_frames(math.floor(end * rate + 1e-6) / rate)
+                self._wait_frames(ends[k - 1])
+        self._wait_frames(end)
 
     def drive(self, vx=0.0, hoist_rate=0.0, duration=1.0):
         """Command (bridge, hoist) velocities through the shaper and run `duration` s observed."""
@@ -636,12 +632,14 @@ class Rig:
         self.run_observed(t0, t0 + duration, events=[t0 + ti for ti in times])
         self.run_to_end(answer=True)
 
-    def _wait_frames(self, last_frame, timeout=1.0):
-        """Until the tracker has reported the frame at `last_frame`.
+    def _wait_frames(self, until, timeout=1.0):
+        """Until the tracker has reported the last frame at or before sim time `until`.
 
         Bounded, as it may miss a frame: gives up after `timeout` s in which no
         frame came, however long a loaded machine keeps it catching up.
         """
+        rate = self.camera_rate_hz
+        last_frame = math.floor(until * rate + 1e-6) / rate
         deadline, seen = time.monotonic() + timeout, len(self.samples)
         while (not self.samples or self.samples[-1][0] < last_frame - 1e-6) \
                 and time.monotonic() < deadline:

@@ -32,6 +32,9 @@ __all__ = ['plan_ticks', 'tick_ns', 'EVENT_MARGIN_NS', 'MIN_TICK_GAP_S']
 #: floating-point test ``tau + t_i <= now`` surely holds at the tick.
 EVENT_MARGIN_NS = 1000
 
+#: An event within this of the current time is the present, not a tick ahead.
+NOW_TOLERANCE_S = 1e-6
+
 #: Uniform ticks less than this before an event tick are dropped: a periodic
 #: timer (publish period <= this) must be due again at the event tick.
 MIN_TICK_GAP_S = 0.002
@@ -67,7 +70,7 @@ def plan_ticks(t_now, run_until, grid_period, events=(), min_gap=MIN_TICK_GAP_S)
     """
     if run_until <= t_now:
         return []
-    ev = sorted({float(e) for e in events if t_now + 1e-6 < e <= run_until})
+    ev = sorted({float(e) for e in events if t_now + NOW_TOLERANCE_S < e <= run_until})
     ticks = [(e, True) for e in ev]
     if grid_period > 0:
         k = math.floor(t_now / grid_period + 1e-9) + 1

@@ -50,10 +50,8 @@ def spin_node(node_class, args=None, config_errors=(), name=None, run=None,
     node = None
     try:
         node = node_class()
-        if events_executor and not (callable(events_executor) and not events_executor(node)):
-            executor = EventsExecutor()
-        else:
-            executor = SingleThreadedExecutor()
+        use_events = events_executor(node) if callable(events_executor) else events_executor
+        executor = EventsExecutor() if use_events else SingleThreadedExecutor()
         executor.add_node(node)
         if run is not None:
             run(node, executor)

@@ -324,7 +324,7 @@ class ShaperNode(Node):
 
     def _twist_msg(self, y):
         v = [self._clamp(float(y[k]), self._limits[k], AXES[k]) for k in range(6)]
-        msg = self._twist_out      # reused: publish() serialises it at once (one thread)
+        msg = self._twist_out      # reused: publish() serialises it at once (stream thread)
         msg.linear.x, msg.linear.y, msg.linear.z = v[:3]
         msg.angular.x, msg.angular.y, msg.angular.z = v[3:]
         return msg

@@ -257,9 +257,9 @@ class StreamingShaper:
     def push(self, t, values):
         """Feed the input sample `values` arriving at time `t` (seconds)."""
         t = self._time(t)
-        if t < self._last_push or t < self._last_eval:
+        if t < self.last_time:
             raise ValueError(f'input time {t!r} is earlier than the last one '
-                             f'{max(self._last_push, self._last_eval)!r}')
+                             f'{self.last_time!r}')
         u = self._vector(values, 'input')
         self._last_push = t
         if np.array_equal(u, self._held):

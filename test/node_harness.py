@@ -16,7 +16,7 @@ import time
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter
+from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
@@ -195,10 +195,8 @@ class Client:
         self.spin_until(future.done, 'set_parameters')
         return future.result().results
 
-
     def get_parameter(self, name):
         """The node's value of parameter `name` (what `ros2 param get` asks)."""
-        from rclpy.parameter import parameter_value_to_python
         self.spin_until(self.get_client.service_is_ready, 'get_parameters')
         future = self.get_client.call_async(GetParameters.Request(names=[name]))
         self.spin_until(future.done, 'get_parameters')
