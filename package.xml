@@ -23,6 +23,8 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- Recordings (crane_sim/bag.py) use the PyPI packages mcap and
+       mcap-ros2-support, which have no rosdep key: pip install them. -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

@@ -15,7 +15,8 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
-    install_requires=['setuptools', 'numpy', 'scipy', 'opencv-python-headless', 'matplotlib'],
+    install_requires=['setuptools', 'numpy', 'scipy', 'opencv-python-headless', 'matplotlib',
+                      'mcap', 'mcap-ros2-support'],
     extras_require={
         # ROS 2 Jazzy from PyPI; on a full ROS install these come from apt instead.
         'pypi': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces'],

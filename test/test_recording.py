@@ -1,0 +1,113 @@
+"""MCAP recordings: ros2msg schemas, CDR from a live graph, decoded back."""
+import time
+import uuid
+
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from crane_sim import bag
+from crane_sim.recorder import LOOP_TOPICS, TopicRecorder, message_class
+
+
+def test_message_definitions_append_every_dependency_once():
+    text = bag.message_definition('sensor_msgs/msg/CameraInfo')
+    deps = [line[5:] for line in text.splitlines() if line.startswith('MSG: ')]
+    assert deps == ['std_msgs/Header', 'builtin_interfaces/Time', 'sensor_msgs/RegionOfInterest']
+    assert text.count('=' * 80) == len(deps)
+
+
+def test_unknown_type_is_a_one_line_error(tmp_path):
+    with pytest.raises(bag.BagError) as err:
+        bag.message_definition('geometry_msgs/msg/NoSuchThing')
+    assert '\n' not in str(err.value) and 'NoSuchThing' in str(err.value)
+    with pytest.raises(bag.BagError):
+        bag.message_definition('not a type')
+
+
+def _fill(msg, k):
+    """A message with a per-message value in it, so decoding is checked, not just parsing."""
+    if hasattr(msg, 'linear'):
+        msg.linear.x = float(k)
+    elif hasattr(msg, 'point'):
+        msg.point.x = float(k)
+    elif hasattr(msg, 'vector'):
+        msg.vector.y = float(k)
+    elif hasattr(msg, 'layout'):
+        msg.data = [float(k), 2.0 * k]
+    elif hasattr(msg, 'clock'):
+        msg.clock.sec = k
+    elif hasattr(msg, 'position') and hasattr(msg, 'name'):
+        msg.name, msg.position = ['bridge'], [float(k)]
+    elif hasattr(msg, 'encoding'):
+        msg.height, msg.width, msg.step, msg.encoding = 2, 3, 3, 'mono8'
+        msg.data = bytes([k % 256] * 6)
+    elif hasattr(msg, 'distortion_model'):
+        msg.width = k
+    return msg
+
+
+@pytest.mark.ros
+def test_a_live_graph_records_and_decodes_every_message_of_the_loop(tmp_path):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    ns = f'/rec_{uuid.uuid4().hex[:8]}'
+    try:
+        talker = rclpy.create_node('talker', namespace=ns, context=ctx)
+        listener = rclpy.create_node('recorder', namespace=ns, context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(talker)
+        ex.add_node(listener)
+        pubs = {}
+        for topic, type_name, kind in LOOP_TOPICS:
+            if kind == 'sensor':
+                qos = qos_profile_sensor_data
+            else:
+                qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL
+                                 if kind == 'latched' else DurabilityPolicy.VOLATILE)
+            pubs[topic] = (talker.create_publisher(message_class(type_name), topic, qos),
+                           message_class(type_name))
+        path = tmp_path / 'loop.mcap'
+        recorder = TopicRecorder(listener, path)
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline and any(
+                p.get_subscription_count() == 0 for p, _ in pubs.values()):
+            ex.spin_once(timeout_sec=0.05)
+        assert all(p.get_subscription_count() > 0 for p, _ in pubs.values())
+        sent = 5
+        for k in range(sent):
+            for pub, cls in pubs.values():
+                pub.publish(_fill(cls(), k))
+            ex.spin_once(timeout_sec=0.01)
+        resolved = {listener.resolve_topic_name(t): t for t, _, _ in LOOP_TOPICS}
+        while time.monotonic() < deadline and min(recorder.counts.values()) < sent:
+            ex.spin_once(timeout_sec=0.05)
+        recorder.close()
+    finally:
+        rclpy.shutdown(context=ctx)
+
+    with open(path, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        decoded = {}
+        for _, channel, message, ros_msg in reader.iter_decoded_messages():
+            decoded.setdefault(channel.topic, []).append(ros_msg)
+            assert message.publish_time > 0 and message.log_time > 0
+    assert summary.statistics.message_count == sent * len(LOOP_TOPICS)
+    schemas = {s.name: s.encoding for s in summary.schemas.values()}
+    assert set(schemas.values()) == {'ros2msg'}
+    assert {c.message_encoding for c in summary.channels.values()} == {'cdr'}
+    assert all('offered_qos_profiles' in c.metadata for c in summary.channels.values())
+
+    assert set(decoded) == set(resolved)
+    for topic, msgs in decoded.items():
+        assert len(msgs) == sent, topic
+    assert [m.linear.x for m in decoded[f'{ns}/cmd_vel']] == [0.0, 1.0, 2.0, 3.0, 4.0]
+    assert [list(m.data) for m in decoded[f'{ns}/input_shaper/active_shaper']][-1] == [4.0, 8.0]
+    assert [m.clock.sec for m in decoded['/clock']] == list(range(sent))
+    assert decoded[f'{ns}/camera/image_raw'][3].data[0] == 3
