@@ -15,6 +15,7 @@ out     ``joint_states``         sensor_msgs/JointState          bridge, trolley
 out     ``camera/image_raw``     sensor_msgs/Image (mono8)       embedded camera
 out     ``camera/camera_info``   sensor_msgs/CameraInfo
 out     ``/clock``               rosgraph_msgs/Clock             when ``publish_clock``
+out     ``sim/executed``         std_msgs/Float64MultiArray      what a schedule ran (below)
 srv     ``~/reset``              std_srvs/Trigger                payload at rest under the
                                                                  trolley, cable at
                                                                  ``cable_length_m``, axes
@@ -26,7 +27,23 @@ runs in real time and stamps with the wall clock. With ``publish_clock`` true
 it owns ``/clock``: free-running at ``real_time_factor`` (0 = as fast as it
 can) until the first ``sim/schedule`` message, then only as far as the
 latest schedule's ``run_until``, waiting at each event tick for the command
-that the shaper computes for that instant.
+that the shaper computes for that instant. While it waits (at an event tick
+or for the next schedule) it sends its current ``/clock`` again every 20 ms
+of wall time: subscribers take ``/clock`` best-effort with a history of one,
+so a tick lost on a loaded machine would otherwise leave the shaper at an
+older time, stamping the next input early or missing an impulse.
+
+What ran (``sim/executed``): when the ticks of a schedule are done the crane
+publishes one message whose ``layout.dim`` labels name its sections, in
+order: ``run_until`` (1 value), ``events`` (the event ticks it ticked, s),
+``late_events`` (event ticks at which no new command came within
+``event_timeout_s``), ``bridge`` (position m, velocity m/s at the end) and
+``applied`` (rows of 4, ``stride`` 4: sim time s, then the bridge, trolley and
+hoist command it applied then) with every command change applied since the
+previous report. A client compares this with the move it planned.
+
+Parameters are checked (type, range, finite) before anything is set; a
+refused set says why and changes nothing. No callback raises.
 """
 import math
 import sys
@@ -34,6 +51,7 @@ import time
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
@@ -41,13 +59,16 @@ from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import Twist
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import Trigger
 
 from input_shaper_ros.ros_main import spin_node
 
 from .dynamics import DESIGN_LENGTH, Crane, CraneParams
-from .simclock import NOW_TOLERANCE_S, plan_ticks, tick_ns
+from .simclock import COMMAND_TOLERANCE, NOW_TOLERANCE_S, plan_ticks, tick_ns
+
+#: Wall seconds between re-sends of the current /clock while the crane waits.
+CLOCK_RESEND_S = 0.02
 
 
 def _desc(text, lo=None, hi=None, read_only=False):
@@ -84,6 +105,36 @@ _PARAMS = {
                                    60.0)),
 }
 
+#: camera_seed: -1 (random) or a seed numpy takes (32 bits here, as the CLI prints them).
+SEED_RANGE = (-1, 2 ** 32 - 1)
+
+
+def check_parameter(name, value):
+    """Why `value` is not a valid setting of crane parameter `name`, or '' if it is.
+
+    Floats take any finite real number in their range (an integer too, as
+    ``-p clock_rate_hz:=200`` gives one); flags take a bool; the seed an integer.
+    """
+    if name not in _PARAMS:
+        return f"unknown parameter '{name}'"
+    default, desc = _PARAMS[name]
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            return f'{name} must be true or false, got {value!r}'
+        return ''
+    if isinstance(default, int):
+        lo, hi = SEED_RANGE
+        if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+            return f'{name} must be an integer in [{lo}, {hi}], got {value!r}'
+        return ''
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return f'{name} must be a number, got {value!r}'
+    rng = desc.floating_point_range[0]
+    if not (math.isfinite(value) and rng.from_value <= value <= rng.to_value):
+        return f'{name} must be a finite number in [{rng.from_value:g}, {rng.to_value:g}], ' \
+               f'got {value!r}'
+    return ''
+
 
 class CraneNode(Node):
     """The crane simulation on topics; see the module docstring."""
@@ -91,7 +142,13 @@ class CraneNode(Node):
     def __init__(self, **kwargs):
         super().__init__('crane_sim', **kwargs)
         for name, (default, desc) in _PARAMS.items():
-            self.declare_parameter(name, default, desc)
+            try:
+                self.declare_parameter(name, default, desc)
+            except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
+                raise ValueError(' '.join(str(exc).split())) from None   # rclpy's range check
+            reason = check_parameter(name, self.p(name))
+            if reason:                  # a bad -p at start-up: one line, status 2
+                raise ValueError(reason)
         p = self.p
         self.crane = Crane(CraneParams(
             length=p('cable_length_m'), rigging_length=p('rigging_length_m'),
@@ -107,6 +164,9 @@ class CraneNode(Node):
         self._next_js = 0.0
         self._next_frame = 0.0
         self._camera_stale = False
+        self._applied = []              # (t, vx, vy, hoist) command changes since the report
+        self._events_ticked, self._late_events = [], []
+        self._last_clock_ns, self._clock_sent = None, 0.0
         self._make_camera()
         self.add_on_set_parameters_callback(self._on_params)
 
@@ -117,6 +177,9 @@ class CraneNode(Node):
         self.img_pub = self.create_publisher(Image, 'camera/image_raw', cam_qos)
         self.info_pub = self.create_publisher(CameraInfo, 'camera/camera_info', cam_qos)
         self.clock_pub = (self.create_publisher(Clock, '/clock', 10) if self.own_clock else None)
+        self.report_pub = self.create_publisher(
+            Float64MultiArray, 'sim/executed',
+            QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         self.create_service(Trigger, '~/reset', self._on_reset)
 
     def p(self, name):
@@ -143,47 +206,83 @@ class CraneNode(Node):
         return info
 
     def _on_params(self, params):
-        names = {q.name for q in params}
-        if 'real_time_factor' in names:     # pace from here on at the new factor
-            self._wall0, self._sim0 = time.monotonic(), self.crane.state.t
-        if names & {'camera_enabled', 'camera_noise_std', 'camera_seed'}:
-            self._camera_stale = True     # rebuilt at the next ~/reset (values set by then)
-        return SetParametersResult(successful=True)
+        try:
+            # (rclpy has refused read-only ones before this callback.)
+            for q in params:
+                reason = check_parameter(q.name, q.value)
+                if reason:
+                    return SetParametersResult(successful=False, reason=reason)
+            names = {q.name for q in params}
+            if 'real_time_factor' in names:     # pace from here on at the new factor
+                self._wall0, self._sim0 = time.monotonic(), self.crane.state.t
+            if names & {'camera_enabled', 'camera_noise_std', 'camera_seed'}:
+                self._camera_stale = True   # rebuilt at the next ~/reset (values set by then)
+            return SetParametersResult(successful=True)
+        except Exception as exc:            # noqa: BLE001 (no callback may raise)
+            return SetParametersResult(successful=False, reason=f'refused: {exc!r}')
 
     def _on_cmd(self, msg):
-        cmd = (msg.linear.x, msg.linear.y, msg.linear.z)
-        if not all(math.isfinite(v) for v in cmd):
-            self.get_logger().warning(f'refused a non-finite cmd_vel {cmd}')
-            return
-        if cmd != self.crane.command:
-            self._changes += 1
-            self.crane.set_command(*cmd)
+        try:
+            cmd = (float(msg.linear.x), float(msg.linear.y), float(msg.linear.z))
+            if not all(math.isfinite(v) for v in cmd):
+                self.get_logger().warning(f'refused a non-finite cmd_vel {cmd}')
+                return
+            # Last-bit differences are no change (see COMMAND_TOLERANCE): an
+            # event tick waits for its own command, not for a rounding.
+            if max(abs(a - b) for a, b in zip(cmd, self.crane.command)) > COMMAND_TOLERANCE:
+                self._changes += 1
+                self.crane.set_command(*cmd)
+                self._applied.append((self.crane.state.t,) + cmd)
+        except Exception as exc:            # noqa: BLE001
+            self.get_logger().error(f'cmd_vel refused: {exc!r}')
 
     def _on_schedule(self, msg):
-        data = list(msg.data)
-        if len(data) < 2 or math.isnan(data[1]) or not all(
-                math.isfinite(v) for v in data[:1] + data[2:]):
-            self.get_logger().warning('sim/schedule needs [run_until, camera_from, events...]')
+        try:
+            data = [float(v) for v in msg.data]
+            if len(data) < 2 or math.isnan(data[1]) or not all(
+                    math.isfinite(v) for v in data[:1] + data[2:]):
+                self.get_logger().warning('sim/schedule needs [run_until, camera_from, '
+                                          'events...], finite')
+                return
+            ticks = plan_ticks(self.crane.state.t, data[0], 1.0 / self.p('clock_rate_hz'),
+                               data[2:])
+        except Exception as exc:            # noqa: BLE001
+            self.get_logger().error(f'sim/schedule refused: {exc!r}')
             return
         self.schedule = (data[0], data[1], data[2:])
         # An event at the current time is a barrier: the command computed for
         # now (e.g. the shaper's pass-through of a new input) must have arrived.
         self._barrier = any(abs(e - self.crane.state.t) < NOW_TOLERANCE_S for e in data[2:])
-        self._ticks = plan_ticks(self.crane.state.t, data[0], 1.0 / self.p('clock_rate_hz'),
-                                 data[2:])
+        self._ticks = ticks
+        if not ticks:                   # nothing to run: report at once
+            self._report(data[0])
 
     def _on_reset(self, request, response):
-        length = float(self.p('cable_length_m'))
         try:
+            length = float(self.p('cable_length_m'))
             self.crane.reset(length, t=self.crane.state.t, keep_motion=True)
-        except ValueError as exc:
-            response.success, response.message = False, str(exc)
-            return response
-        if self._camera_stale:
-            self._make_camera()
-            self._camera_stale = False
-        response.success, response.message = True, f'reset at {length:g} m'
+            if self._camera_stale:
+                self._make_camera()
+                self._camera_stale = False
+            response.success, response.message = True, f'reset at {length:g} m'
+        except Exception as exc:            # noqa: BLE001 (ValueError: a length out of range)
+            response.success, response.message = False, f'reset refused: {exc}'
         return response
+
+    def _report(self, run_until):
+        """Publish what the schedule ending at `run_until` ran (see the module docstring)."""
+        s = self.crane.state
+        sections = [('run_until', [float(run_until)], 1),
+                    ('events', self._events_ticked, 1),
+                    ('late_events', self._late_events, 1),
+                    ('bridge', [s.x, s.vx], 1),
+                    ('applied', [v for row in self._applied for v in row], 4)]
+        msg = Float64MultiArray()
+        msg.layout.dim = [MultiArrayDimension(label=label, size=len(values), stride=stride)
+                          for label, values, stride in sections]
+        msg.data = [float(v) for _, values, _ in sections for v in values]
+        self.report_pub.publish(msg)
+        self._applied, self._events_ticked, self._late_events = [], [], []
 
     # ---------------------------------------------------------------- output
     def _stamp(self, t):
@@ -222,8 +321,15 @@ class CraneNode(Node):
 
     def _publish_clock(self, ns):
         if self.clock_pub is not None:
+            self._last_clock_ns, self._clock_sent = ns, time.monotonic()
             self.clock_pub.publish(Clock(clock=TimeMsg(sec=ns // 1_000_000_000,
                                                        nanosec=ns % 1_000_000_000)))
+
+    def _resend_clock(self):
+        """Send the current /clock again if CLOCK_RESEND_S has passed (a lost tick heals)."""
+        if self._last_clock_ns is not None and \
+                time.monotonic() - self._clock_sent >= CLOCK_RESEND_S:
+            self._publish_clock(self._last_clock_ns)
 
     # ------------------------------------------------------------- the loop
     def integrate_to(self, t_end, camera_from=-math.inf):
@@ -262,9 +368,13 @@ class CraneNode(Node):
         """Spin until a command differing from the held one arrives (bounded wait)."""
         deadline = time.monotonic() + self.p('event_timeout_s')
         while self._changes == changes_before and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=max(0.0, min(0.05, deadline - time.monotonic())))
+            executor.spin_once(timeout_sec=max(0.0, min(CLOCK_RESEND_S,
+                                                        deadline - time.monotonic())))
+            self._resend_clock()
         if self._changes == changes_before:
             self.get_logger().debug(f'no command change at event tick t={self.crane.state.t:.6f}')
+            return False
+        return True
 
     def run(self, executor):
         """Main loop: callbacks between ticks, integration between them."""
@@ -279,7 +389,8 @@ class CraneNode(Node):
                 self._free_step(executor)
                 continue
             if not self._ticks:
-                executor.spin_once(timeout_sec=0.02)
+                executor.spin_once(timeout_sec=CLOCK_RESEND_S)
+                self._resend_clock()
                 continue
             if self._barrier:
                 self._barrier = False
@@ -288,9 +399,12 @@ class CraneNode(Node):
             self.integrate_to(t_tick, camera_from=self.schedule[1])
             self._publish_clock(tick_ns(t_tick, event=is_event))
             if is_event:
-                self.wait_for_change(executor, self._changes)
+                self._events_ticked.append(t_tick)
+                if not self.wait_for_change(executor, self._changes):
+                    self._late_events.append(t_tick)
             if not self._ticks:
                 mark = self._changes     # the run is over: later changes are news
+                self._report(t_tick)
 
     def _free_step(self, executor):
         t_next = self.crane.state.t + 1.0 / self.p('clock_rate_hz')
@@ -309,7 +423,8 @@ class CraneNode(Node):
 
 def main(args=None):
     """Entry point: run until SIGINT/SIGTERM, exit 0."""
-    return spin_node(CraneNode, args, run=CraneNode.run)
+    return spin_node(CraneNode, args, run=CraneNode.run, config_errors=(ValueError,),
+                     name='crane_sim')
 
 
 if __name__ == '__main__':

@@ -26,7 +26,8 @@ advances on the uniform grid at ``real_time_factor`` times real time.
 """
 import math
 
-__all__ = ['plan_ticks', 'tick_ns', 'EVENT_MARGIN_NS', 'MIN_TICK_GAP_S']
+__all__ = ['plan_ticks', 'tick_ns', 'EVENT_MARGIN_NS', 'MIN_TICK_GAP_S', 'NOW_TOLERANCE_S',
+           'COMMAND_TOLERANCE', 'report_sections']
 
 #: Event ticks are published this late (1 us) so that the shaper's
 #: floating-point test ``tau + t_i <= now`` surely holds at the tick.
@@ -35,9 +36,33 @@ EVENT_MARGIN_NS = 1000
 #: An event within this of the current time is the present, not a tick ahead.
 NOW_TOLERANCE_S = 1e-6
 
+#: A command within this (m/s) of the held one is the held one. The shaper
+#: re-sums its running output now and then (every 1024 evaluations), which
+#: changes the last bits of an unchanged level at some uniform tick; the
+#: crane does not wait at uniform ticks, so that reply comes late, and taken
+#: for a change it passed for the next event tick's command, which then
+#: landed a tick late (a wrong impulse time, up to 100 % of the unshaped swing).
+COMMAND_TOLERANCE = 1e-9
+
 #: Uniform ticks less than this before an event tick are dropped: a periodic
 #: timer (publish period <= this) must be due again at the event tick.
 MIN_TICK_GAP_S = 0.002
+
+
+def report_sections(dims, data):
+    """The crane's ``sim/executed`` report as {label: values}; ``applied`` as rows of 4.
+
+    `dims` are the message's ``layout.dim`` (label and size of each section,
+    in order), `data` its values.
+    """
+    out, k = {}, 0
+    for dim in dims:
+        out[dim.label] = [float(v) for v in data[k:k + dim.size]]
+        k += dim.size
+    applied = out.get('applied', [])
+    out['applied'] = [tuple(applied[i:i + 4]) for i in range(0, len(applied), 4)]
+    out['run_until'] = out.get('run_until', [math.nan])[0]
+    return out
 
 
 def tick_ns(t, event=False):

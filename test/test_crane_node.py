@@ -1,4 +1,5 @@
 """crane_sim node surface: free-running sim clock, topics, clean exit on SIGINT/SIGTERM."""
+import math
 import os
 import signal
 import subprocess
@@ -9,6 +10,7 @@ import pytest
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from geometry_msgs.msg import Vector3
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image, JointState
 
@@ -60,3 +62,202 @@ def test_crane_demo_prints_the_table_and_writes_the_figure(tmp_path):
     assert float(lines['unshaped'][1]) > 20.0          # mm of residual swing
     assert float(lines['zv'][2]) < 5.0                  # percent of unshaped
     assert out.stat().st_size > 10_000
+
+
+def _random_value(rng, name):
+    """A parameter value a fuzzer would send: valid, out of range, non-finite or mistyped."""
+    from crane_sim.crane_node import _PARAMS
+    default, desc = _PARAMS.get(name, (1.0, None))
+    kind = rng.integers(8)
+    if kind == 0:
+        return float(rng.choice([math.nan, math.inf, -math.inf, 1e308, -1e308, -0.0]))
+    if kind == 1:
+        return str(rng.choice(['', 'abc', '1.0', 'nan', 'true']))
+    if kind == 2:
+        return bool(rng.integers(2))
+    if kind == 3:
+        return int(rng.choice([-(2 ** 62), -2, -1, 0, 1, 7, 200, 2 ** 32, 2 ** 62]))
+    if kind == 4:
+        return [float(v) for v in rng.normal(size=rng.integers(0, 3))]
+    if desc is not None and desc.floating_point_range:
+        r = desc.floating_point_range[0]
+        lo, hi = r.from_value, r.to_value
+        return float(rng.choice([lo, hi, rng.uniform(lo, hi), lo - 1.0, hi * 2.0 + 1.0]))
+    return default if kind == 5 else float(rng.normal() * 10.0)
+
+
+class ScheduledCrane:
+    """A crane_sim process held on sim/schedule, and a node that drives it (context manager).
+
+    Held on a schedule the crane integrates only what it is told to, so a
+    test that fuzzes it (a real_time_factor of 0, say) spends no CPU meanwhile.
+    """
+
+    def __init__(self, name, *params):
+        self.ns = f'/{name}_{os.getpid()}'
+        self.proc = subprocess.Popen(
+            [sys.executable, '-m', 'crane_sim.crane_node', '--ros-args', '-r',
+             f'__ns:={self.ns}', '-r', f'/clock:={self.ns}/clock', '-p', 'publish_clock:=true']
+            + [a for p in params for a in ('-p', p)], cwd=ROOT, stderr=subprocess.PIPE,
+            text=True)
+
+    def __enter__(self):
+        from std_msgs.msg import Float64MultiArray
+        from crane_sim.simclock import report_sections
+        rclpy.init()
+        self.node = Node('driver', namespace=self.ns)
+        self.clock, self.reports = [], []
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(Clock, 'clock', lambda m: self.clock.append(
+            m.clock.sec + m.clock.nanosec * 1e-9), reliable)
+        self.node.create_subscription(Float64MultiArray, 'sim/executed', lambda m: self.reports
+                                      .append(report_sections(m.layout.dim, m.data)), reliable)
+        self._sched = self.node.create_publisher(Float64MultiArray, 'sim/schedule', 10)
+        self._F64 = Float64MultiArray
+        self.spin_until(lambda: self.clock and self.node.count_subscribers('sim/schedule') > 0,
+                        'the crane', 30.0)
+        return self
+
+    def __exit__(self, *exc):
+        self.node.destroy_node()
+        rclpy.try_shutdown()
+        self.proc.send_signal(signal.SIGINT)
+        _, err = self.proc.communicate(timeout=15)
+        assert self.proc.returncode == 0 and 'Traceback' not in err, err
+
+    def spin_until(self, cond, what, timeout=20.0):
+        deadline = time.monotonic() + timeout
+        while not cond():
+            assert self.proc.poll() is None, self.proc.stderr.read()
+            assert time.monotonic() < deadline, f'timed out waiting for {what}'
+            rclpy.spin_once(self.node, timeout_sec=0.01)
+
+    def schedule(self, run_until, events=()):
+        self._sched.publish(self._F64(data=[run_until, math.inf] + [float(e) for e in events]))
+
+    def report(self, run_until):
+        """Wait for the crane's report of the run to `run_until`; return it."""
+        self.spin_until(lambda: any(r['run_until'] == run_until for r in self.reports),
+                        f'the report of the run to {run_until}')
+        return next(r for r in self.reports if r['run_until'] == run_until)
+
+    def run_to(self, run_until, events=()):
+        self.schedule(run_until, events)
+        return self.report(run_until)
+
+
+def test_seeded_fuzz_of_parameters_and_reset_every_request_answered_node_stays_up():
+    """300 random sets (one and several parameters, plain and atomic) and resets.
+
+    Every request is answered; each parameter is accepted exactly when it is
+    valid (check_parameter, not read-only), a refusal gives a reason, nothing
+    refused changes a value, and the node still runs its schedules after.
+    """
+    import numpy as np
+    from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
+    from rclpy.parameter import Parameter, parameter_value_to_python
+    from std_srvs.srv import Trigger
+    from crane_sim.crane_node import _PARAMS, check_parameter
+
+    rng = np.random.default_rng(20261215)
+    names = list(_PARAMS) + ['no_such_parameter']
+    with ScheduledCrane('crane_fuzz', 'camera_rate_hz:=5.0') as crane:
+        node = crane.node
+        plain = node.create_client(SetParameters, 'crane_sim/set_parameters')
+        atomic = node.create_client(SetParametersAtomically, 'crane_sim/set_parameters_atomically')
+        get = node.create_client(GetParameters, 'crane_sim/get_parameters')
+        reset = node.create_client(Trigger, 'crane_sim/reset')
+
+        def call(client, request):
+            future = client.call_async(request)
+            crane.spin_until(future.done, f'an answer of {client.srv_name}', 10.0)
+            return future.result()
+
+        for client in (plain, atomic, get, reset):
+            assert client.wait_for_service(timeout_sec=30.0), client.srv_name
+        t_hold = round(crane.clock[-1] + 0.1, 3)
+        crane.run_to(t_hold)
+        current = {n: d for n, (d, _) in _PARAMS.items()}
+        current.update(publish_clock=True, camera_rate_hz=5.0)      # as started
+        outcomes = []
+        for k in range(300):
+            chosen = [str(rng.choice(names)) for _ in range(int(rng.integers(1, 4)))]
+            values = [_random_value(rng, n) for n in chosen]
+            msgs = [Parameter(n, value=v).to_parameter_msg() for n, v in zip(chosen, values)]
+            ok = [n in _PARAMS and not _PARAMS[n][1].read_only and not check_parameter(n, v)
+                  for n, v in zip(chosen, values)]
+            outcomes += ok
+            if rng.integers(2):
+                results = call(plain, SetParameters.Request(parameters=msgs)).results
+                assert len(results) == len(msgs)
+                for n, v, good, res in zip(chosen, values, ok, results):
+                    assert res.successful == good, (k, n, v, res.reason)
+                    if good:
+                        current[n] = v
+                    else:
+                        assert res.reason.strip() and '\n' not in res.reason, (n, v)
+            else:
+                res = call(atomic, SetParametersAtomically.Request(parameters=msgs)).result
+                assert res.successful == all(ok), (k, chosen, values, res.reason)
+                if all(ok):
+                    current.update(zip(chosen, values))
+                else:
+                    assert res.reason.strip(), (chosen, values)
+            if rng.integers(3) == 0:
+                res = call(reset, Trigger.Request())
+                assert res.success and res.message, res.message
+        assert outcomes.count(True) > 50 and outcomes.count(False) > 50   # both paths taken
+        # Nothing refused changed a value; the node still runs a schedule.
+        got = call(get, GetParameters.Request(names=list(current))).values
+        assert {n: parameter_value_to_python(v) for n, v in zip(current, got)} == current
+        crane.run_to(t_hold + 0.5)          # with whatever settings the fuzz left
+        assert crane.clock[-1] == pytest.approx(t_hold + 0.5, abs=1e-6)
+
+
+def test_an_event_tick_waits_for_its_command_not_for_a_rounding_of_the_held_one():
+    """The rig's race, made on purpose: at an event tick a reply that only
+    changes the last bit of the held command comes first (the shaper's output
+    after it re-sums its running total, answering an earlier uniform tick),
+    the event's own command 60 ms of wall time later. The crane must apply the
+    real command at the event time, and report exactly that on sim/executed.
+    """
+    import numpy as np
+    from geometry_msgs.msg import Twist
+
+    with ScheduledCrane('crane_event', 'camera_enabled:=false', 'event_timeout_s:=5.0') as crane:
+        cmd = crane.node.create_publisher(Twist, 'cmd_vel', 10)
+
+        def send(vx):
+            cmd.publish(Twist(linear=Vector3(x=float(vx))))
+
+        crane.spin_until(lambda: crane.node.count_subscribers('cmd_vel') > 0, 'cmd_vel')
+        t0 = round(crane.clock[-1] + 0.3, 3)
+        crane.run_to(t0)                            # hold the free-running clock there
+        t1 = t0 + 0.3
+        send(0.15)                                  # the pass-through at t0 (a barrier)
+        crane.schedule(t0 + 0.5, events=[t0, t1])
+        crane.spin_until(lambda: crane.clock[-1] >= t1, 'the event tick')
+        send(np.nextafter(0.15, 1.0))               # a rounding of the held command
+        wait = time.monotonic() + 0.06
+        crane.spin_until(lambda: time.monotonic() > wait, '')
+        assert crane.clock[-1] < t1 + 1e-5          # the crane still waits at the event
+        send(0.3)                                   # the event's own command
+        report = crane.report(t0 + 0.5)
+        assert report['events'] == pytest.approx([t1], abs=1e-9)
+        assert report['late_events'] == []
+        assert len(report['applied']) == 2
+        assert np.array(report['applied'])[:, :2].ravel() == pytest.approx(
+            [t0, 0.15, t1, 0.3], abs=1e-9)
+        assert report['bridge'][1] > 0.2            # the servo follows the new command
+
+
+@pytest.mark.parametrize('arg, text', [('cable_length_m:=abc', 'cable_length_m must be a number'),
+                                       ('clock_rate_hz:=0.0', 'clock_rate_hz out of range'),
+                                       ('camera_enabled:=3', 'camera_enabled'),
+                                       ('camera_seed:=-5', 'camera_seed must be an integer')])
+def test_a_bad_start_up_parameter_is_a_one_line_error(arg, text):
+    res = subprocess.run([sys.executable, '-m', 'crane_sim.crane_node', '--ros-args', '-p', arg],
+                         cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and text in lines[0], res.stderr
