@@ -20,6 +20,15 @@ waiting there for the shaper's new output (see :mod:`crane_sim.simclock`).
 Between runs the shaper is retuned through its ``set_parameters`` service,
 and the crane is put back at rest with its ``~/reset`` service.
 
+Every move is checked against its plan: the crane reports on
+``sim/executed`` each command change it applied (with its sim time) and the
+event ticks it ticked, and the move is kept only if these are exactly the
+planned shaper's command (:func:`planned_commands`): each level at its
+impulse time, nothing else. A move that did not run as planned is refused
+(:class:`MoveRefused`), run once more after a reset, and a second refusal
+stops the experiment with a one-line error. A node process that exits
+stops it too, with an error that names the node.
+
 The first half of this module is the pure core (specs, timeline, theory,
 residual fit, aggregation, plotting), testable without ROS.
 """
@@ -39,10 +48,12 @@ from input_shaper_ros.shapers import ShaperDesignError, design, design_shaper
 from input_shaper_ros.vibration import residual_vibration, sensitivity_curve
 
 from .dynamics import GRAVITY, natural_frequency_hz
+from .simclock import COMMAND_TOLERANCE, NOW_TOLERANCE_S, report_sections
 
 __all__ = ['DESIGN_FREQUENCY_HZ', 'PAPER_SHAPERS', 'PAPER_LENGTHS', 'ShaperSpec',
            'parse_spec', 'MovePlan', 'plan_move', 'theoretical_vibration',
-           'measure_residual', 'aggregate', 'plot_results', 'Rig', 'run_experiment', 'main']
+           'measure_residual', 'planned_commands', 'check_executed', 'MoveRefused',
+           'aggregate', 'plot_results', 'Rig', 'run_experiment', 'main']
 
 #: The paper's design point: 0.74 Hz, zero damping (L ~ 0.454 m).
 DESIGN_FREQUENCY_HZ = 0.74
@@ -63,8 +74,16 @@ _SPEC_KEYS = {'frequency_hz': float, 'damping_ratio': float, 'vtol': float,
               'insensitivity': float, 'negative_amplitude': float, 'band': None}
 
 
+#: The node processes of a :class:`Rig`, in start order (the camera renders in crane_sim).
+PROCESS_NAMES = ('crane_sim', 'payload_tracker', 'input_shaper')
+
+
 class ExperimentError(ValueError):
     """A bad request or a failed run; the message is one line."""
+
+
+class MoveRefused(ExperimentError):
+    """A move that did not run as planned (the crane's report differs); one line."""
 
 
 # ----------------------------------------------------------------------------
@@ -171,6 +190,63 @@ def measure_residual(times, x, y, start, end):
     fit = residual_amplitude(times, x, y, start_time=start, end_time=end,
                              f_range_hz=(0.2, 2.0))
     return fit.amplitude, fit
+
+
+def planned_commands(t0, amplitudes, times, old, new):
+    """The shaped command of a step `old` -> `new` at `t0`: [(time s, level)] per change.
+
+    The shaper's output after impulse i is ``old + (A_0 + ... + A_i) (new - old)``
+    from ``t0 + t_i`` on (eq. (1)'s impulse train applied to a step); an
+    impulse that leaves the level unchanged (within the crane's
+    ``COMMAND_TOLERANCE``) is no change.
+    """
+    out, level = [], float(old)
+    for t, a_sum in zip(times, np.cumsum(amplitudes)):
+        value = float(old + a_sum * (new - old))
+        if abs(value - level) > COMMAND_TOLERANCE:
+            out.append((float(t0 + t), value))
+            level = value
+    return out
+
+
+def check_executed(planned, applied, events, ticked, late=(), time_tol=NOW_TOLERANCE_S,
+                   value_tol=COMMAND_TOLERANCE):
+    """'' if the crane ran the move as planned, else a one-line reason.
+
+    Parameters
+    ----------
+    planned : list of (float, float)
+        :func:`planned_commands`: (sim time, bridge command) of each change.
+    applied : list of (float, float, float, float)
+        The crane's report: (sim time, bridge, trolley, hoist command) of each
+        change it applied over the move, in order.
+    events, ticked : list of float
+        Event ticks planned (those after the move's start) and those the crane ticked.
+    late : list of float
+        Event ticks at which the crane's wait for a new command timed out.
+    """
+    def show(rows):
+        return '[' + ', '.join(f'({r[0]:.6f}, {r[1]:.6g})' for r in rows[:12]) + \
+            (', ...' if len(rows) > 12 else '') + ']'
+    why = ''
+    if len(applied) != len(planned):
+        why = f'the crane applied {len(applied)} command changes, the plan has {len(planned)}'
+    else:
+        for (tp, vp), row in zip(planned, applied):
+            t, vx, vy, vz = row
+            if abs(t - tp) > time_tol or abs(vx - vp) > value_tol or abs(vy) > value_tol \
+                    or abs(vz) > value_tol:
+                why = (f'the crane applied {vx:.6g} m/s at t = {t:.6f} s, the plan '
+                       f'{vp:.6g} m/s at {tp:.6f} s')
+                break
+    if not why and (len(ticked) != len(events) or any(
+            abs(a - b) > time_tol for a, b in zip(ticked, events))):
+        why = f'the crane ticked events {[round(e, 6) for e in ticked]}, the plan ' \
+              f'{[round(e, 6) for e in events]}'
+    if why:
+        why += f' (applied {show(applied)}, planned {show(planned)}'
+        why += f', late events {[round(e, 6) for e in late]})' if late else ')'
+    return why
 
 
 def aggregate(rows):
@@ -289,11 +365,12 @@ class Rig:
         self.chunk_frames = int(chunk_frames)
         self.record_truth = bool(record_truth)
         self.camera_seed = int(camera_seed)
-        self.procs = []
+        self.procs = []           # Popen of each node, named in PROCESS_NAMES order
         self.node = None
         self.level = 0.0          # bridge velocity command held now
         self._crane_set = {}      # crane parameters as last set
         self.frames_tracked = 0
+        self.refused_moves = 0    # moves refused (and run again) so far
 
     # ------------------------------------------------------------ lifecycle
     def _ros_args(self, *params):
@@ -330,7 +407,7 @@ class Rig:
             # retunes happen with the velocity held between runs; the crane samples the
             # command at impulse times only, so no smooth travel pulse may be added
             'keep_travel:=false')
-        for cmd in (crane, tracker, shaper):
+        for cmd in (crane, tracker, shaper):      # PROCESS_NAMES order
             self.procs.append(subprocess.Popen(cmd, env=env, cwd=_ROOT, stdin=devnull,
                                                stdout=devnull, stderr=None))
 
@@ -354,8 +431,12 @@ class Rig:
         self.truth = []           # (stamp s, hoist m, swing_x, swing_y) if record_truth
         self.swings = []          # (stamp s, swing_x, swing_y, distance) if record_truth
         self.active = None        # (times, amplitudes) of the shaper node
+        self.planned = None       # (times, amplitudes) the last retune asked for
+        self.reports = []         # the crane's sim/executed reports, as dicts
         reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         node.create_subscription(Clock, 'clock', self._on_clock, 10)
+        node.create_subscription(Float64MultiArray, 'sim/executed', self._on_executed,
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         node.create_subscription(Twist, 'cmd_vel_shaped', self._on_shaped, 100)
         node.create_subscription(PointStamped, 'payload/position', self._on_position, reliable)
         if self.record_truth:
@@ -416,7 +497,7 @@ class Rig:
         """CPU time (user + system, s) used so far by each node process and by this one."""
         out = {}
         tick = os.sysconf('SC_CLK_TCK') if hasattr(os, 'sysconf') else 100
-        for name, p in zip(('crane_sim', 'payload_tracker', 'input_shaper'), self.procs):
+        for name, p in zip(PROCESS_NAMES, self.procs):
             try:
                 with open(f'/proc/{p.pid}/stat') as f:
                     fields = f.read().rsplit(')', 1)[1].split()
@@ -457,8 +538,10 @@ class Rig:
 
     # ------------------------------------------------------------ callbacks
     def _on_clock(self, msg):
-        self.t_clock = msg.clock.sec + msg.clock.nanosec * 1e-9
-        self._shaped_at_clock = len(self.shaped)   # answers to this tick come after
+        t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        if self.t_clock is None or t > self.t_clock:   # (a waiting crane re-sends its tick)
+            self._shaped_at_clock = len(self.shaped)   # answers to this tick come after
+        self.t_clock = t
 
     def _on_shaped(self, msg):
         self.shaped.append((time.monotonic(), (msg.linear.x, msg.linear.y, msg.linear.z)))
@@ -478,6 +561,9 @@ class Rig:
         st, v = msg.header.stamp, msg.vector
         self.swings.append((st.sec + st.nanosec * 1e-9, v.x, v.y, v.z))
 
+    def _on_executed(self, msg):
+        self.reports.append(report_sections(msg.layout.dim, msg.data))
+
     def _on_active(self, msg):
         data = list(msg.data)
         n = len(data) // 2
@@ -485,16 +571,23 @@ class Rig:
 
     # -------------------------------------------------------------- helpers
     def _check_procs(self):
-        for p in self.procs:
+        """Raise a one-line ExperimentError naming a node process that has exited."""
+        for name, p in zip(PROCESS_NAMES, self.procs):
             if p.poll() is not None:
-                raise ExperimentError(f"'{' '.join(p.args[:3])}' exited with status {p.returncode}")
+                raise ExperimentError(f'the {name} node (pid {p.pid}) exited with status '
+                                      f'{p.returncode}; the experiment cannot go on')
 
     def _wait(self, cond, what, timeout=10.0):
         deadline = time.monotonic() + timeout
+        polled = time.monotonic()
         while not cond():
-            if time.monotonic() > deadline:
+            now = time.monotonic()
+            if now > deadline:
                 self._check_procs()
                 raise ExperimentError(f'timed out waiting for {what}')
+            if now - polled > 0.1:      # a dead node: say so now, not at the timeout
+                self._check_procs()
+                polled = now
             self.executor.spin_once(timeout_sec=0.01)
 
     def _call(self, client, request, what, timeout=10.0):
@@ -523,6 +616,8 @@ class Rig:
         target = self._run_until
         self._wait(lambda: self.t_clock is not None and self.t_clock >= target - 1e-6,
                    f'sim time {target:.3f} s', timeout)
+        self._wait(lambda: any(abs(r['run_until'] - target) < 1e-9 for r in self.reports),
+                   f"the crane's report of the run to {target:.3f} s", timeout)
         if not answer:
             return
         # The shaper's timer answers the last tick: after that it surely stamps
@@ -551,12 +646,12 @@ class Rig:
         differ by the camera noise, whose stream runs on from move to move.
         """
         if shaper_params:
-            # The node designs each parameter of a set in turn and publishes
-            # each result; the schedule needs the final one, whenever it comes.
-            expected = design(request_from_values(shaper_params)).times
+            # The node may design each parameter of a set in turn and publish
+            # each result; the moves need the final one, whenever it comes.
+            shaper = design(request_from_values(shaper_params))
+            self.planned = (np.asarray(shaper.times, float), np.asarray(shaper.amplitudes, float))
             self.set_parameters(self.shaper_params, shaper_params, 'shaper retune')
-            self._wait(lambda: self.active is not None and len(self.active[0]) == len(expected)
-                       and np.allclose(self.active[0], expected, rtol=0.0, atol=1e-9),
+            self._wait(lambda: self._is_planned(self.active),
                        'the retuned shaper on ~/active_shaper', 30.0)
         crane = {'cable_length_m': float(length)}
         if seed is not None:
@@ -564,14 +659,25 @@ class Rig:
         if crane != {k: self._crane_set.get(k) for k in crane}:
             self.set_parameters(self.crane_params, crane, 'crane settings')
             self._crane_set.update(crane)
+        self.reset_crane()
+
+    def reset_crane(self):
+        """Payload at rest under the coasting trolley (the crane's ``~/reset``)."""
         res = self._call(self.crane_reset, self._Trigger.Request(), 'crane reset')
         if not res.success:
             raise ExperimentError(f'crane reset failed: {res.message}')
         del self.shaped[:]
         self._shaped_at_clock = -1      # (the last answer was already seen)
 
+    def _is_planned(self, shaper):
+        """Whether `shaper` (times, amplitudes) is the one the last retune asked for."""
+        if shaper is None or self.planned is None:
+            return shaper is not None and self.planned is None
+        return all(len(a) == len(b) and np.allclose(a, b, rtol=0.0, atol=1e-9)
+                   for a, b in zip(shaper, self.planned))
+
     def move(self, length, periods=1.5, whole=False):
-        """One move with the active shaper; returns (residual swing m, fit, samples).
+        """One checked move with the planned shaper; returns (residual swing m, fit, samples).
 
         The camera runs over the fit window only, or from the step on if `whole`.
 
@@ -579,25 +685,54 @@ class Rig:
         bridge: after a reset the payload is at rest relative to the coasting
         trolley, so a stop is a start mirrored (the servo is linear) and no
         unobserved return move is needed.
+
+        A move the crane reports it did not run as planned (:func:`check_executed`)
+        is refused: the crane is reset and the move made once more; a second
+        refusal raises :class:`ExperimentError`.
         """
+        try:
+            return self._move_once(length, periods, whole)
+        except MoveRefused as exc:
+            self.log(f'crane-experiment: move at L = {length:g} m refused, once more: {exc}')
+            self.refused_moves += 1
+        self.reset_crane()
+        try:
+            return self._move_once(length, periods, whole)
+        except MoveRefused as exc:
+            raise ExperimentError(f'a move at L = {length:g} m was refused twice: {exc}') \
+                from None
+
+    def _move_once(self, length, periods, whole):
+        if not self._is_planned(self.active):
+            raise MoveRefused("the shaper node's ~/active_shaper is not the planned shaper")
         times, amps = self.active
         t0 = self.t_clock
         plan = plan_move(times[-1], length, periods)
         old, new = self.level, (0.0 if self.level else self.velocity)
+        del self.reports[:]             # every report since the last move's end was seen
+        planned = planned_commands(t0, amps, times, old, new)
         self.command(new, old + amps[0] * (new - old))
         self.level = new
-        # t0 itself is a barrier: the crane starts only once it holds the pass-through.
-        events = [t0 + ti for ti in times]
+        # t0 itself is a barrier: the crane starts only once it holds the pass-through;
+        # it waits at each later impulse that changes the command.
+        events = [t for t, _ in planned]
         self.samples = []
         start, end = t0 + plan.measure_start, t0 + plan.measure_end
         self.run_observed(t0, end, camera_from=t0 if whole else start, events=events)
         data = np.array(self.samples) if self.samples else np.zeros((0, 3))
         expected = int(plan.window * self.camera_rate_hz)
         if len(data) < 0.8 * expected:
+            self._check_procs()         # a dead tracker or crane, named
             raise ExperimentError(f'the tracker gave {len(data)} of ~{expected} frames')
         amp, fit = measure_residual(data[:, 0], data[:, 1], data[:, 2], start, end)
         # Let the shaper see the last tick before the next input (it stamps it so).
         self.run_to_end(answer=True)
+        why = check_executed(planned, [row for r in self.reports for row in r['applied']],
+                             [e for e in events if e > t0 + NOW_TOLERANCE_S],
+                             [e for r in self.reports for e in r['events']],
+                             [e for r in self.reports for e in r['late_events']])
+        if why:
+            raise MoveRefused(why)
         return amp, fit, len(data)
 
     def run_observed(self, start, end, camera_from=None, events=()):
@@ -646,6 +781,8 @@ class Rig:
             self.executor.spin_once(timeout_sec=0.005)
             if len(self.samples) > seen:
                 deadline, seen = time.monotonic() + timeout, len(self.samples)
+        if not self.samples or self.samples[-1][0] < last_frame - 1e-6:
+            self._check_procs()         # frames stopped: a dead tracker or crane, named
 
 
 # Near-identity design for the unshaped references: a ZV shaper at 50 Hz has

@@ -9,8 +9,9 @@ import pytest
 
 from crane_sim.dynamics import DESIGN_LENGTH, natural_frequency_hz
 from crane_sim.experiment import (PAPER_LENGTHS, PAPER_SHAPERS, ExperimentError, aggregate,
-                                  main, max_deviation, measure_residual, parse_spec, plan_move,
-                                  plot_results, theoretical_vibration)
+                                  check_executed, main, max_deviation, measure_residual,
+                                  parse_spec, plan_move, planned_commands, plot_results,
+                                  theoretical_vibration)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -117,9 +118,13 @@ def test_cli_json_contract_on_a_small_sweep(tmp_path):
 def test_paper_sweep_one_trial_every_point_within_2_points_of_theory():
     from crane_sim.experiment import Rig, run_experiment
     specs = [parse_spec(s) for s in PAPER_SHAPERS]
-    with Rig(log=lambda msg: None) as rig:
+    log = []
+    with Rig(log=log.append) as rig:
         rows = run_experiment(specs, list(PAPER_LENGTHS), 1, rig, progress=False)
     assert len(rows) == 8 * 10
+    # Every move ran as planned the first time (the crane's report checked):
+    # a refusal would be the rig's race back, even if the retry measured well.
+    assert rig.refused_moves == 0, log
     dev = max_deviation(rows)
     assert set(dev) == set(PAPER_SHAPERS)
     assert max(dev.values()) < 2.0, dev
@@ -146,3 +151,103 @@ def test_demo_reduces_the_swing_as_theory_says(tmp_path):
         assert abs(percent - theory) < 2.0, (name, percent, theory)
     assert rows['unshaped'][0] > 20.0        # a real swing to remove
     assert plot.stat().st_size > 10_000
+
+
+def test_planned_commands_are_the_step_through_the_impulse_train():
+    spec = parse_spec('sna_si:negative_amplitude=0.75,insensitivity=0.5')
+    amps, times = spec.shaper.amplitudes, spec.shaper.times
+    plan = planned_commands(10.0, amps, times, 0.0, 0.15)
+    assert [t for t, _ in plan] == pytest.approx(list(10.0 + np.asarray(times)), abs=1e-12)
+    assert [v for _, v in plan] == pytest.approx(list(0.15 * np.cumsum(amps)), abs=1e-12)
+    assert plan[-1][1] == pytest.approx(0.15, abs=1e-9)
+    stop = planned_commands(0.0, amps, times, 0.15, 0.0)       # a stop mirrors the start
+    assert [v for _, v in stop] == pytest.approx([0.15 - v for _, v in plan], abs=1e-12)
+    # An impulse that leaves the level where it was is no change.
+    assert planned_commands(0.0, [0.5, 0.0, 0.5], [0.0, 0.1, 0.2], 0.0, 1.0) == \
+        [(0.0, 0.5), (0.2, 1.0)]
+
+
+def test_a_move_that_did_not_run_as_planned_is_refused_with_a_one_line_reason():
+    plan = planned_commands(5.0, [0.6, -0.4, 0.8], [0.0, 0.3, 0.7], 0.0, 0.15)
+    events = [5.3, 5.7]
+    ran = [(t, v, 0.0, 0.0) for t, v in plan]
+    assert check_executed(plan, ran, events, events) == ''
+    # Each way a move goes wrong: an impulse applied at a grid tick instead of
+    # its time, one missing, a stray change, a wrong level, an event not ticked.
+    early = [ran[0], (5.2, ran[1][1], 0.0, 0.0), ran[2]]
+    stray = ran[:1] + [(5.1, 0.02, 0.0, 0.0)] + ran[1:]
+    wrong = ran[:2] + [(5.7, 0.1500001, 0.0, 0.0)]
+    trolley = ran[:2] + [(5.7, 0.15, 0.01, 0.0)]
+    for applied, ticked, text in ((early, events, 'at t = 5.200000'),
+                                  (ran[:2], events, 'applied 2 command changes, the plan has 3'),
+                                  (stray, events, 'applied 4'), (wrong, events, '0.15 m/s at'),
+                                  (trolley, events, 'at t = 5.700000'),
+                                  (ran, events[:1], 'ticked events [5.3]')):
+        why = check_executed(plan, applied, events, ticked, late=[5.3])
+        assert text in why and 'late events [5.3]' in why and '\n' not in why, why
+
+
+def _children(pid):
+    """{pid: command line} of the live child processes of `pid`."""
+    out = {}
+    try:
+        with open(f'/proc/{pid}/task/{pid}/children') as f:
+            kids = [int(k) for k in f.read().split()]
+    except OSError:
+        return out
+    for k in kids:
+        try:
+            with open(f'/proc/{k}/cmdline', 'rb') as f:
+                out[k] = f.read().replace(b'\0', b' ').decode()
+        except OSError:
+            pass
+    return out
+
+
+def _alive(pid):
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            return f.read().rsplit(')', 1)[1].split()[0] != 'Z'
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize('victim, module', [('payload_tracker', 'crane_sim.tracker_node'),
+                                            ('crane_sim', 'crane_sim.crane_node')])
+def test_a_node_killed_mid_experiment_stops_it_with_a_one_line_error_naming_it(victim, module):
+    # The camera renders inside crane_sim: killing it is the camera dying too.
+    import selectors
+    import signal
+    import time
+    proc = subprocess.Popen(
+        [sys.executable, '-m', 'crane_sim.experiment', '--shaper', 'zv', '--shaper', 'um_zv',
+         '--lengths', '0.5', '0.6', '--trials', '2', '--json'],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        sel = selectors.DefaultSelector()
+        sel.register(proc.stderr, selectors.EVENT_READ)
+        deadline, err = time.monotonic() + 120.0, []
+        # Mid-experiment: the unshaped references are measured, the shaped moves to come.
+        while not any('unshaped references' in line for line in err):
+            assert time.monotonic() < deadline and proc.poll() is None, ''.join(err)
+            if sel.select(timeout=0.5):
+                err.append(proc.stderr.readline())
+        nodes = _children(proc.pid)
+        pid = next(k for k, cmd in nodes.items() if module in cmd)
+        os.kill(pid, signal.SIGKILL)
+        out, rest = proc.communicate(timeout=60)     # never hangs
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    lines = (''.join(err) + rest).strip().splitlines()
+    assert proc.returncode == 1, lines
+    assert lines[-1].startswith('crane-experiment: error:') and victim in lines[-1], lines
+    assert 'exited with status -9' in lines[-1]
+    assert out == ''                                  # no number it did not measure
+    # The other nodes were stopped with it (gone, or dead and not yet reaped).
+    for k in nodes:
+        gone = time.monotonic() + 10.0
+        while _alive(k):
+            assert time.monotonic() < gone, f'{nodes[k]} outlived crane-experiment'
+            time.sleep(0.05)

@@ -7,7 +7,8 @@ Runs the eight shapers of the paper's figures 12-17 (UM-ZV, UM-ZVD, UM-EI,
 I(5 %) = 0.5) at ten cable lengths 0.38-1.57 m, three trials each, plus the
 unshaped references, all on topics (shaper node, crane with camera,
 tracker) under simulated time. Prints the wall time, the simulated/real
-speed factor, the camera frame rate kept up, and the largest
+speed factor, the camera frame rate kept up, the moves refused (the crane's
+report differed from the plan; each was run once more), and the largest
 |measured - theoretical| per shaper; writes ``crane_experiment.png`` (all
 panels), one ``crane_experiment_<shaper>.png`` per pair of shapers as in the
 paper's figures, and ``crane_experiment.json`` into OUT_DIR (default
@@ -43,6 +44,7 @@ def main():
         rows = run_experiment(specs, list(PAPER_LENGTHS)[:args.lengths], args.trials, rig)
         sim = rig.t_clock - sim0
         frames = rig.frames_tracked
+        refused = rig.refused_moves
         cpu = {k: v - cpu0[k] for k, v in rig.cpu_seconds().items()}
     wall_sweep = time.monotonic() - t_start
     wall = time.monotonic() - wall0
@@ -50,6 +52,7 @@ def main():
     print(f'full sweep: {moves} moves, wall {wall:.1f} s (sweep {wall_sweep:.1f} s, '
           f'start-up {wall - wall_sweep:.1f} s), {wall_sweep / moves:.3f} s per move')
     print(f'simulated {sim:.1f} s in {wall_sweep:.1f} s: {sim / wall_sweep:.1f}x real time')
+    print(f'moves refused by the check against the plan (each run once more): {refused}')
     print(f'camera + tracker: {frames} frames (30 fps of sim time, in the fit windows) '
           f'tracked, {frames / wall_sweep:.0f} frames per wall second on average')
     total = sum(cpu.values())
