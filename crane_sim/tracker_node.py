@@ -66,6 +66,12 @@ class PayloadTrackerNode(Node):
 
     def _on_info(self, msg):
         key = (msg.width, msg.height, tuple(msg.k))
+        if not (msg.width > 0 and msg.height > 0 and len(msg.k) == 9
+                and all(np.isfinite(msg.k)) and msg.k[0] > 0 and msg.k[4] > 0):
+            self.get_logger().warn(f'refused a camera_info with no usable camera model: '
+                                   f'{msg.width}x{msg.height}, K {list(msg.k)}',
+                                   throttle_duration_sec=5.0)
+            return
         if key != self._info_key:
             self._info_key = key
             cam = PinholeCamera.from_k(msg.width, msg.height, msg.k)
@@ -76,7 +82,7 @@ class PayloadTrackerNode(Node):
             self._on_image(self._pending.popleft())
 
     def _on_state(self, msg):
-        if 'hoist' in msg.name:
+        if 'hoist' in msg.name and len(msg.position) == len(msg.name):
             length = msg.position[msg.name.index('hoist')] + self.p['payload_offset_m']
             t = _ns(msg.header.stamp)
             self._hoist.append((t, length))
@@ -121,7 +127,8 @@ class PayloadTrackerNode(Node):
     def _track(self, msg):
         self.counts['frames'] += 1
         cam = self.tracker.camera
-        if msg.encoding != 'mono8' or (msg.height, msg.width) != (cam.height, cam.width):
+        if msg.encoding != 'mono8' or (msg.height, msg.width) != (cam.height, cam.width) \
+                or msg.step < msg.width or len(msg.data) != msg.height * msg.step:
             return self._fail('bad_image', msg.header.stamp)
         img = np.frombuffer(msg.data, np.uint8).reshape(msg.height, msg.step)[:, :msg.width]
         dist = self._range_at(_ns(msg.header.stamp))

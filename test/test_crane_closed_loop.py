@@ -84,3 +84,40 @@ def test_a_hoist_during_a_move_is_survived_and_tracked(rig):
     assert dist[-1] - dist[0] == pytest.approx(lengths[-1] - lengths[0], abs=0.01)
     rig.drive(vx=rig.level, hoist_rate=0.0, duration=0.2)       # and it keeps running
     assert rig.t_clock > samples[-1, 0]
+
+
+def test_a_move_that_ran_off_plan_is_refused_run_once_more_then_a_one_line_error(rig):
+    # A stray command on the crane's input (a second publisher on
+    # cmd_vel_shaped) just before the move: the crane applies it, reports
+    # it, and the move differs from the plan.
+    from geometry_msgs.msg import Twist
+    from crane_sim.experiment import ExperimentError
+    stray = rig.node.create_publisher(Twist, 'cmd_vel_shaped', 10)
+    rig._wait(lambda: stray.get_subscription_count() >= 2, 'the crane on cmd_vel_shaped')
+    spec = parse_spec('um_zv')
+    rig.configure(spec.node_parameters(), DESIGN_LENGTH, seed=15)
+    ref, _, _ = rig.move(DESIGN_LENGTH)             # nothing stray: kept the first time
+    refused, logs, log = rig.refused_moves, [], rig.log
+
+    def send_stray(vx=0.05):
+        msg = Twist()
+        msg.linear.x = vx
+        stray.publish(msg)
+    try:
+        rig.configure(None, DESIGN_LENGTH)
+        rig.log = logs.append
+        send_stray()
+        amp, _, _ = rig.move(DESIGN_LENGTH)         # refused, run once more, kept
+        assert rig.refused_moves == refused + 1 and len(logs) == 1
+        assert 'refused, once more: the crane applied' in logs[0] and '\n' not in logs[0]
+        assert amp == pytest.approx(ref, rel=0.2, abs=5e-4)     # the clean rerun's swing
+        # Stray again before the rerun (on the first refusal): a one-line error.
+        rig.log = lambda msg: (logs.append(msg), send_stray())
+        rig.configure(None, DESIGN_LENGTH)
+        send_stray()
+        with pytest.raises(ExperimentError) as err:
+            rig.move(DESIGN_LENGTH)
+        assert 'refused twice' in str(err.value) and '\n' not in str(err.value)
+    finally:
+        rig.log = log
+        rig.node.destroy_publisher(stray)

@@ -223,6 +223,7 @@ def test_a_node_killed_mid_experiment_stops_it_with_a_one_line_error_naming_it(v
         [sys.executable, '-m', 'crane_sim.experiment', '--shaper', 'zv', '--shaper', 'um_zv',
          '--lengths', '0.5', '0.6', '--trials', '2', '--json'],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    nodes = {}
     try:
         sel = selectors.DefaultSelector()
         sel.register(proc.stderr, selectors.EVENT_READ)
@@ -240,6 +241,9 @@ def test_a_node_killed_mid_experiment_stops_it_with_a_one_line_error_naming_it(v
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
+            for k in nodes:                 # killed, it could not stop its nodes
+                if _alive(k):
+                    os.kill(k, signal.SIGKILL)
     lines = (''.join(err) + rest).strip().splitlines()
     assert proc.returncode == 1, lines
     assert lines[-1].startswith('crane-experiment: error:') and victim in lines[-1], lines

@@ -122,7 +122,12 @@ class ScheduledCrane:
         self.node.destroy_node()
         rclpy.try_shutdown()
         self.proc.send_signal(signal.SIGINT)
-        _, err = self.proc.communicate(timeout=15)
+        try:
+            _, err = self.proc.communicate(timeout=15)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()                # outlive the test it must not
+            _, err = self.proc.communicate()
+            pytest.fail(f'crane_sim did not stop on SIGINT: {err}')
         assert self.proc.returncode == 0 and 'Traceback' not in err, err
 
     def spin_until(self, cond, what, timeout=20.0):
@@ -210,8 +215,9 @@ def test_seeded_fuzz_of_parameters_and_reset_every_request_answered_node_stays_u
         # Nothing refused changed a value; the node still runs a schedule.
         got = call(get, GetParameters.Request(names=list(current))).values
         assert {n: parameter_value_to_python(v) for n, v in zip(current, got)} == current
-        crane.run_to(t_hold + 0.5)          # with whatever settings the fuzz left
-        assert crane.clock[-1] == pytest.approx(t_hold + 0.5, abs=1e-6)
+        report = crane.run_to(t_hold + 0.5)     # with whatever settings the fuzz left
+        assert report['late_events'] == [] and report['applied'] == []
+        crane.spin_until(lambda: crane.clock[-1] >= t_hold + 0.5 - 1e-6, 'the clock at the end')
 
 
 def test_an_event_tick_waits_for_its_command_not_for_a_rounding_of_the_held_one():

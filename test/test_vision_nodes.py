@@ -34,17 +34,27 @@ def start(module, *params):
                             stderr=subprocess.STDOUT, text=True)
 
 
-def stop(proc, sig=signal.SIGINT):
-    """SIGINT or SIGTERM, and the node must exit 0 (clean shutdown, no traceback)."""
-    if proc.poll() is None:
-        proc.send_signal(sig)
-    try:
-        out, _ = proc.communicate(timeout=10)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, _ = proc.communicate()
-        pytest.fail(f'node did not stop on {sig!r}:\n{out}')
-    return proc.returncode, out
+def stop(procs, sig=signal.SIGINT):
+    """SIGINT or SIGTERM to each node; [(status, output)]. Each must stop within 10 s.
+
+    All are signalled first and all are reaped (killed if need be) before a
+    failure is reported, so no node outlives the test to disturb the next one.
+    """
+    for proc in procs:
+        if proc.poll() is None:
+            proc.send_signal(sig)
+    outs, stuck = [], []
+    for proc in procs:
+        try:
+            out, _ = proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, _ = proc.communicate()
+            stuck.append(f'{proc.args[2]} did not stop on {sig!r}:\n{out}')
+        outs.append((proc.returncode, out))
+    if stuck:
+        pytest.fail('\n'.join(stuck))
+    return outs
 
 
 class Harness:
@@ -210,7 +220,7 @@ def test_tracker_matches_ground_truth_and_skips_lost_frames(harness):
         assert harness.diags[-1].status[0].level == harness.WARN
         assert all(p.poll() is None for p in procs)
     finally:
-        outs = [stop(p) for p in procs]
+        outs = stop(procs)
     for code, out in outs:
         assert code == 0, out
         assert 'Traceback' not in out, out
@@ -250,7 +260,7 @@ def test_timer_trigger_runs_on_sim_time(harness):
         assert len(harness.images) == count
         assert all(p.poll() is None for p in procs)
     finally:
-        outs = [stop(p, signal.SIGTERM) for p in procs]
+        outs = stop(procs, signal.SIGTERM)
     for code, out in outs:
         assert code == 0, out
         assert 'Traceback' not in out, out
@@ -301,6 +311,18 @@ def test_tracker_node_callbacks_in_process():
         p = published[1].point
         assert np.linalg.norm([p.x, p.y, p.z]) == pytest.approx(1.2 + 0.1 * 5 / 6, abs=1e-12)
         assert node.counts['frames'] == node.counts['tracked'] == 2
+        # Malformed input is counted and dropped; no callback raises.
+        node._on_info(CameraInfo(width=160, height=120))        # K all zero: ignored
+        node._on_state(JointState(name=['hoist'], position=[]))
+        for bad in (dict(step=100), dict(data=array.array('B', bytes(10))),
+                    dict(encoding='rgb8')):
+            m = frame(2_600_000_000, 1.3)
+            for key, value in bad.items():
+                setattr(m, key, value)
+            node._on_image(m)
+        assert node.counts['bad_image'] == 3 and node.counts['tracked'] == 2
+        node._on_image(frame(2_600_000_000, 1.3))     # and it still tracks
+        assert node.counts['tracked'] == 3
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
