@@ -105,7 +105,7 @@ _PARAMS = {
                                    60.0)),
 }
 
-#: camera_seed: -1 (random) or a seed numpy takes (32 bits here, as the CLI prints them).
+#: camera_seed: -1 (random) or a non-negative seed, kept to 32 bits.
 SEED_RANGE = (-1, 2 ** 32 - 1)
 
 
