@@ -13,8 +13,9 @@ import numpy as np
 from input_shaper_ros.design_cli import OneLineParser
 
 from .dynamics import DESIGN_LENGTH, natural_frequency_hz
-from .experiment import (DESIGN_FREQUENCY_HZ, UNSHAPED_PARAMETERS, ExperimentError, Rig,
-                         parse_spec, theoretical_vibration)
+from .analysis import (DESIGN_FREQUENCY_HZ, UNSHAPED_PARAMETERS, ExperimentError, check_length,
+                       parse_spec, theoretical_vibration)
+from .rig import Rig
 
 #: The demo's shapers: a positive one, a unity-magnitude one, a robust SNA-SI.
 DEMO_SHAPERS = ('zv', 'um_zv', 'sna_si:negative_amplitude=0.5,insensitivity=0.5')
@@ -81,8 +82,7 @@ def main(argv=None):
         if not args.quiet:
             print(msg, file=sys.stderr, flush=True)
     try:
-        if not 0.2 <= args.length <= 2.0:
-            raise ExperimentError(f'cable length {args.length:g} m is outside 0.2-2.0 m')
+        check_length(args.length)
         shapers = args.shaper or list(DEMO_SHAPERS)
         for spec in shapers:
             parse_spec(spec)

@@ -316,7 +316,7 @@ def test_camera_measured_vibration_matches_the_simulated_swing(length):
     moves it by at most 0.21 pp (std 0.09 pp) at 1.57 m, 0.04 pp at 0.46 m.
     """
     from crane_sim.dynamics import Crane
-    from crane_sim.experiment import MOVE_VELOCITY, plan_move
+    from crane_sim.analysis import MOVE_VELOCITY, plan_move
 
     def move(second_impulse_s, seed):
         crane = Crane()

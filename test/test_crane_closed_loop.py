@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from crane_sim.dynamics import DESIGN_LENGTH
-from crane_sim.experiment import UNSHAPED_PARAMETERS, Rig, parse_spec
+from crane_sim.analysis import UNSHAPED_PARAMETERS, parse_spec
+from crane_sim.rig import Rig
 
 
 @pytest.fixture(scope='module')
@@ -91,7 +92,7 @@ def test_a_move_that_ran_off_plan_is_refused_run_once_more_then_a_one_line_error
     # cmd_vel_shaped) just before the move: the crane applies it, reports
     # it, and the move differs from the plan.
     from geometry_msgs.msg import Twist
-    from crane_sim.experiment import ExperimentError
+    from crane_sim.analysis import ExperimentError
     stray = rig.node.create_publisher(Twist, 'cmd_vel_shaped', 10)
     rig._wait(lambda: stray.get_subscription_count() >= 2, 'the crane on cmd_vel_shaped')
     spec = parse_spec('um_zv')

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from crane_sim.dynamics import DESIGN_LENGTH, natural_frequency_hz
-from crane_sim.experiment import (PAPER_LENGTHS, PAPER_SHAPERS, ExperimentError, aggregate,
-                                  check_executed, main, max_deviation, measure_residual,
-                                  parse_spec, plan_move, planned_commands, plot_results,
-                                  theoretical_vibration)
+from crane_sim.analysis import (PAPER_LENGTHS, PAPER_SHAPERS, ExperimentError, aggregate,
+                                check_executed, max_deviation, measure_residual, parse_spec,
+                                plan_move, planned_commands, theoretical_vibration)
+from crane_sim.experiment import main, plot_results
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -116,7 +116,8 @@ def test_cli_json_contract_on_a_small_sweep(tmp_path):
 
 @pytest.mark.slow
 def test_paper_sweep_one_trial_every_point_within_2_points_of_theory():
-    from crane_sim.experiment import Rig, run_experiment
+    from crane_sim.experiment import run_experiment
+    from crane_sim.rig import Rig
     specs = [parse_spec(s) for s in PAPER_SHAPERS]
     log = []
     with Rig(log=log.append) as rig:

@@ -23,8 +23,9 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, ROOT)
 
-from crane_sim.experiment import (PAPER_LENGTHS, PAPER_SHAPERS, Rig, max_deviation,  # noqa: E402
-                                  parse_spec, plot_results, run_experiment)
+from crane_sim.analysis import PAPER_LENGTHS, PAPER_SHAPERS, max_deviation, parse_spec  # noqa: E402,E501
+from crane_sim.experiment import plot_results, run_experiment  # noqa: E402
+from crane_sim.rig import Rig  # noqa: E402
 
 
 def main():

@@ -1,0 +1,516 @@
+"""The crane experiment's rig: the node processes and the rclpy node that drives them.
+
+Everything is on topics, in separate processes, under simulated time::
+
+    experiment --cmd_vel--> input_shaper --cmd_vel_shaped--> crane_sim
+    crane_sim --camera/image_raw, joint_states (hoist)--> payload_tracker
+    payload_tracker --payload/position--> experiment
+    crane_sim --/clock--> all;  experiment --sim/schedule--> crane_sim
+
+The crane steps time only as the rig schedules it, ticking the clock at the
+exact impulse times (read from the shaper's ``~/active_shaper``) and waiting
+there for the shaper's new output (see :mod:`crane_sim.simclock`). Between
+runs the shaper is retuned through its ``set_parameters`` service, and the
+crane is put back at rest with its ``~/reset`` service.
+
+Every move is checked against its plan: the crane reports on
+``sim/executed`` each command change it applied (with its sim time) and the
+event ticks it ticked, and the move is kept only if these are exactly the
+planned shaper's command (:func:`crane_sim.analysis.planned_commands`): each
+level at its impulse time, nothing else. A move that did not run as planned
+is refused (:class:`~crane_sim.analysis.MoveRefused`), run once more after a
+reset, and a second refusal stops the experiment with a one-line error. A
+node process that exits stops it too, with an error that names the node.
+
+Why this module is longer than ~400 lines: it is one class, :class:`Rig`,
+whose methods share one state (the sim clock, the schedule in flight, the
+shaper's output, the tracked samples, the crane's reports) and one executor;
+splitting it would pass that state between modules.
+"""
+import math
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from input_shaper_ros.shaper_params import request_from_values
+from input_shaper_ros.shapers import design
+
+from .analysis import (MOVE_VELOCITY, ExperimentError, MoveRefused, check_executed,
+                       measure_residual, plan_move, planned_commands)
+from .simclock import NOW_TOLERANCE_S, report_sections
+
+__all__ = ['PROCESS_NAMES', 'Rig']
+
+#: The node processes of a :class:`Rig`, in start order (the camera renders in crane_sim).
+PROCESS_NAMES = ('crane_sim', 'payload_tracker', 'input_shaper')
+
+
+_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _child_env():
+    """Environment of the node processes: ours (LD_LIBRARY_PATH kept), package importable."""
+    env = dict(os.environ)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env['PYTHONPATH'] = _ROOT + (os.pathsep + env['PYTHONPATH'] if env.get('PYTHONPATH') else '')
+    return env
+
+
+class Rig:
+    """Shaper node, crane (with camera) and tracker as processes, driven from here.
+
+    Parameters
+    ----------
+    namespace : str
+        Namespace of every node and topic (and of the clock), so that several
+        rigs can share a ROS domain.
+    camera_rate_hz : float
+        Frames per second of simulated time.
+    shaper_command : list of str or None
+        Command line of the shaper node (``--ros-args`` are appended);
+        default runs ``input_shaper_ros.shaper_node`` with this interpreter.
+    log : callable
+        Progress messages (stderr by default).
+    chunk_frames : int
+        Frames per measurement chunk (flow control: at most two chunks are in
+        flight, well inside the camera publisher's reliable history of 200).
+    record_truth : bool
+        Also record ``joint_states`` (ground truth) and ``payload/swing``.
+    camera_seed : int
+        Seed of the camera noise (the sweep is repeatable).
+    """
+
+    def __init__(self, namespace=None, camera_rate_hz=30.0, shaper_command=None,
+                 velocity=MOVE_VELOCITY, log=None, startup_timeout=30.0, chunk_frames=60,
+                 record_truth=False, camera_seed=1):
+        self.ns = namespace or f'/crane_experiment_{os.getpid()}'
+        self.camera_rate_hz = float(camera_rate_hz)
+        self.velocity = float(velocity)
+        self.log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+        self.shaper_command = shaper_command or [sys.executable, '-m',
+                                                 'input_shaper_ros.shaper_node']
+        self.startup_timeout = startup_timeout
+        self.chunk_frames = int(chunk_frames)
+        self.record_truth = bool(record_truth)
+        self.camera_seed = int(camera_seed)
+        self.procs = []           # Popen of each node, named in PROCESS_NAMES order
+        self.node = None
+        self.level = 0.0          # bridge velocity command held now
+        self._crane_set = {}      # crane parameters as last set
+        self.frames_tracked = 0
+        self.refused_moves = 0    # moves refused (and run again) so far
+
+    # ------------------------------------------------------------ lifecycle
+    def _ros_args(self, *params):
+        args = ['--ros-args', '-r', f'__ns:={self.ns}', '-r', f'/clock:={self.ns}/clock',
+                '--log-level', 'warn']
+        for p in params:
+            args += ['-p', p]
+        return args
+
+    def start(self):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from rclpy.parameter import Parameter
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from geometry_msgs.msg import PointStamped, Twist
+        from rcl_interfaces.srv import SetParameters
+        from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import Float64MultiArray
+        from std_srvs.srv import Trigger
+
+        env = _child_env()
+        devnull = subprocess.DEVNULL
+        crane = [sys.executable, '-m', 'crane_sim.crane_node'] + self._ros_args(
+            'publish_clock:=true', 'use_sim_time:=false', 'clock_rate_hz:=5.0',
+            f'camera_rate_hz:={self.camera_rate_hz}',
+            f'joint_state_rate_hz:={self.camera_rate_hz}', f'camera_seed:={self.camera_seed}',
+            'max_step_s:=0.005', 'event_timeout_s:=1.0') + \
+            ['-r', 'cmd_vel:=cmd_vel_shaped']
+        tracker = [sys.executable, '-m', 'crane_sim.tracker_node'] + self._ros_args(
+            'use_sim_time:=true')
+        shaper = list(self.shaper_command) + self._ros_args(
+            'use_sim_time:=true', 'publish_rate_hz:=1000.0', 'input_timeout_s:=1000.0',
+            # retunes happen with the velocity held between runs; the crane samples the
+            # command at impulse times only, so no smooth travel pulse may be added
+            'keep_travel:=false')
+        for cmd in (crane, tracker, shaper):      # PROCESS_NAMES order
+            self.procs.append(subprocess.Popen(cmd, env=env, cwd=_ROOT, stdin=devnull,
+                                               stdout=devnull, stderr=None))
+
+        if not rclpy.ok():
+            rclpy.init(args=['--ros-args', '-r', f'/clock:={self.ns}/clock'])
+            self._owns_rclpy = True
+        else:
+            self._owns_rclpy = False
+        self._Parameter, self._Twist, self._F64 = Parameter, Twist, Float64MultiArray
+        self._SetParameters, self._Trigger = SetParameters, Trigger
+        node = Node('crane_experiment', namespace=self.ns,
+                    parameter_overrides=[Parameter('use_sim_time', value=True)],
+                    cli_args=['--ros-args', '-r', f'/clock:={self.ns}/clock'])
+        self.node = node
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(node)
+        self.t_clock = None
+        self.shaped = []          # (wall arrival, (x, y, z)) of cmd_vel_shaped
+        self._shaped_at_clock = -1
+        self.samples = []         # (stamp s, x, y) from payload/position
+        self.truth = []           # (stamp s, hoist m, swing_x, swing_y) if record_truth
+        self.swings = []          # (stamp s, swing_x, swing_y, distance) if record_truth
+        self.active = None        # (times, amplitudes) of the shaper node
+        self.planned = None       # (times, amplitudes) the last retune asked for
+        self.reports = []         # the crane's sim/executed reports, as dicts
+        reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        node.create_subscription(Clock, 'clock', self._on_clock, 10)
+        node.create_subscription(Float64MultiArray, 'sim/executed', self._on_executed,
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        node.create_subscription(Twist, 'cmd_vel_shaped', self._on_shaped, 100)
+        node.create_subscription(PointStamped, 'payload/position', self._on_position, reliable)
+        if self.record_truth:
+            from geometry_msgs.msg import Vector3Stamped
+            from sensor_msgs.msg import JointState
+            node.create_subscription(JointState, 'joint_states', self._on_truth, reliable)
+            node.create_subscription(Vector3Stamped, 'payload/swing', self._on_swing, reliable)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        node.create_subscription(Float64MultiArray, 'input_shaper/active_shaper',
+                                 self._on_active, latched)
+        self.cmd_pub = node.create_publisher(Twist, 'cmd_vel', 10)
+        self.sched_pub = node.create_publisher(Float64MultiArray, 'sim/schedule', 10)
+        self.shaper_params = node.create_client(SetParameters, 'input_shaper/set_parameters')
+        self.crane_params = node.create_client(SetParameters, 'crane_sim/set_parameters')
+        self.crane_reset = node.create_client(Trigger, 'crane_sim/reset')
+        deadline = time.monotonic() + self.startup_timeout
+        for client in (self.shaper_params, self.crane_params, self.crane_reset):
+            while not client.service_is_ready():
+                self._check_procs()
+                if time.monotonic() > deadline:
+                    raise ExperimentError(f'timed out waiting for {client.srv_name}')
+                self.executor.spin_once(timeout_sec=0.05)
+        self._wait(lambda: (node.count_publishers('payload/position') > 0
+                            and node.count_subscribers('camera/image_raw') > 0
+                            and node.count_subscribers('cmd_vel') > 0
+                            and node.count_publishers('cmd_vel_shaped') > 0),
+                   'the tracker and shaper topics', self.startup_timeout)
+        # The crane free-runs until its first schedule; hold it at its next tick.
+        self._wait(lambda: self.t_clock is not None, 'the sim clock', self.startup_timeout)
+        self.schedule(self.t_clock + 0.05)
+        self._wait(lambda: self.active is not None, 'the shaper\'s active_shaper',
+                   self.startup_timeout)
+        self.run_to_end()
+        self._probe_camera_path(time.monotonic() + self.startup_timeout)
+        return self
+
+    def _probe_camera_path(self, deadline):
+        """Run the camera until a frame comes back tracked: crane -> tracker -> us matched.
+
+        Graph discovery seen from this node says nothing of whether the crane's
+        image writer has matched the tracker's reader (or the tracker's writer
+        ours); frames sent before that are lost, so measure only once one came through.
+        """
+        while True:
+            t0 = self.t_clock
+            n0 = len(self.samples)
+            self.run_observed(t0, t0 + 3.0 / self.camera_rate_hz)     # three frames
+            if len(self.samples) > n0:
+                del self.samples[:]
+                self.frames_tracked = 0
+                return
+            self._check_procs()
+            if time.monotonic() > deadline:
+                raise ExperimentError('timed out waiting for the first tracked camera frame')
+
+    def cpu_seconds(self):
+        """CPU time (user + system, s) used so far by each node process and by this one."""
+        out = {}
+        tick = os.sysconf('SC_CLK_TCK') if hasattr(os, 'sysconf') else 100
+        for name, p in zip(PROCESS_NAMES, self.procs):
+            try:
+                with open(f'/proc/{p.pid}/stat') as f:
+                    fields = f.read().rsplit(')', 1)[1].split()
+                out[name] = (int(fields[11]) + int(fields[12])) / tick
+            except (OSError, IndexError, ValueError):
+                out[name] = float('nan')
+        t = os.times()
+        out['experiment'] = t.user + t.system
+        return out
+
+    def close(self):
+        import rclpy
+        if self.node is not None:
+            self.node.destroy_node()
+            self.node = None
+            if self._owns_rclpy:
+                rclpy.try_shutdown()
+        for p in self.procs:
+            if p.poll() is None:
+                p.terminate()
+        for p in self.procs:
+            try:
+                p.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        self.procs = []
+
+    def __enter__(self):
+        try:
+            return self.start()
+        except BaseException:
+            self.close()
+            raise
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # ------------------------------------------------------------ callbacks
+    def _on_clock(self, msg):
+        t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        if self.t_clock is None or t > self.t_clock:   # (a waiting crane re-sends its tick)
+            self._shaped_at_clock = len(self.shaped)   # answers to this tick come after
+        self.t_clock = t
+
+    def _on_shaped(self, msg):
+        self.shaped.append((time.monotonic(), (msg.linear.x, msg.linear.y, msg.linear.z)))
+
+    def _on_position(self, msg):
+        st = msg.header.stamp
+        self.samples.append((st.sec + st.nanosec * 1e-9, msg.point.x, msg.point.y))
+        self.frames_tracked += 1
+
+    def _on_truth(self, msg):
+        st = msg.header.stamp
+        pos = dict(zip(msg.name, msg.position))
+        self.truth.append((st.sec + st.nanosec * 1e-9, pos['hoist'], pos['payload_swing_x'],
+                           pos['payload_swing_y']))
+
+    def _on_swing(self, msg):
+        st, v = msg.header.stamp, msg.vector
+        self.swings.append((st.sec + st.nanosec * 1e-9, v.x, v.y, v.z))
+
+    def _on_executed(self, msg):
+        self.reports.append(report_sections(msg.layout.dim, msg.data))
+
+    def _on_active(self, msg):
+        data = list(msg.data)
+        n = len(data) // 2
+        self.active = (np.array(data[:n]), np.array(data[n:]))
+
+    # -------------------------------------------------------------- helpers
+    def _check_procs(self):
+        """Raise a one-line ExperimentError naming a node process that has exited."""
+        for name, p in zip(PROCESS_NAMES, self.procs):
+            if p.poll() is not None:
+                raise ExperimentError(f'the {name} node (pid {p.pid}) exited with status '
+                                      f'{p.returncode}; the experiment cannot go on')
+
+    def _wait(self, cond, what, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        polled = time.monotonic()
+        while not cond():
+            now = time.monotonic()
+            if now > deadline:
+                self._check_procs()
+                raise ExperimentError(f'timed out waiting for {what}')
+            if now - polled > 0.1:      # a dead node: say so now, not at the timeout
+                self._check_procs()
+                polled = now
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def _call(self, client, request, what, timeout=10.0):
+        future = client.call_async(request)
+        self._wait(future.done, what, timeout)
+        return future.result()
+
+    def set_parameters(self, client, values, what, timeout=60.0):
+        req = self._SetParameters.Request()
+        P = self._Parameter
+        req.parameters = [(P(k, P.Type.DOUBLE_ARRAY, v) if isinstance(v, list)
+                           else P(k, value=v)).to_parameter_msg() for k, v in values.items()]
+        res = self._call(client, req, what, timeout)   # a design may take a while
+        bad = [r.reason for r in res.results if not r.successful]
+        if bad:
+            raise ExperimentError(f'{what} refused: {bad[0]}')
+
+    def schedule(self, run_until, camera_from=math.inf, events=()):
+        self._run_until = float(run_until)
+        msg = self._F64()
+        msg.data = [float(run_until), float(camera_from)] + [float(e) for e in events]
+        self.sched_pub.publish(msg)
+
+    def run_to_end(self, timeout=60.0, answer=True):
+        """Wait until the crane has ticked the schedule's last tick (and the shaper answered)."""
+        target = self._run_until
+        self._wait(lambda: self.t_clock is not None and self.t_clock >= target - 1e-6,
+                   f'sim time {target:.3f} s', timeout)
+        self._wait(lambda: any(abs(r['run_until'] - target) < 1e-9 for r in self.reports),
+                   f"the crane's report of the run to {target:.3f} s", timeout)
+        if not answer:
+            return
+        # The shaper's timer answers the last tick: after that it surely stamps
+        # a new input with this time (bounded: it may have nothing due).
+        deadline = time.monotonic() + 0.5
+        while len(self.shaped) <= self._shaped_at_clock and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.005)
+        # ... and a short quiet spell, so a late answer to an older tick was not it.
+        quiet = time.monotonic() + 0.005
+        while time.monotonic() < quiet:
+            self.executor.spin_once(timeout_sec=0.002)
+
+    def command(self, vx, expect):
+        """Publish a bridge velocity step; wait for the shaper's pass-through, `expect`."""
+        n0 = len(self.shaped)
+        msg = self._Twist()
+        msg.linear.x = float(vx)
+        self.cmd_pub.publish(msg)
+        self._wait(lambda: any(abs(m[1][0] - expect) < 1e-9 for m in self.shaped[n0:]),
+                   'the shaper\'s pass-through output')
+
+    def configure(self, shaper_params, length, seed=None):
+        """Retune the shaper (if `shaper_params`), set the crane's length (and seed), reset it.
+
+        Crane parameters are sent only when they change: trials at one length
+        differ by the camera noise, whose stream runs on from move to move.
+        """
+        if shaper_params:
+            # The node may design each parameter of a set in turn and publish
+            # each result; the moves need the final one, whenever it comes.
+            shaper = design(request_from_values(shaper_params))
+            self.planned = (np.asarray(shaper.times, float), np.asarray(shaper.amplitudes, float))
+            self.set_parameters(self.shaper_params, shaper_params, 'shaper retune')
+            self._wait(lambda: self._is_planned(self.active),
+                       'the retuned shaper on ~/active_shaper', 30.0)
+        crane = {'cable_length_m': float(length)}
+        if seed is not None:
+            crane['camera_seed'] = int(seed)
+        if crane != {k: self._crane_set.get(k) for k in crane}:
+            self.set_parameters(self.crane_params, crane, 'crane settings')
+            self._crane_set.update(crane)
+        self.reset_crane()
+
+    def reset_crane(self):
+        """Payload at rest under the coasting trolley (the crane's ``~/reset``)."""
+        res = self._call(self.crane_reset, self._Trigger.Request(), 'crane reset')
+        if not res.success:
+            raise ExperimentError(f'crane reset failed: {res.message}')
+        del self.shaped[:]
+        self._shaped_at_clock = -1      # (the last answer was already seen)
+
+    def _is_planned(self, shaper):
+        """Whether `shaper` (times, amplitudes) is the one the last retune asked for."""
+        if shaper is None or self.planned is None:
+            return shaper is not None and self.planned is None
+        return all(len(a) == len(b) and np.allclose(a, b, rtol=0.0, atol=1e-9)
+                   for a, b in zip(shaper, self.planned))
+
+    def move(self, length, periods=1.5, whole=False):
+        """One checked move with the planned shaper; returns (residual swing m, fit, samples).
+
+        The camera runs over the fit window only, or from the step on if `whole`.
+
+        Moves alternate between starting (0 -> v) and stopping (v -> 0) the
+        bridge: after a reset the payload is at rest relative to the coasting
+        trolley, so a stop is a start mirrored (the servo is linear) and no
+        unobserved return move is needed.
+
+        A move the crane reports it did not run as planned (:func:`check_executed`)
+        is refused: the crane is reset and the move made once more; a second
+        refusal raises :class:`ExperimentError`.
+        """
+        try:
+            return self._move_once(length, periods, whole)
+        except MoveRefused as exc:
+            self.log(f'crane-experiment: move at L = {length:g} m refused, once more: {exc}')
+            self.refused_moves += 1
+        self.reset_crane()
+        try:
+            return self._move_once(length, periods, whole)
+        except MoveRefused as exc:
+            raise ExperimentError(f'a move at L = {length:g} m was refused twice: {exc}') \
+                from None
+
+    def _move_once(self, length, periods, whole):
+        if not self._is_planned(self.active):
+            raise MoveRefused("the shaper node's ~/active_shaper is not the planned shaper")
+        times, amps = self.active
+        t0 = self.t_clock
+        plan = plan_move(times[-1], length, periods)
+        old, new = self.level, (0.0 if self.level else self.velocity)
+        del self.reports[:]             # every report since the last move's end was seen
+        planned = planned_commands(t0, amps, times, old, new)
+        self.command(new, old + amps[0] * (new - old))
+        self.level = new
+        # t0 itself is a barrier: the crane starts only once it holds the pass-through;
+        # it waits at each later impulse that changes the command.
+        events = [t for t, _ in planned]
+        self.samples = []
+        start, end = t0 + plan.measure_start, t0 + plan.measure_end
+        self.run_observed(t0, end, camera_from=t0 if whole else start, events=events)
+        data = np.array(self.samples) if self.samples else np.zeros((0, 3))
+        expected = int(plan.window * self.camera_rate_hz)
+        if len(data) < 0.8 * expected:
+            self._check_procs()         # a dead tracker or crane, named
+            raise ExperimentError(f'the tracker gave {len(data)} of ~{expected} frames')
+        amp, fit = measure_residual(data[:, 0], data[:, 1], data[:, 2], start, end)
+        # Let the shaper see the last tick before the next input (it stamps it so).
+        self.run_to_end(answer=True)
+        why = check_executed(planned, [row for r in self.reports for row in r['applied']],
+                             [e for e in events if e > t0 + NOW_TOLERANCE_S],
+                             [e for r in self.reports for e in r['events']],
+                             [e for r in self.reports for e in r['late_events']])
+        if why:
+            raise MoveRefused(why)
+        return amp, fit, len(data)
+
+    def run_observed(self, start, end, camera_from=None, events=()):
+        """Run the sim from `start` to `end`, camera on from `camera_from`, all frames tracked."""
+        camera_from = start if camera_from is None else camera_from
+        # Chunks of frames with one chunk in flight: flow control, so frames
+        # never outrun the camera publisher's reliable history (200) while the
+        # tracker catches up; it then loses none.
+        step = self.chunk_frames / self.camera_rate_hz
+        ends = list(np.arange(camera_from + step, end - 1e-9, step)) + [end]
+        prev = -math.inf
+        for k, t in enumerate(ends):
+            # Each event once: the first chunk also takes the barrier at `start`.
+            self.schedule(t, camera_from=camera_from,
+                          events=[e for e in events if prev < e <= t])
+            prev = t
+            self.run_to_end(answer=False)
+            if k > 0 and ends[k - 1] >= camera_from:
+                self._wait_frames(ends[k - 1])
+        self._wait_frames(end)
+
+    def drive(self, vx=0.0, hoist_rate=0.0, duration=1.0):
+        """Command (bridge, hoist) velocities through the shaper and run `duration` s observed."""
+        n0 = len(self.shaped)
+        msg = self._Twist()
+        msg.linear.x, msg.linear.z = float(vx), float(hoist_rate)
+        self.cmd_pub.publish(msg)
+        self._wait(lambda: len(self.shaped) > n0, "the shaper's output")
+        self.level = float(vx)
+        t0 = self.t_clock
+        times = self.active[0]
+        self.run_observed(t0, t0 + duration, events=[t0 + ti for ti in times])
+        self.run_to_end(answer=True)
+
+    def _wait_frames(self, until, timeout=1.0):
+        """Until the tracker has reported the last frame at or before sim time `until`.
+
+        Bounded, as it may miss a frame: gives up after `timeout` s in which no
+        frame came, however long a loaded machine keeps it catching up.
+        """
+        rate = self.camera_rate_hz
+        last_frame = math.floor(until * rate + 1e-6) / rate
+        deadline, seen = time.monotonic() + timeout, len(self.samples)
+        while (not self.samples or self.samples[-1][0] < last_frame - 1e-6) \
+                and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.005)
+            if len(self.samples) > seen:
+                deadline, seen = time.monotonic() + timeout, len(self.samples)
+        if not self.samples or self.samples[-1][0] < last_frame - 1e-6:
+            self._check_procs()         # frames stopped: a dead tracker or crane, named
