@@ -16,7 +16,7 @@ import sys
 from rcl_interfaces.msg import ParameterDescriptor
 from input_shaper_ros.ros_main import spin_node
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from crane_sim.camera import OPTICAL_FRAME, PayloadRenderer, PinholeCamera, payload_in_camera
@@ -26,6 +26,25 @@ from crane_sim.camera import OPTICAL_FRAME, PayloadRenderer, PinholeCamera, payl
 #: samples overwritten in a shorter history. 100 frames are 1.9 MB.
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                  reliability=ReliabilityPolicy.RELIABLE)
+
+#: ``image_qos`` of the camera topics: ``sensor_data`` (best effort, keep last
+#: 5: what camera drivers offer, and a reader that matches reliable and
+#: best-effort cameras alike) or ``reliable`` (lossless, keep last 200 for
+#: bursts of a simulation far faster than real time: what the exact-timing
+#: experiment uses end to end; 200 frames are 3.8 MB).
+IMAGE_QOS = {'sensor_data': qos_profile_sensor_data,
+             'reliable': QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+                                    reliability=ReliabilityPolicy.RELIABLE)}
+IMAGE_QOS_HELP = ("Camera topics' QoS: 'sensor_data' (best effort) or 'reliable' (lossless)")
+
+
+def image_qos(kind):
+    """The QoS profile named by an ``image_qos`` parameter value."""
+    try:
+        return IMAGE_QOS[kind]
+    except (KeyError, TypeError):
+        raise ValueError(f'image_qos must be one of {", ".join(sorted(IMAGE_QOS))}, '
+                         f'got {kind!r}') from None
 
 _PARAMS = {
     'frame_rate_hz': (30.0, 'Frames per second of the node clock (ROS time).'),
@@ -41,6 +60,7 @@ _PARAMS = {
     'noise_std': (2.0, 'Gaussian pixel noise, grey levels.'),
     'seed': (-1, 'Noise seed; negative for a random seed.'),
     'frame_id': (OPTICAL_FRAME, 'frame_id of the published images.'),
+    'image_qos': ('sensor_data', IMAGE_QOS_HELP),
 }
 
 
@@ -76,8 +96,9 @@ class PayloadCameraNode(Node):
         self._frame_id = p['frame_id']
         self._state = None          # (stamp msg, length, swing_x, swing_y)
         self._rendered_stamp = None
-        self._image_pub = self.create_publisher(Image, 'camera/image_raw', QOS)
-        self._info_pub = self.create_publisher(CameraInfo, 'camera/camera_info', QOS)
+        qos = image_qos(p['image_qos'])
+        self._image_pub = self.create_publisher(Image, 'camera/image_raw', qos)
+        self._info_pub = self.create_publisher(CameraInfo, 'camera/camera_info', qos)
         self.create_subscription(JointState, 'joint_states', self._on_state, QOS)
         self._period_ns = int(round(1e9 / p['frame_rate_hz']))
         self._next_frame_ns = None
@@ -132,7 +153,7 @@ class PayloadCameraNode(Node):
 
 def main(args=None):
     """Run the camera node; SIGINT and SIGTERM exit with status 0."""
-    return spin_node(PayloadCameraNode, args)
+    return spin_node(PayloadCameraNode, args, config_errors=(ValueError,))
 
 
 if __name__ == '__main__':

@@ -64,6 +64,7 @@ from std_srvs.srv import Trigger
 
 from input_shaper_ros.ros_main import spin_node
 
+from .camera_node import IMAGE_QOS, IMAGE_QOS_HELP, image_qos
 from .dynamics import DESIGN_LENGTH, Crane, CraneParams
 from .simclock import COMMAND_TOLERANCE, NOW_TOLERANCE_S, plan_ticks, tick_ns
 
@@ -101,6 +102,8 @@ _PARAMS = {
     'camera_rate_hz': (30.0, _desc('Camera frame rate (Hz of sim time)', 1.0, 240.0)),
     'camera_noise_std': (2.0, _desc('Camera pixel noise (grey levels)', 0.0, 50.0)),
     'camera_seed': (-1, ParameterDescriptor(description='Camera noise seed; -1 = random')),
+    'image_qos': ('sensor_data', ParameterDescriptor(description=IMAGE_QOS_HELP,
+                                                     read_only=True)),
     'event_timeout_s': (0.5, _desc('Wall time to wait at an event tick for the command', 0.0,
                                    60.0)),
 }
@@ -121,6 +124,10 @@ def check_parameter(name, value):
     if isinstance(default, bool):
         if not isinstance(value, bool):
             return f'{name} must be true or false, got {value!r}'
+        return ''
+    if isinstance(default, str):
+        if value not in IMAGE_QOS:
+            return f'{name} must be one of {", ".join(sorted(IMAGE_QOS))}, got {value!r}'
         return ''
     if isinstance(default, int):
         lo, hi = SEED_RANGE
@@ -173,7 +180,7 @@ class CraneNode(Node):
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd, 10)
         self.create_subscription(Float64MultiArray, 'sim/schedule', self._on_schedule, 10)
         self.js_pub = self.create_publisher(JointState, 'joint_states', 10)
-        cam_qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+        cam_qos = image_qos(self.p('image_qos'))
         self.img_pub = self.create_publisher(Image, 'camera/image_raw', cam_qos)
         self.info_pub = self.create_publisher(CameraInfo, 'camera/camera_info', cam_qos)
         self.clock_pub = (self.create_publisher(Clock, '/clock', 10) if self.own_clock else None)

@@ -129,10 +129,11 @@ class Rig:
             'publish_clock:=true', 'use_sim_time:=false', 'clock_rate_hz:=5.0',
             f'camera_rate_hz:={self.camera_rate_hz}',
             f'joint_state_rate_hz:={self.camera_rate_hz}', f'camera_seed:={self.camera_seed}',
-            'max_step_s:=0.005', 'event_timeout_s:=1.0') + \
+            'max_step_s:=0.005', 'event_timeout_s:=1.0', 'image_qos:=reliable') + \
             ['-r', 'cmd_vel:=cmd_vel_shaped']
+        # Lossless camera path: every frame of a move is measured.
         tracker = [sys.executable, '-m', 'crane_sim.tracker_node'] + self._ros_args(
-            'use_sim_time:=true')
+            'use_sim_time:=true', 'image_qos:=reliable')
         shaper = list(self.shaper_command) + self._ros_args(
             'use_sim_time:=true', 'publish_rate_hz:=1000.0', 'input_timeout_s:=1000.0',
             # retunes happen with the velocity held between runs; the crane samples the

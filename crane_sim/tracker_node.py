@@ -22,7 +22,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from crane_sim.camera import PinholeCamera, swing_from_payload
-from crane_sim.camera_node import QOS, declare_parameters
+from crane_sim.camera_node import IMAGE_QOS_HELP, QOS, declare_parameters, image_qos
 from crane_sim.tracker import PayloadTracker
 
 _PARAMS = {
@@ -32,6 +32,8 @@ _PARAMS = {
     'min_contrast': (25.0, 'Least payload brightness above background, grey levels.'),
     'min_area_px': (3, 'Smallest blob accepted, px.'),
     'diagnostics_period_s': (1.0, 'Period of /diagnostics, s of the node clock.'),
+    # The best-effort default reads reliable and best-effort cameras alike.
+    'image_qos': ('sensor_data', IMAGE_QOS_HELP),
 }
 
 
@@ -55,8 +57,9 @@ class PayloadTrackerNode(Node):
         self._pos_pub = self.create_publisher(PointStamped, 'payload/position', QOS)
         self._swing_pub = self.create_publisher(Vector3Stamped, 'payload/swing', QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(CameraInfo, 'camera/camera_info', self._on_info, QOS)
-        self.create_subscription(Image, 'camera/image_raw', self._on_image, QOS)
+        camera_qos = image_qos(self.p['image_qos'])
+        self.create_subscription(CameraInfo, 'camera/camera_info', self._on_info, camera_qos)
+        self.create_subscription(Image, 'camera/image_raw', self._on_image, camera_qos)
         if self.p['use_hoist_length']:
             self.create_subscription(JointState, 'joint_states', self._on_state, QOS)
         self.create_timer(self.p['diagnostics_period_s'], self._publish_diagnostics)
@@ -169,7 +172,7 @@ class PayloadTrackerNode(Node):
 
 def main(args=None):
     """Run the tracker node; SIGINT and SIGTERM exit with status 0."""
-    return spin_node(PayloadTrackerNode, args)
+    return spin_node(PayloadTrackerNode, args, config_errors=(ValueError,))
 
 
 if __name__ == '__main__':

@@ -9,7 +9,7 @@ import time
 import pytest
 import rclpy
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from geometry_msgs.msg import Vector3
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image, JointState
@@ -33,10 +33,13 @@ def test_free_running_clock_topics_and_clean_exit(sig):
         node.create_subscription(JointState, 'joint_states', lambda m: got['js'].append(m), 10)
         node.create_subscription(Image, 'camera/image_raw',
                                  lambda m: got.__setitem__('img', got['img'] + 1),
-                                 QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
+                                 qos_profile_sensor_data)
         deadline = time.monotonic() + 30.0
         while (len(got['clock']) < 50 or got['img'] < 5) and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
+        # A camera driver's profile by default: best effort.
+        offered = [i.qos_profile.reliability for i in
+                   node.get_publishers_info_by_topic(f'{ns}/camera/image_raw')]
         node.destroy_node()
     finally:
         rclpy.try_shutdown()
@@ -44,6 +47,7 @@ def test_free_running_clock_topics_and_clean_exit(sig):
     _, err = proc.communicate(timeout=15)
     assert proc.returncode == 0, err
     assert 'Traceback' not in err
+    assert offered == [ReliabilityPolicy.BEST_EFFORT]
     clock = got['clock']
     assert len(clock) >= 50 and all(b > a for a, b in zip(clock, clock[1:]))
     js = got['js'][-1]

@@ -60,16 +60,18 @@ def stop(procs, sig=signal.SIGINT):
 class Harness:
     """In-process test node: the crane's publishers and the tracker's subscribers."""
 
-    def __init__(self):
+    def __init__(self, image_qos='reliable'):
         import rclpy
         import rclpy.executors
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
         from geometry_msgs.msg import PointStamped, Vector3Stamped
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
+        from crane_sim.camera_node import image_qos as camera_qos
         from sensor_msgs.msg import Image, JointState
 
         self.rclpy = rclpy
+        self.image_qos = image_qos
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx)
         self.node = rclpy.create_node('vision_test', context=self.ctx)
@@ -81,8 +83,9 @@ class Harness:
         self.clock_pub = self.node.create_publisher(Clock, '/clock', qos)
         self.images, self.positions, self.swings, self.diags = {}, {}, {}, []
         self.min_stamp = 0  # messages of the warm-up are ignored
-        for typ, topic, store in ((Image, 'camera/image_raw', self.images),
-                                  (PointStamped, 'payload/position', self.positions),
+        self.node.create_subscription(Image, 'camera/image_raw', self._keeper(self.images),
+                                      camera_qos(image_qos))
+        for typ, topic, store in ((PointStamped, 'payload/position', self.positions),
                                   (Vector3Stamped, 'payload/swing', self.swings)):
             self.node.create_subscription(typ, topic, self._keeper(store), qos)
         self.node.create_subscription(DiagnosticArray, '/diagnostics',
@@ -158,8 +161,8 @@ class Harness:
 
 
 @pytest.fixture
-def harness():
-    h = Harness()
+def harness(request):
+    h = Harness(getattr(request, 'param', 'reliable'))
     yield h
     h.close()
 
@@ -169,8 +172,8 @@ def error_px(pos, truth):
 
 
 def test_tracker_matches_ground_truth_and_skips_lost_frames(harness):
-    procs = [start('crane_sim.camera_node', 'trigger:=state', 'seed:=3'),
-             start('crane_sim.tracker_node', 'diagnostics_period_s:=0.2')]
+    procs = [start('crane_sim.camera_node', 'trigger:=state', 'seed:=3', 'image_qos:=reliable'),
+             start('crane_sim.tracker_node', 'diagnostics_period_s:=0.2', 'image_qos:=reliable')]
     try:
         t0 = harness.warm_up(procs)
         n = 48
@@ -227,9 +230,42 @@ def test_tracker_matches_ground_truth_and_skips_lost_frames(harness):
     assert 'payload not tracked (not_found)' in outs[1][1]
 
 
+@pytest.mark.parametrize('harness', ['sensor_data', 'reliable'], indirect=True)
+def test_default_tracker_follows_a_best_effort_or_a_reliable_camera(harness):
+    """The tracker's default (best-effort) reader matches either camera profile.
+
+    A best-effort link may drop a sample (that is its contract): a frame not
+    tracked within 2 s is sent once more, and the test counts those resends.
+    """
+    camera = start('crane_sim.camera_node', 'trigger:=state', 'seed:=5',
+                   f'image_qos:={harness.image_qos}')
+    procs = [camera, start('crane_sim.tracker_node')]
+    try:
+        t0 = harness.warm_up(procs)
+        offered = harness.node.get_publishers_info_by_topic('/camera/image_raw')
+        assert [i.qos_profile.reliability.name for i in offered] == \
+            [{'sensor_data': 'BEST_EFFORT', 'reliable': 'RELIABLE'}[harness.image_qos]]
+        n, resends = 20, 0
+        for k in range(n):
+            t = t0 + k * PERIOD_NS
+            sx = 0.1 * np.sin(0.5 * k)
+            for _ in range(3):
+                harness.publish_state(t, 0.7, sx, 0.02)
+                if harness.spin_until(lambda: t in harness.positions, 2.0):
+                    break
+                resends += 1
+            assert t in harness.positions, (k, resends)
+            assert error_px(harness.positions[t], payload_in_camera(0.7, sx, 0.02)) < 0.15
+        assert resends <= n // 4
+    finally:
+        outs = stop(procs)
+    for code, out in outs:
+        assert code == 0, out
+
+
 def test_timer_trigger_runs_on_sim_time(harness):
-    procs = [start('crane_sim.camera_node', 'use_sim_time:=true', 'seed:=4'),
-             start('crane_sim.tracker_node', 'use_sim_time:=true')]
+    procs = [start('crane_sim.camera_node', 'use_sim_time:=true', 'seed:=4', 'image_qos:=reliable'),
+             start('crane_sim.tracker_node', 'use_sim_time:=true', 'image_qos:=reliable')]
     try:
         t0 = harness.warm_up(procs, clock=True)
         n = 30
