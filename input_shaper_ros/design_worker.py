@@ -18,7 +18,7 @@ import threading
 from . import shapers
 from .shaper_params import is_cheap
 
-__all__ = ['DesignWorker']
+__all__ = ['DesignWorker', 'one_line']
 
 
 def _serve(conn):
@@ -40,10 +40,11 @@ def _serve(conn):
             conn.send((True, (s.amplitudes.tolist(), s.times.tolist(), s.method,
                               s.frequency_hz, s.damping_ratio)))
         except Exception as exc:                    # report, never die on a bad design
-            conn.send((False, _one_line(exc)))
+            conn.send((False, one_line(exc)))
 
 
-def _one_line(exc):
+def one_line(exc):
+    """The first line of `exc`'s message (its type's name if it has none)."""
     text = str(exc).strip().splitlines()
     return text[0] if text else type(exc).__name__
 
@@ -54,7 +55,16 @@ class DesignWorker:
     :meth:`submit` returns at once with a ``concurrent.futures.Future``; one
     design runs at a time, and a request still waiting when a newer one
     arrives is superseded (its future fails with that reason). A design that
-    takes longer than its timeout is refused and the worker restarted.
+    takes longer than its timeout is refused and the worker restarted; so is
+    the design in flight when the worker process dies (killed, crashed). A
+    worker that dies while idle is restarted within half a second.
+
+    Attributes
+    ----------
+    pid : int or None
+        Process id of the worker process (None before it first starts).
+    restarts : int
+        How many times the worker process has been replaced.
     """
 
     def __init__(self, start_now=False):
@@ -65,6 +75,8 @@ class DesignWorker:
         self._closed = False
         self._proc = None
         self._conn = None
+        self.pid = None
+        self.restarts = 0
         if start_now:
             # Spawn the process at once (from the worker thread), not at the
             # first robust design: a spawn is a fork of this whole process.
@@ -126,19 +138,23 @@ class DesignWorker:
             pass
         while True:
             with self._cv:
-                while self._pending is None and not self._closed:
-                    self._cv.wait()
+                while self._pending is None and not self._closed and not self._died():
+                    self._cv.wait(0.5)
                 if self._closed:
                     return
-                request, timeout, future = self._pending
-                self._pending = None
-                future.set_running_or_notify_cancel()
+                job, self._pending = self._pending, None
+                if job is not None:
+                    job[2].set_running_or_notify_cancel()
+            if job is None:             # the process died while idle: replace it now
+                self._restart()
+                continue
+            request, timeout, future = job
             try:
                 future.set_result(self._design_in_process(request, timeout))
             except shapers.ShaperDesignError as exc:
                 future.set_exception(exc)
             except Exception as exc:        # a broken worker must not kill this thread
-                future.set_exception(shapers.ShaperDesignError(_one_line(exc)))
+                future.set_exception(shapers.ShaperDesignError(one_line(exc)))
 
     def _design_in_process(self, request, timeout):
         self._start()
@@ -147,10 +163,13 @@ class DesignWorker:
             ready = self._conn.poll(timeout)
             reply = self._conn.recv() if ready else None
         except (EOFError, OSError):
-            self._stop()
-            raise shapers.ShaperDesignError('the design worker died') from None
+            code = self._restart()
+            how = f'killed by signal {-code}' if code is not None and code < 0 else f'exit {code}'
+            raise shapers.ShaperDesignError(
+                f'the design worker died during the {request.method} design ({how}); '
+                'it has been restarted') from None
         if reply is None:
-            self._stop()          # still optimising: kill it, the next request restarts it
+            self._restart()       # still optimising: kill it, start a fresh one
             raise shapers.ShaperDesignError(
                 f'{request.method} design did not finish within {timeout:g} s')
         ok, payload = reply
@@ -159,19 +178,37 @@ class DesignWorker:
         amplitudes, times, method, frequency_hz, damping_ratio = payload
         return shapers.Shaper(amplitudes, times, method, frequency_hz, damping_ratio)
 
+    def _died(self):
+        return self._proc is not None and not self._proc.is_alive()
+
+    def _restart(self):
+        """Replace the worker process; return the old one's exit code."""
+        code = self._stop()
+        self.restarts += 1
+        try:
+            self._start()
+        except Exception:           # retried at the next design, which reports it
+            pass
+        return code
+
     def _start(self):
-        if self._proc is not None and self._proc.is_alive():
-            return
+        if self._proc is not None:
+            if self._proc.is_alive():
+                return
+            self._stop()
+            self.restarts += 1
         parent, child = self._ctx.Pipe()
-        self._proc = self._ctx.Process(target=_serve, args=(child,), daemon=True,
-                                       name='shaper-design')
-        self._proc.start()
-        child.close()
-        self._conn = parent
+        proc = self._ctx.Process(target=_serve, args=(child,), daemon=True, name='shaper-design')
+        try:
+            proc.start()
+        finally:
+            child.close()
+        self._proc, self._conn, self.pid = proc, parent, proc.pid
 
     def _stop(self):
+        """Stop the worker process (asked, then killed); return its exit code."""
         if self._proc is None:
-            return
+            return None
         try:
             self._conn.send(None)
         except OSError:
@@ -181,4 +218,6 @@ class DesignWorker:
             self._proc.kill()
             self._proc.join(1.0)
         self._conn.close()
+        code = self._proc.exitcode
         self._proc = self._conn = None
+        return code

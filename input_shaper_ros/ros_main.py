@@ -3,6 +3,7 @@
 Also :class:`ParameterHost`, which serves a node's parameter services on a
 thread of their own, so the node itself can run under the EventsExecutor.
 """
+import inspect
 import signal
 import sys
 import threading
@@ -15,6 +16,9 @@ from rclpy.node import Node
 from rclpy.parameter_service import ParameterService
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
+from rcl_interfaces.msg import SetParametersResult
+
+from .design_worker import one_line
 
 
 def spin_node(node_class, args=None, config_errors=(), name=None, run=None,
@@ -123,6 +127,11 @@ class ParameterHost:
         The node whose parameters are served.
     set_parameters, set_parameters_atomically : coroutine functions, optional
         ``(request, response) -> response`` in place of rclpy's handlers.
+
+    Every service answers whatever happens: an exception escaping a handler
+    (rclpy's or the node's) is logged and answered as a refusal with its
+    one-line reason, and the thread spins on; an exception that escaped a
+    callback would otherwise end the spin, and no service would answer again.
     """
 
     def __init__(self, node, set_parameters=None, set_parameters_atomically=None):
@@ -137,6 +146,7 @@ class ParameterHost:
             for suffix, handler in handlers.items():
                 if handler is not None and srv.service_name.endswith(suffix):
                     srv.callback = handler
+            srv.callback = _answering(srv.callback, node.get_logger())
         self.executor = SingleThreadedExecutor(context=node.context)
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, name='parameter_services',
@@ -144,16 +154,47 @@ class ParameterHost:
         self._thread.start()
 
     def _spin(self):
-        try:
-            self.executor.spin()
-        except (ExternalShutdownException, KeyboardInterrupt):
-            pass
-        except Exception:
-            if self.node.context.ok():
-                raise
+        while True:
+            try:
+                self.executor.spin()
+                return
+            except (ExternalShutdownException, KeyboardInterrupt):
+                return
+            except Exception as exc:        # not from a handler (they answer): spin on
+                if not self.node.context.ok():
+                    return
+                self.node.get_logger().error(f'parameter services: {one_line(exc)}')
 
     def close(self):
         """Stop serving and destroy the helper node."""
         self.executor.shutdown(timeout_sec=1.0)
         self._thread.join(timeout=2.0)
         self.node.destroy_node()
+
+
+def _answering(handler, logger):
+    """`handler` (plain or coroutine) that never raises: an exception becomes a refusal."""
+    def refuse(request, response, exc):
+        reason = f'internal error: {type(exc).__name__}: {one_line(exc)}'
+        logger.error(f'{reason} (request answered as refused)')
+        response = type(response)()          # the handler may have half filled it
+        if hasattr(response, 'results'):     # set_parameters: one result per parameter
+            response.results = [SetParametersResult(successful=False, reason=reason)
+                                for _ in request.parameters]
+        elif isinstance(getattr(response, 'result', None), SetParametersResult):
+            response.result = SetParametersResult(successful=False, reason=reason)
+        return response
+
+    if inspect.iscoroutinefunction(handler):
+        async def serve(request, response):
+            try:
+                return await handler(request, response)
+            except Exception as exc:
+                return refuse(request, response, exc)
+    else:
+        def serve(request, response):
+            try:
+                return handler(request, response)
+            except Exception as exc:
+                return refuse(request, response, exc)
+    return serve

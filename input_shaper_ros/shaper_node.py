@@ -1,8 +1,7 @@
 """The real-time shaper node: ``ros2 run input_shaper_ros shaper_node``.
 
-A thin rclpy adapter (DESIGN.md, "The shaper node"): parameters, topics,
-QoS, clock and threads. The shaping is :mod:`input_shaper_ros.streaming`,
-the stream rules :mod:`input_shaper_ros.command_stream`, the parameter rules
+A thin rclpy adapter: parameters, topics, QoS, clock and threads. The
+shaping is :mod:`input_shaper_ros.streaming`, the stream rules :mod:`input_shaper_ros.command_stream`, the parameter rules
 :mod:`input_shaper_ros.shaper_params`, the designing
 :mod:`input_shaper_ros.design_worker`.
 
@@ -14,20 +13,25 @@ SingleThreadedExecutor's (on ``use_sim_time`` under the latter, see
 ``set_parameters`` and ``set_parameters_atomically`` are coroutines that
 hand the design to a worker process and ``await`` it, so an optimisation
 never holds the stream; the reply (accept, or refuse with the reason) goes
-out when the design is done. Design sets are taken in order; one still
-waiting when a newer one arrives is refused as superseded. The streams are
-guarded by one lock, held for microseconds.
+out when the design is done. A request is handled whole
+(:func:`~input_shaper_ros.shaper_params.plan_request`): a plain
+``set_parameters`` of several design parameters (``ros2 param load``) is
+designed once and latched once, each invalid parameter refused with its
+reason. Design sets are taken in order; one still waiting when a newer one
+arrives is refused as superseded. The streams are guarded by one lock, held
+for microseconds.
 """
 import math
 import sys
 import threading
 
-from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.qos import (DurabilityPolicy, QoSProfile, ReliabilityPolicy,
+                       qos_profile_parameter_events)
+from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterEvent,
+                                SetParametersResult)
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
 from sensor_msgs.msg import JointState
@@ -35,10 +39,11 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from . import shapers
 from .command_stream import CommandStream, JointCommandStream
-from .design_worker import DesignWorker
+from .design_worker import DesignWorker, one_line
 from .ros_main import ParameterHost, spin_node
-from .shaper_params import (AXES, DESIGN_KEYS, PARAMETERS, check_setting,
-                            request_from_values, velocity_limits)
+from .shaper_params import (AXES, DESIGN_KEYS, PARAMETERS, USE_SIM_TIME, UnreadableValue,
+                            check_parameter, format_value, plan_request, request_from_values,
+                            velocity_limits)
 
 _OK, _WARN = DiagnosticStatus.OK, DiagnosticStatus.WARN
 
@@ -48,16 +53,16 @@ class ShaperNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('input_shaper', start_parameter_services=False, **kwargs)
+        self._check_start_values()
         for p in PARAMETERS:
             self._declare(p)
-        values = {k: self.get_parameter(k).value for k in DESIGN_KEYS}
-        self._request = request_from_values(values)      # ShaperDesignError: bad config
-        self._shaper = shapers.design(self._request)
+        self._request = request_from_values(self._values())   # ShaperDesignError: bad config
+        self._shaper = shapers.design(self._request)           # a parameter file: one design
         self._worker = DesignWorker(start_now=True)
         self._lock = threading.Lock()                    # streams and counters
-        self._internal = threading.local()
-        self._prepared = None                            # (request, shaper) designed ahead
+        self._internal = threading.local()               # the plan a service set carries
         self._design_busy, self._design_queue = False, []
+        self._designing = ''
         self._epoch_ns = self._last_ns = None
         self._stats = {'cmd_vel_rejected': 0, 'joint_command_rejected': 0, 'clamped': 0,
                        'designs_accepted': 0, 'designs_refused': 0}
@@ -76,6 +81,8 @@ class ShaperNode(Node):
             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos)
+        self._pub_events = self.create_publisher(ParameterEvent, '/parameter_events',
+                                                 qos_profile_parameter_events)
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, qos)
         self.create_subscription(JointState, 'joint_command', self._on_joint_command, qos)
         self._timer = self.create_timer(1.0 / self._rate, self._tick)
@@ -88,16 +95,28 @@ class ShaperNode(Node):
         self.get_logger().info(f'active shaper: {self._describe()}')
 
     # ----------------------------------------------------------- parameters
+    def _check_start_values(self):
+        """Check -p / --params-file values by the rules of a set (ints become floats)."""
+        overrides = self._parameter_overrides      # rclpy's, read when a parameter is declared
+        for p in PARAMETERS:
+            if p.name in overrides and not p.read_only:
+                value, reason = check_parameter(p.name, overrides[p.name].value)
+                if reason:
+                    raise ValueError(reason)
+                overrides[p.name] = _parameter(p.name, value)
+
     def _declare(self, p):
-        d = ParameterDescriptor(name=p.name, description=p.description)
-        if p.low is not None:
+        d = ParameterDescriptor(name=p.name, description=p.description, read_only=p.read_only)
+        if p.low is not None:      # inclusive in ROS; open ends are refused by the rules
             d.floating_point_range = [FloatingPointRange(from_value=float(p.low),
                                                          to_value=float(p.high))]
-        if p.kind == 'any':
+            d.additional_constraints = f'{p.name} in {p.interval}'
+        if p.kind == 'band':
             d.dynamic_typing = True
-        # Read-only parameters show the active shaper: the callback refuses
-        # outside sets; the node updates them itself, so not descriptor-read-only.
         self.declare_parameter(p.name, p.default, d, ignore_override=p.read_only)
+
+    def _values(self):
+        return {k: self.get_parameter(k).value for k in DESIGN_KEYS + (USE_SIM_TIME,)}
 
     def _read_settings(self):
         self._rate = self.get_parameter('publish_rate_hz').value
@@ -109,43 +128,77 @@ class ShaperNode(Node):
         self._keep_travel = self.get_parameter('keep_travel').value
 
     async def _srv_set_parameters(self, request, response):
-        # As rclpy's handler: each parameter on its own, in order.
-        for msg in request.parameters:
-            response.results.append(await self._set_async([Parameter.from_parameter_msg(msg)]))
+        # The whole request at once (rclpy's handler sets one parameter at a
+        # time): one design, one latched shaper, a result per parameter.
+        response.results = await self._set(request.parameters, atomic=False)
         return response
 
     async def _srv_set_parameters_atomically(self, request, response):
-        response.result = await self._set_async(
-            [Parameter.from_parameter_msg(m) for m in request.parameters])
+        results = await self._set(request.parameters, atomic=True)
+        response.result = next((r for r in results if not r.successful),
+                               SetParametersResult(successful=True))
         return response
 
-    async def _set_async(self, params):
-        """Design first (awaited, off this thread), then set through rclpy."""
-        new = {p.name: p.value for p in params}
-        design = any(k in new for k in DESIGN_KEYS)
-        if design:
+    async def _set(self, msgs, atomic):
+        """Plan the request (shaper_params.plan_request), design once off this thread, set."""
+        items = [_item(m) for m in msgs]
+        plan = plan_request(self._values(), items, atomic)
+        shaper = None
+        if plan.request is not None:
             if not await self._design_turn():
-                return self._refuse(new, 'superseded by a newer set_parameters request')
-        try:
-            if design:
-                values = self._design_values(new)
-                try:
-                    req = request_from_values(values)
-                    timeout = new.get('design_timeout_s', self._design_timeout)
-                    done = Future(executor=self._params.executor)
-                    done.add_done_callback(lambda _: None)       # wakes the executor
-                    self._worker.submit(req, timeout).add_done_callback(done.set_result)
-                    self._prepared = (req, (await done).result())
-                except shapers.ShaperDesignError as exc:
-                    return self._refuse(new, f'cannot design: {exc}')
+                plan.refuse_design('superseded by a newer set_parameters request')
+        if plan.request is not None:
             try:
-                return self.set_parameters_atomically(params)   # descriptors, then the callback
-            except ParameterNotDeclaredException as exc:
-                return SetParametersResult(successful=False, reason=str(exc))
-        finally:
-            self._prepared = None
-            if design:
+                plan = plan_request(self._values(), items, atomic)   # after earlier sets
+                if plan.request is not None:
+                    shaper = await self._design(plan)
+                return self._commit(plan, shaper)
+            finally:
                 self._design_release()
+        return self._commit(plan, None)
+
+    async def _design(self, plan):
+        self._designing, self._diag_dirty = plan.request.method, True
+        try:
+            done = Future(executor=self._params.executor)
+            done.add_done_callback(lambda _: None)       # wakes the executor
+            timeout = plan.changes.get('design_timeout_s', self._design_timeout)
+            self._worker.submit(plan.request, timeout).add_done_callback(done.set_result)
+            return (await done).result()
+        except shapers.ShaperDesignError as exc:
+            plan.refuse_design(f'cannot design: {exc}')
+            return None
+        finally:
+            self._designing, self._diag_dirty = '', True
+
+    def _commit(self, plan, shaper):
+        """Set the plan's changes in one rclpy set (descriptors, callback, one event)."""
+        if plan.changes:
+            self._internal.plan = (plan, shaper)
+            try:
+                result = self.set_parameters_atomically(
+                    [_parameter(k, v) for k, v in plan.changes.items()])
+            finally:
+                self._internal.plan = None
+            if not result.successful:
+                plan.refuse_all(result.reason)
+        self._report(plan, shaper)
+        return [SetParametersResult(successful=r is None, reason=r or '') for r in plan.reasons]
+
+    def _report(self, plan, shaper):
+        """One log line per request; a refused design parameter goes to /diagnostics."""
+        refused = plan.refusals
+        design_refused = [r for n, r in refused if n in DESIGN_KEYS or plan.atomic]
+        if design_refused and any(n in DESIGN_KEYS for n in plan.names):
+            self._design_error = f'refused: {design_refused[0]}'
+            self._stats['designs_refused'] += 1
+            self._diag_dirty = True
+        active = f'active shaper: {self._describe()}' if shaper is not None else ''
+        if refused:
+            reasons = '; '.join(dict.fromkeys(r for _, r in refused))
+            self.get_logger().warn(f'refused {reasons}' + (f' | {active}' if active else ''))
+        elif active:
+            self.get_logger().info(active)
 
     async def _design_turn(self):
         """Wait for earlier design sets; False if a newer one came meanwhile."""
@@ -167,44 +220,29 @@ class ShaperNode(Node):
         else:
             self._design_busy = False
 
-    def _design_values(self, new):
-        values = {k: self.get_parameter(k).value for k in DESIGN_KEYS}
-        values.update({k: v for k, v in new.items() if k in DESIGN_KEYS})
-        return values
-
-    def _refuse(self, new, reason):
-        if any(k in new for k in DESIGN_KEYS):
-            method = self._design_values(new)['shaper.method']
-            self._design_error = f'refused {method}: {reason}'
-            self._stats['designs_refused'] += 1
-            self._diag_dirty = True
-            self.get_logger().warn(self._design_error)
-        return SetParametersResult(successful=False, reason=reason)
-
     def _on_set_parameters(self, params):
         # Every set ends here, after rclpy's descriptor checks: from the
-        # services (already designed, see _set_async) or from code (designed
-        # now, blocking the caller).
-        if getattr(self._internal, 'active', False):
+        # services with its plan designed (_set), or from code (planned and
+        # designed now, blocking the caller). Never raises.
+        try:
+            prepared = getattr(self._internal, 'plan', None)
+            if prepared is None:
+                plan = plan_request(self._values(), [(p.name, p.value) for p in params], True)
+                shaper = None
+                if plan.request is not None:
+                    try:
+                        shaper = self._worker.design(plan.request, self._design_timeout)
+                    except shapers.ShaperDesignError as exc:
+                        plan.refuse_design(f'cannot design: {exc}')
+                if plan.refusals:
+                    return SetParametersResult(successful=False, reason=plan.refusals[0][1])
+            else:
+                plan, shaper = prepared
+            self._apply(plan.changes, shaper, plan.request)
             return SetParametersResult(successful=True)
-        new = {p.name: p.value for p in params}
-        for name, value in new.items():
-            reason = check_setting(name, value)
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
-        shaper = req = None
-        if any(k in new for k in DESIGN_KEYS):
-            try:
-                req = request_from_values(self._design_values(new))
-                if self._prepared is not None and self._prepared[0] == req:
-                    shaper = self._prepared[1]
-                else:
-                    shaper = self._worker.design(
-                        req, new.get('design_timeout_s', self._design_timeout))
-            except shapers.ShaperDesignError as exc:
-                return self._refuse(new, f'cannot design: {exc}')
-        self._apply(new, shaper, req)
-        return SetParametersResult(successful=True)
+        except Exception as exc:
+            return SetParametersResult(
+                successful=False, reason=f'internal error: {type(exc).__name__}: {one_line(exc)}')
 
     def _apply(self, new, shaper, request):
         if 'publish_rate_hz' in new and new['publish_rate_hz'] != self._rate:
@@ -227,7 +265,6 @@ class ShaperNode(Node):
             self._design_error = ''
             self._stats['designs_accepted'] += 1
             self._publish_active()
-            self.get_logger().info(f'active shaper: {self._describe()}')
 
     def _publish_active(self):
         s = self._shaper
@@ -237,12 +274,16 @@ class ShaperNode(Node):
                           MultiArrayDimension(label='impulse', size=n, stride=n)]
         msg.data = [float(v) for v in s.times] + [float(v) for v in s.amplitudes]
         self._pub_active.publish(msg)
-        self._internal.active = True
-        try:
-            self.set_parameters([Parameter('shaper.amplitudes', value=msg.data[n:]),
-                                 Parameter('shaper.times', value=msg.data[:n])])
-        finally:
-            self._internal.active = False
+        # The read-only parameters that show it, straight into rclpy's store
+        # (descriptor-read-only: no set, no callbacks), and one event.
+        shown = [Parameter('shaper.amplitudes', Parameter.Type.DOUBLE_ARRAY, msg.data[n:]),
+                 Parameter('shaper.times', Parameter.Type.DOUBLE_ARRAY, msg.data[:n])]
+        for p in shown:
+            self._parameters[p.name] = p
+        event = ParameterEvent(node=self.get_fully_qualified_name(),
+                               changed_parameters=[p.to_parameter_msg() for p in shown])
+        event.stamp = self.get_clock().now().to_msg()
+        self._pub_events.publish(event)
         self._diag_dirty = True
 
     def _describe(self):
@@ -357,11 +398,13 @@ class ShaperNode(Node):
               ('duration_s', s.duration), ('amplitudes', list(s.amplitudes)),
               ('times', list(s.times)), ('designs_accepted', stats['designs_accepted']),
               ('designs_refused', stats['designs_refused']),
-              ('last_design_error', self._design_error)]
+              ('last_design_error', self._design_error), ('designing', self._designing),
+              ('design_worker_pid', self._worker.pid),
+              ('design_worker_restarts', self._worker.restarts)]
         shaper = DiagnosticStatus(
             level=_WARN if self._design_error else _OK, name='input_shaper: shaper',
             message=self._design_error or self._describe(),
-            values=[KeyValue(key=k, value=str(v)) for k, v in kv])
+            values=[KeyValue(key=k, value=format_value(v)) for k, v in kv])
         kv = [('cmd_vel', states[0]), ('joint_command', states[1]),
               ('cmd_vel_rejected', stats['cmd_vel_rejected']),
               ('joint_command_rejected', stats['joint_command_rejected']),
@@ -369,7 +412,7 @@ class ShaperNode(Node):
               ('input_timeout_s', self._timeout), ('publish_rate_hz', self._rate)]
         inputs = DiagnosticStatus(
             level=_WARN if fault else _OK, name='input_shaper: inputs',
-            message=fault or 'ok', values=[KeyValue(key=k, value=str(v)) for k, v in kv])
+            message=fault or 'ok', values=[KeyValue(key=k, value=format_value(v)) for k, v in kv])
         msg = DiagnosticArray(status=[shaper, inputs])
         msg.header.stamp = self.get_clock().now().to_msg()
         self._pub_diag.publish(msg)
@@ -391,6 +434,21 @@ class ShaperNode(Node):
     def close(self):
         self._params.close()
         self._worker.close()
+
+
+def _item(msg):
+    """(name, value) of a parameter message; a type ROS does not define is refused later."""
+    try:
+        return msg.name, Parameter.from_parameter_msg(msg).value
+    except ValueError:
+        return msg.name, UnreadableValue(msg.value.type)
+
+
+def _parameter(name, value):
+    """The rclpy Parameter of a checked value (lists are double arrays, [] too)."""
+    if isinstance(value, list):
+        return Parameter(name, Parameter.Type.DOUBLE_ARRAY, value)
+    return Parameter(name, value=value)
 
 
 def main(args=None):

@@ -1,17 +1,21 @@
-"""The shaper node's parameters as data, and their mapping to a design request.
+"""The shaper node's parameters as data, and the rules of a parameter request.
 
 No ROS here: :mod:`input_shaper_ros.shaper_node` turns :data:`PARAMETERS`
-into declared ROS parameters with descriptors, and calls
-:func:`request_from_values` / :func:`check_setting` from its set-parameters
-callback, so every rule lives in one place and is tested without ROS.
+into declared ROS parameters with descriptors, and hands every
+``set_parameters`` / ``set_parameters_atomically`` request to
+:func:`plan_request`, which checks each parameter (:func:`check_parameter`)
+and merges the valid ones into at most one design request. Every rule lives
+here and is tested without ROS.
 """
 from dataclasses import dataclass
+import difflib
 import math
 
-from .shapers import DesignRequest, METHODS, ShaperDesignError
+from .shapers import DesignRequest, METHODS, ShaperDesignError, canonical_method
 
-__all__ = ['Param', 'PARAMETERS', 'DESIGN_KEYS', 'READ_ONLY', 'AXES',
-           'request_from_values', 'check_setting', 'is_cheap', 'velocity_limits']
+__all__ = ['Param', 'PARAMETERS', 'DESIGN_KEYS', 'READ_ONLY', 'AXES', 'RequestPlan',
+           'request_from_values', 'check_parameter', 'check_setting', 'plan_request',
+           'is_cheap', 'velocity_limits', 'format_value', 'UnreadableValue', 'USE_SIM_TIME']
 
 #: Twist axes, in the order the node shapes them.
 AXES = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z')
@@ -19,29 +23,47 @@ AXES = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z
 
 @dataclass(frozen=True)
 class Param:
-    """One node parameter: name, default, description, optional range."""
+    """One node parameter: name, default, description, optional range.
+
+    ``low`` / ``high`` bound a ``double``; ``low_open`` / ``high_open`` make
+    an end exclusive (a ROS FloatingPointRange is always inclusive, so the
+    node declares the closed range and :func:`check_parameter` refuses the
+    open end, with the rule in the descriptor's ``additional_constraints``).
+    """
 
     name: str
     default: object
     description: str
     low: float = None
     high: float = None
-    kind: str = 'double'        # double, string, bool, double_array, any (dynamically typed)
+    kind: str = 'double'        # double, string, bool, double_array, band
     read_only: bool = False
+    low_open: bool = False
+    high_open: bool = False
+
+    @property
+    def interval(self):
+        """The accepted range as text, e.g. ``[0, 1)``; '' if unbounded."""
+        if self.low is None:
+            return ''
+        return (f"{'(' if self.low_open else '['}{self.low:g}, "
+                f"{self.high:g}{')' if self.high_open else ']'}")
 
 
 PARAMETERS = (
     Param('shaper.method', 'zv', 'Shaper method: ' + ', '.join(METHODS)
           + " (case-insensitive, '-' = '_')", kind='string'),
     Param('shaper.frequency_hz', 0.74, 'Modeled natural frequency, Hz', 1e-3, 1e3),
-    Param('shaper.damping_ratio', 0.0, 'Modeled damping ratio, 0 <= z < 1', 0.0, 1.0),
-    Param('shaper.vtol', 0.05, 'Tolerable vibration, fraction (0.05 = 5 %)', 0.0, 1.0),
+    Param('shaper.damping_ratio', 0.0, 'Modeled damping ratio, 0 <= z < 1', 0.0, 1.0,
+          high_open=True),
+    Param('shaper.vtol', 0.05, 'Tolerable vibration, fraction (0.05 = 5 %), 0 < vtol < 1',
+          0.0, 1.0, low_open=True, high_open=True),
     Param('shaper.insensitivity', 0.0,
-          'I(vtol) for SI methods, band width / modeled frequency; 0 = method default',
-          0.0, 2.0),
+          'I(vtol) for SI methods, band width / modeled frequency, < 2; 0 = method default',
+          0.0, 2.0, high_open=True),
     Param('shaper.band', None,
-          '[low, high] normalized band overriding insensitivity (unsymmetric SI); '
-          '[] or unset = none', kind='any'),
+          '[low, high] normalized band overriding insensitivity (unsymmetric SI), '
+          '0 < low < 1 < high; [] or unset = none', kind='band'),
     Param('shaper.negative_amplitude', 0.5, 'A_max of the SNA methods, 0..1', 0.0, 1.0),
     Param('shaper.amplitudes', [1.0], 'Read-only: amplitudes of the active shaper',
           kind='double_array', read_only=True),
@@ -55,7 +77,8 @@ PARAMETERS = (
           'Limits |cmd_vel_shaped| per axis (linear xyz, angular xyz), or one value for all; '
           '0 = no limit', kind='double_array'),
     Param('max_joint_velocity', 0.0,
-          'Limits |velocity| of joint_command_shaped, every joint; 0 = no limit', 0.0, math.inf),
+          'Limits |velocity| of joint_command_shaped, every joint; 0 = no limit', 0.0, math.inf,
+          high_open=True),
     Param('keep_travel', True,
           'On a retune while moving, add back the travel the change of mean delay would '
           'cost, as a smooth shaped pulse; false: each change keeps its own shaper only',
@@ -68,10 +91,22 @@ _BY_NAME = {p.name: p for p in PARAMETERS}
 DESIGN_KEYS = tuple(p.name for p in PARAMETERS
                     if p.name.startswith('shaper.') and not p.read_only)
 READ_ONLY = tuple(p.name for p in PARAMETERS if p.read_only)
+#: Declared by rclpy itself; fixed once the node runs (it picks the executor).
+USE_SIM_TIME = 'use_sim_time'
 
 # Closed forms: microseconds, safe to design in the caller's thread.
 _CHEAP = {'zv', 'zvd', 'zvdd'}
 _CHEAP_UNDAMPED = {'ei', '2hump_ei', '3hump_ei'}
+
+
+class UnreadableValue:
+    """A parameter value of a type ROS does not define: every rule refuses it."""
+
+    def __init__(self, type_id):
+        self.type_id = type_id
+
+    def __repr__(self):
+        return f'a value of unknown parameter type {self.type_id}'
 
 
 def request_from_values(values):
@@ -93,24 +128,236 @@ def request_from_values(values):
         return _BY_NAME[name].default if v is None and name != 'shaper.band' else v
 
     insensitivity = get('shaper.insensitivity')
-    band = get('shaper.band')
-    if band is not None:
-        band = list(band)
-        if len(band) == 0:
-            band = None
-        elif not all(isinstance(b, (int, float)) and not isinstance(b, bool) for b in band):
-            raise ShaperDesignError(f'shaper.band must be numbers [low, high], got {band}')
-        elif len(band) != 2:
-            raise ShaperDesignError(f'shaper.band must be [low, high] or [], got {band}')
+    band, reason = _band(get('shaper.band'))
+    if reason:
+        raise ShaperDesignError(reason)
     return DesignRequest(
         method=get('shaper.method'),
         frequency_hz=get('shaper.frequency_hz'),
         damping_ratio=get('shaper.damping_ratio'),
         vtol=get('shaper.vtol'),
         insensitivity=None if insensitivity in (0, 0.0) else insensitivity,
-        band=None if band is None else tuple(float(b) for b in band),
+        band=tuple(band) if band else None,
         negative_amplitude=get('shaper.negative_amplitude'),
     )
+
+
+def _show(value, width=60):
+    """`value` as short one-line text for a refusal."""
+    if isinstance(value, (list, tuple)) or type(value).__name__ == 'array':
+        value = list(value)
+    text = repr(value)
+    return text if len(text) <= width else text[:width - 3] + '...'
+
+
+def _number(value):
+    """`value` as a float, or None if it is not a number (bools are not)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    try:
+        return float(value)
+    except OverflowError:          # an int beyond any double
+        return math.inf
+
+
+def _numbers(value):
+    """A list of floats from a sequence of numbers, or None."""
+    if isinstance(value, (str, bytes)) or not hasattr(value, '__len__'):
+        return None
+    out = [_number(v) for v in value]
+    return None if any(v is None for v in out) else out
+
+
+def _band(value):
+    """(band as [low, high] or [] for none, reason or None)."""
+    if value is None:
+        return [], None
+    band = _numbers(value)
+    if band is None:
+        if hasattr(value, '__len__') and not isinstance(value, (str, bytes)) and not len(value):
+            return [], None         # an empty array of any type: none
+        return None, f'shaper.band must be numbers [low, high] or [] (none), got {_show(value)}'
+    if not band:
+        return [], None
+    if len(band) != 2 or not all(map(math.isfinite, band)) or not 0.0 < band[0] < 1.0 < band[1]:
+        return None, ('shaper.band must be [low, high] normalized frequencies with '
+                      f'0 < low < 1 < high, or [] (none), got {_show(band)}')
+    return band, None
+
+
+def _in_range(p, v):
+    if not math.isfinite(v):
+        return f'{p.name} must be finite, got {v}'
+    if p.low is None:
+        return None
+    above = v > p.low if p.low_open else v >= p.low
+    below = v < p.high if p.high_open else v <= p.high
+    return None if above and below else f'{p.name} must be in {p.interval}, got {v:g}'
+
+
+def check_parameter(name, value, current=None):
+    """Check one parameter of a set request.
+
+    Parameters
+    ----------
+    name : str
+    value : object
+        As rclpy gives it (None for NOT_SET, bool, int, float, str, or a
+        sequence).
+    current : dict, optional
+        The node's values now (for ``use_sim_time``, which may only be "set"
+        to what it is).
+
+    Returns
+    -------
+    (value, reason)
+        The value to set (ints made floats, band normalized) and None, or
+        None and a one-line refusal reason.
+    """
+    p = _BY_NAME.get(name)
+    if p is None:
+        reason = _unknown(name, value, current or {})
+        return (None, reason) if reason else (value, None)
+    if p.read_only:
+        return None, (f'{name} is read-only: it shows the active shaper; '
+                      'set shaper.method and the design parameters instead')
+    if p.kind == 'band':
+        band, reason = _band(value)
+        return (None, reason) if reason else (band, None)
+    if p.kind == 'bool':
+        if isinstance(value, bool):
+            return value, None
+        return None, f'{name} must be true or false, got {_show(value)}'
+    if p.kind == 'string':
+        if not isinstance(value, str):
+            return None, f'{name} must be a string, got {_show(value)}'
+        try:
+            canonical_method(value)
+        except ShaperDesignError as exc:
+            return None, f'{name}: {exc}'
+        return value, None
+    if p.kind == 'double_array':          # max_velocity
+        limits = _numbers(value)
+        if limits is None:
+            return None, f'{name} must be a list of numbers, got {_show(value)}'
+        try:
+            velocity_limits(limits)
+        except ValueError as exc:
+            return None, str(exc)
+        return limits, None
+    v = _number(value)
+    if v is None:
+        return None, f'{name} must be a number, got {_show(value)}'
+    reason = _in_range(p, v)
+    return (None, reason) if reason else (v, None)
+
+
+def _unknown(name, value, current):
+    if name == USE_SIM_TIME:
+        if isinstance(value, bool) and value == current.get(USE_SIM_TIME, value):
+            return None
+        return (f'{USE_SIM_TIME} is fixed while the node runs (it chooses the executor); '
+                f'restart it with -p {USE_SIM_TIME}:=true or false')
+    if not isinstance(name, str) or not name:
+        return 'a parameter needs a name'
+    bare = name.rsplit('/', 1)[-1]
+    if bare != name and bare in _BY_NAME:
+        return (f"unknown parameter '{name}': parameter names take no node or '~/' prefix; "
+                f"use '{bare}'")
+    close = difflib.get_close_matches(name, list(_BY_NAME), n=1)
+    hint = f"; did you mean '{close[0]}'?" if close else ''
+    return f"unknown parameter '{_show(name, 40)[1:-1]}'{hint}"
+
+
+def check_setting(name, value):
+    """Validate a parameter; return a refusal reason or None."""
+    return check_parameter(name, value)[1]
+
+
+@dataclass
+class RequestPlan:
+    """What one set request does: a result per parameter, and at most one design.
+
+    ``reasons[k]`` is None if parameter ``k`` of the request is to be set,
+    else its refusal; ``changes`` maps the names to set to their values
+    (the last of a repeated name); ``request`` is the one
+    :class:`DesignRequest` the changes need (None: no design parameter set).
+    """
+
+    names: list
+    reasons: list
+    changes: dict
+    request: DesignRequest = None
+    atomic: bool = False
+
+    def refuse_design(self, reason):
+        """The design cannot be done: refuse its parameters (atomic: all)."""
+        self.request = None
+        for k, name in enumerate(self.names):
+            if self.reasons[k] is None and (self.atomic or name in DESIGN_KEYS):
+                self.reasons[k] = reason
+        self.changes = {} if self.atomic else {
+            k: v for k, v in self.changes.items() if k not in DESIGN_KEYS}
+
+    def refuse_all(self, reason):
+        """Nothing can be set (e.g. the set itself failed)."""
+        self.request, self.changes = None, {}
+        self.reasons = [r or reason for r in self.reasons]
+
+    @property
+    def refusals(self):
+        """``[(name, reason)]`` of the refused parameters."""
+        return [(n, r) for n, r in zip(self.names, self.reasons) if r is not None]
+
+
+def plan_request(current, items, atomic=False):
+    """Check a set request and merge its valid parameters into one change.
+
+    Parameters
+    ----------
+    current : dict
+        The node's parameter values now (the design keys at least).
+    items : list of (name, value)
+        The request's parameters, in order.
+    atomic : bool
+        ``set_parameters_atomically``: all or nothing. Otherwise (plain
+        ``set_parameters``, what ``ros2 param set`` and ``ros2 param load``
+        send) each invalid parameter is refused with its reason and the
+        valid ones are set together, with one design if any is a design
+        parameter.
+
+    Returns
+    -------
+    RequestPlan
+    """
+    names = [n for n, _ in items]
+    checked = [check_parameter(n, v, current) for n, v in items]
+    reasons = [r for _, r in checked]
+    plan = RequestPlan(names, reasons, {}, atomic=atomic)
+    if atomic and any(reasons):
+        first = next(r for r in reasons if r)
+        plan.reasons = [r or f'not set: {first}' for r in reasons]
+        return plan
+    plan.changes = {n: v for (n, _), (v, r) in zip(items, checked) if r is None}
+    if any(k in plan.changes for k in DESIGN_KEYS):
+        values = {k: current.get(k) for k in DESIGN_KEYS}
+        values.update({k: v for k, v in plan.changes.items() if k in DESIGN_KEYS})
+        try:
+            plan.request = request_from_values(values)
+        except ShaperDesignError as exc:
+            plan.refuse_design(f'cannot design: {exc}')
+    return plan
+
+
+def format_value(value):
+    """Plain text of a diagnostics value: floats as Python prints them (never np.float64(...))."""
+    if isinstance(value, (list, tuple)) or hasattr(value, 'tolist'):
+        value = value.tolist() if hasattr(value, 'tolist') else list(value)
+        if isinstance(value, list):
+            return '[' + ', '.join(format_value(v) for v in value) + ']'
+    if isinstance(value, float) or type(value).__name__.startswith('float'):
+        return repr(float(value))
+    return str(value)
 
 
 def is_cheap(request):
@@ -127,19 +374,7 @@ def velocity_limits(value):
     if len(limits) != 6:
         raise ValueError(f'max_velocity needs 1 or 6 values ({", ".join(AXES)}), '
                          f'got {len(limits)}')
-    if not all(v >= 0.0 and not math.isnan(v) for v in limits):
-        raise ValueError(f'max_velocity values must be >= 0 (0 = no limit), got {limits}')
+    if not all(math.isfinite(v) and v >= 0.0 for v in limits):
+        raise ValueError(f'max_velocity values must be finite and >= 0 (0 = no limit), '
+                         f'got {_show(limits)}')
     return [math.inf if v == 0.0 else v for v in limits]
-
-
-def check_setting(name, value):
-    """Validate a non-design parameter; return a refusal reason or None."""
-    if name in READ_ONLY:
-        return (f'{name} is read-only: it shows the active shaper; '
-                'set shaper.method and the design parameters instead')
-    if name == 'max_velocity':
-        try:
-            velocity_limits(value)
-        except ValueError as exc:
-            return str(exc)
-    return None

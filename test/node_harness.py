@@ -22,7 +22,8 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from rcl_interfaces.msg import ParameterEvent
-from rcl_interfaces.srv import GetParameters, SetParameters
+from rcl_interfaces.srv import (DescribeParameters, GetParameters, SetParameters,
+                                SetParametersAtomically)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -128,7 +129,11 @@ class Client:
         n.create_subscription(DiagnosticArray, f'{ns}/diagnostics', self.diags.append, 100)
         n.create_subscription(ParameterEvent, '/parameter_events', self.events.append, 100)
         self.set_client = n.create_client(SetParameters, f'{self.fqn}/set_parameters')
+        self.atomic_client = n.create_client(SetParametersAtomically,
+                                             f'{self.fqn}/set_parameters_atomically')
         self.get_client = n.create_client(GetParameters, f'{self.fqn}/get_parameters')
+        self.describe_client = n.create_client(DescribeParameters,
+                                               f'{self.fqn}/describe_parameters')
         self.now_ns = None
         self.clock_confirmed = False
 
@@ -194,6 +199,25 @@ class Client:
         future = self.set_client.call_async(req)
         self.spin_until(future.done, 'set_parameters')
         return future.result().results
+
+    def call(self, client, request, timeout=WAIT_S):
+        """Call a service and wait for the answer (a hung service fails the test)."""
+        self.spin_until(client.service_is_ready, client.srv_name)
+        future = client.call_async(request)
+        self.spin_until(future.done, client.srv_name, timeout)
+        return future.result()
+
+    def set_messages(self, msgs, atomic=False):
+        """set_parameters (or _atomically) with rcl_interfaces/Parameter messages as given."""
+        if atomic:
+            return [self.call(self.atomic_client,
+                              SetParametersAtomically.Request(parameters=msgs)).result]
+        return self.call(self.set_client, SetParameters.Request(parameters=msgs)).results
+
+    def get_parameters(self, names):
+        """The node's values of `names`, as Python values."""
+        res = self.call(self.get_client, GetParameters.Request(names=list(names)))
+        return {n: parameter_value_to_python(v) for n, v in zip(names, res.values)}
 
     def get_parameter(self, name):
         """The node's value of parameter `name` (what `ros2 param get` asks)."""

@@ -8,8 +8,10 @@ import pytest
 
 from input_shaper_ros.command_stream import CommandStream, InputFault, JointCommandStream
 from input_shaper_ros.design_worker import DesignWorker
-from input_shaper_ros.shaper_params import (DESIGN_KEYS, PARAMETERS, check_setting, is_cheap,
-                                            request_from_values, velocity_limits)
+from input_shaper_ros.shaper_params import (DESIGN_KEYS, PARAMETERS, UnreadableValue,
+                                            check_parameter, check_setting, format_value,
+                                            is_cheap, plan_request, request_from_values,
+                                            velocity_limits)
 from input_shaper_ros.shapers import DesignRequest, ShaperDesignError, design_shaper
 
 ZV = design_shaper('zv', 0.74)
@@ -66,6 +68,82 @@ def test_settings_checks():
     assert is_cheap(DesignRequest('zvd')) and is_cheap(DesignRequest('ei'))
     assert not is_cheap(DesignRequest('ei', damping_ratio=0.1))
     assert not is_cheap(DesignRequest('um_si'))
+
+
+CURRENT = {p.name: p.default for p in PARAMETERS if p.name in DESIGN_KEYS}
+CURRENT['use_sim_time'] = False
+
+
+@pytest.mark.parametrize('name, value, expected', [
+    ('shaper.frequency_hz', 2, 2.0),                  # ros2 param set sends "2" as an int
+    ('shaper.damping_ratio', 0.0, 0.0),
+    ('shaper.vtol', 0.999, 0.999),
+    ('shaper.band', None, []),                        # NOT_SET: none
+    ('shaper.band', [], []),
+    ('shaper.band', [b'x'][:0], []),                  # an empty array of any type
+    ('shaper.band', [1, 2.5], None),                  # 1 is not < 1: refused
+    ('shaper.band', [0.5, 2], [0.5, 2.0]),
+    ('max_velocity', [1, 2, 0, 0, 0, 3], [1.0, 2.0, 0.0, 0.0, 0.0, 3.0]),
+    ('keep_travel', False, False),
+    ('use_sim_time', False, False),                   # what it is: a no-op
+    ('use_sim_time', True, None),                     # fixed while running
+    ('shaper.method', 'UM-ZV', 'UM-ZV'),
+])
+def test_check_parameter_normalizes_or_refuses(name, value, expected):
+    got, reason = check_parameter(name, value, CURRENT)
+    if expected is None:
+        assert got is None and reason and '\n' not in reason
+    else:
+        assert reason is None and got == expected and type(got) is type(expected)
+
+
+@pytest.mark.parametrize('value', ['x', -1, [0.5, 1.5, 2.0], [math.nan, 1.5], [0.5, math.inf],
+                                   ['a', 'b'], [True, False], UnreadableValue(42), 10 ** 400])
+def test_values_wrong_for_every_parameter_are_refused_by_every_parameter(value):
+    for p in PARAMETERS:
+        got, reason = check_parameter(p.name, value, CURRENT)
+        assert got is None and reason and '\n' not in reason, (p.name, value, got)
+        assert len(reason) < 200 and p.name in reason, reason
+
+
+def test_a_plain_request_is_one_change_with_a_result_per_parameter():
+    items = [('shaper.method', 'ei'), ('shaper.vtol', 2.0), ('publish_rate_hz', 50),
+             ('shaper.damping_ratio', 0.1), ('shaper.method', 'zvd')]
+    plan = plan_request(CURRENT, items)
+    assert [r is None for r in plan.reasons] == [True, False, True, True, True]
+    assert 'shaper.vtol' in plan.reasons[1]
+    assert plan.changes == {'shaper.method': 'zvd', 'publish_rate_hz': 50.0,
+                            'shaper.damping_ratio': 0.1}        # the last of a repeated name
+    assert plan.request == DesignRequest('zvd', damping_ratio=0.1)
+    # The design fails: its parameters are refused, the others still set.
+    plan.refuse_design('cannot design: no solution')
+    assert plan.changes == {'publish_rate_hz': 50.0} and plan.request is None
+    assert plan.reasons[0] == plan.reasons[3] == 'cannot design: no solution'
+    # A combination that cannot be a request: every design parameter refused together.
+    plan = plan_request(CURRENT, [('shaper.method', 'si'), ('shaper.band', [0.5, 1.5]),
+                                  ('input_timeout_s', 1.0)])
+    assert plan.request.band == (0.5, 1.5)
+    plan = plan_request(dict(CURRENT, **{'shaper.damping_ratio': 0.5}), [('keep_travel', False)])
+    assert plan.request is None and plan.changes == {'keep_travel': False}
+
+
+def test_an_atomic_request_is_all_or_nothing():
+    items = [('shaper.method', 'zvd'), ('shaper.vtol', math.nan)]
+    plan = plan_request(CURRENT, items, atomic=True)
+    assert plan.changes == {} and plan.request is None
+    assert all(r and 'shaper.vtol' in r for r in plan.reasons)
+    plan = plan_request(CURRENT, items[:1] + [('input_timeout_s', 2.0)], atomic=True)
+    plan.refuse_design('cannot design: x')
+    assert plan.changes == {} and all(plan.reasons)
+    assert plan_request(CURRENT, [], atomic=True).refusals == []
+
+
+def test_diagnostics_values_are_plain_text():
+    assert format_value(np.float64(0.74)) == '0.74'
+    assert format_value(np.array([0.5, 0.25])) == '[0.5, 0.25]'
+    assert format_value([np.float64(1.0), -0.5]) == '[1.0, -0.5]'
+    assert format_value((0.5, 1.5)) == '[0.5, 1.5]'
+    assert format_value(None) == 'None' and format_value(3) == '3' and format_value('zv') == 'zv'
 
 
 def test_command_stream_times_out_to_a_shaped_stop_and_goes_quiet():

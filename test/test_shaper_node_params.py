@@ -1,0 +1,202 @@
+"""The shaper node's parameter services, through the real services of a real node.
+
+Every request is answered (refusals with a one-line reason), nothing refused
+changes the active shaper, and a plain ``set_parameters`` of several design
+parameters (what ``ros2 param load`` sends) is designed and latched once.
+"""
+
+import numpy as np
+import pytest
+
+from input_shaper_ros.shapers import design_shaper
+from node_harness import Client, make_twist, private_ns, start_node, stop_node
+from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
+from rcl_interfaces.srv import DescribeParameters
+from rclpy.parameter import Parameter
+
+pytestmark = pytest.mark.ros
+
+NAN, INF = float('nan'), float('inf')
+
+
+@pytest.fixture
+def wall_node(tmp_path, request):
+    """A shaper node on the wall clock (as a crane runs it); yields (client, process, log)."""
+    args = list(getattr(request, 'param', ()))
+    ns, remaps = private_ns()
+    log = tmp_path / 'node.log'
+    proc = start_node(*remaps, *args, log=log)
+    client = Client(ns)
+    try:
+        client.wait_ready(proc, sim_time=False)
+        yield client, proc, log
+    finally:
+        client.close()
+        rc = stop_node(proc)
+        text = log.read_text()
+        print(text)
+        assert rc == 0, f'node exit code {rc}'
+        assert 'Traceback' not in text
+
+
+def msg(name, value=None, type_=None):
+    """A Parameter message; `type_` forces the type (a raw request, as any client may send)."""
+    if type_ is None:
+        return Parameter(name, value=value).to_parameter_msg()
+    return ParameterMsg(name=name, value=ParameterValue(type=type_))
+
+
+def active(client):
+    """(times, amplitudes) of the latched ~/active_shaper."""
+    m = client.active[-1]
+    n = m.layout.dim[1].size
+    return list(m.data[:n]), list(m.data[n:])
+
+
+def assert_refused(result, *words):
+    assert not result.successful, result
+    assert result.reason and '\n' not in result.reason, result.reason
+    for w in words:
+        assert w in result.reason, (w, result.reason)
+
+
+# Wrong types for every parameter, NaN/Inf/huge, empty arrays, prefixed names.
+BAD = [
+    ('shaper.band', 2.5, 'shaper.band'),                  # the reported bug
+    ('shaper.band', 'wide', 'shaper.band'),
+    ('shaper.band', [0.5, 1.5, 2.0], 'shaper.band'),
+    ('shaper.band', [NAN, 1.5], 'shaper.band'),
+    ('shaper.band', [0.5, INF], 'shaper.band'),
+    ('shaper.band', [True, False], 'shaper.band'),
+    ('shaper.band', ['a', 'b'], 'shaper.band'),
+    ('shaper.band', [1.2, 0.8], 'shaper.band'),
+    ('shaper.method', 3, 'shaper.method'),
+    ('shaper.method', 'nonsense', 'unknown method'),
+    ('shaper.method', ['zv'], 'shaper.method'),
+    ('shaper.method', '', 'unknown method'),
+    ('shaper.frequency_hz', 'fast', 'shaper.frequency_hz'),
+    ('shaper.frequency_hz', True, 'shaper.frequency_hz'),
+    ('shaper.frequency_hz', NAN, 'finite'),
+    ('shaper.frequency_hz', INF, 'finite'),
+    ('shaper.frequency_hz', 1e308, 'shaper.frequency_hz'),
+    ('shaper.frequency_hz', -1.0, 'shaper.frequency_hz'),
+    ('shaper.frequency_hz', [0.74], 'shaper.frequency_hz'),
+    ('shaper.damping_ratio', 1.0, '[0, 1)'),
+    ('shaper.damping_ratio', -INF, 'finite'),
+    ('shaper.vtol', 1.0, '(0, 1)'),
+    ('shaper.vtol', 0.0, '(0, 1)'),
+    ('shaper.vtol', 1, '(0, 1)'),
+    ('shaper.insensitivity', 2.0, '[0, 2)'),
+    ('shaper.insensitivity', NAN, 'finite'),
+    ('shaper.negative_amplitude', 1.5, '[0, 1]'),
+    ('shaper.negative_amplitude', 'half', 'shaper.negative_amplitude'),
+    ('shaper.amplitudes', [1.0], 'read-only'),
+    ('shaper.times', [0.0], 'read-only'),
+    ('shaper.times', 'x', 'read-only'),
+    ('publish_rate_hz', 0.0, 'publish_rate_hz'),
+    ('publish_rate_hz', NAN, 'finite'),
+    ('publish_rate_hz', 'fast', 'publish_rate_hz'),
+    ('input_timeout_s', -1.0, 'input_timeout_s'),
+    ('input_timeout_s', INF, 'finite'),
+    ('max_velocity', [], 'max_velocity'),
+    ('max_velocity', [1.0, 2.0], 'max_velocity'),
+    ('max_velocity', [NAN], 'max_velocity'),
+    ('max_velocity', [-1.0], 'max_velocity'),
+    ('max_velocity', 1.0, 'max_velocity'),
+    ('max_velocity', ['a'], 'max_velocity'),
+    ('max_joint_velocity', INF, 'finite'),
+    ('max_joint_velocity', -0.5, 'max_joint_velocity'),
+    ('keep_travel', 1, 'keep_travel'),
+    ('keep_travel', 'yes', 'keep_travel'),
+    ('design_timeout_s', 0.0, 'design_timeout_s'),
+    ('use_sim_time', True, 'use_sim_time'),
+    ('use_sim_time', 'no', 'use_sim_time'),
+    ('~/shaper.vtol', 0.1, "use 'shaper.vtol'"),
+    ('/input_shaper/shaper.method', 'zvd', "use 'shaper.method'"),
+    ('shaper.vtl', 0.1, "did you mean 'shaper.vtol'"),
+    ('no_such_parameter', 1.0, 'unknown parameter'),
+    ('', 1.0, 'name'),
+]
+
+
+def test_every_bad_value_is_refused_with_a_reason_and_the_services_keep_answering(wall_node):
+    client, proc, _ = wall_node
+    before = active(client)
+    n_active = len(client.active)
+    msgs = [msg(name, value) for name, value, _ in BAD]
+    # Raw messages no ros2 client would send: NOT_SET for a static and for the
+    # dynamically typed parameter, and a type ROS does not define.
+    raw = [(msg('shaper.vtol', type_=ParameterType.PARAMETER_NOT_SET), 'shaper.vtol'),
+           (msg('shaper.method', type_=42), 'unknown parameter type 42'),
+           (msg('shaper.band', type_=42), 'unknown parameter type 42'),
+           (msg('no_such_parameter', type_=ParameterType.PARAMETER_NOT_SET), 'unknown')]
+    for atomic in (False, True):
+        for m, (name, value, word) in zip(msgs, BAD):
+            (result,) = client.set_messages([m], atomic)
+            assert_refused(result, word)
+        for m, word in raw:
+            (result,) = client.set_messages([m], atomic)
+            assert_refused(result, word)
+        # All at once: every one answered, each with its own reason.
+        results = client.set_messages(msgs, atomic)
+        if atomic:
+            assert_refused(results[0])
+        else:
+            assert len(results) == len(BAD)
+            for result, (_, _, word) in zip(results, BAD):
+                assert_refused(result, word)
+    # Nothing refused changed the shaper or the parameters.
+    assert proc.poll() is None
+    got = client.get_parameters(['shaper.times', 'shaper.band', 'shaper.vtol', 'shaper.method'])
+    assert got['shaper.times'] == before[0] and got['shaper.band'] is None
+    assert got['shaper.vtol'] == 0.05 and got['shaper.method'] == 'zv'
+    # The services still answer, and a valid set retunes (an int taken as a float,
+    # an empty array of any type as "no band").
+    results = client.set_parameters(shaper__method='zvd', shaper__frequency_hz=1,
+                                    shaper__band=[])
+    assert all(r.successful for r in results), results
+    client.spin_until(lambda: len(client.active) == n_active + 1, 'the ZVD shaper')
+    times, amps = active(client)
+    np.testing.assert_allclose(times, design_shaper('zvd', 1.0).times, atol=1e-12)
+    assert client.get_parameters(['shaper.frequency_hz'])['shaper.frequency_hz'] == 1.0
+    assert len(client.active) == n_active + 1
+    # Other services too: an unknown name is answered (empty), never a dead thread.
+    res = client.call(client.describe_client, DescribeParameters.Request(names=['nope']))
+    assert list(res.descriptors) == []
+    client.pub_twist.publish(make_twist([0.3, 0, 0, 0, 0, 0]))
+    client.spin_until(lambda: client.twists, 'a shaped output')
+
+
+def test_descriptors_match_what_the_node_accepts(wall_node):
+    client, _, _ = wall_node
+    names = ['shaper.damping_ratio', 'shaper.vtol', 'shaper.amplitudes', 'shaper.times',
+             'shaper.band', 'publish_rate_hz']
+    res = client.call(client.describe_client, DescribeParameters.Request(names=names))
+    d = dict(zip(names, res.descriptors))
+    assert d['shaper.amplitudes'].read_only and d['shaper.times'].read_only
+    assert not d['shaper.vtol'].read_only and d['shaper.band'].dynamic_typing
+    rng = d['shaper.damping_ratio'].floating_point_range[0]
+    assert (rng.from_value, rng.to_value) == (0.0, 1.0)
+    assert '[0, 1)' in d['shaper.damping_ratio'].additional_constraints
+    assert '(0, 1)' in d['shaper.vtol'].additional_constraints
+    # The inclusive ends the design takes are accepted, the open ones refused.
+    (ok,) = client.set_parameters(shaper__damping_ratio=0.0)
+    assert ok.successful
+    for name, value in (('shaper__damping_ratio', 1.0), ('shaper__vtol', 1.0),
+                        ('shaper__vtol', 0.0)):
+        (r,) = client.set_parameters(**{name: value})
+        assert_refused(r, name.replace('__', '.'))
+    (ok,) = client.set_parameters(shaper__vtol=0.999999)
+    assert ok.successful
+    # The read-only parameters show the active shaper (the node updates them).
+    times, amps = active(client)
+    got = client.get_parameters(['shaper.times', 'shaper.amplitudes'])
+    assert got['shaper.times'] == times and got['shaper.amplitudes'] == amps
+    # Diagnostics values are plain numbers (not np.float64(...)).
+    client.spin_until(lambda: any(s.name == 'input_shaper: shaper' for d in client.diags
+                                  for s in d.status), 'a diagnostics report')
+    shaper = [s for d in client.diags for s in d.status if s.name == 'input_shaper: shaper'][-1]
+    values = {kv.key: kv.value for kv in shaper.values}
+    assert 'np.' not in ''.join(values.values()), values
+    assert [float(v) for v in values['times'].strip('[]').split(',')] == times
+    assert float(values['frequency_hz']) == 0.74
