@@ -1,7 +1,8 @@
 """The real-time shaper node: ``ros2 run input_shaper_ros shaper_node``.
 
 A thin rclpy adapter: parameters, topics, QoS, clock and threads. The
-shaping is :mod:`input_shaper_ros.streaming`, the stream rules :mod:`input_shaper_ros.command_stream`, the parameter rules
+shaping is :mod:`input_shaper_ros.streaming`, the stream rules
+:mod:`input_shaper_ros.command_stream`, the parameter rules
 :mod:`input_shaper_ros.shaper_params`, the designing
 :mod:`input_shaper_ros.design_worker`.
 

@@ -200,3 +200,77 @@ def test_descriptors_match_what_the_node_accepts(wall_node):
     assert 'np.' not in ''.join(values.values()), values
     assert [float(v) for v in values['times'].strip('[]').split(',')] == times
     assert float(values['frequency_hz']) == 0.74
+
+
+# --------------------------------------------------------------------------
+def _design_events(client):
+    """The node's parameter events that carry design parameters."""
+    return [e for e in client.events if e.node == client.fqn
+            and any(p.name.startswith('shaper.') and p.name not in ('shaper.times',
+                                                                     'shaper.amplitudes')
+                    for p in e.changed_parameters)]
+
+
+def _flatten(tree, prefix=''):
+    out = {}
+    for k, v in tree.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f'{prefix}{k}.'))
+        else:
+            out[f'{prefix}{k}'] = v
+    return out
+
+
+def test_a_request_of_several_design_parameters_is_designed_and_latched_once(wall_node):
+    import yaml
+    from node_harness import ROOT
+    client, _, log = wall_node
+    n = len(client.active)
+    # What `ros2 param load` sends for a parameter file: one plain set_parameters.
+    values = _flatten(yaml.safe_load((ROOT / 'config' / 'ei.yaml').read_text())
+                      ['input_shaper']['ros__parameters'])
+    values['shaper.frequency_hz'] = 0.9
+    results = client.set_messages([msg(k, v) for k, v in values.items()])
+    assert all(r.successful for r in results), results
+    client.spin_until(lambda: len(client.active) > n and _design_events(client),
+                      'the EI shaper and its event')
+    times, amps = active(client)
+    np.testing.assert_allclose(times, design_shaper('ei', 0.9).times, atol=1e-12)
+    (event,) = _design_events(client)             # one set: every parameter in one event
+    assert {p.name for p in event.changed_parameters} == set(values)
+    # An invalid parameter among valid ones: refused with its reason, the valid
+    # ones set together, one new shaper.
+    client.events.clear()
+    results = client.set_parameters(shaper__method='zvd', shaper__vtol=1.5,
+                                    shaper__damping_ratio=0.2, input_timeout_s=2.0)
+    assert [r.successful for r in results] == [True, False, True, True]
+    assert_refused(results[1], 'shaper.vtol')
+    client.spin_until(lambda: len(client.active) > n + 1 and _design_events(client),
+                      'the ZVD shaper and its event')
+    np.testing.assert_allclose(active(client)[0], design_shaper('zvd', 0.9, 0.2).times,
+                               atol=1e-12)
+    (event,) = _design_events(client)
+    assert {p.name for p in event.changed_parameters} == {
+        'shaper.method', 'shaper.damping_ratio', 'input_timeout_s'}
+    # Valid one by one, not together (EI cannot be met at damping 0.95 within 5 %):
+    # the design parameters are refused with the design's reason, the rest set.
+    results = client.set_parameters(shaper__method='ei', shaper__damping_ratio=0.95,
+                                    shaper__vtol=0.01, input_timeout_s=3.0)
+    assert [r.successful for r in results] == [False, False, False, True]
+    for r in results[:3]:
+        assert_refused(r, 'cannot design')
+    got = client.get_parameters(['shaper.method', 'shaper.damping_ratio', 'input_timeout_s'])
+    assert got == {'shaper.method': 'zvd', 'shaper.damping_ratio': 0.2, 'input_timeout_s': 3.0}
+    # Atomic stays all or nothing.
+    (result,) = client.set_messages([msg('shaper.method', 'zv'), msg('input_timeout_s', 4.0),
+                                     msg('shaper.vtol', NAN)], atomic=True)
+    assert_refused(result, 'shaper.vtol')
+    assert client.get_parameters(['input_timeout_s'])['input_timeout_s'] == 3.0
+    (result,) = client.set_messages([msg('shaper.method', 'zv'), msg('input_timeout_s', 4.0)],
+                                    atomic=True)
+    assert result.successful
+    client.spin_until(lambda: len(client.active) > n + 2, 'the ZV shaper')
+    # Every retune one shaper, nothing in between; one log line per request.
+    assert len(client.active) == n + 3
+    text = log.read_text()
+    assert text.count('active shaper:') == 4, text        # start + three retunes
