@@ -14,18 +14,35 @@ import numpy as np
 
 from .streaming import StreamingShaper
 
-__all__ = ['InputFault', 'CommandStream', 'JointCommandStream', 'TravelKeeper']
+__all__ = ['InputFault', 'CommandStream', 'JointCommandStream', 'TravelKeeper',
+           'check_values', 'MAX_COMMAND', 'MAX_STAMP_LEAD_S']
+
+#: Largest |value| taken as a command. Far beyond any drive's range in SI
+#: units, and far enough from overflow that the shaper's sums of amplitude
+#: times change (and keep_travel's areas) stay finite and precise.
+MAX_COMMAND = 1e9
+#: A joint_command stamp this far ahead of the node's clock is refused: taken,
+#: it would make every later, correctly stamped command "out of order".
+MAX_STAMP_LEAD_S = 1.0
 
 
 class InputFault(ValueError):
     """An input refused before it reaches the shaper; one-line reason."""
 
 
-def _finite(values, what):
+def check_values(values, what):
+    """`values` as a float array; :class:`InputFault` unless finite and within ±MAX_COMMAND."""
     u = np.asarray(values, dtype=float)
     if not np.all(np.isfinite(u)):
-        raise InputFault(f'{what} is not finite: {u.tolist()}')
+        raise InputFault(f'{what} is not finite: {_show(u)}')
+    if u.size and np.max(np.abs(u)) > MAX_COMMAND:
+        raise InputFault(f'{what} exceeds |{MAX_COMMAND:g}|: {_show(u)}')
     return u
+
+
+def _show(u, width=80):
+    text = str(u.tolist())
+    return text if len(text) <= width else text[:width - 3] + '...'
 
 
 class CommandStream:
@@ -162,15 +179,20 @@ class JointCommandStream:
         names, n = list(names), len(names)
         if n == 0:
             raise InputFault('joint_command has no joint names')
+        if not all(names):
+            raise InputFault('joint_command has an empty joint name')
         if len(set(names)) != n:
-            raise InputFault(f'joint_command has repeated names: {names}')
+            raise InputFault(f'joint_command has repeated names: {_show(np.array(names))}')
         if not position and not velocity:
             raise InputFault('joint_command has neither position nor velocity')
         for field, values in (('position', position), ('velocity', velocity)):
             if values and len(values) != n:
                 raise InputFault(f'joint_command has {n} names but {len(values)} {field} values')
-            _finite(values, f'joint_command {field}')
+            check_values(values, f'joint_command {field}')
         if stamp is not None:
+            if stamp - now > MAX_STAMP_LEAD_S:
+                raise InputFault(f'joint_command stamp is {stamp - now:.3f} s ahead of the '
+                                 f'clock (more than {MAX_STAMP_LEAD_S:g} s)')
             if self.last_stamp is not None and stamp < self.last_stamp:
                 raise InputFault(f'joint_command stamp {stamp:.9f} is older than the last one '
                                  f'{self.last_stamp:.9f} (out of order)')

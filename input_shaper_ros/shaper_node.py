@@ -39,7 +39,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from . import shapers
-from .command_stream import CommandStream, JointCommandStream
+from .command_stream import CommandStream, JointCommandStream, check_values
 from .design_worker import DesignWorker, one_line
 from .ros_main import ParameterHost, spin_node
 from .shaper_params import (AXES, DESIGN_KEYS, PARAMETERS, USE_SIM_TIME, UnreadableValue,
@@ -312,8 +312,8 @@ class ShaperNode(Node):
         with self._lock:
             t = self._now()
             try:
-                y = self._twist.input(t, u)
-            except ValueError as exc:
+                y = self._twist.input(t, check_values(u, 'cmd_vel'))
+            except Exception as exc:        # refused (InputFault, ValueError); never raised
                 return self._fault('cmd_vel', exc)
             out = self._twist_msg(y)
         self._pub_twist.publish(out)
@@ -327,7 +327,7 @@ class ShaperNode(Node):
                 self._joints.check(msg.name, msg.position, msg.velocity, stamp, t,
                                    self._timeout)
                 y = self._joints.input(t, msg.name, msg.position, msg.velocity, stamp)
-            except ValueError as exc:
+            except Exception as exc:        # refused (InputFault, ValueError); never raised
                 return self._fault('joint_command', exc)
             out = self._joint_msg(y)
         self._pub_joints.publish(out)

@@ -233,8 +233,8 @@ def check_parameter(name, value, current=None):
             return None, f'{name} must be a string, got {_show(value)}'
         try:
             canonical_method(value)
-        except ShaperDesignError as exc:
-            return None, f'{name}: {exc}'
+        except ShaperDesignError as exc:        # (the name as typed may hold a newline)
+            return None, f'{name}: ' + str(exc).replace('\n', '\\n').replace('\r', '\\r')
         return value, None
     if p.kind == 'double_array':          # max_velocity
         limits = _numbers(value)

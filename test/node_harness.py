@@ -227,6 +227,16 @@ class Client:
         return parameter_value_to_python(future.result().values[0])
 
 
+def diag_counter(client, key):
+    """The newest integer `key` the node reported on /diagnostics, or None."""
+    for d in reversed(client.diags):
+        for s in d.status:
+            for kv in s.values:
+                if kv.key == key:
+                    return int(kv.value)
+    return None
+
+
 class TwistRig:
     """A timeline on the clock: ticks, inputs, retunes; every output recorded.
 

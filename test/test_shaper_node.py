@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from input_shaper_ros.shapers import design_shaper
-from node_harness import (PERIOD_NS, T0_NS, Client, TwistRig, make_twist, private_ns,
-                          reference, start_node, stop_node, to_time)
+from node_harness import (PERIOD_NS, T0_NS, Client, TwistRig, diag_counter, make_twist,
+                          private_ns, reference, start_node, stop_node, to_time)
 from sensor_msgs.msg import JointState
 
 pytestmark = pytest.mark.ros
@@ -372,17 +372,8 @@ def test_bad_inputs_never_reach_the_output_and_are_reported(sim_node):
     for _ in range(12):                           # let a diagnostics report go out
         jrig.advance_to((rig.c.now_ns // PERIOD_NS + 1) * PERIOD_NS)
         rig.outputs.append(None)                  # (twist timer outputs: not checked here)
-    client.spin_until(lambda: _counter(client, 'joint_command_rejected') == len(bad_joints)
-                      and _counter(client, 'cmd_vel_rejected') == 3, 'the rejection counts')
-
-
-def _counter(client, key):
-    for d in reversed(client.diags):
-        for s in d.status:
-            for kv in s.values:
-                if kv.key == key:
-                    return int(kv.value)
-    return None
+    client.spin_until(lambda: diag_counter(client, 'joint_command_rejected') == len(bad_joints)
+                      and diag_counter(client, 'cmd_vel_rejected') == 3, 'the rejection counts')
 
 
 # --------------------------------------------------------------------------
@@ -442,7 +433,7 @@ def test_velocity_limit_clamps_the_negative_shaper_overshoot_and_reports_it(sim_
         ref = reference(rig.log, um, ns)
         assert y[0] == pytest.approx(ref[0], abs=1e-9)
         assert y[5] == pytest.approx(max(-0.6, min(0.6, ref[5])), abs=1e-9)
-    client.spin_until(lambda: (_counter(client, 'velocity_clamped') or 0) > 0,
+    client.spin_until(lambda: (diag_counter(client, 'velocity_clamped') or 0) > 0,
                       'the clamp report')
 
 

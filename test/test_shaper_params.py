@@ -6,7 +6,8 @@ import time
 import numpy as np
 import pytest
 
-from input_shaper_ros.command_stream import CommandStream, InputFault, JointCommandStream
+from input_shaper_ros.command_stream import (MAX_COMMAND, CommandStream, InputFault,
+                                            JointCommandStream, check_values)
 from input_shaper_ros.design_worker import DesignWorker
 from input_shaper_ros.shaper_params import (DESIGN_KEYS, PARAMETERS, UnreadableValue,
                                             check_parameter, check_setting, format_value,
@@ -179,6 +180,10 @@ def test_joint_checks():
                            (dict(velocity=[1.0, 2.0, 3.0]), 'velocity'),
                            (dict(position=[], velocity=[]), 'neither'),
                            (dict(position=[math.nan, 1.0]), 'not finite'),
+                           (dict(position=[1e308, 1.0]), 'exceeds'),
+                           (dict(velocity=[0.0, -2e9]), 'exceeds'),
+                           (dict(names=['a', '']), 'empty joint name'),
+                           (dict(stamp=11.5), 'ahead of the clock'),
                            (dict(stamp=9.0), 'stale')]:
         with pytest.raises(InputFault, match=reason):
             j.check(**dict(ok, **change))
@@ -186,6 +191,25 @@ def test_joint_checks():
     with pytest.raises(InputFault, match='out of order'):
         j.check(**dict(ok, stamp=9.99, now=10.0))
     j.check(**dict(ok, stamp=None))                          # unstamped: no stamp checks
+    j.check(**dict(ok, stamp=10.9, position=[1e9, -1e9]))    # the largest command, 0.9 s ahead
+
+
+def test_inputs_beyond_max_command_are_refused_and_the_largest_keep_the_output_finite():
+    um = design_shaper('um_zv', 0.74)
+    with pytest.raises(InputFault, match='exceeds'):
+        check_values([0.0, 1e308], 'cmd_vel')
+    # 1e308 then -1e308 through UM-ZV (1, -1, 1) would sum to -inf.
+    assert -1e308 - 1e308 == -math.inf
+    s = CommandStream(um, 1)
+    t = 0.0
+    for k in range(300):
+        t += 0.0137
+        if k % 60 == 30:
+            s.set_shaper(design_shaper('zvd' if k % 120 == 30 else 'um_zv', 0.74))
+        y = s.input(t, check_values([MAX_COMMAND * (-1) ** k], 'cmd_vel'))
+        assert np.all(np.isfinite(y)) and np.all(np.abs(y) < 1e3 * MAX_COMMAND)
+        y, _ = s.tick(t + 0.005, 0.0)
+        assert np.all(np.isfinite(y))
 
 
 def test_joint_layout_change_continues_from_the_current_output():
