@@ -4,14 +4,18 @@ Also :class:`ParameterHost`, which serves a node's parameter services on a
 thread of their own, so the node itself can run under the EventsExecutor.
 """
 import inspect
+import math
 import signal
 import sys
 import threading
+import time
 
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.logging import LoggingSeverity
 from rclpy.node import Node
 from rclpy.parameter_service import ParameterService
 from rclpy.signals import SignalHandlerOptions
@@ -82,6 +86,37 @@ def spin_node(node_class, args=None, config_errors=(), name=None, run=None,
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def log_line(logger, severity, message):
+    """Log `message` at `severity` through rcutils (console, /rosout), cheaply.
+
+    rclpy's ``RcutilsLogger.log`` finds its caller with ``inspect`` on every
+    call, even a throttled one: 0.2-0.9 ms of file stats here, held on the
+    GIL the output stream needs. This hands the line to rcutils directly
+    (the caller shown is this function).
+    """
+    if not logger.is_enabled_for(severity):
+        return
+    try:
+        _rclpy.rclpy_logging_rcutils_log(LoggingSeverity(severity), logger.name, message,
+                                         'log_line', __file__, 0)
+    except AttributeError:          # another rclpy: its own path
+        logger.log(message, severity)
+
+
+class Throttled:
+    """At most one line per `period_s` (monotonic) for each key, via :func:`log_line`."""
+
+    def __init__(self, logger, period_s=1.0):
+        self._logger, self._period = logger, period_s
+        self._last = {}
+
+    def warn(self, key, message):
+        now = time.monotonic()
+        if now - self._last.get(key, -math.inf) >= self._period:
+            self._last[key] = now
+            log_line(self._logger, LoggingSeverity.WARN, message)
 
 
 class _HostNode(Node):

@@ -26,6 +26,7 @@ import math
 import sys
 import threading
 
+from rclpy.logging import LoggingSeverity
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
@@ -41,12 +42,13 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from . import shapers
 from .command_stream import CommandStream, JointCommandStream, check_values
 from .design_worker import DesignWorker, one_line
-from .ros_main import ParameterHost, spin_node
+from .ros_main import ParameterHost, Throttled, log_line, spin_node
 from .shaper_params import (AXES, DESIGN_KEYS, PARAMETERS, USE_SIM_TIME, UnreadableValue,
                             check_parameter, format_value, plan_request, request_from_values,
                             velocity_limits)
 
 _OK, _WARN = DiagnosticStatus.OK, DiagnosticStatus.WARN
+_INFO, _WARN_LOG = LoggingSeverity.INFO, LoggingSeverity.WARN
 
 
 class ShaperNode(Node):
@@ -93,7 +95,8 @@ class ShaperNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._params = ParameterHost(self, self._srv_set_parameters,
                                      self._srv_set_parameters_atomically)
-        self.get_logger().info(f'active shaper: {self._describe()}')
+        self._throttled = Throttled(self.get_logger())
+        self._log(_INFO, f'active shaper: {self._describe()}')
 
     # ----------------------------------------------------------- parameters
     def _check_start_values(self):
@@ -197,9 +200,9 @@ class ShaperNode(Node):
         active = f'active shaper: {self._describe()}' if shaper is not None else ''
         if refused:
             reasons = '; '.join(dict.fromkeys(r for _, r in refused))
-            self.get_logger().warn(f'refused {reasons}' + (f' | {active}' if active else ''))
+            self._log(_WARN_LOG, f'refused {reasons}' + (f' | {active}' if active else ''))
         elif active:
-            self.get_logger().info(active)
+            self._log(_INFO, active)
 
     async def _design_turn(self):
         """Wait for earlier design sets; False if a newer one came meanwhile."""
@@ -287,6 +290,9 @@ class ShaperNode(Node):
         self._pub_events.publish(event)
         self._diag_dirty = True
 
+    def _log(self, severity, message):
+        log_line(self.get_logger(), severity, message)
+
     def _describe(self):
         s = self._shaper
         return (f'{s.method} at {s.frequency_hz:g} Hz, damping {s.damping_ratio:g}: '
@@ -353,7 +359,7 @@ class ShaperNode(Node):
         self._stats[f'{source}_rejected'] = self._stats.get(f'{source}_rejected', 0) + 1
         self._last_fault = f'{source}: {exc}'
         self._diag_dirty = True
-        self.get_logger().warn(f'refused {self._last_fault}', throttle_duration_sec=1.0)
+        self._throttled.warn(source, f'refused {self._last_fault}')
 
     # --------------------------------------------------------------- output
     def _clamp(self, value, limit, what):
@@ -361,7 +367,7 @@ class ShaperNode(Node):
             return value
         self._stats['clamped'] += 1
         self._diag_dirty = True
-        self.get_logger().warn(f'{what} clamped to {limit:g}', throttle_duration_sec=1.0)
+        self._throttled.warn(what, f'{what} clamped to {limit:g}')
         return math.copysign(limit, value)
 
     def _twist_msg(self, y):
