@@ -30,10 +30,8 @@ from rclpy.logging import LoggingSeverity
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
-from rclpy.qos import (DurabilityPolicy, QoSProfile, ReliabilityPolicy,
-                       qos_profile_parameter_events)
-from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterEvent,
-                                SetParametersResult)
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
 from sensor_msgs.msg import JointState
@@ -84,8 +82,6 @@ class ShaperNode(Node):
             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos)
-        self._pub_events = self.create_publisher(ParameterEvent, '/parameter_events',
-                                                 qos_profile_parameter_events)
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, qos)
         self.create_subscription(JointState, 'joint_command', self._on_joint_command, qos)
         self._timer = self.create_timer(1.0 / self._rate, self._tick)
@@ -178,10 +174,10 @@ class ShaperNode(Node):
     def _commit(self, plan, shaper):
         """Set the plan's changes in one rclpy set (descriptors, callback, one event)."""
         if plan.changes:
-            self._internal.plan = (plan, shaper)
+            params = [_parameter(k, v) for k, v in plan.changes.items()]
+            self._internal.plan = (plan, shaper, params)
             try:
-                result = self.set_parameters_atomically(
-                    [_parameter(k, v) for k, v in plan.changes.items()])
+                result = self.set_parameters_atomically(params)
             finally:
                 self._internal.plan = None
             if not result.successful:
@@ -240,9 +236,15 @@ class ShaperNode(Node):
                         plan.refuse_design(f'cannot design: {exc}')
                 if plan.refusals:
                     return SetParametersResult(successful=False, reason=plan.refusals[0][1])
+                self._apply(plan.changes, shaper, plan.request)
             else:
-                plan, shaper = prepared
-            self._apply(plan.changes, shaper, plan.request)
+                plan, shaper, params = prepared
+                self._apply(plan.changes, shaper, plan.request)
+                if shaper is not None:
+                    # Our own list, which rclpy stores and announces after this
+                    # callback: the read-only parameters go out in the request's
+                    # one parameter event.
+                    params.extend(self._shown)
             return SetParametersResult(successful=True)
         except Exception as exc:
             return SetParametersResult(
@@ -279,15 +281,11 @@ class ShaperNode(Node):
         msg.data = [float(v) for v in s.times] + [float(v) for v in s.amplitudes]
         self._pub_active.publish(msg)
         # The read-only parameters that show it, straight into rclpy's store
-        # (descriptor-read-only: no set, no callbacks), and one event.
-        shown = [Parameter('shaper.amplitudes', Parameter.Type.DOUBLE_ARRAY, msg.data[n:]),
-                 Parameter('shaper.times', Parameter.Type.DOUBLE_ARRAY, msg.data[:n])]
-        for p in shown:
+        # (descriptor-read-only: no nested set, no callbacks).
+        self._shown = [Parameter('shaper.amplitudes', Parameter.Type.DOUBLE_ARRAY, msg.data[n:]),
+                       Parameter('shaper.times', Parameter.Type.DOUBLE_ARRAY, msg.data[:n])]
+        for p in self._shown:
             self._parameters[p.name] = p
-        event = ParameterEvent(node=self.get_fully_qualified_name(),
-                               changed_parameters=[p.to_parameter_msg() for p in shown])
-        event.stamp = self.get_clock().now().to_msg()
-        self._pub_events.publish(event)
         self._diag_dirty = True
 
     def _log(self, severity, message):

@@ -236,8 +236,11 @@ def test_a_request_of_several_design_parameters_is_designed_and_latched_once(wal
                       'the EI shaper and its event')
     times, amps = active(client)
     np.testing.assert_allclose(times, design_shaper('ei', 0.9).times, atol=1e-12)
-    (event,) = _design_events(client)             # one set: every parameter in one event
-    assert {p.name for p in event.changed_parameters} == set(values)
+    # One set: every parameter in one event, with the read-only ones showing the shaper.
+    (event,) = _design_events(client)
+    shown = {p.name: list(p.value.double_array_value) for p in event.changed_parameters}
+    assert set(shown) == set(values) | {'shaper.times', 'shaper.amplitudes'}
+    assert (shown['shaper.times'], shown['shaper.amplitudes']) == (times, amps)
     # An invalid parameter among valid ones: refused with its reason, the valid
     # ones set together, one new shaper.
     client.events.clear()
@@ -251,7 +254,8 @@ def test_a_request_of_several_design_parameters_is_designed_and_latched_once(wal
                                atol=1e-12)
     (event,) = _design_events(client)
     assert {p.name for p in event.changed_parameters} == {
-        'shaper.method', 'shaper.damping_ratio', 'input_timeout_s'}
+        'shaper.method', 'shaper.damping_ratio', 'input_timeout_s', 'shaper.times',
+        'shaper.amplitudes'}
     # Valid one by one, not together (EI cannot be met at damping 0.95 within 5 %):
     # the design parameters are refused with the design's reason, the rest set.
     results = client.set_parameters(shaper__method='ei', shaper__damping_ratio=0.95,
