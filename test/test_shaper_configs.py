@@ -105,3 +105,28 @@ def test_a_config_that_cannot_be_designed_fails_fast_with_a_reason(tmp_path):
     rc = proc.wait(60)
     log = (tmp_path / 'node.log').read_text()
     assert rc == 2 and 'unknown method' in log and 'Traceback' not in log, log
+
+
+def test_start_values_follow_the_rules_of_a_set(tmp_path):
+    """An int for a float is taken; a value the design refuses stops the node with one line."""
+    ns, remaps = private_ns()
+    proc = start_node(*remaps, '-p', 'shaper.frequency_hz:=1', '-p', 'shaper.method:=zvd',
+                      log=tmp_path / 'ok.log')
+    client = Client(ns)
+    try:
+        client.wait_ready(proc, sim_time=False)
+        assert client.get_parameter('shaper.frequency_hz') == 1.0
+        n = client.active[-1].layout.dim[1].size
+        np.testing.assert_allclose(client.active[-1].data[:n], design_shaper('zvd', 1.0).times,
+                                   atol=1e-12)
+    finally:
+        client.close()
+        assert stop_node(proc) == 0
+    for args, words in ((['-p', 'shaper.vtol:=1.0'], 'shaper.vtol must be in (0, 1)'),
+                        (['-p', 'shaper.band:=[1.2, 0.8]'], 'shaper.band'),
+                        (['-p', 'publish_rate_hz:=fast'], 'publish_rate_hz')):
+        proc = start_node(*args, log=tmp_path / 'bad.log')
+        rc = proc.wait(60)
+        log = (tmp_path / 'bad.log').read_text()
+        assert rc == 2 and words in log and 'Traceback' not in log, log
+        assert len(log.strip().splitlines()) == 1, log
