@@ -97,7 +97,10 @@ class ShaperNode(Node):
     # ----------------------------------------------------------- parameters
     def _check_start_values(self):
         """Check -p / --params-file values by the rules of a set (ints become floats)."""
-        overrides = self._parameter_overrides      # rclpy's, read when a parameter is declared
+        # rclpy holds -p / --params-file values here until each parameter is
+        # declared (no public view before that); a wrong type would otherwise
+        # end the start in a traceback, an int for a float be refused.
+        overrides = self._parameter_overrides
         for p in PARAMETERS:
             if p.name in overrides and not p.read_only:
                 value, reason = check_parameter(p.name, overrides[p.name].value)

@@ -278,3 +278,40 @@ def test_a_request_of_several_design_parameters_is_designed_and_latched_once(wal
     assert len(client.active) == n + 3
     text = log.read_text()
     assert text.count('active shaper:') == 4, text        # start + three retunes
+
+
+def test_a_handler_that_raises_is_answered_and_the_services_serve_on():
+    """ParameterHost, below any node's rules: an exception is a refusal, not a dead thread."""
+    import rclpy
+    from rclpy.node import Node
+    from input_shaper_ros.ros_main import ParameterHost
+    from node_harness import Client
+
+    ns, _ = private_ns()
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    calls = []
+
+    async def broken(request, response):
+        calls.append(1)
+        raise RuntimeError('boom\nsecond line')
+
+    node = Node('input_shaper', namespace=ns, context=context, start_parameter_services=False)
+    node.declare_parameter('x', 1.0)
+    host = ParameterHost(node, broken, broken)
+    client = Client(ns)
+    try:
+        for _ in range(3):
+            (r,) = client.set_messages([msg('x', 2.0)])
+            assert_refused(r, 'internal error: RuntimeError: boom')
+            (r,) = client.set_messages([msg('x', 2.0), msg('y', 1.0)], atomic=True)
+            assert_refused(r, 'boom')
+            results = client.set_messages([msg('x', 2.0), msg('x', 3.0)])
+            assert len(results) == 2 and not any(r.successful for r in results)
+        assert len(calls) == 9
+        assert client.get_parameter('x') == 1.0              # rclpy's own handlers serve on
+    finally:
+        client.close()
+        host.close()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
