@@ -198,7 +198,9 @@ class ParameterHost:
             except Exception as exc:        # not from a handler (they answer): spin on
                 if not self.node.context.ok():
                     return
-                self.node.get_logger().error(f'parameter services: {one_line(exc)}')
+                log_line(self.node.get_logger(), LoggingSeverity.ERROR,
+                         f'parameter services: {one_line(exc)}')
+                time.sleep(0.01)            # (never a busy loop of errors)
 
     def close(self):
         """Stop serving and destroy the helper node."""
@@ -211,7 +213,7 @@ def _answering(handler, logger):
     """`handler` (plain or coroutine) that never raises: an exception becomes a refusal."""
     def refuse(request, response, exc):
         reason = f'internal error: {type(exc).__name__}: {one_line(exc)}'
-        logger.error(f'{reason} (request answered as refused)')
+        log_line(logger, LoggingSeverity.ERROR, f'{reason} (request answered as refused)')
         response = type(response)()          # the handler may have half filled it
         if hasattr(response, 'results'):     # set_parameters: one result per parameter
             response.results = [SetParametersResult(successful=False, reason=reason)

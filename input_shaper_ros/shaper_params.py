@@ -264,9 +264,9 @@ def _unknown(name, value, current):
     if bare != name and bare in _BY_NAME:
         return (f"unknown parameter '{name}': parameter names take no node or '~/' prefix; "
                 f"use '{bare}'")
-    close = difflib.get_close_matches(name, list(_BY_NAME), n=1)
+    close = difflib.get_close_matches(name, list(_BY_NAME), n=1) if len(name) < 64 else []
     hint = f"; did you mean '{close[0]}'?" if close else ''
-    return f"unknown parameter '{_show(name, 40)[1:-1]}'{hint}"
+    return f'unknown parameter {_show(name, 40)}{hint}'
 
 
 def check_setting(name, value):
