@@ -1,0 +1,106 @@
+#!/usr/bin/env python3
+"""Benchmark the shaper node's parameter apply path against rclpy's own, in one run.
+
+    PYTHONPATH=. .venv/bin/python test/benchmarks/bench_parameter_apply.py [--requests 400]
+
+The CPU a request costs the node's process is what the output stream
+competes with for the GIL. Measured from outside (``/proc/<pid>/stat``,
+utime + stime over the requests, minus the same wall time idle), with the
+round trip seen by the client:
+
+* baseline: a plain rclpy node serving its parameters with rclpy's own
+  services, one double parameter and an on-set callback that accepts;
+* the shaper node, a closed-form retune of one design parameter
+  (``shaper.method`` zv <-> zvd);
+* the shaper node, one plain ``set_parameters`` of three design parameters
+  (what ``ros2 param load`` sends), designed and latched once.
+"""
+import argparse
+import os
+import pathlib
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / 'test'))
+
+from node_harness import Client, node_env, private_ns, start_node, stop_node  # noqa: E402
+
+PLAIN = '''
+import rclpy
+from rcl_interfaces.msg import SetParametersResult
+rclpy.init()
+node = rclpy.create_node('input_shaper')
+node.declare_parameter('gain', 1.0)
+node.add_on_set_parameters_callback(lambda ps: SetParametersResult(successful=True))
+try:
+    rclpy.spin(node)
+except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+    pass
+'''
+
+
+def cpu_s(pid):
+    fields = open(f'/proc/{pid}/stat').read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def measure(client, pid, requests, values_of):
+    for k in range(20):                                   # warm up
+        client.set_parameters(**values_of(k))
+    trips = []
+    c0, t0 = cpu_s(pid), time.monotonic()
+    for k in range(requests):
+        start = time.perf_counter()
+        results = client.set_parameters(**values_of(k))
+        trips.append(time.perf_counter() - start)
+        assert all(r.successful for r in results), results
+    busy, wall = cpu_s(pid) - c0, time.monotonic() - t0
+    i0 = cpu_s(pid)
+    time.sleep(wall)                                      # the same wall time, idle
+    idle = cpu_s(pid) - i0
+    return 1e3 * (busy - idle) / requests, 1e3 * np.median(trips), 1e3 * np.percentile(trips, 99)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--requests', type=int, default=400)
+    args = parser.parse_args()
+    rows = []
+    log = pathlib.Path(tempfile.mkdtemp()) / 'node.log'
+    for what in ('rclpy node, 1 parameter', 'shaper node, 1 design parameter',
+                 'shaper node, 3 design parameters'):
+        ns, remaps = private_ns()
+        if what.startswith('rclpy'):
+            proc = subprocess.Popen([sys.executable, '-c', PLAIN, '--ros-args', *remaps],
+                                    env=node_env(), stdout=subprocess.DEVNULL,
+                                    stderr=subprocess.STDOUT)
+            values_of = (lambda k: {'gain': 1.0 + k % 2})
+        else:
+            proc = start_node(*remaps, '-p', 'input_timeout_s:=0.0', log=log)
+            if '3' in what:
+                values_of = (lambda k: {'shaper__method': 'zvd' if k % 2 else 'zv',
+                                        'shaper__frequency_hz': 0.74 + 0.001 * (k % 7),
+                                        'shaper__damping_ratio': 0.01 * (k % 3)})
+            else:
+                values_of = (lambda k: {'shaper__method': 'zvd' if k % 2 else 'zv'})
+        client = Client(ns)
+        try:
+            client.spin_until(client.set_client.service_is_ready, 'the node', 60.0)
+            rows.append((what, *measure(client, proc.pid, args.requests, values_of)))
+        finally:
+            client.close()
+            stop_node(proc)
+    print(f'{args.requests} requests each; CPU of the node process per request '
+          '(idle-corrected), round trip at the client')
+    print(f'{"":34s} {"CPU ms":>8s} {"p50 ms":>8s} {"p99 ms":>8s}')
+    for what, cpu, p50, p99 in rows:
+        print(f'{what:34s} {cpu:8.2f} {p50:8.2f} {p99:8.2f}')
+
+
+if __name__ == '__main__':
+    main()
