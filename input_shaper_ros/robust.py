@@ -23,7 +23,7 @@ odd impulses in (0, 1], even ones -A_max) with the running sums in [0, 1]
 -A_max impulses can never merge into one of -2 A_max.
 """
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import lru_cache, wraps
 import json
 import math
 from pathlib import Path
@@ -243,7 +243,11 @@ def _check_grid(band):
 
 def _band_excess(spec, amps, x, n, dense):
     """V - vtol on the dense grid (its humps refined in place), and V."""
-    t, a = _split(x, n, amps)
+    return _excess(spec, *_split(x, n, amps), dense)
+
+
+def _excess(spec, t, a, dense):
+    """V - vtol of impulses (t, a) on the dense grid and its refined humps, and V."""
     v = vibration.residual_vibration(a, t, TWO_PI * dense, spec.zeta)
     humps = _humps(dense, v)
     v_humps = vibration.residual_vibration(a, t, TWO_PI * humps, spec.zeta)
@@ -270,6 +274,21 @@ def _feasible(spec, amps, x, n, dense=None):
         return bool(np.max(excess) <= BAND_SLACK)
     v = vibration.residual_vibration(a, t, TWO_PI, spec.zeta)
     return bool(v < 1e-9)
+
+
+def _tidy_checked(spec, amps, x, n, dense):
+    """tidy() of a feasible x, or None if tidying broke the spec.
+
+    Dropping a vanishing impulse at the end moves the instant V is measured
+    from (eq. 1): with heavy damping a long shaper whose last impulse is tiny
+    holds the band, but the same shaper without it does not.
+    """
+    times, amplitudes = tidy(*_split(x, n, amps))
+    if spec.kind == 'band':
+        held = np.max(_excess(spec, times, amplitudes, dense)[0]) <= BAND_SLACK
+    else:
+        held = vibration.residual_vibration(amplitudes, times, TWO_PI, spec.zeta) < 1e-9
+    return (times, amplitudes) if held else None
 
 
 def _humps(grid, v):
@@ -319,13 +338,11 @@ def _optimise(spec, amps, guesses, ftol=1e-10):
             x = _solve(spec, amps, x0, n)
         if not _feasible(spec, amps, x, n, dense):
             continue
+        found = _tidy_checked(spec, amps, x, n, dense)
         duration = float(np.sum(x[:n - 1]))
-        if best is None or duration < best[0] - 1e-9:
-            best = (duration, x, n)
-    if best is None:
-        return None
-    _, x, n = best
-    return tidy(*_split(x, n, amps))
+        if found is not None and (best is None or duration < best[0] - 1e-9):
+            best = (duration, found)
+    return None if best is None else best[1]
 
 
 def _optimise_screened(spec, amps, guesses, screen_iterations=40):
@@ -361,7 +378,9 @@ def _optimise_screened(spec, amps, guesses, screen_iterations=40):
     for *_, n, x in sorted(screened, key=lambda row: row[:4]):
         x = _refine_band(spec, amps, x, n, ftol=WARM_FTOL)
         if _feasible(spec, amps, x, n, dense):
-            return tidy(*_split(x, n, amps))
+            found = _tidy_checked(spec, amps, x, n, dense)
+            if found is not None:
+                return found
     return None
 
 
@@ -598,6 +617,32 @@ def _insert_impulses(amps, times, full):
 # --------------------------------------------------------------------------
 # Family designs (normalized), cached
 # --------------------------------------------------------------------------
+def _cached(maxsize):
+    """lru_cache that remembers refusals too: a refused request is refused again at once.
+
+    The optimiser can take seconds to give up on a request; a node asked the
+    same infeasible design twice (a retry, a parameter file reloaded) should
+    not pay that again.
+    """
+    def decorate(function):
+        @lru_cache(maxsize=maxsize)
+        def outcome(*args):
+            try:
+                return True, function(*args)
+            except ShaperDesignError as error:
+                return False, str(error)
+
+        @wraps(function)
+        def cached(*args):
+            designed, value = outcome(*args)
+            if not designed:
+                raise ShaperDesignError(value)
+            return value
+        cached.cache_clear = outcome.cache_clear
+        return cached
+    return decorate
+
+
 def _amplitudes_for(kind, a_max):
     if kind == 'sna':
         if a_max <= NEGLIGIBLE_AMPLITUDE:  # SNA(0) is the positive family
@@ -607,17 +652,59 @@ def _amplitudes_for(kind, a_max):
     return Amplitudes(kind, a_max)
 
 
-@lru_cache(maxsize=512)
+#: Polynomial degree of the reach bound: twice the optimiser's largest impulse
+#: count. Measured, n impulses at free times reach what a degree ~1.3 n
+#: polynomial reaches (7-impulse SI: ratio 4.33 at Vtol 5 %, 19 at 50 %).
+REACH_DEGREE = 2 * MAX_IMPULSES
+
+
+def band_reachable(zeta, vtol, band):
+    """False if no shaper the optimiser can build holds V <= vtol over `band`.
+
+    A feasibility bound, checked before the optimiser so that a hopeless
+    request is refused in microseconds instead of seconds. Undamped, V
+    depends on w t only, so what matters is the band's ratio r = high / low.
+    Put on a time grid tau, an impulse sequence is a polynomial P(z),
+    z = exp(j w tau), with P(1) = 1 (eq. 1 at w = 0); the band is an arc of
+    the unit circle that, at best, leaves an angle 2 pi / (r + 1) either side
+    of z = 1. Of degree D, max |P| over that arc is at least
+    1 / T_D(1 / cos(pi / (r + 1))) (Chebyshev). With D = :data:`REACH_DEGREE`,
+    above what any 15-impulse design has reached, a request below that floor
+    is out of reach. Damping lets V decay after the last impulse, so damped
+    requests always go to the optimiser.
+    """
+    if zeta > 0.0:
+        return True
+    ratio = band[1] / band[0]
+    floor = 1.0 / math.cosh(REACH_DEGREE * math.acosh(1.0 / math.cos(math.pi / (ratio + 1.0))))
+    return vtol >= floor
+
+
+def _band_refusal(amps, vtol, band):
+    return ShaperDesignError(
+        f'no {_FAMILY_NAMES[amps.kind]} shaper with at most {MAX_IMPULSES} impulses holds V <= '
+        f'{vtol:g} over normalized band [{band[0]:g}, {band[1]:g}]')
+
+
+@_cached(maxsize=512)
 def _normalized_band_design(kind, a_max, zeta, vtol, band):
     amps = _amplitudes_for(kind, a_max)
-    spec = Spec('band', zeta, vtol, band)
-    found = _optimise_screened(spec, amps, _table_guesses(amps, band))
-    if found is None:  # outside the table's reach: the slower generic starts
-        found = _optimise(spec, amps, _band_guesses(amps, band))
+    if not band_reachable(zeta, vtol, band):
+        raise _band_refusal(amps, vtol, band)
+    found = optimise_band(amps, Spec('band', zeta, vtol, band))
     if found is None:
-        raise ShaperDesignError(
-            f'no {_FAMILY_NAMES[amps.kind]} shaper with at most {MAX_IMPULSES} impulses holds V <= '
-            f'{vtol:g} over normalized band [{band[0]:g}, {band[1]:g}]')
+        raise _band_refusal(amps, vtol, band)
+    return found
+
+
+def optimise_band(amps, spec):
+    """The optimiser alone, no feasibility bound: (times, amplitudes) or None.
+
+    Table starts first; outside the table's reach, the slower generic starts.
+    """
+    found = _optimise_screened(spec, amps, _table_guesses(amps, spec.band))
+    if found is None:
+        found = _optimise(spec, amps, _band_guesses(amps, spec.band))
     return found
 
 
@@ -644,7 +731,7 @@ def _sna_zvd_seed(amps):
     return times, amps.expand(5, free)
 
 
-@lru_cache(maxsize=128)
+@_cached(maxsize=128)
 def _normalized_zero_design(kind, a_max, zeta, order):
     """Minimum-duration ZV (order 1) or ZVD (order 2) shaper, normalized."""
     amps = _amplitudes_for(kind, a_max)
@@ -667,7 +754,9 @@ def _normalized_zero_design(kind, a_max, zeta, order):
         guesses.append((times - times[0], _guess_amplitudes(amps, n)))
     found = _optimise(spec, amps, guesses)
     if found is None:
-        raise ShaperDesignError(f'no {kind} zero-vibration shaper found for damping {zeta:g}')
+        raise ShaperDesignError(
+            f"no {_FAMILY_NAMES[amps.kind]} {'ZV' if order == 1 else 'ZVD'} shaper found for "
+            f'damping ratio {zeta:g}' + (f' (A_max {a_max:g})' if amps.kind == 'sna' else ''))
     return found
 
 
@@ -900,22 +989,53 @@ def _ei_damped(amplitudes, times, humps, positive, vtol, zeta_target):
             out += [abs(g) - vtol, (np.conj(g) * dg).real]
         return np.array(out)
 
-    z = np.concatenate([times[1:], amplitudes[:-1] if positive else [], zeros, peaks])
-    for zeta in np.linspace(0.0, zeta_target, int(math.ceil(zeta_target / 0.02)) + 1)[1:]:
+    def solve(z, zeta):
         fit = least_squares(residual, z, args=(zeta,), xtol=1e-15, ftol=1e-15, gtol=1e-15)
-        z = fit.x
-        if fit.cost > 1e-20:
-            raise ShaperDesignError(
-                f'{humps}-hump EI equations have no solution at damping ratio {zeta:.3g}')
+        return fit.x if fit.cost <= 1e-20 else None
+
+    name = _ei_name(humps, positive)
+    z = np.concatenate([times[1:], amplitudes[:-1] if positive else [], zeros, peaks])
+    solved = 0.0
+    for zeta in np.linspace(0.0, zeta_target, int(math.ceil(zeta_target / 0.02)) + 1)[1:]:
+        found = solve(z, zeta)
+        if found is None:
+            # bisect from the last solved step: the reason names the real limit
+            low, high = solved, zeta
+            while high - low > 1e-3:
+                mid = 0.5 * (low + high)
+                found = solve(z, mid)
+                low, high, z = (mid, high, found) if found is not None else (low, mid, z)
+            _EI_DAMPING_LIMITS[(humps, positive, vtol)] = (low, high)
+            raise _ei_refusal(humps, positive, vtol, zeta_target, low)
+        z, solved = found, zeta
     t, a, _, _ = unpack(z)
     if np.any(np.diff(t) < 0.0) or (positive and np.any(a < 0.0)):
-        raise ShaperDesignError(f'{humps}-hump EI design breaks down at damping ratio {zeta_target:g}')
+        raise ShaperDesignError(f'{name} design breaks down at damping ratio {zeta_target:g} '
+                                f'(vtol {vtol:g}): impulses out of order or negative')
     return t, a
 
 
-@lru_cache(maxsize=128)
+#: (humps, positive, vtol) -> (damping ratio the hump equations hold up to, the
+#: one where they fail): a request beyond a known failure is refused at once.
+_EI_DAMPING_LIMITS = {}
+
+
+def _ei_name(humps, positive):
+    return f"{humps}-hump {'' if positive else 'UM-'}EI"
+
+
+def _ei_refusal(humps, positive, vtol, zeta, limit):
+    return ShaperDesignError(
+        f'{_ei_name(humps, positive)} equations have no solution at damping ratio {zeta:g} '
+        f'(vtol {vtol:g}): they hold up to damping ratio {limit:.3f} only')
+
+
+@_cached(maxsize=128)
 def _normalized_ei(humps, positive, vtol, zeta):
     if zeta > 0.0:
+        known = _EI_DAMPING_LIMITS.get((humps, positive, vtol))
+        if known is not None and zeta >= known[1]:
+            raise _ei_refusal(humps, positive, vtol, zeta, known[0])
         times0, amps0 = _normalized_ei(humps, positive, vtol, 0.0)
         return _ei_damped(amps0, times0, humps, positive, vtol, zeta)
     if positive:
@@ -946,6 +1066,7 @@ def clear_caches():
     """Forget cached designs (benchmarks time cold designs)."""
     for cached in (_normalized_band_design, _normalized_zero_design, _normalized_ei):
         cached.cache_clear()
+    _EI_DAMPING_LIMITS.clear()
 
 
 def random_restart_design(kind, a_max, band, vtol=0.05, zeta=0.0, restarts=40, seed=0):

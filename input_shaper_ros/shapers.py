@@ -11,13 +11,15 @@ on the method name, and returns a :class:`Shaper`. A bad request raises
 """
 from dataclasses import dataclass, field
 import math
+import numbers
 
 import numpy as np
 
 from . import vibration
 
 __all__ = ['Shaper', 'ShaperDesignError', 'DesignRequest', 'design_shaper',
-           'canonical_method', 'METHODS', 'DEFAULT_INSENSITIVITY']
+           'canonical_method', 'METHODS', 'DEFAULT_INSENSITIVITY', 'FREQUENCY_RANGE_HZ',
+           'DAMPING_RATIO_MAX', 'VTOL_RANGE']
 
 
 class ShaperDesignError(ValueError):
@@ -107,13 +109,27 @@ def canonical_method(name):
     key = name.strip().lower().replace('-', '_')
     key = _ALIASES.get(key, key)
     if key not in METHODS:
-        raise ShaperDesignError(f"unknown method '{name}'; choose one of: {', '.join(METHODS)}")
+        raise ShaperDesignError(f"unknown method {shown(name)}; choose one of: {', '.join(METHODS)}")
     return key
+
+
+#: Modeled frequencies a design accepts, Hz: impulse times stay finite and resolvable.
+FREQUENCY_RANGE_HZ = (1e-6, 1e6)
+#: Largest modeled damping ratio: beyond it the closed forms' decay K = exp(-z pi /
+#: sqrt(1 - z^2)) underflows towards 0 and impulses vanish.
+DAMPING_RATIO_MAX = 0.99
+#: vtol range [low, high): below 1e-4 the solvers' 1e-7 tolerance on V is no longer small.
+VTOL_RANGE = (1e-4, 1.0)
 
 
 @dataclass(frozen=True)
 class DesignRequest:
-    """A validated design request (DESIGN.md "Design parameters")."""
+    """A validated design request (DESIGN.md "Design parameters").
+
+    Every field is checked here, so a design function only ever sees finite
+    numbers in range; anything else raises :class:`ShaperDesignError` with a
+    one-line reason.
+    """
 
     method: str = 'zv'
     frequency_hz: float = 0.74
@@ -128,12 +144,24 @@ class DesignRequest:
         object.__setattr__(self, 'method', canonical_method(self.method))
         for name in ('frequency_hz', 'damping_ratio', 'vtol', 'negative_amplitude'):
             object.__setattr__(self, name, _finite(name, getattr(self, name)))
+        low, high = FREQUENCY_RANGE_HZ
         if self.frequency_hz <= 0.0:
             raise ShaperDesignError(f'frequency_hz must be > 0, got {self.frequency_hz:g}')
+        if not low <= self.frequency_hz <= high:
+            raise ShaperDesignError(
+                f'frequency_hz must be in [{low:g}, {high:g}] Hz, got {self.frequency_hz:g}')
         if not 0.0 <= self.damping_ratio < 1.0:
             raise ShaperDesignError(f'damping_ratio must be in [0, 1), got {self.damping_ratio:g}')
+        if self.damping_ratio > DAMPING_RATIO_MAX:
+            raise ShaperDesignError(f'damping_ratio must be at most {DAMPING_RATIO_MAX:g} '
+                                    f'(the designs degenerate towards 1), got '
+                                    f'{self.damping_ratio:g}')
+        low, high = VTOL_RANGE
         if not 0.0 < self.vtol < 1.0:
             raise ShaperDesignError(f'vtol must be in (0, 1), got {self.vtol:g}')
+        if self.vtol < low:
+            raise ShaperDesignError(f'vtol must be at least {low:g} (below it the solvers\' '
+                                    f'tolerance is not small beside it), got {self.vtol:g}')
         if not 0.0 <= self.negative_amplitude <= 1.0:
             raise ShaperDesignError(
                 f'negative_amplitude must be in [0, 1], got {self.negative_amplitude:g}')
@@ -143,12 +171,9 @@ class DesignRequest:
                 raise ShaperDesignError(f'insensitivity must be in (0, 2), got {value:g}')
             object.__setattr__(self, 'insensitivity', value)
         if self.band is not None:
-            band = tuple(_finite('band', b) for b in self.band)
-            if len(band) != 2 or not 0.0 < band[0] < 1.0 < band[1]:
-                raise ShaperDesignError(
-                    f'band must be [low, high] normalized frequencies with 0 < low < 1 < high, '
-                    f'got {list(band)}')
-            object.__setattr__(self, 'band', band)
+            object.__setattr__(self, 'band', _band(self.band))
+        if not isinstance(self.extra, dict):
+            raise ShaperDesignError(f'extra must be a dict, not {type(self.extra).__name__}')
 
     @property
     def design_band(self):
@@ -156,19 +181,44 @@ class DesignRequest:
         if self.band is not None:
             return self.band
         width = DEFAULT_INSENSITIVITY if self.insensitivity is None else self.insensitivity
-        if width >= 2.0:
-            raise ShaperDesignError(f'insensitivity must be < 2, got {width:g}')
         return (1.0 - width / 2.0, 1.0 + width / 2.0)
 
 
+def shown(value, limit=60):
+    """A value as it reads in a one-line reason: repr, one line, at most `limit` chars."""
+    try:
+        text = repr(value)
+    except Exception:  # a foreign object's broken __repr__ must not hide the reason
+        text = f'<{type(value).__name__}>'
+    text = ' '.join(text.split())
+    return text if len(text) <= limit else text[:limit - 3] + '...'
+
+
 def _finite(name, value):
+    """`value` as a finite float; a real number only (no bool, str, complex, None)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ShaperDesignError(f'{name} must be a number, got {shown(value)}')
     try:
         value = float(value)
-    except (TypeError, ValueError):
-        raise ShaperDesignError(f'{name} must be a number, got {value!r}') from None
+    except (TypeError, ValueError, OverflowError):  # e.g. an int beyond float range
+        raise ShaperDesignError(f'{name} must be a number, got {shown(value)}') from None
     if not math.isfinite(value):
         raise ShaperDesignError(f'{name} must be finite, got {value}')
     return value
+
+
+def _band(band):
+    """A band as (low, high) floats with 0 < low < 1 < high."""
+    if isinstance(band, (str, bytes, dict, set)) or not hasattr(band, '__len__'):
+        raise ShaperDesignError(f'band must be [low, high], got {shown(band)}')
+    if len(band) != 2:
+        raise ShaperDesignError(f'band must be [low, high], two numbers, got {shown(band)}')
+    low, high = (_finite('band', b) for b in band)
+    if not 0.0 < low < 1.0 < high:
+        raise ShaperDesignError(
+            f'band must be [low, high] normalized frequencies with 0 < low < 1 < high, '
+            f'got {[low, high]}')
+    return (low, high)
 
 
 # --------------------------------------------------------------------------

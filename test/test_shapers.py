@@ -159,12 +159,135 @@ def test_convolving_shapers_cancels_both_modes():
     ({'method': 'si', 'insensitivity': -0.2}, 'insensitivity must be in (0, 2)'),
     ({'method': 'um_si', 'band': (1.1, 1.4)}, 'band must be'),
     ({'method': 'um_si', 'band': (0.05, 1.95)}, 'no unity-magnitude'),
+    ({'frequency_hz': 1e7}, 'frequency_hz must be in [1e-06, 1e+06] Hz, got 1e+07'),
+    ({'frequency_hz': 1e-300}, 'frequency_hz must be in'),
+    ({'damping_ratio': 0.995}, 'damping_ratio must be at most 0.99'),
+    ({'vtol': 1e-9}, 'vtol must be at least 0.0001'),
+    ({'frequency_hz': '0.74'}, "frequency_hz must be a number, got '0.74'"),
+    ({'frequency_hz': None}, 'frequency_hz must be a number, got None'),
+    ({'vtol': True}, 'vtol must be a number, got True'),
+    ({'damping_ratio': 0.1j}, 'damping_ratio must be a number'),
+    ({'negative_amplitude': [0.5]}, 'negative_amplitude must be a number'),
+    ({'frequency_hz': 10 ** 400}, 'frequency_hz must be a number'),
+    ({'vtol': np.zeros((3, 3))}, 'vtol must be a number, got array([[0., 0., 0.], [0., 0.'),
+    ({'method': 'um_si', 'band': 2.5}, 'band must be [low, high], got 2.5'),
+    ({'method': 'um_si', 'band': '0.8 1.2'}, 'band must be [low, high]'),
+    ({'method': 'um_si', 'band': {'low': 0.8}}, 'band must be [low, high]'),
+    ({'method': 'um_si', 'band': (0.8, 1.2, 1.3)}, 'two numbers'),
+    ({'method': 'um_si', 'band': (0.8, None)}, 'band must be a number, got None'),
+    ({'method': 'um_si', 'band': (0.0, 1.2)}, 'band must be [low, high] normalized'),
+    ({'method': 'zv\nzvd'}, "unknown method 'zv\\nzvd'"),
+    ({'method': ['zv']}, 'method must be a string, not list'),
 ])
 def test_bad_requests_get_one_line_reasons(kw, fragment):
     with pytest.raises(ShaperDesignError) as error:
         design_shaper(**kw)
     message = str(error.value)
     assert fragment in message and '\n' not in message
+
+
+def test_long_values_are_shortened_in_reasons():
+    with pytest.raises(ShaperDesignError) as error:
+        design_shaper('x' * 500)
+    assert len(str(error.value)) < 300
+
+
+def test_numpy_numbers_are_numbers():
+    s = design_shaper('zvd', np.float32(0.74), np.float64(0.1), vtol=np.float64(0.05))
+    assert s.frequency_hz == pytest.approx(0.74) and s.damping_ratio == 0.1
+
+
+@pytest.mark.parametrize('method,limit', [('ei', '0.659'), ('um_ei', '0.859')])
+def test_damped_ei_refusal_names_what_was_asked_and_the_real_limit(method, limit):
+    with pytest.raises(ShaperDesignError) as error:
+        design_shaper(method, F, damping_ratio=0.9)
+    message = str(error.value)
+    assert 'no solution at damping ratio 0.9 (vtol 0.05)' in message
+    assert f'hold up to damping ratio {limit} only' in message
+    # beyond what the library designs at all, the range says so
+    with pytest.raises(ShaperDesignError, match=r'at most 0\.99 .*got 0\.999'):
+        design_shaper(method, F, damping_ratio=0.999)
+
+
+def test_damped_ei_just_below_its_stated_limit_designs():
+    with pytest.raises(ShaperDesignError, match='up to damping ratio 0.659'):
+        design_shaper('ei', F, damping_ratio=0.7)
+    s = design_shaper('ei', F, damping_ratio=0.65)
+    assert violations(s, 'ei', F, 0.65) == []
+
+
+def test_a_design_that_tidying_would_break_is_refused_not_returned():
+    # Heavily damped, the optimum is one impulse plus one of ~0 long after: the
+    # tiny last impulse is what V is measured from (eq. 1); without it V = 1.
+    for method, kw in [('um_zvd', {'damping_ratio': 0.99}),
+                       ('si', {'damping_ratio': 0.9, 'band': (0.05, 1.95)})]:
+        try:
+            s = design_shaper(method, F, **kw)
+        except ShaperDesignError as error:
+            assert 'shaper' in str(error)
+            continue
+        band = kw.get('band', (0.75, 1.25))
+        assert violations(s, method, F, kw['damping_ratio'], 0.05, band, 0.5) == []
+
+
+# --- the feasibility bound before the optimiser ---------------------------
+#: Requests the optimiser designs, at the edge of its reach (ratio high / low):
+#: the bound must let every one through.
+REACHED = [('si', 0.0, 0.05, (0.375, 1.625)), ('um_si', 1.0, 0.05, (0.35, 1.65)),
+           ('si', 0.0, 0.5, (0.1, 1.9)), ('sna_si', 0.5, 0.05, (0.4, 1.6))]
+
+
+@pytest.mark.parametrize('method,a_max,vtol,band', REACHED)
+def test_the_bound_passes_what_the_optimiser_reaches(method, a_max, vtol, band):
+    from input_shaper_ros import robust
+    assert robust.band_reachable(0.0, vtol, band)
+    s = design_shaper(method, 1.0, vtol=vtol, band=band, negative_amplitude=a_max)
+    assert violations(s, method, 1.0, 0.0, vtol, band, a_max) == []
+
+
+def test_the_bound_passes_every_table_width_and_the_property_tests_ranges():
+    from input_shaper_ros import robust
+    for width in robust.TABLE_WIDTHS:
+        for vtol in (0.02, 0.05, 0.1):
+            assert robust.band_reachable(0.0, vtol, (1 - width / 2, 1 + width / 2))
+    for low, high in [(0.6, 1.5), (0.6, 1.05), (0.95, 1.5)]:  # test_unsymmetric_bands' box
+        assert robust.band_reachable(0.0, 0.02, (low, high))
+
+
+def test_out_of_reach_bands_are_refused_by_the_bound_with_the_optimisers_reason():
+    # the issue's request took 2.5 s to refuse (the optimiser gave up); the
+    # bound refuses it before the optimiser starts (timed in bench_design.py)
+    from input_shaper_ros import robust
+    assert not robust.band_reachable(0.0, 0.05, (0.05, 1.95))
+    for method, family in [('si', 'positive'), ('um_si', 'unity-magnitude'),
+                           ('sna_si', 'specified-negative-amplitude')]:
+        with pytest.raises(ShaperDesignError) as error:
+            design_shaper(method, F, band=(0.05, 1.95))
+        assert str(error.value) == (f'no {family} shaper with at most 15 impulses holds '
+                                    'V <= 0.05 over normalized band [0.05, 1.95]')
+
+
+def _edge_ratio(vtol, margin):
+    """The band ratio just past the bound's edge at `vtol`."""
+    from input_shaper_ros import robust
+    low, high = 1.0, 1000.0
+    while high - low > 1e-6:
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if robust.band_reachable(0.0, vtol, (1 / mid, 1.0)) else (low, mid)
+    return high * margin
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('kind,a_max,vtol', [('positive', 0.0, 0.05), ('um', 1.0, 0.2)])
+def test_what_the_bound_refuses_the_optimiser_cannot_design(kind, a_max, vtol):
+    # just past the bound's edge, the optimiser on its own (no bound) finds nothing
+    from input_shaper_ros import robust
+    ratio = _edge_ratio(vtol, 1.02)
+    centre = 2.0 / (1.0 + ratio)  # symmetric about the modeled frequency
+    band = (centre * 1.0, centre * ratio)
+    assert not robust.band_reachable(0.0, vtol, band)
+    amps = robust._amplitudes_for(kind, a_max)
+    assert robust.optimise_band(amps, robust.Spec('band', 0.0, vtol, band)) is None
 
 
 def test_method_names_are_case_and_dash_insensitive():
