@@ -1001,11 +1001,10 @@ def _ei_damped(amplitudes, times, humps, positive, vtol, zeta_target):
         if found is None:
             # bisect from the last solved step: the reason names the real limit
             low, high = solved, zeta
-            while high - low > 1e-3:
+            while high - low > 5e-3:  # the reason gives two decimals
                 mid = 0.5 * (low + high)
                 found = solve(z, mid)
                 low, high, z = (mid, high, found) if found is not None else (low, mid, z)
-            _EI_DAMPING_LIMITS[(humps, positive, vtol)] = (low, high)
             raise _ei_refusal(humps, positive, vtol, zeta_target, low)
         z, solved = found, zeta
     t, a, _, _ = unpack(z)
@@ -1015,27 +1014,24 @@ def _ei_damped(amplitudes, times, humps, positive, vtol, zeta_target):
     return t, a
 
 
-#: (humps, positive, vtol) -> (damping ratio the hump equations hold up to, the
-#: one where they fail): a request beyond a known failure is refused at once.
-_EI_DAMPING_LIMITS = {}
-
-
 def _ei_name(humps, positive):
     return f"{humps}-hump {'' if positive else 'UM-'}EI"
 
 
 def _ei_refusal(humps, positive, vtol, zeta, limit):
+    """The reason naming the request and the damping ratio the continuation reached.
+
+    That limit depends a little on the path (the step size follows the
+    requested damping), hence "about": within ~0.015 of the fold.
+    """
     return ShaperDesignError(
         f'{_ei_name(humps, positive)} equations have no solution at damping ratio {zeta:g} '
-        f'(vtol {vtol:g}): they hold up to damping ratio {limit:.3f} only')
+        f'(vtol {vtol:g}): they are solved up to damping ratio about {limit:.2f} only')
 
 
 @_cached(maxsize=128)
 def _normalized_ei(humps, positive, vtol, zeta):
     if zeta > 0.0:
-        known = _EI_DAMPING_LIMITS.get((humps, positive, vtol))
-        if known is not None and zeta >= known[1]:
-            raise _ei_refusal(humps, positive, vtol, zeta, known[0])
         times0, amps0 = _normalized_ei(humps, positive, vtol, 0.0)
         return _ei_damped(amps0, times0, humps, positive, vtol, zeta)
     if positive:
@@ -1066,7 +1062,6 @@ def clear_caches():
     """Forget cached designs (benchmarks time cold designs)."""
     for cached in (_normalized_band_design, _normalized_zero_design, _normalized_ei):
         cached.cache_clear()
-    _EI_DAMPING_LIMITS.clear()
 
 
 def random_restart_design(kind, a_max, band, vtol=0.05, zeta=0.0, restarts=40, seed=0):

@@ -22,8 +22,9 @@ damped or UM EI, UM-ZV(D), SNA-ZV(D) off their closed forms) a request that
 passes validation draws its design values from a small pool (a few dampings,
 vtols, A_max and bands, the last one infeasible), so the optimiser runs once
 per pool entry and the rest hit the library's cache; its frequency stays
-random, as designs are normalized. About 40 % of those requests carry a
-hostile value and stop in validation.
+random, as designs are normalized. About 60 % of those requests carry a
+hostile or out-of-range value and stop in validation, and 1 in 8 of the
+rest draws the out-of-reach band. The whole run is about 2 s of CPU.
 """
 import math
 import random

@@ -197,20 +197,20 @@ def test_numpy_numbers_are_numbers():
     assert s.frequency_hz == pytest.approx(0.74) and s.damping_ratio == 0.1
 
 
-@pytest.mark.parametrize('method,limit', [('ei', '0.659'), ('um_ei', '0.859')])
+@pytest.mark.parametrize('method,limit', [('ei', '0.66'), ('um_ei', '0.86')])
 def test_damped_ei_refusal_names_what_was_asked_and_the_real_limit(method, limit):
     with pytest.raises(ShaperDesignError) as error:
         design_shaper(method, F, damping_ratio=0.9)
     message = str(error.value)
     assert 'no solution at damping ratio 0.9 (vtol 0.05)' in message
-    assert f'hold up to damping ratio {limit} only' in message
+    assert f'solved up to damping ratio about {limit} only' in message
     # beyond what the library designs at all, the range says so
     with pytest.raises(ShaperDesignError, match=r'at most 0\.99 .*got 0\.999'):
         design_shaper(method, F, damping_ratio=0.999)
 
 
 def test_damped_ei_just_below_its_stated_limit_designs():
-    with pytest.raises(ShaperDesignError, match='up to damping ratio 0.659'):
+    with pytest.raises(ShaperDesignError, match=r'up to damping ratio about 0\.6[67] only'):
         design_shaper('ei', F, damping_ratio=0.7)
     s = design_shaper('ei', F, damping_ratio=0.65)
     assert violations(s, 'ei', F, 0.65) == []
