@@ -11,7 +11,7 @@ import sys
 
 import numpy as np
 
-from .shapers import METHODS, ShaperDesignError, design_shaper
+from .shapers import DAMPING_RATIO_MAX, METHODS, ShaperDesignError, design_shaper
 from . import vibration
 
 
@@ -31,7 +31,7 @@ def build_parser():
     parser.add_argument('--frequency-hz', type=float, default=0.74,
                         help='modeled natural frequency, Hz (default 0.74)')
     parser.add_argument('--damping-ratio', type=float, default=0.0,
-                        help='modeled damping ratio, 0 <= z < 1 (default 0)')
+                        help=f'modeled damping ratio, 0 <= z <= {DAMPING_RATIO_MAX:g} (default 0)')
     parser.add_argument('--vtol', type=float, default=0.05,
                         help='tolerable vibration, fraction (default 0.05)')
     parser.add_argument('--insensitivity', type=float, default=None,

@@ -999,7 +999,7 @@ def _ei_damped(amplitudes, times, humps, positive, vtol, zeta_target):
     for zeta in np.linspace(0.0, zeta_target, int(math.ceil(zeta_target / 0.02)) + 1)[1:]:
         found = solve(z, zeta)
         if found is None:
-            # bisect from the last solved step: the reason names the real limit
+            # bisect from the last solved step: the reason names how far they hold
             low, high = solved, zeta
             while high - low > 5e-3:  # the reason gives two decimals
                 mid = 0.5 * (low + high)

@@ -115,8 +115,9 @@ def canonical_method(name):
 
 #: Modeled frequencies a design accepts, Hz: impulse times stay finite and resolvable.
 FREQUENCY_RANGE_HZ = (1e-6, 1e6)
-#: Largest modeled damping ratio: beyond it the closed forms' decay K = exp(-z pi /
-#: sqrt(1 - z^2)) underflows towards 0 and impulses vanish.
+#: Largest modeled damping ratio: there the closed forms' decay K = exp(-z pi /
+#: sqrt(1 - z^2)) is 3e-10 already; beyond, later impulses vanish beside the first
+#: (and underflow to 0 near z = 0.99999): the designs degenerate.
 DAMPING_RATIO_MAX = 0.99
 #: vtol range [low, high): below 1e-4 the solvers' 1e-7 tolerance on V is no longer small.
 VTOL_RANGE = (1e-4, 1.0)
@@ -124,7 +125,7 @@ VTOL_RANGE = (1e-4, 1.0)
 
 @dataclass(frozen=True)
 class DesignRequest:
-    """A validated design request (DESIGN.md "Design parameters").
+    """A validated design request: the design parameters of the CLI, the node and the YAML.
 
     Every field is checked here, so a design function only ever sees finite
     numbers in range; anything else raises :class:`ShaperDesignError` with a
@@ -309,11 +310,11 @@ def design_shaper(method='zv', frequency_hz=0.74, damping_ratio=0.0, vtol=0.05,
     method : str
         One of :data:`METHODS` (case-insensitive, '-' and '_' equal).
     frequency_hz : float
-        Modeled natural frequency, Hz (> 0).
+        Modeled natural frequency, Hz, in :data:`FREQUENCY_RANGE_HZ`.
     damping_ratio : float
-        Modeled damping ratio, 0 <= z < 1.
+        Modeled damping ratio, 0 <= z <= :data:`DAMPING_RATIO_MAX`.
     vtol : float
-        Tolerable vibration as a fraction (EI and SI methods).
+        Tolerable vibration as a fraction (EI and SI methods), in :data:`VTOL_RANGE`.
     insensitivity : float, optional
         I(vtol) for the SI methods: V <= vtol over normalized frequencies
         [1 - I/2, 1 + I/2]. Default :data:`DEFAULT_INSENSITIVITY`.

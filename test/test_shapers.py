@@ -233,7 +233,8 @@ def test_a_design_that_tidying_would_break_is_refused_not_returned():
 # --- the feasibility bound before the optimiser ---------------------------
 #: Requests the optimiser designs, at the edge of its reach (ratio high / low):
 #: the bound must let every one through.
-REACHED = [('si', 0.0, 0.05, (0.375, 1.625)), ('um_si', 1.0, 0.05, (0.35, 1.65)),
+REACHED = [('si', 0.0, 0.05, (0.375, 1.625)),
+           pytest.param('um_si', 1.0, 0.05, (0.35, 1.65), marks=pytest.mark.slow),  # 15 impulses
            ('si', 0.0, 0.5, (0.1, 1.9)), ('sna_si', 0.5, 0.05, (0.4, 1.6))]
 
 
