@@ -55,7 +55,7 @@ class CommandStream:
 
     def input(self, t, values):
         """Take an input at `t`; return the output at `t` (first impulse applied)."""
-        self.shaper.push(t, values)      # validates: ValueError, state unchanged
+        self._push(t, values)            # validates: ValueError, state unchanged
         self.last_input, self.live, self.active = t, True, True
         return self._out(t)
 
@@ -73,7 +73,7 @@ class CommandStream:
             # Silence: velocities go to zero through the shaper, positions hold.
             held = self.shaper.held
             held[self.velocity] = 0.0
-            self.shaper.push(t, held)
+            self._push(t, held)
             self.live, timed_out = False, True
             self.timeouts += 1
         y = self._out(t)
@@ -84,52 +84,245 @@ class CommandStream:
     def set_shaper(self, shaper, keep_travel=True):
         """Retune; with `keep_travel` velocity channels keep their travel (TravelKeeper)."""
         area = self.shaper.lag_change(shaper) * self.velocity
-        now = self.shaper.last_time
         self.shaper.set_shaper(shaper)
         if keep_travel:
-            self.travel.add(now, area, shaper)
+            self.travel.owe(area)
+
+    def _push(self, t, values):
+        before = self.shaper.held
+        self.shaper.push(t, values)
+        self.travel.change(t, before, self.shaper.held, self.shaper.amplitudes, self.shaper.times)
 
     def _out(self, t):
         self.last_output = self.shaper.evaluate(t) + self.travel.evaluate(t)
+        if self.shaper.settled():
+            # A dip starts from 0 at t: planned after this output, it changes nothing now.
+            self.travel.plan(t, self.shaper.held, self.shaper.amplitudes, self.shaper.times)
         return self.last_output
 
 
 class TravelKeeper:
-    """Smooth, shaped corrections that give a retune its travel back.
+    r"""Give a retune its travel back without leaving the command's envelope.
 
-    A retune while a velocity is held changes the travel by the held
-    change times the difference of the shapers' mean delays
-    (:meth:`StreamingShaper.lag_change`). Each correction adds that area as
-    a raised-cosine pulse b (zero at both ends, so nothing jumps) lasting
-    twice the new shaper (at least 0.1 s), convolved with the new shaper so
-    it excites no vibration the shaper removes: sum_i A_i b(t - t0 - t_i).
+    A retune while a velocity is held changes the travel: each input change
+    lags its unshaped travel by its shaper's mean delay c = sum A_i t_i, so
+    when the changes still to come (the stop) get the new shaper instead of
+    the one the held level was built with, the move ends
+    :meth:`StreamingShaper.lag_change` short (the *debt*, per channel:
+    positive = travel to add in the + direction). The debt is paid in two
+    ways, both built on eq. (6): every shaper's running sums
+    S(x) = sum_{t_i <= x} A_i lie in [0, 1], so an input whose changes all
+    go one way (within a shaper's duration D) is shaped into the range of
+    its own values.
+
+    *Delay* (the debt and the next change -du have the same sign, e.g. a
+    stop from v after a retune to a shorter mean delay): the change, and
+    every change after it until the input has been still for d, reaches the
+    shaper d later, d = debt / -du (at most :attr:`max_delay_s`). Delaying
+    a change du by d adds the area -du d, exactly; the correction is
+    du (S(t - tau - d) - S(t - tau)), so the output is the natural shaped
+    output of a delayed input: it cannot leave the input's range and
+    excites no vibration the shaper removes.
+
+    *Dip* (the debt points back against the held level v, e.g. a retune to
+    a longer mean delay at a plateau; no coming change can pay it without
+    an advance): once the stream has settled at v, the input seen by the
+    shaper is lowered by a smooth flat-top profile q = -sign(v) h e(s)
+    (raised-cosine edges of width w, flat part P >= D, h <= |v|/2, area
+    h (w + P) = |debt|) and shaped by the active shaper: sum_i A_i q(t - t_i).
+    q falls while the shaped output holds, so the output stays in
+    [v - h, v] (eq. (6)), and it starts at 0 with zero slope: nothing jumps.
+    An input change toward zero while q is still falling or flat *cuts* q
+    there (q := 0 from the change on, shaped like the change itself): the
+    shaper then sees one input going monotonically down, which stays in
+    [0, v] for any later decrease. A change toward zero while q recovers
+    (or its recovery is in flight) is instead delayed until the recovery
+    has passed every impulse, so the two never overlap. What a cut or such
+    a delay leaves unpaid stays in the debt and is paid by the next change
+    that can pay it (the start of the next move, delayed).
+
+    Guarantee: for each channel whose input keeps one sign, the output stays
+    within [0, max |input|] whenever the natural shaped output does (every
+    same-sign input whose direction changes are at least the longest shaper
+    duration apart); the travel is kept exactly when the input stays long
+    enough for the correction (a dip needs 2w + P + D of still input, a
+    delay needs d before the next change), else the remainder is paid in
+    the next move. For a channel whose input changes sign the output stays
+    within what the shaped input gives; no [0, v] bound applies.
     """
+
+    max_delay_s = 1.0
+    headroom = 0.5        # a dip uses at most this fraction of |held|
+    edge_s = 0.25         # a dip's raised-cosine edges
 
     def __init__(self, channels):
         self.channels = channels
-        self.pending = []        # (start, area vector, amplitudes, times, width)
+        self.debt = np.zeros(channels)
+        self.delayed = []                      # (tau, du, d, amplitudes, times)
+        self.lands = np.full(channels, -math.inf)   # when the last delayed change lands
+        self.dips = {}                         # channel -> _Dip
 
-    def add(self, start, area, shaper):
-        if np.any(area != 0.0) and math.isfinite(start):
-            width = max(2.0 * float(shaper.times[-1]), 0.1)
-            self.pending.append((start, np.asarray(area, float), np.asarray(shaper.amplitudes),
-                                 np.asarray(shaper.times), width))
+    def owe(self, area):
+        """Add `area` (per channel) to the travel still to give back."""
+        self.debt += np.asarray(area, float)
+
+    def change(self, t, before, after, amplitudes, times):
+        """An input change from `before` to `after` at `t`, shaped by (amplitudes, times)."""
+        du = np.asarray(after, float) - np.asarray(before, float)
+        d = np.zeros(self.channels)
+        for k in np.flatnonzero(du):
+            dip = self.dips.get(k)
+            toward_zero = du[k] * before[k] < 0.0
+            # A change may not land before the last delayed one: the order holds.
+            floor = max(self.lands[k] - t, 0.0)
+            if dip is not None and not dip.ended():
+                if not dip.shaped_like(amplitudes, times):
+                    # A retune came since: the dip runs out on its own (a frozen
+                    # one ends once its levels have passed) and a change toward
+                    # zero lands after it, so the two shapers never overlap.
+                    if dip.levels:
+                        self.debt[k] += dip.end(t)
+                    if toward_zero:
+                        floor = max(floor, dip.passed - t)
+                elif dip.levels or (toward_zero and dip.falling_or_flat(t)):
+                    self.debt[k] += dip.follow(t, after[k], toward_zero)
+                elif toward_zero:
+                    # Rising (or its rise in flight): the change lands once it has passed.
+                    floor = max(floor, dip.passed - t)
+            elif dip is None and -du[k] * self.debt[k] > 0.0:
+                if toward_zero and before[k] * self.debt[k] > 0.0:
+                    # Debt along the motion: stopping from v later by d pays v d.
+                    floor = max(floor, min(self.debt[k] / before[k], self.max_delay_s))
+                elif not toward_zero:
+                    # Debt against the motion: starting later by d pays du d.
+                    floor = max(floor, min(self.debt[k] / -du[k], self.max_delay_s))
+            d[k] = floor
+            if floor > 0.0:
+                self.lands[k] = t + floor
+        if np.any(d > 0.0):
+            self.debt += du * d                # the area -du d, exactly
+            self.delayed.append((t, np.where(d > 0.0, du, 0.0), d,
+                                 np.asarray(amplitudes, float), np.asarray(times, float)))
+
+    def plan(self, t, held, amplitudes, times):
+        """Start a dip for each debt that only a dip can pay (the stream is settled at `held`)."""
+        if self.delayed:
+            return
+        for k in np.flatnonzero(self.debt * held < 0.0):
+            if k in self.dips:
+                continue
+            self.dips[k] = dip = _Dip(t, self.debt[k], self.headroom * abs(held[k]),
+                                      self.edge_s, amplitudes, times)
+            self.debt[k] -= dip.area
 
     def evaluate(self, t):
         out = np.zeros(self.channels)
         keep = []
-        for start, area, amps, times, width in self.pending:
-            s = t - start - times
-            inside = (s > 0.0) & (s < width)
-            pulse = np.where(inside, (1.0 - np.cos(2.0 * np.pi * s / width)) / width, 0.0)
-            out += area * float(amps @ pulse)
-            if t < start + times[-1] + width:
-                keep.append((start, area, amps, times, width))
-        self.pending = keep
+        for tau, du, d, amps, times in self.delayed:
+            now = (tau + times <= t).astype(float) @ amps
+            late = (tau + d[:, None] + times[None, :] <= t).astype(float) @ amps
+            out += du * (late - now)
+            if t < tau + float(d.max()) + times[-1]:
+                keep.append((tau, du, d, amps, times))
+        self.delayed = keep
+        for k, dip in list(self.dips.items()):
+            out[k] += dip.evaluate(t)
+            if t >= dip.passed and (not dip.levels or dip.ended()):
+                del self.dips[k]
         return out
 
     def settled(self):
-        return not self.pending
+        return not self.delayed and not self.dips
+
+
+class _Dip:
+    """One channel's flat-top correction q, shaped: sum_i A_i q(t - t_i).
+
+    q = sign h e(s - start) until an input change freezes it; from then on
+    q is a held level (at most the input's magnitude, so u + q never
+    changes sign), lowered toward 0 with the input and ended by a change
+    away from zero.
+    """
+
+    def __init__(self, start, debt, height, edge, amplitudes, times):
+        self.amps, self.times = np.asarray(amplitudes, float), np.asarray(times, float)
+        self.duration = float(self.times[-1])
+        self.start, self.sign, self.width = start, math.copysign(1.0, debt), edge
+        # The flat part outlasts the shaper, so the fall has passed every
+        # impulse before the rise begins: the shaped dip stays in [-h, 0].
+        self.height = min(height, abs(debt) / (edge + self.duration))
+        self.flat = abs(debt) / self.height - edge
+        self.frozen_at = math.inf
+        self.levels = []                       # (from time, level) once frozen
+        self.passed = start + 2.0 * edge + self.flat + self.duration
+
+    @property
+    def area(self):
+        return self.sign * self.height * (self.width + self.flat)
+
+    def shaped_like(self, amplitudes, times):
+        return np.array_equal(self.amps, amplitudes) and np.array_equal(self.times, times)
+
+    def falling_or_flat(self, t):
+        return t - self.start < self.width + self.flat
+
+    def profile(self, s):
+        """e(s): 0 -> 1 over w, 1 for P, 1 -> 0 over w; C1, zero outside."""
+        w, p = self.width, self.flat
+        rise = 0.5 * (1.0 - np.cos(np.pi * np.clip(s, 0.0, w) / w))
+        fall = 0.5 * (1.0 + np.cos(np.pi * np.clip(s - w - p, 0.0, w) / w))
+        return np.where((s <= 0.0) | (s >= 2.0 * w + p), 0.0, np.minimum(rise, fall))
+
+    def integral(self, s):
+        """The integral of e over [0, s], in closed form."""
+        w, p = self.width, self.flat
+        r = min(max(s, 0.0), w)
+        f = min(max(s - w - p, 0.0), w)
+        return (0.5 * r - w / (2.0 * np.pi) * math.sin(np.pi * r / w)
+                + min(max(s - w, 0.0), p)
+                + 0.5 * f + w / (2.0 * np.pi) * math.sin(np.pi * f / w))
+
+    def follow(self, t, u, toward_zero):
+        """The input changed to `u` at `t`: freeze or lower q; return the area change (signed).
+
+        Toward zero, |q| <= the input's magnitude against the dip; away
+        from zero (or across it) q ends. The returned area is what the
+        debt gets back: the unrun part of the profile, minus the held
+        levels' area so far.
+        """
+        room = max(0.0, -self.sign * u) if toward_zero else 0.0
+        if not self.levels:
+            self.frozen_at = t
+            level = self.sign * min(self.height * float(self.profile(t - self.start)), room)
+            back = self.sign * self.height * (self.width + self.flat
+                                              - self.integral(t - self.start))
+        else:
+            (since, held), = self.levels[-1:]
+            level = self.sign * min(abs(held), room)
+            back = -held * (t - since)
+        self.levels.append((t, level))
+        if level == 0.0:
+            self.passed = t + self.duration
+        return back
+
+    def end(self, t):
+        """End a frozen dip once its levels have passed every impulse; the area change."""
+        since, held = self.levels[-1]
+        when = max(t, since + self.duration)
+        self.levels.append((when, 0.0))
+        self.passed = when + self.duration
+        return -held * (when - since)
+
+    def ended(self):
+        return bool(self.levels) and self.levels[-1][1] == 0.0
+
+    def evaluate(self, t):
+        # Impulse i reads q at t - t_i; a level is due as the input's own
+        # changes are (since + t_i <= t, the same rounding), so both land together.
+        q = self.sign * self.height * self.profile(t - self.times - self.start)
+        for since, level in self.levels:
+            q = np.where(since + self.times <= t, level, q)
+        return float(self.amps @ q)
 
 
 class JointCommandStream:

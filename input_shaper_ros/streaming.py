@@ -18,7 +18,8 @@ arrived earlier finish under the shaper they started with. A retune therefore
 never makes the output jump, and since every shaper's amplitudes sum to one
 the final value is the unshaped input's. The integral (the travel, for a
 velocity) of each change lags by its shaper's mean delay; :meth:`lag_change`
-gives what a retune would cost, for the caller to add back
+gives what a retune would cost (held level x change of mean delay), for the
+caller to add back
 (:class:`~input_shaper_ros.command_stream.CommandStream` does, smoothly).
 
 This is kept as a list of *generations*, one per shaper. Generation ``g``
@@ -172,6 +173,7 @@ class StreamingShaper:
         """Forget all history; the output and the held input become `initial`."""
         level = np.zeros(self.channels) if initial is None else self._vector(initial, 'initial')
         self._held = level.copy()
+        self._origin = level.copy()      # what lag_change's travel returns to
         self._gens = [_Generation(self._amps, self._offsets, level)]
         self._total = level.copy()       # the output at the last evaluation
         self._frozen_due = math.inf      # earliest next impulse of a superseded shaper
@@ -222,16 +224,16 @@ class StreamingShaper:
         """Travel the held input would lose if `amplitudes, times` became active.
 
         A change shaped by a shaper of mean delay c = sum A_i t_i lags the
-        unshaped input's integral by (change) x c. Changes made so far keep
-        their shapers' delays, the ones to come get the new delay, so the
-        integral ends short by sum_g (change carried by g) x (c_g - c_new):
-        the area a caller adds back to keep the travel (per channel).
+        unshaped input's integral by (change) x c, for good. The changes
+        still to come, which bring the held level back to the level of the
+        last reset, would get the new delay instead of the active one, so
+        the integral ends short by (held - reset level) x (c_active - c_new):
+        the area a caller adds back to keep the travel (per channel). Only
+        the active shaper matters: what earlier retunes cost was theirs.
         """
         amps, offsets = _as_shaper(amplitudes, times)
-        c_new = float(amps @ offsets)
-        levels = [g.ref for g in self._gens[1:]] + [self._held]
-        return sum((level - g.ref) * (float(g.amps @ np.asarray(g.offsets)) - c_new)
-                   for g, level in zip(self._gens, levels))
+        return (self._held - self._origin) * (float(self._amps @ self._offsets)
+                                              - float(amps @ offsets))
 
     # ------------------------------------------------------------ operations
     def set_shaper(self, amplitudes, times=None):

@@ -1,53 +1,207 @@
-"""Retuning mid-move keeps the travel: CommandStream's smooth corrections."""
+"""Retuning mid-move keeps the travel and the envelope: CommandStream's TravelKeeper.
+
+The output is integrated exactly: between the times where it may jump or
+kink (every impulse of every input change, of every delayed change, of every
+dip edge and cut, which the recording keeper below collects as they are
+made) it is smooth, so Gauss-Legendre nodes integrate it to rounding.
+"""
+import heapq
+import math
+
 from hypothesis import given, settings, strategies as st
 import numpy as np
+import pytest
 
-from input_shaper_ros.command_stream import CommandStream
+from input_shaper_ros.command_stream import CommandStream, TravelKeeper
 from input_shaper_ros.shapers import design_shaper
 
-DT = 1e-4
-SHAPERS = ['zv', 'zvd', 'ei', 'um_zv', 'um_ei', 'sna_zv', 'um_2hump_ei']
+F = 0.74
+ZERO_VIBRATION = ['zv', 'zvd', 'um_zv', 'um_zvd', 'sna_zv']
+SHAPERS = ZERO_VIBRATION + ['ei', 'um_ei', 'um_2hump_ei', 'sna_si', 'um_si']
+LONGEST = max(design_shaper(m, F).times[-1] for m in SHAPERS)
+NODES, WEIGHTS = np.polynomial.legendre.leggauss(6)
+STEP = 0.05              # no integration interval longer than this
 
 
-def run(first, second, switch_at, stop_at, speed=0.3, end=8.0):
-    """Velocity step at 0.1 s, retune at switch_at, stop at stop_at; sampled outputs."""
-    stream = CommandStream(design_shaper(first, 0.74), 1)
-    t = np.arange(0.0, end, DT)
-    out = np.empty_like(t)
-    switched = stopped = False
-    stream.input(0.0, [0.0])
-    jump = 0.0
-    for k, tk in enumerate(t):
-        if not switched and tk >= switch_at:
-            before = stream._out(tk)[0]
-            stream.set_shaper(design_shaper(second, 0.74))
-            jump = abs(stream._out(tk)[0] - before)
-            switched = True
-        if tk >= 0.1 and stream.shaper.held[0] == 0.0 and not stopped:
-            stream.input(tk, [speed])
-        if not stopped and tk >= stop_at:
-            stream.input(tk, [0.0])
-            stopped = True
-        out[k] = stream._out(tk)[0]
-    unshaped = speed * (stop_at - 0.1)
-    return out, unshaped, jump, stream
+def mean_delay(shaper):
+    return float(shaper.amplitudes @ shaper.times)
 
 
-@settings(max_examples=20, deadline=None, derandomize=True)
-@given(first=st.sampled_from(SHAPERS), second=st.sampled_from(SHAPERS),
-       switch=st.floats(0.1, 2.5), stop=st.floats(2.6, 4.0))
-def test_retune_mid_move_keeps_travel_final_value_and_continuity(first, second, switch, stop):
-    out, unshaped, jump, stream = run(first, second, switch, stop)
-    travel = out.sum() * DT
-    assert abs(travel - unshaped) < 2e-3 * unshaped + 1e-4   # sampling error of the rule
-    assert abs(out[-1]) < 1e-12                                # the final setpoint
-    assert jump < 1e-12                                        # no jump at the switch
-    assert stream.travel.settled()
+class RecordingKeeper(TravelKeeper):
+    """The real TravelKeeper; it also notes where its output may jump or kink."""
+
+    def __init__(self, channels, marks):
+        super().__init__(channels)
+        self.marks = marks
+
+    def _mark(self, times):
+        for x in np.ravel(times):
+            heapq.heappush(self.marks, float(x))
+
+    def change(self, t, before, after, amplitudes, times):
+        n, levels = len(self.delayed), {k: len(dip.levels) for k, dip in self.dips.items()}
+        super().change(t, before, after, amplitudes, times)
+        self._mark(t + np.asarray(times))                  # the change itself
+        for tau, _, d, _, ts in self.delayed[n:]:
+            self._mark(tau + d[:, None] + ts[None, :])
+        for k, dip in self.dips.items():
+            for since, _ in dip.levels[levels.get(k, 0):]:
+                self._mark(since + dip.times)
+
+    def plan(self, t, held, amplitudes, times):
+        known = set(self.dips)
+        super().plan(t, held, amplitudes, times)
+        for k in set(self.dips) - known:
+            dip = self.dips[k]
+            for edge in (0.0, dip.width, dip.width + dip.flat, 2 * dip.width + dip.flat):
+                self._mark(dip.start + edge + dip.times)
 
 
-def test_the_correction_restores_a_travel_the_delays_would_change():
-    out, unshaped, _, stream = run('zv', 'um_zv', 1.0, 3.0)
-    zv, um = design_shaper('zv', 0.74), design_shaper('um_zv', 0.74)
-    lag = 0.3 * (zv.amplitudes @ zv.times - um.amplitudes @ um.times)
-    assert abs(lag) > 0.01                   # the case is a real test of the correction
-    assert abs(out.sum() * DT - unshaped) < 2e-3 * unshaped
+def ramp(start, v_from, v_to, steps=10, length=0.5):
+    """A ramp as `steps` input steps over `length` seconds."""
+    return [(start + length * k / steps, v_from + (v_to - v_from) * (k + 1) / steps)
+            for k in range(steps)]
+
+
+def two_moves(v, stop_at, second_at, first_at=0.1, second_hold=2.0 * LONGEST + 1.0):
+    """Ramp up to v, hold, ramp down at stop_at; the same again from second_at."""
+    return (ramp(first_at, 0.0, v) + ramp(stop_at, v, 0.0)
+            + ramp(second_at, 0.0, v) + ramp(second_at + second_hold, v, 0.0))
+
+
+class Run:
+    """Drive a one-channel CommandStream through inputs and retunes, integrating exactly."""
+
+    def __init__(self, first, inputs, retunes, keep_travel=True):
+        self.marks = []
+        self.stream = CommandStream(design_shaper(first, F), 1)
+        self.stream.travel = RecordingKeeper(1, self.marks)
+        self.samples, self.jumps = [], []
+        self.travel = 0.0
+        self.phasor = 0.0j          # integral of y(t) exp(i w t): the residual vibration
+        self.travel_at = {}
+        # Inputs before retunes at the same time, retunes in the order given.
+        events = sorted([(t, 0, k, ('in', v)) for k, (t, v) in enumerate(inputs)]
+                        + [(t, 1, k, ('retune', m)) for k, (t, m) in enumerate(retunes)])
+        self.now = 0.0
+        self.out(0.0)
+        for t, _, _, (kind, arg) in events:
+            self.integrate_to(t)
+            if kind == 'in':
+                self.samples.append(self.stream.input(t, [arg])[0])
+            else:
+                before = self.out(t)
+                self.stream.set_shaper(design_shaper(arg, F), keep_travel)
+                self.jumps.append(abs(self.out(t) - before))
+        while self.marks or not (self.stream.shaper.settled() and self.stream.travel.settled()):
+            self.integrate_to(max(self.marks[0] if self.marks else self.now, self.now) + STEP)
+        self.integrate_to(self.now + STEP)
+
+    def out(self, t):
+        y = float(self.stream._out(t)[0])
+        self.samples.append(y)
+        return y
+
+    def integrate_to(self, end):
+        while self.now < end:
+            while self.marks and self.marks[0] <= self.now:
+                heapq.heappop(self.marks)
+            b = min(end, self.now + STEP, self.marks[0] if self.marks else math.inf)
+            a, half = self.now, 0.5 * (b - self.now)
+            for x, wgt in zip(a + half * (NODES + 1.0), WEIGHTS):
+                y = self.out(x)
+                self.travel += half * wgt * y
+                self.phasor += half * wgt * y * np.exp(2j * np.pi * F * x)
+            self.now = b
+            self.out(b)         # at each mark itself: the keeper plans there
+            self.travel_at[b] = self.travel
+
+    @property
+    def debt(self):
+        return float(self.stream.travel.debt[0])
+
+
+def unshaped(inputs, until=math.inf):
+    ts = [t for t, _ in inputs] + [until]
+    return sum(v * (min(b, until) - a) for (a, v), b in zip(inputs, ts[1:]) if a < until and v)
+
+
+def check_envelope(run, inputs):
+    values = [0.0] + [v for _, v in inputs]
+    lo, hi = min(values), max(values)
+    ys = np.array(run.samples)
+    assert ys.min() >= lo - 1e-12 and ys.max() <= hi + 1e-12, (ys.min(), ys.max(), lo, hi)
+
+
+CASES = [('zv', 'um_zv'),        # positive -> UM, shorter mean delay
+         ('um_zv', 'um_zvd'),    # UM -> UM, longer (the reported reversal)
+         ('um_zvd', 'um_zv'),    # UM -> UM, shorter
+         ('um_zv', 'zvd'),       # UM -> positive, longer
+         ('um_ei', 'zv'),        # UM -> positive, shorter
+         ('zv', 'zvd')]          # positive -> positive, longer
+
+
+@pytest.mark.parametrize('first, second', CASES)
+@pytest.mark.parametrize('phase', ['accelerating', 'plateau', 'stopping'])
+def test_a_retune_keeps_the_travel_inside_the_envelope(first, second, phase):
+    v, stop, second_move = 0.4, 7.0, 14.0
+    at = {'accelerating': 0.33, 'plateau': 3.0, 'stopping': stop + 0.27}[phase]
+    inputs = two_moves(v, stop, second_move)
+    run = Run(first, inputs, [(at, second)])
+    lag = v * abs(mean_delay(design_shaper(first, F)) - mean_delay(design_shaper(second, F)))
+    assert lag > 0.01                                   # a real correction to make
+    check_envelope(run, inputs)
+    assert max(run.jumps) < 1e-12                       # bumpless
+    assert abs(run.samples[-1]) < 1e-12                 # the final setpoint
+    assert abs(run.debt) < 1e-12 and run.stream.travel.settled()
+    total = unshaped(inputs)
+    assert abs(run.travel - total) < 1e-9 * total
+    move = max(t for t in run.travel_at if t < second_move)
+    first_travel = run.travel_at[move]
+    if phase != 'stopping':
+        # The plateau is long enough: the first move keeps its own travel.
+        assert abs(first_travel - unshaped(inputs, second_move)) < 1e-9
+    if second in ZERO_VIBRATION and first in ZERO_VIBRATION:
+        # Delays and dips are shaped by the new shaper: no residual vibration.
+        assert abs(run.phasor) * 2 * np.pi * F < 1e-7 * v
+
+
+def test_without_keep_travel_the_retune_costs_the_lag():
+    v, inputs = 0.4, two_moves(0.4, 7.0, 14.0)
+    zv, um = design_shaper('zv', F), design_shaper('um_zv', F)
+    run = Run('zv', inputs, [(3.0, 'um_zv')], keep_travel=False)
+    lost = v * (mean_delay(zv) - mean_delay(um))
+    assert abs(run.travel - (unshaped(inputs) - lost)) < 1e-9
+    check_envelope(run, inputs)
+
+
+def test_the_reported_case_no_longer_reverses():
+    """UM-ZV -> UM-ZVD at 0.4 m/s on a plateau: the old pulse reached -0.052 m/s."""
+    inputs = [(0.1, 0.4), (6.0, 0.0)]
+    run = Run('um_zv', inputs, [(2.0, 'um_zvd')])
+    check_envelope(run, inputs)
+    assert abs(run.travel - unshaped(inputs)) < 1e-9
+
+
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(shapers=st.lists(st.sampled_from(SHAPERS), min_size=2, max_size=4),
+       times=st.lists(st.floats(0.0, 1.0), min_size=3, max_size=3),
+       plateau=st.floats(LONGEST, 4.0), v=st.sampled_from([0.4, -0.25, 1.0]))
+def test_repeated_retunes_at_random_times_keep_envelope_and_travel(shapers, times, plateau, v):
+    stop = 0.6 + plateau
+    second_move = stop + 0.5 + 2.0 * LONGEST + 2.5   # the stop's delay and dip have passed
+    # The second move holds long enough for what the first left: a delayed
+    # start (at most max_delay_s), then a dip (edges, a flat part and the
+    # shaper twice).
+    inputs = two_moves(v, stop, second_move, second_hold=TravelKeeper.max_delay_s + 5.0 * LONGEST)
+    # Retunes anywhere in the first move: accelerating, holding or stopping.
+    at = sorted(0.1 + x * (stop + 0.5) for x in times)[:len(shapers) - 1]
+    run = Run(shapers[0], inputs, list(zip(at, shapers[1:])))
+    check_envelope(run, inputs)
+    assert max(run.jumps) < 1e-12
+    assert abs(run.samples[-1]) < 1e-12
+    # What is not paid yet is owed, exactly; the first move's debt is paid
+    # by the end of the second.
+    assert abs(run.travel + run.debt - unshaped(inputs)) < 1e-9 * abs(unshaped(inputs))
+    assert abs(run.debt) < 1e-12
+    assert abs(run.travel - unshaped(inputs)) < 1e-9 * abs(unshaped(inputs))
