@@ -104,51 +104,53 @@ class CommandStream:
 class TravelKeeper:
     r"""Give a retune its travel back without leaving the command's envelope.
 
-    A retune while a velocity is held changes the travel: each input change
-    lags its unshaped travel by its shaper's mean delay c = sum A_i t_i, so
-    when the changes still to come (the stop) get the new shaper instead of
-    the one the held level was built with, the move ends
-    :meth:`StreamingShaper.lag_change` short (the *debt*, per channel:
-    positive = travel to add in the + direction). The debt is paid in two
-    ways, both built on eq. (6): every shaper's running sums
-    S(x) = sum_{t_i <= x} A_i lie in [0, 1], so an input whose changes all
-    go one way (within a shaper's duration D) is shaped into the range of
-    its own values.
+    Each input change du lags the unshaped travel by du x c, c = sum A_i t_i
+    the mean delay of the shaper it got. A retune while a level v is held
+    gives the changes still to come (the stop) the new delay, so the move
+    would end v (c_old - c_new) short (:meth:`StreamingShaper.lag_change`):
+    the *debt*, per channel, signed (positive = travel to add in the +
+    direction). Both ways of paying it rest on eq. (6): the running sums
+    S(x) = sum_{t_i <= x} A_i of every shaper lie in [0, 1], so a shaper
+    turns an input that moves one way into an output within that input's
+    range (y = u_0 + sum_k du_k S(t - tau_k)).
 
-    *Delay* (the debt and the next change -du have the same sign, e.g. a
-    stop from v after a retune to a shorter mean delay): the change, and
-    every change after it until the input has been still for d, reaches the
-    shaper d later, d = debt / -du (at most :attr:`max_delay_s`). Delaying
-    a change du by d adds the area -du d, exactly; the correction is
-    du (S(t - tau - d) - S(t - tau)), so the output is the natural shaped
-    output of a delayed input: it cannot leave the input's range and
-    excites no vibration the shaper removes.
+    *Delay* - the debt points along the motion (a stop from v pays it), or
+    against it from rest (a start pays it): the change reaches the shaper d
+    later, d = debt / v for a stop (a ramp down to 0 pays v d in all),
+    debt / -du for a start, at most :attr:`max_delay_s`. Delaying du by d
+    adds the area -du d exactly; the correction is
+    du (S(t - tau - d) - S(t - tau)), the output is the shaped output of
+    a delayed input, and no change lands before an earlier delayed one (the
+    order, hence the one-way property, holds).
 
-    *Dip* (the debt points back against the held level v, e.g. a retune to
-    a longer mean delay at a plateau; no coming change can pay it without
-    an advance): once the stream has settled at v, the input seen by the
-    shaper is lowered by a smooth flat-top profile q = -sign(v) h e(s)
-    (raised-cosine edges of width w, flat part P >= D, h <= |v|/2, area
-    h (w + P) = |debt|) and shaped by the active shaper: sum_i A_i q(t - t_i).
-    q falls while the shaped output holds, so the output stays in
-    [v - h, v] (eq. (6)), and it starts at 0 with zero slope: nothing jumps.
-    An input change toward zero while q is still falling or flat *cuts* q
-    there (q := 0 from the change on, shaped like the change itself): the
-    shaper then sees one input going monotonically down, which stays in
-    [0, v] for any later decrease. A change toward zero while q recovers
-    (or its recovery is in flight) is instead delayed until the recovery
-    has passed every impulse, so the two never overlap. What a cut or such
-    a delay leaves unpaid stays in the debt and is paid by the next change
-    that can pay it (the start of the next move, delayed).
+    *Dip* - the debt points against the held level v (a retune to a longer
+    delay on a plateau; paying it at the stop would need an advance): once
+    the stream has settled at v, the input the shaper sees is lowered by a
+    flat-top q = -sign(v) h e(s) (raised-cosine edges of :attr:`edge_s`,
+    flat part P >= D the shaper's duration, h <= :attr:`headroom` |v|,
+    area h (w + P) = |debt|), shaped: sum_i A_i q(t - t_i). With P >= D the
+    fall has passed every impulse before the rise starts, so the output
+    stays in [v - h, v]; it starts from 0 with zero slope, nothing jumps,
+    and it excites no vibration the shaper removes. An input change toward
+    zero while q falls or is flat *freezes* it: q becomes a held level with
+    |q| <= |u| (the input seen, u + q, keeps its sign and only goes down,
+    so the output stays in [0, v]); a change away from zero ends it. A
+    change toward zero while q rises (or its rise is in flight) lands after
+    the dip has passed every impulse, and so does one shaped by a shaper
+    retuned after the dip started. What a frozen dip or a delay left unpaid
+    stays in the debt, for the next change that can pay it.
 
-    Guarantee: for each channel whose input keeps one sign, the output stays
-    within [0, max |input|] whenever the natural shaped output does (every
-    same-sign input whose direction changes are at least the longest shaper
-    duration apart); the travel is kept exactly when the input stays long
-    enough for the correction (a dip needs 2w + P + D of still input, a
-    delay needs d before the next change), else the remainder is paid in
-    the next move. For a channel whose input changes sign the output stays
-    within what the shaped input gives; no [0, v] bound applies.
+    Guarantee, per channel: the output stays within [min(0, u), max(0, u)]
+    over the input values in play (for a one-signed input: never reverses,
+    never exceeds the commanded speed) whenever the shaped input without
+    the correction does, i.e. for inputs whose changes of direction are at
+    least the longest shaper in play apart. An input that changes direction
+    faster is shaped as it would be without the correction (a negative
+    shaper can leave [0, v] on its own then). The travel is kept exactly:
+    in the move itself when it holds long enough (a dip needs 2 w + P + D
+    of still input, a delay of a stop d), else the rest in the next move
+    (its start is delayed, then a dip); debt + travel = the unshaped travel
+    at all times.
     """
 
     max_delay_s = 1.0

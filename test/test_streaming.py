@@ -318,3 +318,20 @@ def test_velocity_moves_keep_final_value_and_travel_across_retunes(steps, switch
     shaped = integral(lambda tt: ref.evaluate(tt)[0], bps, t_end)
     assert shaped == pytest.approx(integral(unshaped, bps, t_end), abs=1e-9)
     assert abs(s.evaluate(t_end)[0]) < 1e-12 and s.settled()
+
+
+def test_lag_change_is_the_held_level_times_the_change_of_mean_delay():
+    """Repeated retunes each cost their own change of delay, none counts an earlier one."""
+    zv, um, zvd = (design_shaper(m, 0.74) for m in ('zv', 'um_zv', 'zvd'))
+    c_zv, c_um, c_zvd = (float(s.amplitudes @ s.times) for s in (zv, um, zvd))
+    s = StreamingShaper(zv, channels=2)
+    s.push(0.0, [0.0, 0.0])
+    s.push(0.1, [0.4, -0.2])
+    s.evaluate(0.2)                      # ZV's second impulse still to come
+    np.testing.assert_allclose(s.lag_change(um), np.array([0.4, -0.2]) * (c_zv - c_um))
+    s.set_shaper(um)
+    s.push(0.3, [0.5, -0.2])
+    # Only UM -> ZVD: what ZV -> UM cost was that retune's.
+    np.testing.assert_allclose(s.lag_change(zvd), np.array([0.5, -0.2]) * (c_um - c_zvd))
+    s.set_shaper(zvd)
+    np.testing.assert_allclose(s.lag_change(zv), np.array([0.5, -0.2]) * (c_zvd - c_zv))

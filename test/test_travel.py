@@ -12,7 +12,7 @@ from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
 
-from input_shaper_ros.command_stream import CommandStream, TravelKeeper
+from input_shaper_ros.command_stream import CommandStream, JointCommandStream, TravelKeeper
 from input_shaper_ros.shapers import design_shaper
 
 F = 0.74
@@ -175,12 +175,35 @@ def test_without_keep_travel_the_retune_costs_the_lag():
     check_envelope(run, inputs)
 
 
-def test_the_reported_case_no_longer_reverses():
-    """UM-ZV -> UM-ZVD at 0.4 m/s on a plateau: the old pulse reached -0.052 m/s."""
-    inputs = [(0.1, 0.4), (6.0, 0.0)]
+@pytest.mark.parametrize('stop', [2.5, 3.3, 6.0])
+def test_the_reported_case_no_longer_reverses(stop):
+    """UM-ZV -> UM-ZVD at 0.4 m/s on a plateau, then a stop: the raised-cosine
+    pulse this replaced drove the output to -0.068 m/s for a stop during it.
+    A stop during the dip (2.5 s: flat, 3.3 s: rising) keeps the envelope; what
+    it leaves unpaid is owed; a late stop keeps the travel in the move."""
+    inputs = [(0.1, 0.4), (stop, 0.0)]
     run = Run('um_zv', inputs, [(2.0, 'um_zvd')])
     check_envelope(run, inputs)
-    assert abs(run.travel - unshaped(inputs)) < 1e-9
+    assert abs(run.travel + run.debt - unshaped(inputs)) < 1e-9
+    if stop == 6.0:
+        assert abs(run.debt) < 1e-12
+
+
+def test_position_channels_are_never_corrected():
+    """JointState positions are shaped alike with and without keep_travel."""
+    outputs = {}
+    for keep in (True, False):
+        joints = JointCommandStream(design_shaper('zv', F))
+        ys = [joints.input(0.0, ['a'], [0.0], [0.0])]
+        ys.append(joints.input(0.1, ['a'], [1.0], [0.5]))
+        joints.set_shaper(design_shaper('um_zv', F), keep_travel=keep)
+        ys.append(joints.input(2.0, ['a'], [2.0], [0.0]))
+        ys += [joints.tick(t, 0.0)[0] for t in np.arange(2.0, 5.0, 0.01)]
+        outputs[keep] = ys
+    pos = {keep: [y[1][0] for y in ys] for keep, ys in outputs.items()}
+    vel = {keep: [y[2][0] for y in ys] for keep, ys in outputs.items()}
+    assert pos[True] == pos[False]
+    assert vel[True] != vel[False]          # the velocity's stop was delayed
 
 
 @settings(max_examples=30, deadline=None, derandomize=True)
