@@ -133,12 +133,14 @@ class TravelKeeper:
     stays in [v - h, v]; it starts from 0 with zero slope, nothing jumps,
     and it excites no vibration the shaper removes. An input change toward
     zero while q falls or is flat *freezes* it: q becomes a held level with
-    |q| <= |u| (the input seen, u + q, keeps its sign and only goes down,
-    so the output stays in [0, v]); a change away from zero ends it. A
-    change toward zero while q rises (or its rise is in flight) lands after
-    the dip has passed every impulse, and so does one shaped by a shaper
-    retuned after the dip started. What a frozen dip or a delay left unpaid
-    stays in the debt, for the next change that can pay it.
+    |q| <= |u|, so the input seen, u + q, keeps its sign and only goes
+    down (the output stays in [0, v]); the level ends by itself once it
+    has taken off what is owed, no sooner than D after the last change (so
+    its rise meets no fall in flight); a change away from zero ends it at
+    once. A change toward zero while q rises, or while a rise or an end is
+    in flight, lands once that has passed every impulse, and so does one
+    shaped by a shaper retuned after the dip started. What a delay of this
+    kind adds stays in the debt, for the next change or dip that can pay it.
 
     Guarantee, per channel: the output stays within [min(0, u), max(0, u)]
     over the input values in play (for a one-signed input: never reverses,
@@ -148,9 +150,9 @@ class TravelKeeper:
     faster is shaped as it would be without the correction (a negative
     shaper can leave [0, v] on its own then). The travel is kept exactly:
     in the move itself when it holds long enough (a dip needs 2 w + P + D
-    of still input, a delay of a stop d), else the rest in the next move
-    (its start is delayed, then a dip); debt + travel = the unshaped travel
-    at all times.
+    of still input, a delay of a stop d), else the rest in the next moves
+    (a delayed start, then dips); the travel so far plus the debt is the
+    unshaped travel at all times.
     """
 
     max_delay_s = 1.0
@@ -177,19 +179,22 @@ class TravelKeeper:
             toward_zero = du[k] * before[k] < 0.0
             # A change may not land before the last delayed one: the order holds.
             floor = max(self.lands[k] - t, 0.0)
-            if dip is not None and not dip.ended():
-                if not dip.shaped_like(amplitudes, times):
-                    # A retune came since: the dip runs out on its own (a frozen
-                    # one ends once its levels have passed) and a change toward
-                    # zero lands after it, so the two shapers never overlap.
+            if dip is not None:
+                same = dip.shaped_like(amplitudes, times)
+                live = not dip.ended(t)
+                if live and not same:
+                    # A retune came since: the dip runs out on its own (a held
+                    # level ends as soon as it may) and a change toward zero
+                    # lands after it, so the two shapers never overlap.
                     if dip.levels:
                         self.debt[k] += dip.end(t)
                     if toward_zero:
                         floor = max(floor, dip.passed - t)
-                elif dip.levels or (toward_zero and dip.falling_or_flat(t)):
-                    self.debt[k] += dip.follow(t, after[k], toward_zero)
+                elif live and (dip.levels or (toward_zero and dip.falling_or_flat(t))):
+                    self.debt[k] += dip.follow(t, after[k], toward_zero, self.debt[k])
                 elif toward_zero:
-                    # Rising (or its rise in flight): the change lands once it has passed.
+                    # Rising, or its rise or end still in flight: the change
+                    # lands once that has passed every impulse.
                     floor = max(floor, dip.passed - t)
             elif dip is None and -du[k] * self.debt[k] > 0.0:
                 if toward_zero and before[k] * self.debt[k] > 0.0:
@@ -229,7 +234,7 @@ class TravelKeeper:
         self.delayed = keep
         for k, dip in list(self.dips.items()):
             out[k] += dip.evaluate(t)
-            if t >= dip.passed and (not dip.levels or dip.ended()):
+            if t >= dip.passed and (not dip.levels or dip.ended(t)):
                 del self.dips[k]
         return out
 
@@ -284,39 +289,59 @@ class _Dip:
                 + min(max(s - w, 0.0), p)
                 + 0.5 * f + w / (2.0 * np.pi) * math.sin(np.pi * f / w))
 
-    def follow(self, t, u, toward_zero):
+    def follow(self, t, u, toward_zero, owed):
         """The input changed to `u` at `t`: freeze or lower q; return the area change (signed).
 
-        Toward zero, |q| <= the input's magnitude against the dip; away
-        from zero (or across it) q ends. The returned area is what the
-        debt gets back: the unrun part of the profile, minus the held
-        levels' area so far.
+        Toward zero, |q| <= the input's magnitude against the dip; away from
+        zero (or across it) q ends. A held level ends by itself once it has
+        taken off what is `owed` (the channel's debt), no sooner than one
+        shaper duration after this change (so its end, a rise, never meets
+        a fall in flight). The returned area goes back to the debt: the
+        unrun part of the profile or of the level's planned run, less the
+        new level's planned run.
         """
         room = max(0.0, -self.sign * u) if toward_zero else 0.0
         if not self.levels:
             self.frozen_at = t
-            level = self.sign * min(self.height * float(self.profile(t - self.start)), room)
+            current = self.sign * self.height * float(self.profile(t - self.start))
             back = self.sign * self.height * (self.width + self.flat
                                               - self.integral(t - self.start))
         else:
-            (since, held), = self.levels[-1:]
-            level = self.sign * min(abs(held), room)
-            back = -held * (t - since)
+            back = self._unplan(t)
+            current = self.levels[-1][1]
+        level = self.sign * min(abs(current), room)
         self.levels.append((t, level))
-        if level == 0.0:
-            self.passed = t + self.duration
+        back += self._plan_end(t, level, owed + back)
         return back
 
     def end(self, t):
-        """End a frozen dip once its levels have passed every impulse; the area change."""
-        since, held = self.levels[-1]
-        when = max(t, since + self.duration)
+        """End the held level as soon as it may: at `t`, or one duration after it began."""
+        when, _ = self.levels.pop()           # its planned end (a held level has one)
+        since, level = self.levels[-1]
+        back = level * (when - since)          # its planned run, booked when it was planned
+        return back + self._plan_end(since, level, level * (t - since))
+
+    def _unplan(self, t):
+        # Drop the planned end of the held level: its run from `t` is not taken off.
+        when, _ = self.levels[-1]
+        if self.levels[-1][1] == 0.0 and len(self.levels) > 1:
+            self.levels.pop()
+            return self.levels[-1][1] * max(when - max(t, self.levels[-1][0]), 0.0)
+        return 0.0
+
+    def _plan_end(self, since, level, owed):
+        # Plan the end of `level` held from `since` and take its run off now.
+        if level == 0.0:
+            self.passed = since + self.duration
+            return 0.0
+        run = max(owed / level, 0.0)
+        when = since + max(run, self.duration)
         self.levels.append((when, 0.0))
         self.passed = when + self.duration
-        return -held * (when - since)
+        return -level * (when - since)
 
-    def ended(self):
-        return bool(self.levels) and self.levels[-1][1] == 0.0
+    def ended(self, t):
+        return bool(self.levels) and self.levels[-1][1] == 0.0 and self.levels[-1][0] <= t
 
     def evaluate(self, t):
         # Impulse i reads q at t - t_i; a level is due as the input's own

@@ -39,13 +39,13 @@ class RecordingKeeper(TravelKeeper):
             heapq.heappush(self.marks, float(x))
 
     def change(self, t, before, after, amplitudes, times):
-        n, levels = len(self.delayed), {k: len(dip.levels) for k, dip in self.dips.items()}
+        n = len(self.delayed)
         super().change(t, before, after, amplitudes, times)
         self._mark(t + np.asarray(times))                  # the change itself
         for tau, _, d, _, ts in self.delayed[n:]:
             self._mark(tau + d[:, None] + ts[None, :])
-        for k, dip in self.dips.items():
-            for since, _ in dip.levels[levels.get(k, 0):]:
+        for dip in self.dips.values():
+            for since, _ in dip.levels:                    # held levels, planned ends
                 self._mark(since + dip.times)
 
     def plan(self, t, held, amplitudes, times):
@@ -189,6 +189,22 @@ def test_the_reported_case_no_longer_reverses(stop):
         assert abs(run.debt) < 1e-12
 
 
+def test_a_slow_down_during_a_dip_holds_the_new_speed_and_keeps_the_travel():
+    """The dip follows the input down to 0.2 m/s, ends once it has taken off
+    what is owed, and the output holds 0.2 m/s exactly again."""
+    inputs = [(0.1, 0.4), (2.5, 0.2), (9.0, 0.0)]
+    run = Run('um_zv', inputs, [(2.0, 'um_zvd')])
+    check_envelope(run, inputs)
+    assert abs(run.travel - unshaped(inputs)) < 1e-9 and abs(run.debt) < 1e-12
+    probe = CommandStream(design_shaper('um_zv', F), 1)
+    probe.input(0.1, [0.4])
+    probe.set_shaper(design_shaper('um_zvd', F))
+    probe._out(2.0)                            # settled: the dip starts here
+    assert probe.travel.dips
+    probe.input(2.5, [0.2])
+    assert [probe._out(t)[0] for t in (7.0, 8.9)] == [0.2, 0.2]
+
+
 def test_position_channels_are_never_corrected():
     """JointState positions are shaped alike with and without keep_travel."""
     outputs = {}
@@ -209,14 +225,23 @@ def test_position_channels_are_never_corrected():
 @settings(max_examples=30, deadline=None, derandomize=True)
 @given(shapers=st.lists(st.sampled_from(SHAPERS), min_size=2, max_size=4),
        times=st.lists(st.floats(0.0, 1.0), min_size=3, max_size=3),
-       plateau=st.floats(LONGEST, 4.0), v=st.sampled_from([0.4, -0.25, 1.0]))
-def test_repeated_retunes_at_random_times_keep_envelope_and_travel(shapers, times, plateau, v):
+       plateau=st.floats(LONGEST, 4.0), v=st.sampled_from([0.4, -0.25, 1.0]),
+       slow=st.one_of(st.none(), st.floats(0.05, 3.0)))
+def test_repeated_retunes_at_random_times_keep_envelope_and_travel(
+        shapers, times, plateau, v, slow):
     stop = 0.6 + plateau
     second_move = stop + 0.5 + 2.0 * LONGEST + 2.5   # the stop's delay and dip have passed
-    # The second move holds long enough for what the first left: a delayed
-    # start (at most max_delay_s), then a dip (edges, a flat part and the
-    # shaper twice).
-    inputs = two_moves(v, stop, second_move, second_hold=TravelKeeper.max_delay_s + 5.0 * LONGEST)
+    if slow is not None:
+        # The first move slows to half speed, holds `slow` seconds, then stops.
+        second_move += slow + 0.5
+    # The second move holds long enough for what the first can leave (at
+    # most |v| x (three changes of mean delay + a delayed stop + a dip's
+    # edge and shaper), under 6 |v| s): a delayed start of at most
+    # max_delay_s, then a dip at |v|/2: 2 edges + P (< 12 s) + 2 D.
+    inputs = two_moves(v, stop, second_move, second_hold=30.0)
+    if slow is not None:
+        inputs = (ramp(0.1, 0.0, v) + ramp(stop, v, v / 2) + ramp(stop + 0.5 + slow, v / 2, 0.0)
+                  + inputs[20:])
     # Retunes anywhere in the first move: accelerating, holding or stopping.
     at = sorted(0.1 + x * (stop + 0.5) for x in times)[:len(shapers) - 1]
     run = Run(shapers[0], inputs, list(zip(at, shapers[1:])))
