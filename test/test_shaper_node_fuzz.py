@@ -160,6 +160,9 @@ def test_fuzz_parameter_services_1000_requests(tmp_path):
 
 # --------------------------------------------------------------------------
 BAD_VALUES = [NAN, INF, -INF, 1e308, -1e308, 2e9, -1e10]
+#: History depth of the node's cmd_vel / joint_command subscriptions (keep
+#: last): an 11th unread message pushes out the oldest.
+INPUT_DEPTH = 10
 NAMES = ['a', 'b']
 
 
@@ -198,6 +201,23 @@ def _bad_joint(rng, now_ns, last_stamp_ns):
     return _joint(names, pos, vel, stamp)
 
 
+def _node_report(client, log):
+    """The node's refusal counters, last fault and log tail: a failed wait explains itself."""
+    # Diagnostics go out on the node's clock: move it for a fresh report.
+    n = len(client.diags)
+    client.set_clock(client.now_ns + 20 * PERIOD_NS)
+    try:
+        client.spin_until(lambda: len(client.diags) > n, 'a fresh diagnostics report', 5.0)
+    except AssertionError:
+        pass                                # report what there is
+    faults = [kv.value for d in client.diags for s in d.status for kv in s.values
+              if kv.key == 'last_fault' and kv.value]
+    counts = {k: diag_counter(client, k) for k in ('cmd_vel_rejected', 'joint_command_rejected')}
+    tail = log.read_text()[-1500:] if log.exists() else ''
+    return (f'node counters {counts}, last fault {faults[-1] if faults else None!r}, '
+            f'{len(client.diags)} diagnostics received; node log tail:\n{tail}')
+
+
 def test_fuzz_10000_malformed_inputs_never_reach_the_output(tmp_path):
     rng = np.random.default_rng(7)
     ns, remaps = private_ns()
@@ -214,18 +234,27 @@ def test_fuzz_10000_malformed_inputs_never_reach_the_output(tmp_path):
         active = set()
         last_stamp = client.now_ns
         batches = 0
-        # A stamped command first: "out of order" needs one before it.
-        client.pub_joint.publish(_joint(NAMES, [0.0, 0.0], [0.0, 0.0], last_stamp))
-        expect['joint_command'] += 1
-        active.add('joint_command')
 
         def wait_outputs():
             for topic, n in expect.items():
-                client.spin_until(lambda: len(got[topic]) >= n, f'{topic} output {n}')
+                try:
+                    client.spin_until(lambda: len(got[topic]) >= n, f'{topic} output {n}')
+                except AssertionError as exc:
+                    raise AssertionError(f'{exc} (batch {batches}, refused so far {bad}); '
+                                         f'{_node_report(client, log)}') from None
                 assert len(got[topic]) == n, (topic, len(got[topic]), n)
 
+        # A stamped command first: "out of order" needs one before it. Its
+        # output is awaited like every batch's: the node keeps the last
+        # INPUT_DEPTH messages of a topic, so no more than that may be in flight.
+        client.pub_joint.publish(_joint(NAMES, [0.0, 0.0], [0.0, 0.0], last_stamp))
+        expect['joint_command'] += 1
+        active.add('joint_command')
+        wait_outputs()
         while bad['cmd_vel'] + bad['joint_command'] < 10_000:
-            k = min(int(rng.integers(1, 10)), 10_000 - bad['cmd_vel'] - bad['joint_command'])
+            # k bad ones and a valid one: at most INPUT_DEPTH (10) in flight.
+            k = min(int(rng.integers(1, INPUT_DEPTH)),
+                    10_000 - bad['cmd_vel'] - bad['joint_command'])
             if rng.random() < 0.5:
                 for _ in range(k):
                     u = list(rng.uniform(-1, 1, 6))
