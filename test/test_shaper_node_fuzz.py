@@ -202,7 +202,7 @@ def _bad_joint(rng, now_ns, last_stamp_ns):
 
 
 def _node_report(client, log):
-    """The node's refusal counters, last fault and log tail: a failed wait explains itself."""
+    """Report the node's refusal counts, last fault and log: a failed wait explains itself."""
     # Diagnostics go out on the node's clock: move it for a fresh report.
     n = len(client.diags)
     client.set_clock(client.now_ns + 20 * PERIOD_NS)
