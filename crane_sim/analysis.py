@@ -12,17 +12,19 @@ import math
 
 import numpy as np
 
-from input_shaper_ros.shapers import ShaperDesignError, design_shaper
+from input_shaper_ros.shaper_params import request_from_values
+from input_shaper_ros.shapers import ShaperDesignError, design, design_shaper
 from input_shaper_ros.vibration import residual_vibration
 
 from .dynamics import GRAVITY, natural_frequency_hz
 from .simclock import COMMAND_TOLERANCE, NOW_TOLERANCE_S
-from .tracker import residual_amplitude
+from .modes import residual_amplitude
 
 __all__ = ['DESIGN_FREQUENCY_HZ', 'PAPER_SHAPERS', 'PAPER_LENGTHS', 'MOVE_VELOCITY',
            'UNSHAPED_PARAMETERS', 'LENGTH_RANGE_M', 'ExperimentError', 'MoveRefused',
            'check_length', 'ShaperSpec',
            'parse_spec', 'MovePlan', 'plan_move', 'theoretical_vibration',
+           'MODE2_PREFIX', 'planned_shaper',
            'measure_residual', 'planned_commands', 'check_executed', 'result_row',
            'aggregate', 'max_deviation']
 
@@ -71,17 +73,46 @@ def check_length(length):
     return float(length)
 
 
+#: Prefix of the shaper node's parameters for the second factor of a two-mode shaper.
+MODE2_PREFIX = 'shaper.mode2.'
+
+
+def check_rigging(rigging_length, hook_mass, payload_mass):
+    """ExperimentError unless the rigging (m, 0 = none) and the masses (kg) are in range."""
+    if not (math.isfinite(rigging_length) and 0.0 <= rigging_length <= 1.0):
+        raise ExperimentError(f'rigging length {rigging_length:g} m is outside 0-1 m')
+    for name, mass in (('hook', hook_mass), ('payload', payload_mass)):
+        if not (math.isfinite(mass) and 0.01 <= mass <= 1000.0):
+            raise ExperimentError(f'{name} mass {mass:g} kg is outside 0.01-1000 kg')
+
+
 @dataclass(frozen=True)
 class ShaperSpec:
-    """A shaper as given on the command line, and its design."""
+    """A shaper as given on the command line, and its design.
+
+    A convolution ``SPEC*SPEC`` (a two-mode shaper) has its two single
+    specs in `factors`; `method` is then ``'first*second'``, `params` the
+    first factor's and `shaper` the product (:meth:`Shaper.convolve`).
+    """
 
     text: str
     method: str
     params: dict
     shaper: object
+    factors: tuple = ()
 
     def node_parameters(self):
-        """``shaper.*`` parameters for the shaper node (defaults for the rest)."""
+        """``shaper.*`` parameters for the shaper node (defaults for the rest).
+
+        A two-mode shaper's second factor goes in the same names under
+        :data:`MODE2_PREFIX` (``shaper.mode2.method``, ``shaper.mode2.frequency_hz``, ...).
+        """
+        if self.factors:
+            first, second = self.factors
+            p = first.node_parameters()
+            p.update({MODE2_PREFIX + k[len('shaper.'):]: v
+                      for k, v in second.node_parameters().items()})
+            return p
         # Every design parameter is sent, so nothing is left over from the last spec
         # (insensitivity 0 = the method's own, as in the node).
         p = {'shaper.method': self.method,
@@ -96,14 +127,47 @@ class ShaperSpec:
 
 
 def parse_spec(text):
-    """Parse ``method[:key=value,...]`` and design it (0.74 Hz, zero damping by default).
+    """Parse ``method[:key=value,...]`` or ``SPEC*SPEC`` and design it.
 
-    ``band`` takes two values separated by ``/``: ``si:band=0.7/1.4``.
+    Each factor is designed at 0.74 Hz with zero damping unless it says
+    otherwise; ``band`` takes two values separated by ``/``:
+    ``si:band=0.7/1.4``. ``SPEC*SPEC`` is the two factors' convolution, a
+    shaper for two modes: ``sna_si:negative_amplitude=0.25*zv:frequency_hz=2.1``.
     Raises :class:`ExperimentError` with a one-line reason.
     """
     if not isinstance(text, str) or not text.strip():
         raise ExperimentError('empty shaper spec')
-    method, _, rest = text.strip().partition(':')
+    parts = text.strip().split('*')
+    if len(parts) == 1:
+        return _parse_single(parts[0], text)
+    if len(parts) > 2:
+        raise ExperimentError(f"shaper spec '{text}' has {len(parts)} factors; "
+                              f'a convolution takes two (SPEC*SPEC)')
+    factors = tuple(_parse_single(part, text) for part in parts)
+    return ShaperSpec(text.strip(), f'{factors[0].method}*{factors[1].method}',
+                      factors[0].params, factors[0].shaper.convolve(factors[1].shaper),
+                      factors)
+
+
+def planned_shaper(node_parameters):
+    """The shaper the node designs from `node_parameters` (both factors if two-mode).
+
+    Raises :class:`ShaperDesignError` as the node's design would.
+    """
+    first = {k: v for k, v in node_parameters.items() if not k.startswith(MODE2_PREFIX)}
+    shaper = design(request_from_values(first))
+    second = {'shaper.' + k[len(MODE2_PREFIX):]: v for k, v in node_parameters.items()
+              if k.startswith(MODE2_PREFIX)}
+    if second.get('shaper.method'):
+        shaper = shaper.convolve(design(request_from_values(second)))
+    return shaper
+
+
+def _parse_single(part, text):
+    """One factor ``method[:key=value,...]`` of the spec `text`, designed."""
+    if not part.strip():
+        raise ExperimentError(f"empty factor in shaper spec '{text}'")
+    method, _, rest = part.strip().partition(':')
     params = {}
     for item in filter(None, (s.strip() for s in rest.split(','))):
         key, eq, value = item.partition('=')
@@ -127,7 +191,7 @@ def parse_spec(text):
         raise ExperimentError(f"shaper spec '{text}': {exc}") from None
     except TypeError as exc:
         raise ExperimentError(f"shaper spec '{text}': {exc}") from None
-    return ShaperSpec(text.strip(), shaper.method, params, shaper)
+    return ShaperSpec(part.strip(), shaper.method, params, shaper)
 
 
 @dataclass(frozen=True)
@@ -147,15 +211,23 @@ class MovePlan:
         return self.measure_start + self.window
 
 
-def plan_move(shaper_duration, length, periods=1.5, settle=0.4, g=GRAVITY):
-    """The move's timeline: shaped command, servo settling, `periods` swing periods."""
-    period = 1.0 / natural_frequency_hz(length, g)
+def plan_move(shaper_duration, length, periods=1.5, settle=0.4, g=GRAVITY, frequency_hz=None):
+    """The move's timeline: shaped command, servo settling, `periods` swing periods.
+
+    The period is the pendulum's of `length`, or 1 / `frequency_hz` (a double
+    pendulum's first mode).
+    """
+    period = 1.0 / (natural_frequency_hz(length, g) if frequency_hz is None else frequency_hz)
     return MovePlan(float(shaper_duration), float(settle), float(periods * period))
 
 
-def theoretical_vibration(shaper, length, design_frequency_hz=DESIGN_FREQUENCY_HZ, g=GRAVITY):
-    """(normalized frequency, V in percent) of `shaper` on a pendulum of `length`."""
-    f = natural_frequency_hz(length, g)
+def theoretical_vibration(shaper, length, design_frequency_hz=DESIGN_FREQUENCY_HZ, g=GRAVITY,
+                          frequency_hz=None):
+    """(normalized frequency, V in percent) of `shaper` on a pendulum of `length`.
+
+    At `frequency_hz` instead if given (a double pendulum's mode): eq. (1).
+    """
+    f = natural_frequency_hz(length, g) if frequency_hz is None else float(frequency_hz)
     # The simulated crane is undamped, as the paper's design assumes.
     v = residual_vibration(shaper.amplitudes, shaper.times, 2.0 * math.pi * f, 0.0)
     return f / design_frequency_hz, 100.0 * float(v)
@@ -230,7 +302,8 @@ def check_executed(planned, applied, events, ticked, late=(), time_tol=NOW_TOLER
     return why
 
 
-def result_row(spec, length, trial, amplitude, reference):
+def result_row(spec, length, trial, amplitude, reference, frequencies_hz=None,
+               second=None):
     """The JSON row of one shaped move: measured next to theoretical vibration.
 
     Parameters
@@ -241,20 +314,42 @@ def result_row(spec, length, trial, amplitude, reference):
     trial : int
         1-based trial number.
     amplitude, reference : float
-        Residual swing of this move and mean of the unshaped moves at `length`, m.
+        Residual swing (first mode) of this move and mean of the unshaped
+        moves at `length`, m.
+    frequencies_hz : tuple of float, optional
+        The crane's mode frequencies (:func:`mode_frequencies_hz`); default
+        the simple pendulum's of `length`.
+    second : (float, float), optional
+        A double pendulum's second-mode residual of this move and of the
+        unshaped moves, m: adds ``second_mode_frequency_hz``,
+        ``measured_second_mode_vibration`` and ``theoretical_second_mode_vibration``.
     """
-    nf, v_theory = theoretical_vibration(spec.shaper, length)
-    return {'shaper': spec.text, 'method': spec.method,
-            'length_m': float(length), 'trial': int(trial),
-            'normalized_frequency': float(nf),
-            'measured_vibration': 100.0 * amplitude / reference,
-            'theoretical_vibration': float(v_theory),
-            'residual_swing_mm': 1000.0 * amplitude,
-            'unshaped_swing_mm': 1000.0 * reference}
+    f1 = frequencies_hz[0] if frequencies_hz else None
+    nf, v_theory = theoretical_vibration(spec.shaper, length, frequency_hz=f1)
+    row = {'shaper': spec.text, 'method': spec.method,
+           'length_m': float(length), 'trial': int(trial),
+           'normalized_frequency': float(nf),
+           'measured_vibration': 100.0 * amplitude / reference,
+           'theoretical_vibration': float(v_theory),
+           'residual_swing_mm': 1000.0 * amplitude,
+           'unshaped_swing_mm': 1000.0 * reference}
+    if second is not None:
+        f2 = frequencies_hz[1]
+        row.update({'second_mode_frequency_hz': float(f2),
+                    'measured_second_mode_vibration': 100.0 * second[0] / second[1],
+                    'theoretical_second_mode_vibration': float(
+                        theoretical_vibration(spec.shaper, length, frequency_hz=f2)[1]),
+                    'second_mode_residual_mm': 1000.0 * second[0],
+                    'second_mode_unshaped_mm': 1000.0 * second[1]})
+    return row
 
 
 def aggregate(rows):
-    """Group rows by (shaper, length): mean, min, max of measured vibration."""
+    """Group rows by (shaper, length): mean, min, max of measured vibration.
+
+    Rows of a double pendulum also give ``second_mean``, ``second_min``,
+    ``second_max``, ``second_mode_frequency_hz`` and ``theoretical_second_mode_vibration``.
+    """
     groups = {}
     for r in rows:
         groups.setdefault((r['shaper'], r['length_m']), []).append(r)
@@ -266,6 +361,12 @@ def aggregate(rows):
                     'theoretical_vibration': rs[0]['theoretical_vibration'],
                     'mean': float(m.mean()), 'min': float(m.min()), 'max': float(m.max()),
                     'trials': len(rs)})
+        if 'measured_second_mode_vibration' in rs[0]:
+            m2 = np.array([r['measured_second_mode_vibration'] for r in rs])
+            out[-1].update({k: rs[0][k] for k in ('second_mode_frequency_hz',
+                                                  'theoretical_second_mode_vibration')})
+            out[-1].update({'second_mean': float(m2.mean()), 'second_min': float(m2.min()),
+                            'second_max': float(m2.max())})
     return out
 
 

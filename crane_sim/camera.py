@@ -152,7 +152,7 @@ class PinholeCamera:
 
 
 class PayloadRenderer:
-    """Renders mono8 frames of a bright spherical payload on a dark floor.
+    """Renders mono8 frames of a bright spherical payload on a dark floor (and the hook).
 
     The sphere is drawn as a disc centred on the projection of its centre,
     with the radius of its silhouette cone, blurred by a Gaussian lens PSF
@@ -175,13 +175,20 @@ class PayloadRenderer:
         Grey levels of the floor and of the payload.
     psf_sigma_px : float
         Standard deviation of the Gaussian lens blur, pixels.
+    hook_radius_m, hook_intensity : float
+        The hook block of a double pendulum (see :meth:`render`): a sphere
+        darker than the floor (bare steel against a lit floor), drawn in front
+        of the payload, which it hides where they overlap, as seen from above.
     """
 
     _SUPERSAMPLE = 3
 
     def __init__(self, camera, payload_radius_m=0.03, noise_std=2.0, seed=None,
-                 background=40.0, payload_intensity=220.0, psf_sigma_px=0.5):
+                 background=40.0, payload_intensity=220.0, psf_sigma_px=0.5,
+                 hook_radius_m=0.012, hook_intensity=5.0):
         self.camera = camera
+        self.hook_radius_m = float(hook_radius_m)
+        self.hook_intensity = float(hook_intensity)
         self.payload_radius_m = float(payload_radius_m)
         self.noise_std = float(noise_std)
         self.background = float(background)
@@ -191,19 +198,23 @@ class PayloadRenderer:
         n = self._SUPERSAMPLE
         self._offsets = (np.arange(n) + 0.5) / n - 0.5
 
-    def image_radius_px(self, payload_in_camera):
-        """Radius (px, along x) of the payload's image: f tan(asin(R / distance))."""
+    def image_radius_px(self, payload_in_camera, radius_m=None):
+        """Radius (px, along x) of a sphere's image: f tan(asin(R / distance))."""
         dist = float(np.linalg.norm(payload_in_camera))
-        r = self.payload_radius_m
+        r = self.payload_radius_m if radius_m is None else float(radius_m)
         return self.camera.fx * r / np.sqrt(max(dist * dist - r * r, 1e-12))
 
-    def render(self, payload_in_camera):
+    def render(self, payload_in_camera, hook_in_camera=None):
         """Render one frame.
 
         Parameters
         ----------
         payload_in_camera : array_like, shape (3,)
             Payload centre (x, y, z) in metres, camera optical frame.
+        hook_in_camera : array_like, shape (3,), optional
+            Hook centre, for a double pendulum; drawn over the payload (it
+            is nearer the camera): ``img = bg + (P - bg) c_p (1 - c_h) + (H - bg) c_h``
+            with c_p, c_h the two discs' pixel coverages.
 
         Returns
         -------
@@ -211,23 +222,35 @@ class PayloadRenderer:
             The mono8 frame. A payload behind or too close to the camera, or
             out of view, simply does not appear.
         """
-        cam = self.camera
-        h, w = cam.height, cam.width
-        img = np.full((h, w), self.background, dtype=np.float32)
-        p = np.asarray(payload_in_camera, dtype=float)
-        if p[2] > self.payload_radius_m:
-            cu, cv = cam.project(p)[0]
-            rad = self.image_radius_px(p)
-            self._draw_disc(img, cu, cv, rad, rad * cam.fy / cam.fx)
+        img = self.scene(payload_in_camera, hook_in_camera)
         if self.noise_std > 0:
-            img += self._rng.standard_normal((h, w), dtype=np.float32) * self.noise_std
+            img += self._rng.standard_normal(img.shape, dtype=np.float32) * self.noise_std
         # +0.5 then truncate = round; plain truncation biases grey levels by -0.5.
         img += 0.5
         np.clip(img, 0.0, 255.0, out=img)
         return img.astype(np.uint8)
 
-    def _draw_disc(self, img, cu, cv, ru, rv):
-        """Add the PSF-blurred disc's pixel-integrated coverage into `img`."""
+    def scene(self, payload_in_camera, hook_in_camera=None):
+        """The frame before noise and quantisation (float32 grey levels), as :meth:`render`."""
+        cam = self.camera
+        img = np.full((cam.height, cam.width), self.background, dtype=np.float32)
+        self._draw_sphere(img, payload_in_camera, self.payload_radius_m,
+                          self.payload_intensity)
+        if hook_in_camera is not None:
+            self._draw_sphere(img, hook_in_camera, self.hook_radius_m, self.hook_intensity)
+        return img
+
+    def _draw_sphere(self, img, centre, radius_m, intensity):
+        """Draw a sphere's silhouette over `img` (what is behind shows where it is not)."""
+        p = np.asarray(centre, dtype=float)
+        if p[2] > radius_m:
+            cam = self.camera
+            cu, cv = cam.project(p)[0]
+            rad = self.image_radius_px(p, radius_m)
+            self._draw_disc(img, cu, cv, rad, rad * cam.fy / cam.fx, intensity)
+
+    def _draw_disc(self, img, cu, cv, ru, rv, intensity):
+        """Blend the PSF-blurred disc's pixel-integrated coverage c in: c I + (1 - c) img."""
         h, w = img.shape
         s = max(self.psf_sigma_px, 1e-3)
         pad_u, pad_v = ru + 3.0 * s + 1.0, rv + 3.0 * s + 1.0
@@ -245,5 +268,5 @@ class PayloadRenderer:
         d = (np.sqrt(du[None, :] ** 2 + dv[:, None] ** 2) - edge) * ru
         cov = 0.5 - 0.5 * erf(d / (s * np.sqrt(2.0)))
         cov = cov.reshape(v1 - v0 + 1, n, u1 - u0 + 1, n).mean(axis=(1, 3))
-        img[v0:v1 + 1, u0:u1 + 1] += (
-            (self.payload_intensity - self.background) * cov).astype(np.float32)
+        patch = img[v0:v1 + 1, u0:u1 + 1]
+        patch += (cov * (intensity - patch)).astype(np.float32)

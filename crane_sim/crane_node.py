@@ -84,6 +84,10 @@ _PARAMS = {
     'cable_length_m': (DESIGN_LENGTH, _desc('Cable length applied by ~/reset (m)', 0.2, 2.0)),
     'rigging_length_m': (0.0, _desc('Hook-to-payload length; > 0 = double pendulum (m)',
                                     0.0, 1.0, read_only=True)),
+    'hook_mass_kg': (0.5, _desc('Hook block mass, double pendulum (kg)', 0.01, 1000.0,
+                                read_only=True)),
+    'payload_mass_kg': (1.0, _desc('Payload mass, double pendulum (kg)', 0.01, 1000.0,
+                                   read_only=True)),
     'servo_bandwidth_hz': (2.0, _desc('Velocity servo closed-loop bandwidth (Hz)', 0.1, 50.0,
                                       read_only=True)),
     'accel_limit': (10.0, _desc('Axis acceleration limit (m/s^2)', 0.01, 100.0, read_only=True)),
@@ -152,6 +156,7 @@ class CraneNode(Node):
         p = self.p
         self.crane = Crane(CraneParams(
             length=p('cable_length_m'), rigging_length=p('rigging_length_m'),
+            hook_mass=p('hook_mass_kg'), payload_mass=p('payload_mass_kg'),
             servo_bandwidth_hz=p('servo_bandwidth_hz'), accel_limit=p('accel_limit'),
             velocity_limit=p('velocity_limit'), swing_damping_ratio=p('swing_damping_ratio'),
             max_step=p('max_step_s')))
@@ -308,7 +313,9 @@ class CraneNode(Node):
         self.js_pub.publish(msg)
 
     def _publish_frame(self, t):
-        img = self.renderer.render(self.crane.payload_offset())
+        # A double pendulum's hook hangs in view, in front of the payload.
+        hook = self.crane.hook_offset() if self.crane.params.double else None
+        img = self.renderer.render(self.crane.payload_offset(), hook)
         msg = Image()
         msg.header.stamp = self._stamp(t)
         msg.header.frame_id = self.frame_id

@@ -58,7 +58,7 @@ import math
 import numpy as np
 
 __all__ = ['GRAVITY', 'DESIGN_LENGTH', 'CraneParams', 'CraneState', 'Crane', 'natural_frequency_hz',
-           'length_for_frequency', 'double_pendulum_frequencies_hz']
+           'length_for_frequency', 'double_pendulum_modes', 'double_pendulum_frequencies_hz']
 
 #: Standard gravity, m/s^2.
 GRAVITY = 9.80665
@@ -85,14 +85,30 @@ def length_for_frequency(frequency_hz, g=GRAVITY):
     return float(length) if length.ndim == 0 else length
 
 
-def double_pendulum_frequencies_hz(cable_length, rigging_length, hook_mass, payload_mass,
-                                   g=GRAVITY):
-    """Small-swing mode frequencies (Hz, ascending) of the hook-plus-payload pendulum."""
+def double_pendulum_modes(cable_length, rigging_length, hook_mass, payload_mass, g=GRAVITY):
+    """Linearised modes of the hook-plus-payload pendulum: (frequencies Hz, shapes).
+
+    Small swings in one plane, cable angle q1 and rigging angle q2::
+
+        [(m1 + m2) l1^2   m2 l1 l2] q''  +  [(m1 + m2) g l1      0    ] q  =  0
+        [  m2 l1 l2       m2 l2^2 ]         [      0          m2 g l2 ]
+
+    Returns the two frequencies, ascending, and a (2, 2) array whose columns
+    are the mode shapes (q1, q2), each with q1 = 1.
+    """
     l1, l2, m1, m2 = map(float, (cable_length, rigging_length, hook_mass, payload_mass))
     mass = np.array([[(m1 + m2) * l1 * l1, m2 * l1 * l2], [m2 * l1 * l2, m2 * l2 * l2]])
     stiff = np.diag([(m1 + m2) * g * l1, m2 * g * l2])
-    w2 = np.sort(np.linalg.eigvals(np.linalg.solve(mass, stiff)).real)
-    return np.sqrt(w2) / (2.0 * math.pi)
+    w2, shapes = np.linalg.eig(np.linalg.solve(mass, stiff))
+    order = np.argsort(w2.real)
+    shapes = shapes.real[:, order]
+    return np.sqrt(w2.real[order]) / (2.0 * math.pi), shapes / shapes[0]
+
+
+def double_pendulum_frequencies_hz(cable_length, rigging_length, hook_mass, payload_mass,
+                                   g=GRAVITY):
+    """Small-swing mode frequencies (Hz, ascending) of the hook-plus-payload pendulum."""
+    return double_pendulum_modes(cable_length, rigging_length, hook_mass, payload_mass, g)[0]
 
 
 @dataclass(frozen=True)
@@ -351,11 +367,15 @@ class Crane:
         return self.state
 
     # ------------------------------------------------------------ read-outs
+    def hook_offset(self):
+        """Position of the cable's end (a double pendulum's hook) from the suspension point, m."""
+        s = self.state
+        return s.length * _n_and_derivatives(s.swing_x, s.swing_y)[0]
+
     def payload_offset(self):
         """Payload position relative to the suspension point (x, y, z down), m."""
         s = self.state
-        n1 = _n_and_derivatives(s.swing_x, s.swing_y)[0]
-        offset = s.length * n1
+        offset = self.hook_offset()
         if self.params.double:
             offset = offset + self.params.rigging_length * _n_and_derivatives(s.rig_x, s.rig_y)[0]
         return offset

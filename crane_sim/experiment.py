@@ -22,25 +22,35 @@ from input_shaper_ros.design_cli import OneLineParser
 from input_shaper_ros.vibration import sensitivity_curve
 
 from .analysis import (DESIGN_FREQUENCY_HZ, UNSHAPED_PARAMETERS, ExperimentError, aggregate,
-                       check_length, parse_spec, result_row)
+                       check_length, check_rigging, parse_spec, result_row)
+from .dynamics import CraneParams
 from .rig import Rig
 
 __all__ = ['run_experiment', 'plot_results', 'main']
 
 
 def plot_results(rows, specs, path, design_frequency_hz=DESIGN_FREQUENCY_HZ):
-    """Measured points (mean, min/max bars) over theoretical curves, a panel per shaper."""
+    """Measured points (mean, min/max bars) over theoretical curves, a panel per shaper.
+
+    Rows of a double pendulum get a second panel per shaper: the second
+    mode's measured points over the theory around its frequency.
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
     agg = aggregate(rows)
     n = len(specs)
-    cols = 2 if n > 1 else 1
-    nrows = math.ceil(n / cols)
+    double = any('second_mean' in a for a in agg)
+    cols = 2 if n > 1 or double else 1
+    nrows = n if double else math.ceil(n / cols)
     fig, axes = plt.subplots(nrows, cols, figsize=(6.0 * cols, 3.6 * nrows), squeeze=False)
     nf = np.linspace(0.4, 1.6, 400)
-    for ax, spec in zip(axes.ravel(), specs):
+    if double:
+        for ax, spec in zip(axes[:, 1], specs):
+            _plot_second_mode(ax, spec, [a for a in agg if a['shaper'] == spec.text],
+                              design_frequency_hz)
+    for ax, spec in zip(axes[:, 0] if double else axes.ravel(), specs):
         v = 100.0 * sensitivity_curve(spec.shaper.amplitudes, spec.shaper.times,
                                       design_frequency_hz, nf)
         ax.plot(nf, v, 'k-', lw=1.2, label='theory')
@@ -61,11 +71,30 @@ def plot_results(rows, specs, path, design_frequency_hz=DESIGN_FREQUENCY_HZ):
         ax.set_ylim(0, max(30.0, float(v.max()) * 1.05 if v.max() < 60 else 60.0))
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc='upper center')
-    for ax in axes.ravel()[n:]:
+    for ax in ([] if double else axes.ravel()[n:]):
         ax.set_visible(False)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _plot_second_mode(ax, spec, points, design_frequency_hz):
+    """The second mode's measured points (mean, min/max) over eq. (1) around their frequencies."""
+    f2 = np.array([a['second_mode_frequency_hz'] for a in points]) / design_frequency_hz
+    nf = np.linspace(0.7 * f2.min(), 1.3 * f2.max(), 400)
+    v = 100.0 * sensitivity_curve(spec.shaper.amplitudes, spec.shaper.times,
+                                  design_frequency_hz, nf)
+    ax.plot(nf, v, 'k-', lw=1.2, label='theory')
+    m = np.array([a['second_mean'] for a in points])
+    ax.errorbar(f2, m, yerr=[m - np.array([a['second_min'] for a in points]),
+                             np.array([a['second_max'] for a in points]) - m],
+                fmt='s', color='tab:blue', ms=4, capsize=3, label='second mode (camera)')
+    ax.set_title(f'{spec.text}: second mode', fontsize=10)
+    ax.set_xlabel('normalized frequency $\\omega / \\omega_m$')
+    ax.set_ylabel('residual vibration (%)')
+    ax.set_ylim(0, max(30.0, 1.1 * float(max(v.max(), m.max()))))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc='upper center')
 
 
 def run_experiment(specs, lengths, trials=3, rig=None, log=None, progress=True):
@@ -78,15 +107,19 @@ def run_experiment(specs, lengths, trials=3, rig=None, log=None, progress=True):
     # Retuning designs a shaper (up to ~1 s for the robust ones), so each
     # shaper is set once for all its lengths and trials; the crane's length
     # and camera seed change with a reset, which is cheap.
-    ref = {}
+    # A double pendulum's moves are measured per mode, first and second.
+    double = getattr(rig, 'rigging_length', 0.0) > 0.0
+    ref, ref2 = {}, {}
     for length in lengths:
         amps = []
         for trial in range(trials):
             rig.configure(UNSHAPED_PARAMETERS if not amps and length == lengths[0] else None,
                           length)
-            amps.append(rig.move(length)[0])
+            amps.append(rig.move(length)[:2])
             done += 1
-        ref[length] = float(np.mean(amps))
+        ref[length] = float(np.mean([a for a, _ in amps]))
+        if double:
+            ref2[length] = float(np.mean([fit.amplitudes[1] for _, fit in amps]))
     if progress:
         log(f'crane-experiment: {done}/{total} moves (unshaped references) done, '
             f'{time.monotonic() - wall0:.0f} s elapsed')
@@ -96,8 +129,13 @@ def run_experiment(specs, lengths, trials=3, rig=None, log=None, progress=True):
             for trial in range(trials):
                 rig.configure(spec.node_parameters() if first else None, length)
                 first = False
-                amp = rig.move(length)[0]
-                rows.append(result_row(spec, length, trial + 1, amp, ref[length]))
+                amp, fit, _ = rig.move(length)
+                if double:
+                    rows.append(result_row(spec, length, trial + 1, amp, ref[length],
+                                           fit.frequencies_hz,
+                                           (fit.amplitudes[1], ref2[length])))
+                else:
+                    rows.append(result_row(spec, length, trial + 1, amp, ref[length]))
                 done += 1
         if progress:
             el = time.monotonic() - wall0
@@ -117,6 +155,13 @@ def _parser():
     ap.add_argument('--lengths', nargs='+', type=float, required=True, metavar='L',
                     help='cable lengths, m (the paper: 0.38 to 1.57)')
     ap.add_argument('--trials', type=int, default=3, help='trials per point (default 3)')
+    ap.add_argument('--rigging-length', type=float, default=0.0, metavar='R',
+                    help='double pendulum: rigging R m from the hook (at the cable length) '
+                         'to the payload; rows gain the second mode (default 0: none)')
+    ap.add_argument('--hook-mass', type=float, default=CraneParams.hook_mass, metavar='KG',
+                    help=f'hook block mass, kg (default {CraneParams.hook_mass:g})')
+    ap.add_argument('--payload-mass', type=float, default=CraneParams.payload_mass,
+                    metavar='KG', help=f'payload mass, kg (default {CraneParams.payload_mass:g})')
     ap.add_argument('--json', action='store_true', help='print the rows as a JSON array')
     ap.add_argument('--plot', metavar='FILE.png', help='write measured-vs-theory figure')
     return ap
@@ -137,11 +182,13 @@ def main(argv=None):
             check_length(length)
         if args.plot and not args.plot.lower().endswith('.png'):
             raise ExperimentError(f'--plot needs a .png file name, got {args.plot}')
+        check_rigging(args.rigging_length, args.hook_mass, args.payload_mass)
     except ExperimentError as exc:
         print(f'crane-experiment: error: {exc}', file=sys.stderr)
         return 2
     try:
-        with Rig() as rig:
+        with Rig(rigging_length=args.rigging_length, hook_mass=args.hook_mass,
+                 payload_mass=args.payload_mass) as rig:
             rows = run_experiment(specs, args.lengths, args.trials, rig)
     except ExperimentError as exc:
         print(f'crane-experiment: error: {exc}', file=sys.stderr)

@@ -35,11 +35,13 @@ import time
 
 import numpy as np
 
-from input_shaper_ros.shaper_params import request_from_values
-from input_shaper_ros.shapers import design
+from input_shaper_ros.shapers import ShaperDesignError
 
-from .analysis import (MOVE_VELOCITY, ExperimentError, MoveRefused, check_executed,
-                       measure_residual, plan_move, planned_commands)
+from .analysis import (MODE2_PREFIX, MOVE_VELOCITY, ExperimentError, MoveRefused,
+                       check_executed, measure_residual, plan_move, planned_commands,
+                       planned_shaper)
+from .dynamics import CraneParams
+from .modes import measure_modes, mode_frequencies_hz
 from .simclock import NOW_TOLERANCE_S, report_sections
 
 __all__ = ['PROCESS_NAMES', 'Rig']
@@ -81,11 +83,16 @@ class Rig:
         Also record ``joint_states`` (ground truth) and ``payload/swing``.
     camera_seed : int
         Seed of the camera noise (the sweep is repeatable).
+    rigging_length, hook_mass, payload_mass : float
+        With `rigging_length` > 0 the crane is a double pendulum (cable to
+        the hook, rigging to the payload, masses in kg); the tracker then
+        also reports the hook, and :meth:`move` measures both modes.
     """
 
     def __init__(self, namespace=None, camera_rate_hz=30.0, shaper_command=None,
                  velocity=MOVE_VELOCITY, log=None, startup_timeout=30.0, chunk_frames=60,
-                 record_truth=False, camera_seed=1):
+                 record_truth=False, camera_seed=1, rigging_length=0.0,
+                 hook_mass=CraneParams.hook_mass, payload_mass=CraneParams.payload_mass):
         self.ns = namespace or f'/crane_experiment_{os.getpid()}'
         self.camera_rate_hz = float(camera_rate_hz)
         self.velocity = float(velocity)
@@ -96,6 +103,9 @@ class Rig:
         self.chunk_frames = int(chunk_frames)
         self.record_truth = bool(record_truth)
         self.camera_seed = int(camera_seed)
+        self.rigging_length = float(rigging_length)
+        self.hook_mass, self.payload_mass = float(hook_mass), float(payload_mass)
+        self._mode2_set = False   # whether the shaper node was last given a second factor
         self.procs = []           # Popen of each node, named in PROCESS_NAMES order
         self.node = None
         self.level = 0.0          # bridge velocity command held now
@@ -129,10 +139,12 @@ class Rig:
             'publish_clock:=true', 'use_sim_time:=false', 'clock_rate_hz:=5.0',
             f'camera_rate_hz:={self.camera_rate_hz}',
             f'joint_state_rate_hz:={self.camera_rate_hz}', f'camera_seed:={self.camera_seed}',
-            'max_step_s:=0.005', 'event_timeout_s:=1.0') + \
+            'max_step_s:=0.005', 'event_timeout_s:=1.0',
+            f'rigging_length_m:={self.rigging_length}', f'hook_mass_kg:={self.hook_mass}',
+            f'payload_mass_kg:={self.payload_mass}') + \
             ['-r', 'cmd_vel:=cmd_vel_shaped']
         tracker = [sys.executable, '-m', 'crane_sim.tracker_node'] + self._ros_args(
-            'use_sim_time:=true')
+            'use_sim_time:=true', f'payload_offset_m:={self.rigging_length}')
         shaper = list(self.shaper_command) + self._ros_args(
             'use_sim_time:=true', 'publish_rate_hz:=1000.0', 'input_timeout_s:=1000.0',
             # retunes happen with the velocity held between runs; the crane samples the
@@ -159,8 +171,10 @@ class Rig:
         self.shaped = []          # (wall arrival, (x, y, z)) of cmd_vel_shaped
         self._shaped_at_clock = -1
         self.samples = []         # (stamp s, x, y) from payload/position
+        self.hook_samples = []    # (stamp s, x, y) from hook/position (double pendulum)
         self.truth = []           # (stamp s, hoist m, swing_x, swing_y) if record_truth
         self.swings = []          # (stamp s, swing_x, swing_y, distance) if record_truth
+        self.hook_truth = []      # (stamp s, hook_swing_x, hook_swing_y) if also double
         self.active = None        # (times, amplitudes) of the shaper node
         self.planned = None       # (times, amplitudes) the last retune asked for
         self.reports = []         # the crane's sim/executed reports, as dicts
@@ -170,6 +184,7 @@ class Rig:
                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         node.create_subscription(Twist, 'cmd_vel_shaped', self._on_shaped, 100)
         node.create_subscription(PointStamped, 'payload/position', self._on_position, reliable)
+        node.create_subscription(PointStamped, 'hook/position', self._on_hook, reliable)
         if self.record_truth:
             from geometry_msgs.msg import Vector3Stamped
             from sensor_msgs.msg import JointState
@@ -282,9 +297,16 @@ class Rig:
         self.samples.append((st.sec + st.nanosec * 1e-9, msg.point.x, msg.point.y))
         self.frames_tracked += 1
 
+    def _on_hook(self, msg):
+        st = msg.header.stamp
+        self.hook_samples.append((st.sec + st.nanosec * 1e-9, msg.point.x, msg.point.y))
+
     def _on_truth(self, msg):
         st = msg.header.stamp
         pos = dict(zip(msg.name, msg.position))
+        if 'hook_swing_x' in pos:
+            self.hook_truth.append((st.sec + st.nanosec * 1e-9, pos['hook_swing_x'],
+                                    pos['hook_swing_y']))
         self.truth.append((st.sec + st.nanosec * 1e-9, pos['hoist'], pos['payload_swing_x'],
                            pos['payload_swing_y']))
 
@@ -377,11 +399,19 @@ class Rig:
         differ by the camera noise, whose stream runs on from move to move.
         """
         if shaper_params:
+            shaper_params = dict(shaper_params)
+            mode2 = any(k.startswith(MODE2_PREFIX) for k in shaper_params)
+            if self._mode2_set and not mode2:     # back to one mode: no second factor left
+                shaper_params[MODE2_PREFIX + 'method'] = ''
             # The node may design each parameter of a set in turn and publish
             # each result; the moves need the final one, whenever it comes.
-            shaper = design(request_from_values(shaper_params))
+            try:
+                shaper = planned_shaper(shaper_params)
+            except ShaperDesignError as exc:
+                raise ExperimentError(f'shaper retune: {exc}') from None
             self.planned = (np.asarray(shaper.times, float), np.asarray(shaper.amplitudes, float))
             self.set_parameters(self.shaper_params, shaper_params, 'shaper retune')
+            self._mode2_set = mode2
             self._wait(lambda: self._is_planned(self.active),
                        'the retuned shaper on ~/active_shaper', 30.0)
         crane = {'cable_length_m': float(length)}
@@ -438,7 +468,9 @@ class Rig:
             raise MoveRefused("the shaper node's ~/active_shaper is not the planned shaper")
         times, amps = self.active
         t0 = self.t_clock
-        plan = plan_move(times[-1], length, periods)
+        modes = mode_frequencies_hz(length, self.rigging_length, self.hook_mass,
+                                    self.payload_mass)
+        plan = plan_move(times[-1], length, periods, frequency_hz=modes[0])
         old, new = self.level, (0.0 if self.level else self.velocity)
         del self.reports[:]             # every report since the last move's end was seen
         planned = planned_commands(t0, amps, times, old, new)
@@ -447,7 +479,7 @@ class Rig:
         # t0 itself is a barrier: the crane starts only once it holds the pass-through;
         # it waits at each later impulse that changes the command.
         events = [t for t, _ in planned]
-        self.samples = []
+        self.samples, self.hook_samples = [], []
         start, end = t0 + plan.measure_start, t0 + plan.measure_end
         self.run_observed(t0, end, camera_from=t0 if whole else start, events=events)
         data = np.array(self.samples) if self.samples else np.zeros((0, 3))
@@ -455,7 +487,11 @@ class Rig:
         if len(data) < 0.8 * expected:
             self._check_procs()         # a dead tracker or crane, named
             raise ExperimentError(f'the tracker gave {len(data)} of ~{expected} frames')
-        amp, fit = measure_residual(data[:, 0], data[:, 1], data[:, 2], start, end)
+        if len(modes) == 1:
+            amp, fit = measure_residual(data[:, 0], data[:, 1], data[:, 2], start, end)
+        else:
+            fit = self._measure_modes(data, modes, start, end)
+            amp = fit.amplitude
         # Let the shaper see the last tick before the next input (it stamps it so).
         self.run_to_end(answer=True)
         why = check_executed(planned, [row for r in self.reports for row in r['applied']],
@@ -465,6 +501,16 @@ class Rig:
         if why:
             raise MoveRefused(why)
         return amp, fit, len(data)
+
+    def _measure_modes(self, data, modes, start, end):
+        """Both modes' residuals from the frames where the camera saw hook and payload."""
+        hook = {round(t, 6): (x, y) for t, x, y in self.hook_samples}
+        rows = [(t, x, y) + hook[round(t, 6)] for t, x, y in data if round(t, 6) in hook]
+        if len(rows) < 0.8 * len(data):
+            raise ExperimentError(f'the tracker saw the hook in {len(rows)} of {len(data)} '
+                                  f'frames; the double pendulum needs both')
+        both = np.array(rows)
+        return measure_modes(both[:, 0], both[:, 1:].T, modes, start, end)
 
     def run_observed(self, start, end, camera_from=None, events=()):
         """Run the sim from `start` to `end`, camera on from `camera_from`, all frames tracked."""

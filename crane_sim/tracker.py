@@ -3,15 +3,23 @@
 `PayloadTracker.locate` segments the bright payload (robust background and
 noise estimate, threshold, largest 8-connected component), takes a
 background-subtracted intensity-weighted centroid for sub-pixel accuracy and
-back-projects it with the pinhole model. `residual_amplitude` fits a
-sinusoid to a tracked time series, which is how the experiment measures
-residual vibration from camera data alone. Nothing here imports rclpy.
+back-projects it with the pinhole model. `PayloadTracker.locate_with_hook`
+also finds a double pendulum's hook, a sphere darker than the floor drawn in
+front of the payload, and takes each centroid with the other one removed.
+The fits of a tracked time series
+(:func:`crane_sim.modes.residual_amplitude`, :func:`crane_sim.modes.measure_modes`)
+are how the experiment measures residual vibration from camera data alone.
+Nothing here imports rclpy.
 """
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.optimize import minimize, minimize_scalar
+from scipy.optimize import least_squares
+
+from .camera import PayloadRenderer
+# The residual fits live with the modal fit; importable from here as before.
+from .modes import ResidualFit, residual_amplitude  # noqa: F401
 
 __all__ = ['TrackResult', 'PayloadTracker', 'ResidualFit', 'residual_amplitude']
 
@@ -65,10 +73,15 @@ class PayloadTracker:
         (``'border'``) since a clipped blob's centroid is biased.
     psf_sigma_px : float
         Lens blur assumed when estimating the radius from second moments.
+    payload_level, hook_level, hook_radius_m : float
+        Grey levels of the payload and of the hook, and the hook's radius, as calibrated on the
+        rig: a small payload's image half hidden by the hook never shows its
+        own level (used by :meth:`locate_with_hook` only).
     """
 
     def __init__(self, camera, payload_radius_m=0.03, min_contrast=25.0,
-                 noise_sigmas=6.0, min_area_px=3, pad_px=3, psf_sigma_px=0.5):
+                 noise_sigmas=6.0, min_area_px=3, pad_px=3, psf_sigma_px=0.5,
+                 payload_level=220.0, hook_level=5.0, hook_radius_m=0.012):
         self.camera = camera
         self.payload_radius_m = float(payload_radius_m)
         self.min_contrast = float(min_contrast)
@@ -76,8 +89,11 @@ class PayloadTracker:
         self.min_area_px = int(min_area_px)
         self.pad_px = int(pad_px)
         self.psf_sigma_px = float(psf_sigma_px)
+        self.payload_level, self.hook_level = float(payload_level), float(hook_level)
+        self.hook_radius_m = float(hook_radius_m)
         self.last_failure = None
         self._kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+        self._hook_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (9, 9))
 
     def locate(self, image, depth_m=None, range_m=None):
         """Find the payload in one frame.
@@ -158,163 +174,117 @@ class PayloadTracker:
         return TrackResult(u, v, float(xyz[0]), float(xyz[1]), float(xyz[2]),
                            radius, float(area))
 
+    def locate_with_hook(self, image, range_m=None, hook_range_m=None):
+        """Find the payload and, if in view, the hook (darker than the floor) in one frame.
+
+        Seen from the trolley the hook hangs in front of the payload and
+        hides part of it. Each is located with the other taken out of the
+        frame: for the payload, the hook's pixels inside the payload's
+        silhouette (the convex hull of its bright pixels) are given the
+        payload's grey level, and the repaired frame goes through
+        :meth:`locate`; the hook's centroid is weighted by its coverage of
+        each pixel, ``(behind - I) / (behind - hook level)``, with behind the
+        payload's level inside that hull and the floor's elsewhere.
+
+        Parameters
+        ----------
+        image : ndarray, uint8
+        range_m, hook_range_m : float, optional
+            Distances of the payload and of the hook from the camera centre
+            (as `range_m` of :meth:`locate`).
+
+        Returns
+        -------
+        (TrackResult or None, TrackResult or None)
+            Payload and hook; the hook is None when no dark blob is in view,
+            the payload None as :meth:`locate` (``last_failure`` says why).
+        """
+        img = np.asarray(image)
+        sample = img[::3, ::3].astype(np.float32)
+        bg = float(np.median(sample))
+        sigma = 1.4826 * float(np.median(np.abs(sample - bg)))
+        contrast = max(self.noise_sigmas * sigma, self.min_contrast)
+        # The hook is less far below the floor than the payload is above it: its
+        # threshold is set by the noise (or a third of its contrast, without noise).
+        dark_contrast = max(self.noise_sigmas * sigma, (bg - self.hook_level) / 3.0)
+        dark = (img < bg - dark_contrast).astype(np.uint8)
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(dark, connectivity=8)
+        if n < 2:
+            return self.locate(img, range_m=range_m), None
+        hook = (labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))).astype(np.uint8)
+        # The hook's mask is its core (c > 0.9 over the payload): its blurred edge is
+        # wider, and a window that cuts it locks the centroid to the pixel grid.
+        near = cv2.dilate(hook, self._hook_kernel).astype(bool)
+        hidden = cv2.dilate(hook, self._kernel).astype(bool)    # where the payload is hidden
+        hook_level = self.hook_level
+        bright = img > bg + contrast
+        clear = bright & ~hidden
+        if not clear.any():
+            return self._fail('not_found'), self._hook_centroid(
+                img, near, np.full(img.shape, bg, np.float32), hook_level, hook_range_m)
+        level = self.payload_level
+        # First guesses: the hook's pixels inside the payload's silhouette at its level.
+        hull = np.zeros(img.shape, np.uint8)
+        cv2.fillConvexPoly(hull, cv2.convexHull(cv2.findNonZero(bright.astype(np.uint8))), 1)
+        behind = np.where(hull.astype(bool), level, bg).astype(np.float32)
+        hook_res = self._hook_centroid(img, near, behind, hook_level, hook_range_m)
+        repaired = np.where(hidden & (behind > bg + 0.5), np.rint(behind), img)
+        payload = self.locate(repaired.astype(np.uint8), range_m=range_m)
+        if payload is None or range_m is None or hook_range_m is None:
+            return payload, hook_res
+        return self._refine_pair(img, payload, hook_res, range_m, hook_range_m, bg, near)
+
+    def _refine_pair(self, img, payload, hook, range_m, hook_range_m, bg, near):
+        """Both centroids by least squares of the camera model's frame to `img`.
+
+        Starting from the separate estimates, the four image coordinates are
+        fitted (scipy's ``least_squares``) to the pixels around the two
+        blobs: the hook's edge lies on the payload's, where neither separate
+        estimate knows exactly what is behind it.
+        """
+        cam = self.camera
+        model = PayloadRenderer(cam, self.payload_radius_m, noise_std=0.0, background=bg,
+                                payload_intensity=self.payload_level,
+                                psf_sigma_px=self.psf_sigma_px,
+                                hook_radius_m=self.hook_radius_m,
+                                hook_intensity=self.hook_level)
+        vs, us = np.nonzero(near)
+        pad = int(np.ceil(self.camera.fx * self.payload_radius_m / range_m)) + 3
+        v0, v1 = max(vs.min() - pad, 0), min(vs.max() + pad + 1, img.shape[0])
+        u0, u1 = max(us.min() - pad, 0), min(us.max() + pad + 1, img.shape[1])
+        observed = img[v0:v1, u0:u1].astype(np.float64)
+
+        def points(q):
+            return (cam.pixel_to_range(q[0], q[1], range_m),
+                    cam.pixel_to_range(q[2], q[3], hook_range_m))
+
+        def residual(q):
+            p, h = points(q)
+            return (model.scene(p, h)[v0:v1, u0:u1] - observed).ravel()
+
+        q0 = np.array([payload.u, payload.v, hook.u, hook.v])
+        q = least_squares(residual, q0, diff_step=1e-4, x_scale=0.1, max_nfev=60).x
+        (px, py, pz), (hx, hy, hz) = points(q)
+        return (TrackResult(float(q[0]), float(q[1]), float(px), float(py), float(pz),
+                            payload.radius_px, payload.area_px),
+                TrackResult(float(q[2]), float(q[3]), float(hx), float(hy), float(hz),
+                            hook.radius_px, hook.area_px))
+
+    def _hook_centroid(self, img, near, behind, hook_level, range_m):
+        """The hook's coverage-weighted centroid over the pixels `near` it, a TrackResult.
+
+        The coverage of a pixel is ``(behind - I) / (behind - hook level)``.
+        """
+        vs, us = np.nonzero(near)
+        back = behind[vs, us].astype(np.float64)
+        cover = (back - img[vs, us]) / np.maximum(back - hook_level, 1.0)
+        m00 = cover.sum()
+        u, v = float(cover @ us / m00), float(cover @ vs / m00)
+        distance = 1.0 if range_m is None else float(range_m)
+        xyz = self.camera.pixel_to_range(u, v, distance)
+        return TrackResult(u, v, float(xyz[0]), float(xyz[1]), float(xyz[2]),
+                           float(np.sqrt(max(m00, 0.0) / np.pi)), float(near.sum()))
+
     def _fail(self, reason):
         self.last_failure = reason
         return None
-
-
-@dataclass
-class ResidualFit:
-    """Sinusoid fitted to a swing time series (see `residual_amplitude`).
-
-    Attributes
-    ----------
-    amplitude : float
-        Semi-major axis of the fitted swing ellipse, at `start_time`, in the
-        units of the input (metres): the peak swing displacement.
-    amplitude_x, amplitude_y : float
-        Per-axis amplitudes at `start_time`.
-    frequency_hz : float
-        Fitted (or given) swing frequency.
-    decay_rate : float
-        Fitted exponential decay rate, 1/s (0 unless ``damped=True``).
-    offset_x, offset_y : float
-        Fitted constant offsets.
-    rms_residual : float
-        RMS of the fit residual over both axes (noise plus unmodelled motion).
-    n_samples : int
-        Samples used.
-    """
-
-    amplitude: float
-    amplitude_x: float
-    amplitude_y: float
-    frequency_hz: float
-    decay_rate: float
-    offset_x: float
-    offset_y: float
-    rms_residual: float
-    n_samples: int
-
-
-def _linear_fit(t, ys, omega, decay):
-    """Least squares of ys (k, N) on [e cos, e sin, 1]; returns coef (k, 3), SSE."""
-    e = np.exp(-decay * t)
-    a = np.stack([e * np.cos(omega * t), e * np.sin(omega * t), np.ones_like(t)], axis=1)
-    coef, *_ = np.linalg.lstsq(a, ys.T, rcond=None)
-    res = ys.T - a @ coef
-    return coef.T, float(np.sum(res * res))
-
-
-def _initial_frequency(t, ys, f_lo, f_hi, step):
-    """Grid search of the projected sinusoid fit (works on uneven sampling)."""
-    freqs = np.arange(f_lo, f_hi, step)
-    w = 2.0 * np.pi * freqs[:, None] * t[None, :]
-    c, s = np.cos(w), np.sin(w)
-    one = np.ones_like(t)
-    # Normal equations of [cos, sin, 1] for every grid frequency at once.
-    g = np.empty((len(freqs), 3, 3))
-    g[:, 0, 0] = np.sum(c * c, 1)
-    g[:, 1, 1] = np.sum(s * s, 1)
-    g[:, 0, 1] = g[:, 1, 0] = np.sum(c * s, 1)
-    g[:, 0, 2] = g[:, 2, 0] = c.sum(1)
-    g[:, 1, 2] = g[:, 2, 1] = s.sum(1)
-    g[:, 2, 2] = len(t)
-    explained = np.zeros(len(freqs))
-    for y in ys:
-        rhs = np.stack([c @ y, s @ y, np.full(len(freqs), one @ y)], axis=1)
-        sol = np.linalg.solve(g, rhs[..., None])[..., 0]
-        explained += np.sum(sol * rhs, axis=1)
-    return float(freqs[int(np.argmax(explained))])
-
-
-def residual_amplitude(times, x, y=None, start_time=None, end_time=None,
-                       frequency_hz=None, damped=False, f_range_hz=(0.1, 5.0)):
-    """Fit a sinusoid to tracked positions and return the residual swing amplitude.
-
-    Model, per axis, with t measured from `start_time`::
-
-        p(t) = exp(-k t) (a cos(w t) + b sin(w t)) + c
-
-    with w (and k) shared by both axes, by separable least squares: the
-    linear coefficients are solved exactly for each w, and w is found by a
-    grid search refined by Brent's method. Samples with non-finite values
-    (frames where the payload was not found) are dropped.
-
-    Parameters
-    ----------
-    times : array_like, shape (N,)
-        Sample times, s (uneven spacing is fine).
-    x, y : array_like, shape (N,)
-        Payload positions (e.g. camera-frame x, y in metres); `y` optional.
-    start_time, end_time : float, optional
-        Window to fit; default all samples. The amplitude is given at
-        `start_time` (which matters only when ``damped=True``).
-    frequency_hz : float, optional
-        Known swing frequency; estimated when None (the window should then
-        hold at least about 1.5 periods).
-    damped : bool
-        Also fit the decay rate k (otherwise k = 0).
-    f_range_hz : (float, float)
-        Range searched for the frequency.
-
-    Returns
-    -------
-    ResidualFit
-    """
-    t = np.asarray(times, dtype=float)
-    series = [np.asarray(x, dtype=float)] + ([] if y is None else [np.asarray(y, dtype=float)])
-    sel = np.isfinite(t)
-    for s in series:
-        sel &= np.isfinite(s)
-    t0 = float(np.min(t[sel])) if start_time is None else float(start_time)
-    sel &= t >= t0
-    if end_time is not None:
-        sel &= t <= float(end_time)
-    n = int(sel.sum())
-    if n < 8:
-        raise ValueError(f'need at least 8 finite samples in the window, got {n}')
-    tt = t[sel] - t0
-    ys = np.stack([s[sel] for s in series])
-    span = float(tt.max() - tt.min())
-    if span <= 0:
-        raise ValueError('the window has no time span')
-
-    def sse(omega, decay=0.0):
-        return _linear_fit(tt, ys, omega, decay)[1]
-
-    if frequency_hz is not None:
-        omega = 2.0 * np.pi * float(frequency_hz)
-        decay = 0.0
-        if damped:
-            decay = float(minimize_scalar(lambda k: sse(omega, k),
-                                          bounds=(-2.0 / span, 10.0 / span),
-                                          method='bounded').x)
-    else:
-        dt = np.median(np.diff(np.sort(tt)))
-        f_hi = min(f_range_hz[1], 0.45 / dt) if dt > 0 else f_range_hz[1]
-        step = 1.0 / (8.0 * span)
-        f0 = _initial_frequency(tt, ys, f_range_hz[0], f_hi, step)
-        res = minimize_scalar(lambda f: sse(2.0 * np.pi * f),
-                              bounds=(max(f0 - step, 1e-6), f0 + step), method='bounded',
-                              options={'xatol': 1e-9})
-        omega, decay = 2.0 * np.pi * float(res.x), 0.0
-        if damped:
-            opt = minimize(lambda q: sse(q[0], q[1]), x0=[omega, 0.0], method='Nelder-Mead',
-                           options={'xatol': 1e-10, 'fatol': 1e-16, 'maxiter': 2000})
-            omega, decay = float(opt.x[0]), float(opt.x[1])
-    coef, err = _linear_fit(tt, ys, omega, decay)
-    m = coef[:, :2]  # rows: axes; columns: cos, sin amplitudes at t0
-    semi_major = float(np.linalg.svd(m, compute_uv=False)[0])
-    amps = np.hypot(m[:, 0], m[:, 1])
-    return ResidualFit(
-        amplitude=semi_major,
-        amplitude_x=float(amps[0]),
-        amplitude_y=float(amps[1]) if len(amps) > 1 else 0.0,
-        frequency_hz=omega / (2.0 * np.pi),
-        decay_rate=decay,
-        offset_x=float(coef[0, 2]),
-        offset_y=float(coef[1, 2]) if len(coef) > 1 else 0.0,
-        rms_residual=float(np.sqrt(err / ys.size)),
-        n_samples=n,
-    )

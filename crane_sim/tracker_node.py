@@ -7,6 +7,11 @@ x, y = swing angles in rad, z = distance used, m), stamped with the frame's
 stamp. The only other input is the hoist length from ``joint_states``, the
 range to the payload (the encoder a real crane has). Frames without a
 payload publish nothing; they are counted on ``/diagnostics``.
+
+A double pendulum's hook, if in view (a sphere darker than the floor, in
+front of the payload), is located too and published on ``hook/position``
+(PointStamped, camera frame, at the hoist length's range); the payload's
+range is then the hoist length plus ``payload_offset_m`` (the rigging).
 """
 import bisect
 import sys
@@ -31,6 +36,9 @@ _PARAMS = {
     'use_hoist_length': (True, 'Range from joint_states hoist; else from apparent size.'),
     'min_contrast': (25.0, 'Least payload brightness above background, grey levels.'),
     'min_area_px': (3, 'Smallest blob accepted, px.'),
+    'payload_level': (220.0, 'Payload grey level, as calibrated (hook in view only).'),
+    'hook_level': (5.0, 'Hook grey level, darker than the floor, as calibrated.'),
+    'hook_radius_m': (0.012, 'Hook block radius, m.'),
     'diagnostics_period_s': (1.0, 'Period of /diagnostics, s of the node clock.'),
 }
 
@@ -54,6 +62,7 @@ class PayloadTrackerNode(Node):
         self._last_failure = ('', 0.0)
         self._pos_pub = self.create_publisher(PointStamped, 'payload/position', QOS)
         self._swing_pub = self.create_publisher(Vector3Stamped, 'payload/swing', QOS)
+        self._hook_pub = self.create_publisher(PointStamped, 'hook/position', QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_subscription(CameraInfo, 'camera/camera_info', self._on_info, QOS)
         self.create_subscription(Image, 'camera/image_raw', self._on_image, QOS)
@@ -77,13 +86,16 @@ class PayloadTrackerNode(Node):
             cam = PinholeCamera.from_k(msg.width, msg.height, msg.k)
             self.tracker = PayloadTracker(cam, self.p['payload_radius_m'],
                                           min_contrast=self.p['min_contrast'],
-                                          min_area_px=self.p['min_area_px'])
+                                          min_area_px=self.p['min_area_px'],
+                                          payload_level=self.p['payload_level'],
+                                          hook_level=self.p['hook_level'],
+                                          hook_radius_m=self.p['hook_radius_m'])
         while self._pending:
             self._on_image(self._pending.popleft())
 
     def _on_state(self, msg):
         if 'hoist' in msg.name and len(msg.position) == len(msg.name):
-            length = msg.position[msg.name.index('hoist')] + self.p['payload_offset_m']
+            length = msg.position[msg.name.index('hoist')]
             t = _ns(msg.header.stamp)
             self._hoist.append((t, length))
             while self._waiting and _ns(self._waiting[0][1].header.stamp) <= t:
@@ -131,8 +143,13 @@ class PayloadTrackerNode(Node):
                 or msg.step < msg.width or len(msg.data) != msg.height * msg.step:
             return self._fail('bad_image', msg.header.stamp)
         img = np.frombuffer(msg.data, np.uint8).reshape(msg.height, msg.step)[:, :msg.width]
-        dist = self._range_at(_ns(msg.header.stamp))
-        res = self.tracker.locate(img, range_m=dist)
+        hoist = self._range_at(_ns(msg.header.stamp))
+        dist = None if hoist is None else hoist + self.p['payload_offset_m']
+        res, hook = self.tracker.locate_with_hook(img, range_m=dist, hook_range_m=hoist)
+        if hook is not None:
+            hook_msg = PointStamped(header=msg.header)
+            hook_msg.point.x, hook_msg.point.y, hook_msg.point.z = hook.x, hook.y, hook.z
+            self._hook_pub.publish(hook_msg)
         if res is None:
             return self._fail(self.tracker.last_failure, msg.header.stamp)
         self.counts['tracked'] += 1

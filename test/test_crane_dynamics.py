@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from crane_sim.dynamics import (DESIGN_LENGTH, GRAVITY, Crane, CraneParams,
-                                double_pendulum_frequencies_hz,
+                                double_pendulum_frequencies_hz, double_pendulum_modes,
                                 length_for_frequency, natural_frequency_hz)
+from crane_sim.modes import residual_amplitude
 from crane_sim.simclock import EVENT_MARGIN_NS, plan_ticks, tick_ns
 from input_shaper_ros.shapers import design_shaper
 from input_shaper_ros.vibration import residual_vibration
@@ -185,3 +186,26 @@ def test_tick_plan_puts_events_exactly_and_clears_the_grid_before_them():
     assert not any(abs(t - 1.225) < 1e-9 for t in times)
     assert tick_ns(1.2251, event=True) >= 1225100000 + EVENT_MARGIN_NS - 1
     assert plan_ticks(2.0, 2.0, 0.05) == []
+
+
+@pytest.mark.parametrize('length, rigging, hook_mass, payload_mass',
+                         [(0.4, 0.2, 0.5, 1.0), (0.45, 0.1, 0.5, 1.0), (0.3, 0.3, 2.0, 1.0)])
+def test_linearised_double_pendulum_frequencies_match_the_free_response(
+        length, rigging, hook_mass, payload_mass):
+    """Each mode alone, started at its linear shape with 0.5 deg: it swings at its frequency."""
+    freqs, shapes = double_pendulum_modes(length, rigging, hook_mass, payload_mass)
+    for mode in range(2):
+        crane = Crane(CraneParams(length=length, rigging_length=rigging, hook_mass=hook_mass,
+                                  payload_mass=payload_mass))
+        q1, q2 = 0.009 * shapes[:, mode] / np.max(np.abs(shapes[:, mode]))
+        crane.state.swing_x, crane.state.rig_x = q1, q2
+        dt, periods = 0.004, 6
+        n = int(periods / freqs[mode] / dt)
+        ts, xs = np.arange(1, n + 1) * dt, np.empty(n)
+        for k in range(n):
+            crane.advance(dt)
+            xs[k] = crane.state.swing_x
+        fit = residual_amplitude(ts, xs, f_range_hz=(0.3 * freqs[0], 1.5 * freqs[1]))
+        # Pure: the fit explains the response, no other mode in it.
+        assert fit.rms_residual < 0.01 * abs(q1)
+        assert fit.frequency_hz == pytest.approx(freqs[mode], rel=0.01)

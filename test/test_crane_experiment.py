@@ -7,7 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from crane_sim.dynamics import DESIGN_LENGTH, natural_frequency_hz
+from crane_sim.dynamics import (DESIGN_LENGTH, double_pendulum_frequencies_hz,
+                                natural_frequency_hz)
 from crane_sim.analysis import (PAPER_LENGTHS, PAPER_SHAPERS, ExperimentError, aggregate,
                                 check_executed, max_deviation, measure_residual, parse_spec,
                                 plan_move, planned_commands, theoretical_vibration)
@@ -79,6 +80,9 @@ def test_aggregate_and_plot(tmp_path):
     (['--lengths', '0.5'], 'required'),
     (['--shaper', 'bogus', '--lengths', '0.5'], "unknown method 'bogus'"),
     (['--shaper', 'zv', '--lengths', '7'], 'outside'),
+    (['--shaper', 'zv', '--lengths', '0.4', '--rigging-length', '-0.1'], 'rigging length'),
+    (['--shaper', 'zv', '--lengths', '0.4', '--hook-mass', '0'], 'hook mass'),
+    (['--shaper', 'zv*zv*zv', '--lengths', '0.4'], '3 factors'),
     (['--shaper', 'zv', '--lengths', '0.5', '--trials', '0'], 'trials'),
     (['--shaper', 'zv', '--lengths', 'x'], 'invalid float'),
     (['--shaper', 'zv', '--lengths', '0.5', '--plot', 'out.pdf'], '.png'),
@@ -112,6 +116,30 @@ def test_cli_json_contract_on_a_small_sweep(tmp_path):
     assert zv_long[0]['theoretical_vibration'] == pytest.approx(49.07, abs=0.05)
     assert plot.stat().st_size > 10_000
     assert 'moves' in res.stderr                    # progress on stderr
+
+
+@pytest.mark.slow
+def test_cli_double_pendulum_rows_measure_both_modes(tmp_path):
+    """--rigging-length: both modes camera-measured near eq. (1); UM-ZV excites the second."""
+    plot = tmp_path / 'two_mode.png'
+    res = subprocess.run(
+        [sys.executable, '-m', 'crane_sim.experiment', '--shaper', 'zv', '--shaper', 'um_zv',
+         '--lengths', '0.4', '--rigging-length', '0.2', '--hook-mass', '0.5',
+         '--payload-mass', '1.0', '--trials', '1', '--json', '--plot', str(plot)],
+        cwd=ROOT, capture_output=True, text=True, timeout=240)
+    assert res.returncode == 0, res.stderr[-2000:]
+    rows = {r['shaper']: r for r in json.loads(res.stdout)}
+    assert set(rows) == {'zv', 'um_zv'}
+    f1, f2 = double_pendulum_frequencies_hz(0.4, 0.2, 0.5, 1.0)
+    for r in rows.values():
+        assert r['second_mode_frequency_hz'] == pytest.approx(f2, rel=1e-9)
+        assert r['normalized_frequency'] == pytest.approx(f1 / 0.74, rel=1e-9)
+        v2 = r['theoretical_second_mode_vibration']
+        assert abs(r['measured_second_mode_vibration'] - v2) < max(5.0, 0.1 * v2), r
+        assert abs(r['measured_vibration'] - r['theoretical_vibration']) < 3.0, r
+    assert rows['um_zv']['measured_second_mode_vibration'] > \
+        2.0 * rows['zv']['measured_second_mode_vibration']
+    assert plot.stat().st_size > 10_000
 
 
 @pytest.mark.slow
