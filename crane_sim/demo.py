@@ -69,7 +69,8 @@ def main(argv=None):
     ap.add_argument('--length', type=float, default=DESIGN_LENGTH,
                     help=f'cable length, m (default {DESIGN_LENGTH:.4f}: the 0.74 Hz design)')
     ap.add_argument('--shaper', action='append', metavar='SPEC',
-                    help=f"shaper spec, repeatable (default: {', '.join(DEMO_SHAPERS)})")
+                    help=f"shaper spec method[:key=value,...] or SPEC*SPEC (two modes), "
+                         f"repeatable (default: {', '.join(DEMO_SHAPERS)})")
     ap.add_argument('--plot', default='crane_demo.png', metavar='FILE.png',
                     help='figure path (default crane_demo.png)')
     ap.add_argument('--quiet', action='store_true', help='no progress on stderr')

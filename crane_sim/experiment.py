@@ -151,7 +151,8 @@ def _parser():
                     'swing measured by the camera tracker, percent of the unshaped move.')
     ap.add_argument('--shaper', action='append', required=True, metavar='SPEC',
                     help="method[:key=value,...], e.g. um_zv or "
-                         "'sna_si:negative_amplitude=0.25,insensitivity=0.5'")
+                         "'sna_si:negative_amplitude=0.25,insensitivity=0.5', or SPEC*SPEC "
+                         "(two modes), e.g. 'sna_si:negative_amplitude=0.25*zv:frequency_hz=2.1'")
     ap.add_argument('--lengths', nargs='+', type=float, required=True, metavar='L',
                     help='cable lengths, m (the paper: 0.38 to 1.57)')
     ap.add_argument('--trials', type=int, default=3, help='trials per point (default 3)')

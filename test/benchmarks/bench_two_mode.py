@@ -8,7 +8,7 @@ configurations (A: rigging 0.2 m, cable chosen so the first mode is the
 design's 0.74 Hz; B: cable 0.45 m, rigging 0.1 m, first mode off design),
 `crane-experiment --rigging-length` measures through the camera both modes'
 residual swing in percent of the unshaped move's, next to eq. (1) at each
-mode's frequency. Then the two-mode shaper SNA-SI(0.5) * ZV at the second
+mode's frequency. Then the two-mode shaper ZVD * ZV at the second
 mode, on the same rig where the shaper node takes a second factor
 (``shaper.mode2.*``), else in the node-less loop of
 ``test/two_mode_loop.py`` (same crane model, camera, tracker and fit, the
@@ -47,7 +47,7 @@ SHAPERS = ('zv', 'um_zv', 'um_zvd', 'um_si:insensitivity=0.5',
            'sna_si:negative_amplitude=0.5,insensitivity=0.5',
            'sna_si:negative_amplitude=0.75,insensitivity=0.5')
 HOOK_MASS, PAYLOAD_MASS = 0.5, 1.0
-TWO_MODE_FIRST = 'sna_si:negative_amplitude=0.5,insensitivity=0.5'
+TWO_MODE_FIRST = 'zvd'
 
 
 def configurations():
@@ -114,8 +114,10 @@ def plot(rows_by_config, path):
                              fontsize=7, xytext=(4, 3), textcoords='offset points')
     axes[0].set_xlabel('high-mode excitation metric: mean V over 2-10 $\\omega_m$ (%)')
     axes[0].set_ylabel('measured second-mode residual (% of unshaped)')
-    axes[0].set_title('second mode (camera); + = eq. (1) at the second mode; '
-                      'o = config A, s = B; green = two-mode shaper', fontsize=8)
+    offline = any('path' in r for rows in rows_by_config.values() for r in rows)
+    axes[0].set_title('second mode (camera); + = eq. (1) at the second mode; o = config A, '
+                      's = B; green = two-mode shaper' + (' (node-less loop)' if offline else ''),
+                      fontsize=8)
     lim = max(axes[1].get_xlim()[1], axes[1].get_ylim()[1])
     axes[1].plot([0, lim], [0, lim], 'k-', lw=0.8)
     axes[1].set_xlabel('eq. (1) at the first mode (%)')
