@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 from scipy.optimize import least_squares
 
-from .camera import PayloadRenderer
+from .camera import PayloadRenderer, PinholeCamera
 # The residual fits live with the modal fit; importable from here as before.
 from .modes import ResidualFit, residual_amplitude  # noqa: F401
 
@@ -95,7 +95,7 @@ class PayloadTracker:
         self._kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
         self._hook_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (9, 9))
 
-    def locate(self, image, depth_m=None, range_m=None):
+    def locate(self, image, depth_m=None, range_m=None, floor=None):
         """Find the payload in one frame.
 
         Parameters
@@ -110,6 +110,8 @@ class PayloadTracker:
             where depth_m = cable length is off by a factor 1 / cos(swing).
             Used in preference to `depth_m`. With neither, the range is
             estimated from the apparent radius (a few percent at 1.6 m).
+        floor : (float, float), optional
+            The floor's grey level and noise, if already measured on this frame.
 
         Returns
         -------
@@ -117,16 +119,9 @@ class PayloadTracker:
             None when no payload is found; `last_failure` then says why
             (one of `FAILURE_REASONS`).
         """
-        img = np.asarray(image)
-        if img.shape != (self.camera.height, self.camera.width):
-            raise ValueError(f'image shape {img.shape} does not match the camera '
-                             f'({self.camera.height}, {self.camera.width})')
+        img = self._checked(image)
         self.last_failure = None
-        # Background and noise from a sparse sample: the payload covers a few
-        # percent of the frame at most, so median and MAD ignore it.
-        sample = img[::3, ::3].astype(np.float32)
-        bg = float(np.median(sample))
-        sigma = 1.4826 * float(np.median(np.abs(sample - bg)))
+        bg, sigma = self._floor(img) if floor is None else floor
         thr = bg + max(self.noise_sigmas * sigma, self.min_contrast)
         if thr >= 255.0:
             return self._fail('not_found')
@@ -199,10 +194,8 @@ class PayloadTracker:
             Payload and hook; the hook is None when no dark blob is in view,
             the payload None as :meth:`locate` (``last_failure`` says why).
         """
-        img = np.asarray(image)
-        sample = img[::3, ::3].astype(np.float32)
-        bg = float(np.median(sample))
-        sigma = 1.4826 * float(np.median(np.abs(sample - bg)))
+        img = self._checked(image)
+        bg, sigma = self._floor(img)
         contrast = max(self.noise_sigmas * sigma, self.min_contrast)
         # The hook is less far below the floor than the payload is above it: its
         # threshold is set by the noise (or a third of its contrast, without noise).
@@ -210,7 +203,7 @@ class PayloadTracker:
         dark = (img < bg - dark_contrast).astype(np.uint8)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(dark, connectivity=8)
         if n < 2:
-            return self.locate(img, range_m=range_m), None
+            return self.locate(img, range_m=range_m, floor=(bg, sigma)), None
         hook = (labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))).astype(np.uint8)
         # The hook's mask is its core (c > 0.9 over the payload): its blurred edge is
         # wider, and a window that cuts it locks the centroid to the pixel grid.
@@ -229,7 +222,7 @@ class PayloadTracker:
         behind = np.where(hull.astype(bool), level, bg).astype(np.float32)
         hook_res = self._hook_centroid(img, near, behind, hook_level, hook_range_m)
         repaired = np.where(hidden & (behind > bg + 0.5), np.rint(behind), img)
-        payload = self.locate(repaired.astype(np.uint8), range_m=range_m)
+        payload = self.locate(repaired.astype(np.uint8), range_m=range_m, floor=(bg, sigma))
         if payload is None or range_m is None or hook_range_m is None:
             return payload, hook_res
         return self._refine_pair(img, payload, hook_res, range_m, hook_range_m, bg, near)
@@ -243,16 +236,18 @@ class PayloadTracker:
         estimate knows exactly what is behind it.
         """
         cam = self.camera
-        model = PayloadRenderer(cam, self.payload_radius_m, noise_std=0.0, background=bg,
-                                payload_intensity=self.payload_level,
-                                psf_sigma_px=self.psf_sigma_px,
-                                hook_radius_m=self.hook_radius_m,
-                                hook_intensity=self.hook_level)
         vs, us = np.nonzero(near)
         pad = int(np.ceil(self.camera.fx * self.payload_radius_m / range_m)) + 3
         v0, v1 = max(vs.min() - pad, 0), min(vs.max() + pad + 1, img.shape[0])
         u0, u1 = max(us.min() - pad, 0), min(us.max() + pad + 1, img.shape[1])
         observed = img[v0:v1, u0:u1].astype(np.float64)
+        # The model draws only that window: the same camera, cropped.
+        window = PinholeCamera(u1 - u0, v1 - v0, cam.fx, cam.fy, cam.cx - u0, cam.cy - v0)
+        model = PayloadRenderer(window, self.payload_radius_m, noise_std=0.0, background=bg,
+                                payload_intensity=self.payload_level,
+                                psf_sigma_px=self.psf_sigma_px,
+                                hook_radius_m=self.hook_radius_m,
+                                hook_intensity=self.hook_level)
 
         def points(q):
             return (cam.pixel_to_range(q[0], q[1], range_m),
@@ -260,7 +255,7 @@ class PayloadTracker:
 
         def residual(q):
             p, h = points(q)
-            return (model.scene(p, h)[v0:v1, u0:u1] - observed).ravel()
+            return (model.scene(p, h) - observed).ravel()
 
         q0 = np.array([payload.u, payload.v, hook.u, hook.v])
         q = least_squares(residual, q0, diff_step=1e-4, x_scale=0.1, max_nfev=60).x
@@ -284,6 +279,25 @@ class PayloadTracker:
         xyz = self.camera.pixel_to_range(u, v, distance)
         return TrackResult(u, v, float(xyz[0]), float(xyz[1]), float(xyz[2]),
                            float(np.sqrt(max(m00, 0.0) / np.pi)), float(near.sum()))
+
+    def _checked(self, image):
+        """`image` as an array, or ValueError if its shape is not the camera's."""
+        img = np.asarray(image)
+        if img.shape != (self.camera.height, self.camera.width):
+            raise ValueError(f'image shape {img.shape} does not match the camera '
+                             f'({self.camera.height}, {self.camera.width})')
+        return img
+
+    @staticmethod
+    def _floor(img):
+        """(grey level, noise sigma) of the floor from a sparse sample of `img`.
+
+        The payload covers a few percent of the frame at most, so median and
+        MAD ignore it.
+        """
+        sample = img[::3, ::3].astype(np.float32)
+        bg = float(np.median(sample))
+        return bg, 1.4826 * float(np.median(np.abs(sample - bg)))
 
     def _fail(self, reason):
         self.last_failure = reason

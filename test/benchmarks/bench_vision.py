@@ -5,7 +5,9 @@ Not collected by pytest. Run from the repository root::
     .venv/bin/python test/benchmarks/bench_vision.py            # in-process + ROS
     .venv/bin/python test/benchmarks/bench_vision.py --no-ros   # in-process only
 
-In-process: PayloadRenderer.render + PayloadTracker.locate per frame.
+In-process: PayloadRenderer.render + PayloadTracker.locate per frame, and
+the tracker node's locate_with_hook against locate, with and without a
+double pendulum's hook in view.
 ROS: payload_camera (trigger=state) and payload_tracker as processes, fed
 joint_states for consecutive 30 fps frame times as fast as the pipeline
 drains them (at most --window frames in flight), and payload_tracker alone
@@ -59,6 +61,36 @@ def bench_in_process(frames, repeats):
         line = ', '.join(f'{k} {np.median(v):7.0f} fps' for k, v in rates.items())
         both = np.median(rates['render+locate'])
         print(f'  L = {length:4.2f} m: {line}  -> speed factor {both / FPS:.0f}x at 30 fps')
+    bench_hook(frames, repeats)
+
+
+def bench_hook(frames, repeats):
+    """The tracker node's path, locate_with_hook, against locate, without and with a hook."""
+    cam = PinholeCamera()
+    renderer, tracker = PayloadRenderer(cam, seed=1), PayloadTracker(cam)
+    t = np.arange(frames) / FPS
+    cable, rigging = 0.3, 0.2
+    hooks = payload_in_camera(cable, 0.05 * np.sin(4.4 * t), 0.0 * t)
+    payloads = hooks + payload_in_camera(rigging, 0.06 * np.sin(4.4 * t) + 0.01 * np.sin(15 * t),
+                                         0.0 * t)
+    single = [renderer.render(p) for p in payloads]
+    double = [renderer.render(p, h) for p, h in zip(payloads, hooks)]
+    cases = {
+        'locate, payload alone (baseline)':
+            lambda: [tracker.locate(img, range_m=cable + rigging) for img in single],
+        'locate_with_hook, payload alone':
+            lambda: [tracker.locate_with_hook(img, cable + rigging, cable) for img in single],
+        'locate_with_hook, hook in front':
+            lambda: [tracker.locate_with_hook(img, cable + rigging, cable) for img in double]}
+    print(f'tracker with the hook, cable {cable} m + rigging {rigging} m (median):')
+    for name, run in cases.items():
+        rates = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            run()
+            rates.append(frames / (time.perf_counter() - t0))
+        print(f'  {name:<36} {np.median(rates):7.0f} fps -> speed factor '
+              f'{np.median(rates) / FPS:.0f}x at 30 fps')
 
 
 def _start(module, *params):
