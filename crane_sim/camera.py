@@ -25,7 +25,7 @@ import numpy as np
 from scipy.special import erf
 
 __all__ = ['PinholeCamera', 'PayloadRenderer', 'payload_in_camera',
-           'swing_from_payload']
+           'payload_below_hook', 'swing_from_payload']
 
 #: frame_id of the camera's optical frame, for sensor_msgs headers.
 OPTICAL_FRAME = 'payload_camera_optical'
@@ -53,6 +53,21 @@ def payload_in_camera(length, swing_x, swing_y):
     cy = np.cos(sy)
     return np.stack([length * np.sin(sx) * cy, length * np.sin(sy),
                      length * np.cos(sx) * cy], axis=-1)
+
+
+def payload_below_hook(hook, rigging_length, swing_x, swing_y):
+    """A double pendulum's payload in the camera frame, from its hook and its swing angles.
+
+    The payload lies on the ray of its swing angles (seen from the
+    suspension point, as ``joint_states`` reports them) at `rigging_length`
+    from the `hook` (camera frame, m): the nearer root of
+    ``|d u - hook| = rigging_length`` beyond the hook, u the ray's unit vector.
+    """
+    hook = np.asarray(hook, dtype=float)
+    u = payload_in_camera(1.0, swing_x, swing_y)
+    along = float(u @ hook)
+    across2 = float(hook @ hook) - along * along
+    return u * (along + np.sqrt(max(rigging_length ** 2 - across2, 0.0)))
 
 
 def swing_from_payload(point):

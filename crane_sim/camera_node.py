@@ -9,6 +9,10 @@ with a simulator stepping faster than real time, independent of how /clock
 and joint_states interleave, so sweeps are repeatable. Either way it
 publishes ``camera/camera_info`` and ``camera/image_raw`` (mono8), both
 stamped with the rendered state's stamp.
+
+A double pendulum's joint_states (``hook_swing_x``, ``hook_swing_y``) also
+draw the hook at the hoist length, in front of the payload, which then
+hangs ``payload_offset_m`` (the rigging) below the hook.
 """
 import array
 import sys
@@ -19,7 +23,8 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
-from crane_sim.camera import OPTICAL_FRAME, PayloadRenderer, PinholeCamera, payload_in_camera
+from crane_sim.camera import (OPTICAL_FRAME, PayloadRenderer, PinholeCamera, payload_below_hook,
+                              payload_in_camera)
 
 #: Reliable, keep last 100 on both sides: a reader that falls behind a burst
 #: (a simulator stepping much faster than real time) would silently lose
@@ -74,7 +79,7 @@ class PayloadCameraNode(Node):
         self._offset = p['payload_offset_m']
         self._info = self._make_info(p['frame_id'])
         self._frame_id = p['frame_id']
-        self._state = None          # (stamp msg, length, swing_x, swing_y)
+        self._state = None          # (stamp msg, hoist, swing_x, swing_y, hook swing or None)
         self._rendered_stamp = None
         self._image_pub = self.create_publisher(Image, 'camera/image_raw', QOS)
         self._info_pub = self.create_publisher(CameraInfo, 'camera/camera_info', QOS)
@@ -94,7 +99,8 @@ class PayloadCameraNode(Node):
     def _on_state(self, msg):
         try:
             pos = dict(zip(msg.name, msg.position))
-            state = (pos['hoist'] + self._offset, pos['payload_swing_x'], pos['payload_swing_y'])
+            state = (pos['hoist'], pos['payload_swing_x'], pos['payload_swing_y'],
+                     (pos['hook_swing_x'], pos['hook_swing_y']) if 'hook_swing_x' in pos else None)
         except KeyError as exc:
             self.get_logger().warn(f'joint_states without {exc}', throttle_duration_sec=5.0)
             return
@@ -116,9 +122,13 @@ class PayloadCameraNode(Node):
         # Render each state once: a stalled crane gives no duplicate frames.
         if self._state is None or self._state[0] == self._rendered_stamp:
             return
-        stamp, length, sx, sy = self._state
+        stamp, hoist, sx, sy, hook_swing = self._state
         self._rendered_stamp = stamp
-        img = self.renderer.render(payload_in_camera(length, sx, sy))
+        if hook_swing is None:
+            img = self.renderer.render(payload_in_camera(hoist + self._offset, sx, sy))
+        else:
+            hook = payload_in_camera(hoist, *hook_swing)
+            img = self.renderer.render(payload_below_hook(hook, self._offset, sx, sy), hook)
         msg = Image(height=img.shape[0], width=img.shape[1], encoding='mono8',
                     is_bigendian=0, step=img.shape[1])
         msg.data = array.array('B', img.tobytes())  # array.array skips per-byte checks

@@ -10,8 +10,8 @@ payload publish nothing; they are counted on ``/diagnostics``.
 
 A double pendulum's hook, if in view (a sphere darker than the floor, in
 front of the payload), is located too and published on ``hook/position``
-(PointStamped, camera frame, at the hoist length's range); the payload's
-range is then the hoist length plus ``payload_offset_m`` (the rigging).
+(PointStamped, camera frame, at the hoist length's range); the payload is
+then placed on its ray ``payload_offset_m`` (the rigging) from the hook.
 """
 import bisect
 import sys
@@ -26,7 +26,7 @@ from input_shaper_ros.ros_main import spin_node
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
-from crane_sim.camera import PinholeCamera, swing_from_payload
+from crane_sim.camera import PinholeCamera, payload_below_hook, swing_from_payload
 from crane_sim.camera_node import QOS, declare_parameters
 from crane_sim.tracker import PayloadTracker
 
@@ -153,9 +153,15 @@ class PayloadTrackerNode(Node):
         if res is None:
             return self._fail(self.tracker.last_failure, msg.header.stamp)
         self.counts['tracked'] += 1
-        length, sx, sy = swing_from_payload([res.x, res.y, res.z])
+        point = [res.x, res.y, res.z]
+        length, sx, sy = swing_from_payload(point)
+        if hook is not None and self.p['payload_offset_m'] > 0.0:
+            # On its ray, the payload is the rigging's length from the hook: its exact range.
+            point = payload_below_hook([hook.x, hook.y, hook.z], self.p['payload_offset_m'],
+                                       sx, sy)
+            length = float(np.linalg.norm(point))
         pos = PointStamped(header=msg.header)
-        pos.point.x, pos.point.y, pos.point.z = res.x, res.y, res.z
+        pos.point.x, pos.point.y, pos.point.z = (float(v) for v in point)
         swing = Vector3Stamped(header=msg.header)
         swing.vector.x, swing.vector.y, swing.vector.z = float(sx), float(sy), float(length)
         self._pos_pub.publish(pos)

@@ -105,3 +105,17 @@ def test_second_mode_row_fields():
     assert row['theoretical_second_mode_vibration'] == pytest.approx(v2)
     assert row['measured_vibration'] == pytest.approx(20.0)
     assert 'second_mode_frequency_hz' not in result_row(spec, 0.4, 1, 0.01, 0.05)
+
+
+def test_payload_below_hook_from_joint_state_angles_is_the_crane_s_payload():
+    """What payload_camera draws from joint_states is where the crane has the payload."""
+    from crane_sim.camera import payload_below_hook, payload_in_camera
+    from crane_sim.dynamics import Crane, CraneParams
+    crane = Crane(CraneParams(length=0.4, rigging_length=0.2))
+    crane.state.swing_x, crane.state.swing_y = 0.05, -0.02
+    crane.state.rig_x, crane.state.rig_y = -0.08, 0.03
+    _, psx, psy = crane.payload_swing()
+    hook = payload_in_camera(0.4, crane.state.swing_x, crane.state.swing_y)
+    np.testing.assert_allclose(hook, crane.hook_offset(), atol=1e-12)
+    np.testing.assert_allclose(payload_below_hook(hook, 0.2, psx, psy), crane.payload_offset(),
+                               atol=1e-12)

@@ -80,9 +80,11 @@ class Harness:
         self.state_pub = self.node.create_publisher(JointState, 'joint_states', qos)
         self.clock_pub = self.node.create_publisher(Clock, '/clock', qos)
         self.images, self.positions, self.swings, self.diags = {}, {}, {}, []
+        self.hooks = {}
         self.min_stamp = 0  # messages of the warm-up are ignored
         for typ, topic, store in ((Image, 'camera/image_raw', self.images),
                                   (PointStamped, 'payload/position', self.positions),
+                                  (PointStamped, 'hook/position', self.hooks),
                                   (Vector3Stamped, 'payload/swing', self.swings)):
             self.node.create_subscription(typ, topic, self._keeper(store), qos)
         self.node.create_subscription(DiagnosticArray, '/diagnostics',
@@ -112,7 +114,7 @@ class Harness:
                 and n.count_subscribers('camera/camera_info') >= 1
                 and all(p.poll() is None for p in procs))
 
-    def warm_up(self, procs, clock=False):
+    def warm_up(self, procs, clock=False, offset=0.0):
         """Wait until camera -> tracker -> test delivers; returns the next free stamp.
 
         The graph shows endpoints before the DDS readers and writers have
@@ -124,7 +126,7 @@ class Harness:
         end = time.monotonic() + 20.0
         # Through, and with the hoist length: joint_states reach the tracker too.
         def through():
-            return any(abs(m.vector.z - 0.6) < 1e-9 for m in self.swings.values())
+            return any(abs(m.vector.z - 0.6 - offset) < 1e-9 for m in self.swings.values())
         while not through():
             assert time.monotonic() < end, 'no frame made it through the pipeline'
             t += PERIOD_NS
@@ -134,13 +136,17 @@ class Harness:
         self.images.clear()
         self.positions.clear()
         self.swings.clear()
+        self.hooks.clear()
         return self.min_stamp
 
-    def publish_state(self, t_ns, length, sx, sy, clock=False):
+    def publish_state(self, t_ns, length, sx, sy, clock=False, hook=None):
         msg = self.JointState()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
         msg.name = ['bridge', 'trolley', 'hoist', 'payload_swing_x', 'payload_swing_y']
         msg.position = [0.0, 0.0, float(length), float(sx), float(sy)]
+        if hook is not None:            # a double pendulum's, as the crane reports it
+            msg.name += ['hook_swing_x', 'hook_swing_y']
+            msg.position = list(msg.position) + [float(hook[0]), float(hook[1])]
         self.state_pub.publish(msg)
         if clock:
             c = self.Clock()
@@ -225,6 +231,37 @@ def test_tracker_matches_ground_truth_and_skips_lost_frames(harness):
         assert code == 0, out
         assert 'Traceback' not in out, out
     assert 'payload not tracked (not_found)' in outs[1][1]
+
+
+def test_camera_draws_the_hook_and_the_tracker_reports_both(harness):
+    """Double-pendulum joint_states: hook and payload found on their topics, by stamp."""
+    from crane_sim.camera import payload_below_hook
+    rigging = 0.2
+    procs = [start('crane_sim.camera_node', 'trigger:=state', 'seed:=5',
+                   f'payload_offset_m:={rigging}'),
+             start('crane_sim.tracker_node', f'payload_offset_m:={rigging}')]
+    try:
+        t0 = harness.warm_up(procs, offset=rigging)
+        truth = {}
+        for k in range(12):
+            t = t0 + k * PERIOD_NS
+            hook_swing = (0.05 * np.sin(0.5 * k), 0.02 * np.cos(0.4 * k))
+            hook = payload_in_camera(0.4, *hook_swing)
+            # The payload's own swing differs from the hook's (the second mode).
+            payload = hook + payload_in_camera(rigging, 0.08 * np.sin(0.5 * k + 1), 0.0)
+            _, sx, sy = swing_from_payload(payload)
+            harness.publish_state(t, 0.4, sx, sy, hook=hook_swing)
+            truth[t] = (hook, payload_below_hook(hook, rigging, sx, sy))
+            assert harness.spin_until(lambda: t in harness.images, 10.0), k
+        assert harness.spin_until(lambda: len(harness.hooks) == len(truth)
+                                  and len(harness.positions) == len(truth), 10.0), \
+            (len(harness.hooks), len(harness.positions))
+        for t, (hook, payload) in truth.items():
+            for msg, point in ((harness.hooks[t], hook), (harness.positions[t], payload)):
+                err = np.array([msg.point.x, msg.point.y, msg.point.z]) - point
+                assert np.max(np.abs(err)) < 3e-4, (t, err)
+    finally:
+        stop(procs)
 
 
 def test_timer_trigger_runs_on_sim_time(harness):
