@@ -174,7 +174,6 @@ class Rig:
         self.hook_samples = []    # (stamp s, x, y) from hook/position (double pendulum)
         self.truth = []           # (stamp s, hoist m, swing_x, swing_y) if record_truth
         self.swings = []          # (stamp s, swing_x, swing_y, distance) if record_truth
-        self.hook_truth = []      # (stamp s, hook_swing_x, hook_swing_y) if also double
         self.active = None        # (times, amplitudes) of the shaper node
         self.planned = None       # (times, amplitudes) the last retune asked for
         self.reports = []         # the crane's sim/executed reports, as dicts
@@ -304,9 +303,6 @@ class Rig:
     def _on_truth(self, msg):
         st = msg.header.stamp
         pos = dict(zip(msg.name, msg.position))
-        if 'hook_swing_x' in pos:
-            self.hook_truth.append((st.sec + st.nanosec * 1e-9, pos['hook_swing_x'],
-                                    pos['hook_swing_y']))
         self.truth.append((st.sec + st.nanosec * 1e-9, pos['hoist'], pos['payload_swing_x'],
                            pos['payload_swing_y']))
 
@@ -544,11 +540,13 @@ class Rig:
         self.run_observed(t0, t0 + duration, events=[t0 + ti for ti in times])
         self.run_to_end(answer=True)
 
-    def _wait_frames(self, until, timeout=1.0):
+    def _wait_frames(self, until, timeout=3.0):
         """Until the tracker has reported the last frame at or before sim time `until`.
 
         Bounded, as it may miss a frame: gives up after `timeout` s in which no
-        frame came, however long a loaded machine keeps it catching up.
+        frame came, however long a loaded machine keeps it catching up (a
+        double pendulum's frame costs the tracker ~20 ms: 3 s, not 1, on a
+        machine ten times oversubscribed).
         """
         rate = self.camera_rate_hz
         last_frame = math.floor(until * rate + 1e-6) / rate

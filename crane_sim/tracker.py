@@ -211,8 +211,7 @@ class PayloadTracker:
         hidden = cv2.dilate(hook, self._kernel).astype(bool)    # where the payload is hidden
         hook_level = self.hook_level
         bright = img > bg + contrast
-        clear = bright & ~hidden
-        if not clear.any():
+        if not bright.any():            # all of the payload hidden (or out of view)
             return self._fail('not_found'), self._hook_centroid(
                 img, near, np.full(img.shape, bg, np.float32), hook_level, hook_range_m)
         level = self.payload_level

@@ -34,6 +34,18 @@ def test_tracker_tells_the_hook_from_the_payload_it_hides():
         assert abs(np.mean(err_hook)) < 2e-5 and abs(np.mean(err_payload)) < 2e-5
 
 
+def test_a_payload_the_hook_almost_hides_is_still_found():
+    """Cable 0.2 m, rigging 0.3 m: the hook's image is as large as the payload's."""
+    renderer, tracker = PayloadRenderer(CAM, seed=6), PayloadTracker(CAM)
+    for k in range(40):
+        s1 = 0.002 * k
+        hook = 0.2 * np.array([np.sin(s1), 0.0, np.cos(s1)])
+        payload = hook + 0.3 * np.array([np.sin(1.2 * s1), 0.0, np.cos(1.2 * s1)])
+        found, hook_found = tracker.locate_with_hook(renderer.render(payload, hook), 0.5, 0.2)
+        assert found is not None and hook_found is not None, k
+        assert abs(found.x - payload[0]) < 5e-4 and abs(hook_found.x - hook[0]) < 2e-4, k
+
+
 def test_no_hook_in_view_is_the_single_payload_path():
     renderer, tracker = PayloadRenderer(CAM, seed=2), PayloadTracker(CAM)
     img = renderer.render([0.02, -0.01, 0.6])
@@ -51,6 +63,7 @@ def test_measure_modes_separates_two_sinusoids_and_refuses_short_windows():
         measure_modes(t[:5], [x[:5]], (0.7, 2.3), 0.0, 2.5)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('length, rigging', [(0.4, 0.2), (0.45, 0.1)])
 def test_camera_measured_modes_match_the_true_motion_and_eq_1(length, rigging):
     """Unshaped and UM-ZV moves: camera fit = true-state fit; their ratio per mode = eq. (1)."""
