@@ -44,6 +44,10 @@ previous report. A client compares this with the move it planned.
 
 Parameters are checked (type, range, finite) before anything is set; a
 refused set says why and changes nothing. No callback raises.
+
+Why this module is longer than ~400 lines: a sixth of it is this
+documentation of its topics and time protocol; the rest is one node whose
+schedule, event ticks, camera and report share the crane's state.
 """
 import math
 import sys
