@@ -36,6 +36,7 @@ due in them. Raw latencies stay in the run's temporary directory (printed).
 """
 import argparse
 import json
+import math
 import os
 import pathlib
 import signal
@@ -107,6 +108,7 @@ def role_sender(args):
         time.sleep(0.1)
         sent, stalls = [], 0
         period = 1.0 / phase['rate']
+        hold = phase.get('hold', 1)
         target = time.monotonic() + 0.05
         for k in range(phase['first'], phase['first'] + phase['count']):
             delay = target - time.monotonic()
@@ -118,7 +120,9 @@ def role_sender(args):
                 stalls += 1
                 target = time.monotonic()
             target += period
-            msg = make_input(phase['pair'], k)
+            # A hold > 1 repeats each value `hold` times (steps), the last one to the end.
+            step = min((k - phase['first']) // hold, phase.get('steps', math.inf) - 1)
+            msg = make_input(phase['pair'], phase['first'] + step)
             sent.append(time.time_ns())     # the clock DDS stamps receptions with
             pub.publish(msg)
         time.sleep(0.3)                     # the last outputs reach the receiver
@@ -169,11 +173,22 @@ class Receiver:
         rclpy.init()
         self.node = rclpy.create_node('bench_receiver')
         self.got = {'relay_out': [], 'shaped_out': [], 'tick_out': []}
+        self.src = {topic: [] for topic in self.got}     # DDS source timestamps, beside
         for topic, box in self.got.items():
             # DDS's reception time, so the receiver's own queueing is not counted.
             self.node.create_subscription(
                 Twist, topic,
-                lambda m, info, box=box: box.append((info['received_timestamp'], m)), 100)
+                lambda m, info, box=box, src=self.src[topic]: (
+                    box.append((info['received_timestamp'], m)),
+                    src.append(info['source_timestamp'])), 100)
+        from std_msgs.msg import Float64MultiArray
+        from rclpy.qos import DurabilityPolicy, QoSProfile
+        self.active = []            # the node's ~/active_shaper messages: (times, amplitudes)
+        self.node.create_subscription(
+            Float64MultiArray, '/input_shaper/active_shaper',
+            lambda m: self.active.append((list(m.data[:len(m.data) // 2]),
+                                          list(m.data[len(m.data) // 2:]))),
+            QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.params = self.node.create_client(SetParameters, '/input_shaper/set_parameters')
         self.pair_state = {}       # (box, pair) -> (x, y, last input) seen in the output
         self.sender_stalls = 0
@@ -293,6 +308,122 @@ def describe_runs(indices):
     return ', '.join(runs)
 
 
+AT_WORK = [('UM-SI I=0.5', dict(method='um_si', insensitivity=0.5)),
+           ('SNA-SI I=0.5 A=0.5', dict(method='sna_si', insensitivity=0.5,
+                                       negative_amplitude=0.5))]
+AT_WORK_FREQ = 0.74          # the paper's crane
+SLACK_S = 1e-3               # node clock read -> DDS source timestamp, both ends
+
+
+def step_hold(times, rate, lo=0.03, hi=0.06):
+    """Inputs per step so that no two impulses of different steps fall due together.
+
+    Impulse i of step j falls due at j H + t_i: pick the H (in input periods)
+    whose closest pair of such times, over steps, is furthest apart.
+    """
+    best = None
+    for n in range(int(lo * rate), int(hi * rate) + 1):
+        h = n / rate
+        gap = min(min(abs(((a - b) + h / 2) % h - h / 2) for a in times for b in times
+                      if a != b) if len(times) > 1 else h, h)
+        if best is None or gap > best[0]:
+            best = (gap, n)
+    return best[1]
+
+
+def decode_at_work(received, src, sent, p, hold, steps, amps, times):
+    """Name every event (step j, impulse i) in the outputs; lateness and exactness.
+
+    Step j (1..steps) moves pair `p` from (j-1, (j-1)^2) to (j, j^2), so its
+    impulse i adds A_i (1, 2j - 1): the ratio names the step. An event is
+    due at its step's arrival (the DDS source timestamp of the output that
+    first carries the step) + t_i on the node's clock; those due by an
+    output's source timestamp (within SLACK_S either way, where the values
+    decide) must account for the output's change exactly.
+
+    Returns
+    -------
+    dict with 'later' lateness (ms, impulses after the first), 'first'
+    latency (ms), 'mismatch' (outputs no set of due events explains),
+    'ambiguous', 'missing' (events never seen).
+    """
+    import itertools
+    import numpy as np
+    cx, cy = pair(p)
+    amps, times = list(amps), list(times)
+    slack = int(SLACK_S * 1e9)
+    pending = []               # (due_ns estimate, j, i)
+    nxt = 1                    # the next step whose first impulse is awaited
+    total = np.zeros(2)        # the pair's output as decoded so far
+    later, first, mismatch, ambiguous = [], [], 0, 0
+    for (rns, m), sns in zip(received, src):
+        out = np.array([value(m, cx), value(m, cy)])
+        must = [e for e in pending if e[0] < sns - slack]
+        may = [e for e in pending if sns - slack <= e[0] <= sns + slack]
+        first_event = [(None, nxt, 0)] if nxt <= steps else []
+        fits = []
+        for k in range(len(may) + len(first_event) + 1):
+            for extra in itertools.combinations(may + first_event, k):
+                events = must + list(extra)
+                sum_ = total + sum((amps[i] * np.array([1.0, 2.0 * j - 1.0])
+                                    for _, j, i in events), np.zeros(2))
+                if np.all(np.abs(sum_ - out) <= 1e-9 * (1.0 + np.abs(out))):
+                    fits.append((events, sum_))
+        if not fits:
+            mismatch += 1
+            continue
+        if len(fits) > 1 and len({tuple(sorted((j, i) for _, j, i in ev)) for ev, _ in fits}) > 1:
+            ambiguous += 1
+        events, total = fits[0]
+        for e in events:
+            _, j, i = e
+            t_sent = sent[(j - 1) * hold]
+            if i == 0:
+                first.append((rns - t_sent) * 1e-6)
+                pending += [(sns + int(round(times[q] * 1e9)), j, q)
+                            for q in range(1, len(times))]
+                nxt += 1
+            else:
+                pending.remove(e)
+                later.append((rns - t_sent) * 1e-6 - times[i] * 1e3)
+    missing = len(pending) + (steps - nxt + 1)
+    return dict(later=later, first=first, mismatch=mismatch, ambiguous=ambiguous,
+                missing=missing, outputs=len(received))
+
+
+def run_at_work(rx, p, label, design, seconds, tmp):
+    """One shaper at work: 1 kHz steps, every impulse of every step accounted for."""
+    import numpy as np
+    # Frequency first: each parameter is set (and designed) on its own, in order.
+    values = {'shaper.frequency_hz': AT_WORK_FREQ}
+    values.update({f'shaper.{k}': v for k, v in design.items()})
+    rx.set(**values)
+    deadline = time.monotonic() + 10.0
+    sys.path.insert(0, str(ROOT))
+    from input_shaper_ros import shapers
+    from input_shaper_ros.shaper_params import request_from_values
+    want = shapers.design(request_from_values(values))
+    while not rx.active or not np.allclose(rx.active[-1][0], want.times, rtol=0, atol=1e-12):
+        rx.rclpy.spin_once(rx.node, timeout_sec=0.05)       # the design latched
+        if time.monotonic() > deadline:
+            raise RuntimeError(f'the node did not latch {label}')
+    times, amps = rx.active[-1]
+    rate = 1000
+    hold = step_hold(times, rate)
+    steps = int(seconds * rate / hold)
+    tail = int((times[-1] + 0.5) * rate)       # held on at 1 kHz until every impulse is out
+    start = len(rx.got['shaped_out'])
+    record = rx.run_sender(topic='shaped_in', pair=p, rate=rate, count=steps * hold + tail,
+                           first=1, hold=hold, steps=steps)
+    rx.sender_stalls += record['stalls']
+    got = rx.got['shaped_out'][start:]
+    src = rx.src['shaped_out'][start:]
+    res = decode_at_work(got, src, record['sent'], p, hold, steps, amps, times)
+    res.update(label=label, steps=steps, hold_ms=hold * 1e3 / rate, impulses=len(times))
+    json.dump(res, open(tmp / f'at_work_{p}.json', 'w'))
+    return res
+
+
 def stop(procs):
     """SIGINT, as a user's Ctrl-C; kill what does not stop in 15 s."""
     for p in reversed(procs):
@@ -332,6 +463,10 @@ def main():
     ap.add_argument('--rate', type=float, default=0.0, help='(baseline) timer rate')
     ap.add_argument('--out', help='(redesigner) log file')
     ap.add_argument('--rounds', type=int, default=6, help='relay/shaper alternations per rate')
+    ap.add_argument('--phases', default='latency,jitter,at_work',
+                    help='comma-separated subset of latency, jitter, at_work')
+    ap.add_argument('--at-work-seconds', type=float, default=10.0,
+                    help='seconds of steps per at-work shaper')
     args = ap.parse_args()
     if args.role != 'main':
         return {'baseline': role_baseline, 'sender': role_sender,
@@ -354,10 +489,13 @@ def main():
     procs = []
     redesign_logs = []
 
-    def start_shaper():
+    def start_shaper(redesign=True):
         """A fresh shaper node and a redesigner asking it for a design every second."""
         node = subprocess.Popen(cmd, env=env, cwd=ROOT)
         rx.set(**{'shaper.frequency_hz': FREQ})       # the service answers: the node is up
+        if not redesign:
+            procs.append(node)
+            return [node]
         log = tmp / f'redesign_{len(redesign_logs)}.json'
         redesign_logs.append(log)
         redesigner = subprocess.Popen([sys.executable, __file__, 'redesigner', '--redesign',
@@ -365,55 +503,65 @@ def main():
         procs.extend([node, redesigner])
         return [node, redesigner]
 
+    phases = set(args.phases.split(','))
     load = os.getloadavg()
     try:
         baseline = subprocess.Popen([sys.executable, __file__, 'baseline'], env=env)
         procs.append(baseline)
         rx = Receiver()
         procs.append(rx.start_sender(env))
-        shaper = start_shaper()
-        rows = []
-        for p, rate in enumerate((100, 500, 1000)):
-            # Relay and shaper alternate, so both see the same machine load.
-            r_lat, s_lat, r_lost, s_lost, first = [], [], [], [], 1
-            block_start = time.monotonic()
-            for _ in range(args.rounds):
-                # At least --min-inputs per node and rate: a p99 of 600 would be the 6th worst.
-                sub = max(args.seconds, args.min_inputs / rate) / args.rounds
-                lat, lost, _, _ = run_phase(rx, 'relay_in', 'relay_out', p, rate, sub,
-                                         first, tmp)
-                r_lat += lat
-                r_lost += lost
-                lat, lost, _, _ = run_phase(rx, 'shaped_in', 'shaped_out', p, rate,
-                                         sub, first, tmp)
-                s_lat += lat
-                s_lost.append(lost)
-                first += int(rate * sub)
-            rows.append((rate, r_lat, s_lat, len(r_lost), s_lost))
-            if time.monotonic() - block_start > 45.0:
-                print(f'warning: the {rate} Hz phases took over 45 s; past 53 s the second '
-                      'UM-SI impulse falls due and outputs can no longer be matched to inputs',
-                      file=sys.stderr)
-        stop(shaper)
-        rx.pair_state.clear()
-        shaper = start_shaper()
-        time.sleep(3.0)             # its design worker's start-up (importing scipy) is done
-        jit = []
-        for p, rate in enumerate((100, 500)):
-            rx.set(publish_rate_hz=float(rate))
-            base = subprocess.Popen([sys.executable, __file__, 'baseline', '--rate',
-                                     str(rate)], env=env)
-            procs.append(base)
-            time.sleep(1.0)
-            rx.got['tick_out'].clear()
-            _, lost, got, (t0, t1) = run_phase(rx, 'shaped_in', 'shaped_out', p, 20,
-                                               args.seconds, 1, tmp)
-            ticks = list(rx.got['tick_out'])
-            stop([base])
-            # From the first to the last measured input: the sender's sync
-            # messages before them would pass for extra timer outputs.
-            ticks, got = ([(ns, m) for ns, m in xs if t0 <= ns <= t1] for xs in (ticks, got))
-            jit.append((rate, jitter(ticks, rate), jitter(got, rate, p), len(lost)))
+        rows, jit, at_work = [], [], []
+        if 'latency' in phases:
+            shaper = start_shaper()
+            for p, rate in enumerate((100, 500, 1000)):
+                # Relay and shaper alternate, so both see the same machine load.
+                r_lat, s_lat, r_lost, s_lost, first = [], [], [], [], 1
+                block_start = time.monotonic()
+                for _ in range(args.rounds):
+                    # At least --min-inputs per node and rate: a p99 of 600 would be the 6th worst.
+                    sub = max(args.seconds, args.min_inputs / rate) / args.rounds
+                    lat, lost, _, _ = run_phase(rx, 'relay_in', 'relay_out', p, rate, sub,
+                                             first, tmp)
+                    r_lat += lat
+                    r_lost += lost
+                    lat, lost, _, _ = run_phase(rx, 'shaped_in', 'shaped_out', p, rate,
+                                             sub, first, tmp)
+                    s_lat += lat
+                    s_lost.append(lost)
+                    first += int(rate * sub)
+                rows.append((rate, r_lat, s_lat, len(r_lost), s_lost))
+                if time.monotonic() - block_start > 45.0:
+                    print(f'warning: the {rate} Hz phases took over 45 s; past 53 s the second '
+                          'UM-SI impulse falls due and outputs can no longer be matched to inputs',
+                          file=sys.stderr)
+            stop(shaper)
+        if 'jitter' in phases:
+            rx.pair_state.clear()
+            shaper = start_shaper()
+            time.sleep(3.0)             # its design worker's start-up (importing scipy) is done
+            for p, rate in enumerate((100, 500)):
+                rx.set(publish_rate_hz=float(rate))
+                base = subprocess.Popen([sys.executable, __file__, 'baseline', '--rate',
+                                         str(rate)], env=env)
+                procs.append(base)
+                time.sleep(1.0)
+                rx.got['tick_out'].clear()
+                _, lost, got, (t0, t1) = run_phase(rx, 'shaped_in', 'shaped_out', p, 20,
+                                                   args.seconds, 1, tmp)
+                ticks = list(rx.got['tick_out'])
+                stop([base])
+                # From the first to the last measured input: the sender's sync
+                # messages before them would pass for extra timer outputs.
+                ticks, got = ([(ns, m) for ns, m in xs if t0 <= ns <= t1] for xs in (ticks, got))
+                jit.append((rate, jitter(ticks, rate), jitter(got, rate, p), len(lost)))
+            stop(shaper)
+        if 'at_work' in phases:
+            # At work: the paper's 0.74 Hz shapers, no redesign meanwhile (each
+            # step's impulses must all be the latched shaper's).
+            shaper = start_shaper(redesign=False)
+            rx.set(publish_rate_hz=100.0)
+            at_work = [run_at_work(rx, p, label, design, args.at_work_seconds, tmp)
+                       for p, (label, design) in enumerate(AT_WORK)]
     finally:
         stop(procs)
     redesigns = [r for log in redesign_logs if log.exists() for r in json.load(open(log))]
@@ -443,6 +591,25 @@ def main():
         print(f'{f"period jitter @ {rate} Hz (ms)":28s} {b50:10.3f} {b99:10.3f} {s50:10.3f} '
               f'{s99:10.3f} {s50 / b50 if b50 else float("nan"):9.2f} '
               f'{s99 / b99 if b99 else float("nan"):9.2f} {lost:9d}')
+    relay_1k = percentiles(rows[-1][1]) if rows else (float('nan'), float('nan'))
+    bound50, bound99 = (1.0 + r for r in relay_1k)     # one 1 kHz output period + relay
+    print(f'\nat work: {AT_WORK_FREQ} Hz shapers, 1 kHz input in steps (every impulse of '
+          'every step named), publish_rate_hz 100')
+    print(f'{"":32s} {"events":>7s} {"p50":>8s} {"p99":>8s} {"max":>8s} {"bound p50":>9s} '
+          f'{"bound p99":>9s} {"inexact":>7s} {"missing":>7s}')
+    for w in at_work:
+        f50, f99 = percentiles(w['first'])
+        l50, l99 = percentiles(w['later'])
+        print(f'{w["label"] + " first (ms)":32s} {len(w["first"]):7d} {f50:8.3f} {f99:8.3f} '
+              f'{max(w["first"], default=float("nan")):8.3f} {relay_1k[0]:9.3f} '
+              f'{relay_1k[1]:9.3f}')
+        print(f'{w["label"] + " later (ms)":32s} {len(w["later"]):7d} {l50:8.3f} {l99:8.3f} '
+              f'{max(w["later"], default=float("nan")):8.3f} {bound50:9.3f} {bound99:9.3f} '
+              f'{w["mismatch"]:7d} {w["missing"]:7d}')
+        print(f'  {w["steps"]} steps of {w["hold_ms"]:g} ms, {w["impulses"]} impulses each, '
+              f'{w["outputs"]} outputs; {w["ambiguous"]} decoded two ways')
+    print('  later = received - sent - t_i; bound = one 1 kHz input period (an output '
+          "follows every input) + the relay's latency at 1 kHz")
     print(f'\nraw latencies: {tmp}/latency_*.json')
     print(f'sender: {rx.sender_stalls} stalls of more than one input period '
           '(the schedule then went on from the late send)')
