@@ -1,0 +1,55 @@
+"""The soak benchmark for 60 s, in CI: nothing lost, the envelope, the travel, memory.
+
+Runs ``test/benchmarks/bench_soak.py --duration 60 --input-rate 250`` (real
+shaper node, relay, sender and retuner processes; moves, a retune every
+0.5 s, keep_travel on) and asserts its figures. At 1 kHz a loaded 2-core
+machine makes even a plain relay drop inputs (a depth-10 reader overflows
+in a 10 ms stall); at 250 Hz a stall must last 40 ms. Latency is the
+benchmark's to print, not CI's.
+"""
+import json
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = [pytest.mark.slow, pytest.mark.ros]
+BENCH = pathlib.Path(__file__).resolve().parent / 'benchmarks' / 'bench_soak.py'
+
+
+@pytest.fixture(scope='module')
+def soak(tmp_path_factory):
+    out = tmp_path_factory.mktemp('soak') / 'soak.json'
+    # A loaded CI machine shifts arrival times by milliseconds; 1e-3 still
+    # fails a travel bug by two orders (one retune too many costs ~1e-2).
+    proc = subprocess.run([sys.executable, str(BENCH), '--duration', '60', '--warmup', '15',
+                           '--input-rate', '250',
+                           '--travel-rtol', '1e-3', '--json', str(out)],
+                          capture_output=True, text=True, timeout=240)
+    assert out.exists(), proc.stdout[-3000:] + proc.stderr[-3000:]
+    print(proc.stdout)
+    return json.loads(out.read_text())
+
+
+def test_soak_loses_nothing(soak):
+    assert soak['first_sequence_is_1'] and soak['sequence_gaps'] == 0, soak
+    assert soak['lost'] == 0 and soak['unanswered'] == 0, soak
+    # ~120 requests; one still designing when a newer comes is refused as superseded.
+    retunes = soak['retunes']
+    assert retunes['answered'] >= 100 and retunes['unanswered'] <= 1, retunes
+    assert retunes['accepted'] >= 60, retunes
+    assert all('superseded' in reason for reason in retunes['refusals']), retunes
+
+
+def test_soak_output_stays_in_the_envelope(soak):
+    assert soak['envelope_worst_excess'] <= 1e-9, soak['envelope_worst_excess']
+
+
+def test_soak_keeps_the_travel_of_every_move(soak):
+    assert len(soak['travel']) >= 4
+    assert soak['travel_worst_rel'] <= 1e-3, soak['travel']
+
+
+def test_soak_node_memory_does_not_grow(soak):
+    assert soak['rss_growth_mb'] < 5.0, (soak['rss_start_kb'], soak['rss_end_kb'])
