@@ -21,11 +21,8 @@ BENCH = pathlib.Path(__file__).resolve().parent / 'benchmarks' / 'bench_soak.py'
 @pytest.fixture(scope='module')
 def soak(tmp_path_factory):
     out = tmp_path_factory.mktemp('soak') / 'soak.json'
-    # A loaded CI machine shifts arrival times by milliseconds; 1e-3 still
-    # fails a travel bug by two orders (one retune too many costs ~1e-2).
     proc = subprocess.run([sys.executable, str(BENCH), '--duration', '60', '--warmup', '15',
-                           '--input-rate', '250',
-                           '--travel-rtol', '1e-3', '--json', str(out)],
+                           '--input-rate', '250', '--json', str(out)],
                           capture_output=True, text=True, timeout=240)
     assert out.exists(), proc.stdout[-3000:] + proc.stderr[-3000:]
     print(proc.stdout)
@@ -48,7 +45,8 @@ def test_soak_output_stays_in_the_envelope(soak):
 
 def test_soak_keeps_the_travel_of_every_move(soak):
     assert len(soak['travel']) >= 4
-    assert soak['travel_worst_rel'] <= 1e-3, soak['travel']
+    # Beyond what the stream resolves (later impulses published at the next output).
+    assert soak['travel_worst_excess_rel'] <= 1e-9, soak['travel']
 
 
 def test_soak_node_memory_does_not_grow(soak):

@@ -345,7 +345,8 @@ def decode_at_work(received, src, sent, p, hold, steps, amps, times):
     -------
     dict with 'later' lateness (ms, impulses after the first), 'first'
     latency (ms), 'mismatch' (outputs no set of due events explains),
-    'ambiguous', 'missing' (events never seen).
+    'ambiguous', 'missing' (events never seen), 'restamped' (outputs whose
+    source timestamp was more than SLACK_S late).
     """
     import itertools
     import numpy as np
@@ -356,19 +357,32 @@ def decode_at_work(received, src, sent, p, hold, steps, amps, times):
     nxt = 1                    # the next step whose first impulse is awaited
     total = np.zeros(2)        # the pair's output as decoded so far
     later, first, mismatch, ambiguous = [], [], 0, 0
-    for (rns, m), sns in zip(received, src):
-        out = np.array([value(m, cx), value(m, cy)])
+    def explain(out, sns, slack):
+        # The sets of events (due ones, plus any within `slack`) that give `out`.
         must = [e for e in pending if e[0] < sns - slack]
         may = [e for e in pending if sns - slack <= e[0] <= sns + slack]
-        first_event = [(None, nxt, 0)] if nxt <= steps else []
+        may += [(None, nxt, 0)] if nxt <= steps else []
+        if len(may) > 12:
+            return []
         fits = []
-        for k in range(len(may) + len(first_event) + 1):
-            for extra in itertools.combinations(may + first_event, k):
+        for k in range(len(may) + 1):
+            for extra in itertools.combinations(may, k):
                 events = must + list(extra)
                 sum_ = total + sum((amps[i] * np.array([1.0, 2.0 * j - 1.0])
                                     for _, j, i in events), np.zeros(2))
                 if np.all(np.abs(sum_ - out) <= 1e-9 * (1.0 + np.abs(out))):
                     fits.append((events, sum_))
+        return fits
+
+    restamped = 0
+    for (rns, m), sns in zip(received, src):
+        out = np.array([value(m, cx), value(m, cy)])
+        fits = explain(out, sns, slack)
+        if not fits:
+            # The node was held up between reading its clock and publishing:
+            # the source timestamp is late; let the values decide over 20 ms.
+            fits = explain(out, sns, 20 * slack)
+            restamped += bool(fits)
         if not fits:
             mismatch += 1
             continue
@@ -388,7 +402,7 @@ def decode_at_work(received, src, sent, p, hold, steps, amps, times):
                 later.append((rns - t_sent) * 1e-6 - times[i] * 1e3)
     missing = len(pending) + (steps - nxt + 1)
     return dict(later=later, first=first, mismatch=mismatch, ambiguous=ambiguous,
-                missing=missing, outputs=len(received))
+                missing=missing, outputs=len(received), restamped=restamped)
 
 
 def run_at_work(rx, p, label, design, seconds, tmp):
@@ -607,7 +621,8 @@ def main():
               f'{max(w["later"], default=float("nan")):8.3f} {bound50:9.3f} {bound99:9.3f} '
               f'{w["mismatch"]:7d} {w["missing"]:7d}')
         print(f'  {w["steps"]} steps of {w["hold_ms"]:g} ms, {w["impulses"]} impulses each, '
-              f'{w["outputs"]} outputs; {w["ambiguous"]} decoded two ways')
+              f'{w["outputs"]} outputs; {w["ambiguous"]} decoded two ways, {w["restamped"]} '
+              'decoded over 20 ms (source timestamp late)')
     print('  later = received - sent - t_i; bound = one 1 kHz input period (an output '
           "follows every input) + the relay's latency at 1 kHz")
     print(f'\nraw latencies: {tmp}/latency_*.json')

@@ -29,9 +29,14 @@ Checked and printed:
 * travel: each move's travel from the node's own stream, each output held
   from its DDS source timestamp (the node's clock at publish) to the next,
   against the input's as the node held it (from each input's answer to the
-  next), relative. Held between outputs, the stream resolves the travel to
-  about 3e-6 at 1 kHz, not to rounding: the shaper's later impulses fall due
-  between outputs (exact t_i) and are published at the next one.
+  next). Held between outputs, the stream resolves the travel only to
+  sum |change| x interval over its outputs (the shaper's later impulses fall
+  due between outputs, at exact t_i, and are published at the next one):
+  about 1e-3 of a move at 1 kHz, 5e-3 at 250 Hz, more where the sender
+  stalled (a bound: the library's stream with the mean delays kept right
+  differs by 1e-5 to 4e-4 of a move at these rates, one retune too many in
+  the bookkeeping by 1e-1). The check: |difference| <= resolution +
+  --travel-rtol x travel.
 * RSS growth of the node process (VmRSS after the warm-up and at the end).
 * first-impulse latency (send -> DDS reception of the output answering the
   input; for the shaper the first output published after the send, valid
@@ -268,8 +273,12 @@ def analyse(rec, outputs, relay_out, args):
         travel_in = float(np.sum(u * np.diff(t_in)) * 1e-9)
         ts = np.append(src[sel], t1)
         travel_out = float(np.sum(y[sel] * np.diff(ts)) * 1e-9)
-        travel.append((m, sign, travel_in, travel_out))
-    rel = [abs(o - i) / abs(i) for _, _, i, o in travel if i != 0.0]
+        # What the stream cannot resolve: a change published at one output
+        # may have fallen due anywhere since the one before.
+        resolution = float(np.sum(np.abs(np.diff(y[sel])) * np.diff(src[sel])) * 1e-9)
+        travel.append((m, sign, travel_in, travel_out, resolution))
+    excess = [max(0.0, abs(o - i) - r) / abs(i) for _, _, i, o, r in travel if i != 0.0]
+    rel = [abs(o - i) / abs(i) for _, _, i, o, _ in travel if i != 0.0]
     env_tol = 1e-9
     return dict(
         inputs=n_in, outputs=len(outputs), published=published, sequence_gaps=gaps,
@@ -277,7 +286,8 @@ def analyse(rec, outputs, relay_out, args):
         unanswered=unanswered, sender_stalls=rec['stalls'],
         envelope_worst_excess=worst_env, envelope_ok=worst_env <= env_tol,
         travel=travel, travel_worst_rel=max(rel) if rel else float('nan'),
-        travel_ok=bool(rel) and max(rel) <= args.travel_rtol,
+        travel_worst_excess_rel=max(excess) if excess else float('nan'),
+        travel_ok=bool(excess) and max(excess) <= args.travel_rtol,
         answers_valid=answers_valid,
         shaper_latency_ms=dict(zip(('p50', 'p99'), percentiles(list(lat) if answers_valid
                                                              else []))),
@@ -298,9 +308,8 @@ def main():
     ap.add_argument('--warmup', type=float, default=None,
                     help='seconds before the first RSS reading (default: a tenth, 6-30 s)')
     ap.add_argument('--rss-limit-mb', type=float, default=5.0)
-    ap.add_argument('--travel-rtol', type=float, default=1e-4,
-                    help='relative travel error allowed; the stream, held between outputs, '
-                    'resolves about 3e-6 at 1 kHz (later impulses fall between outputs)')
+    ap.add_argument('--travel-rtol', type=float, default=1e-9,
+                    help="relative travel error allowed beyond the stream's resolution")
     ap.add_argument('--json', help='write the figures to this file')
     ap.add_argument('--sender-depth', type=int, default=10,
                     help="history depth of the sender's publishers")
@@ -403,8 +412,9 @@ def report(r, load, tmp):
          f'{r["timer_outputs"]} timer; {r["sequence_gaps"]} sequence gaps)', r['lost_ok']),
         ('outside the envelope', f'worst excess {r["envelope_worst_excess"]:.3g} v',
          r['envelope_ok']),
-        ('travel, relative error', f'worst {r["travel_worst_rel"]:.3g} over '
-         f'{len(r["travel"])} moves (limit {r["travel_rtol"]:g})', r['travel_ok']),
+        ('travel, relative error', f'worst {r["travel_worst_rel"]:.3g}, beyond the stream\'s '
+         f'resolution {r["travel_worst_excess_rel"]:.3g} ({len(r["travel"])} moves; limit '
+         f'{r["travel_rtol"]:g})', r['travel_ok']),
         ('node RSS growth', f'{r["rss_growth_mb"]:.2f} MB ({r["rss_start_kb"]} -> '
          f'{r["rss_end_kb"]} kB after {r["warmup_s"]:g} s warm-up; limit {r["rss_limit_mb"]:g} MB)',
          r['rss_ok']),
@@ -427,10 +437,10 @@ def report(r, load, tmp):
     if not r['answers_valid']:
         print('  shaper latency not shown: with inputs lost, outputs cannot be paired with '
               'inputs (the travel uses send times)')
-    print('  per move (sign, input travel m, output travel m):')
-    for m, sign, ti, to in r['travel']:
+    print('  per move: input travel, output travel, |difference|, resolution (m)')
+    for m, sign, ti, to, res in r['travel']:
         print(f'    move {m:3d} {"+" if sign > 0 else "-"} {ti:+.9f} {to:+.9f} '
-              f'rel {abs(to - ti) / abs(ti):.3g}')
+              f'{abs(to - ti):.3g} {res:.3g}')
     print(f'  raw: {tmp}')
     print(f'\nsoak {"passed" if r["ok"] else "FAILED"}')
 
