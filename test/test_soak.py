@@ -32,11 +32,9 @@ def soak(tmp_path_factory):
 def test_soak_loses_nothing(soak):
     assert soak['first_sequence_is_1'] and soak['sequence_gaps'] == 0, soak
     assert soak['lost'] == 0 and soak['unanswered'] == 0, soak
-    # ~120 requests; one still designing when a newer comes is refused as superseded.
+    # One request every 0.5 s, or on the last one's answer if the design took longer.
     retunes = soak['retunes']
-    assert retunes['answered'] >= 100 and retunes['unanswered'] <= 1, retunes
-    assert retunes['accepted'] >= 60, retunes
-    assert all('superseded' in reason for reason in retunes['refusals']), retunes
+    assert retunes['answered'] >= 60 and retunes['accepted'] == retunes['answered'], retunes
 
 
 def test_soak_output_stays_in_the_envelope(soak):

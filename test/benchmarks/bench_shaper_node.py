@@ -131,14 +131,24 @@ def role_sender(args):
     rclpy.try_shutdown()
 
 
-def role_redesigner(args):
-    """Ask the shaper node for a new design every second; log the call times."""
+def role_redesigner(args, designs=None, period=1.0, atomic=False):
+    """Ask the shaper node for a new design every `period` s; log each answer.
+
+    `designs` (default: the --redesign family) are taken in turn. Each
+    request waits for its answer; the next goes out `period` after the last
+    one went (at once if the answer took longer). With `atomic` the
+    parameters go through ``set_parameters_atomically`` (one design per
+    request), else ``set_parameters`` (each parameter on its own). Logs
+    (round trip s, accepted, reason, method) to --out.
+    """
     import rclpy
     from rclpy.parameter import Parameter
-    from rcl_interfaces.srv import SetParameters
+    from rcl_interfaces.srv import SetParameters, SetParametersAtomically
+    designs = designs or REDESIGNS[args.redesign]
     rclpy.init()
     node = rclpy.create_node('bench_redesigner')
-    cli = node.create_client(SetParameters, '/input_shaper/set_parameters')
+    srv = SetParametersAtomically if atomic else SetParameters
+    cli = node.create_client(srv, '/input_shaper/set_parameters' + ('_atomically' * atomic))
     cli.wait_for_service(10.0)
     stop = []
     for sig in (signal.SIGTERM, signal.SIGINT):
@@ -146,18 +156,20 @@ def role_redesigner(args):
     log, k = [], 0
     while not stop:
         t0 = time.monotonic()
-        req = SetParameters.Request()
-        design = dict(REDESIGNS[args.redesign][k % 4])
+        req = srv.Request()
+        design = dict(designs[k % len(designs)])
         req.parameters = [Parameter(f'shaper.{key}', value=v).to_parameter_msg()
                           for key, v in design.items()]
         fut = cli.call_async(req)
         while not fut.done() and not stop:
             rclpy.spin_once(node, timeout_sec=0.05)
         if fut.done():
-            ok = all(r.successful for r in fut.result().results)
-            log.append((time.monotonic() - t0, ok))
+            results = [fut.result().result] if atomic else fut.result().results
+            log.append((time.monotonic() - t0, all(r.successful for r in results),
+                        '; '.join(r.reason for r in results if not r.successful),
+                        design['method']))
         k += 1
-        time.sleep(max(0.0, 1.0 - (time.monotonic() - t0)))
+        time.sleep(max(0.0, period - (time.monotonic() - t0)))
     json.dump(log, open(args.out, 'w'))
     node.destroy_node()
     rclpy.try_shutdown()
@@ -628,7 +640,7 @@ def main():
     print(f'\nraw latencies: {tmp}/latency_*.json')
     print(f'sender: {rx.sender_stalls} stalls of more than one input period '
           '(the schedule then went on from the late send)')
-    ok = [d for d, good in redesigns if good]
+    ok = [d for d, good, _, _ in redesigns if good]
     if redesigns:
         print(f'\nredesigns: {len(redesigns)} requested, {len(ok)} accepted, '
               f'set_parameters round trip p50 {percentiles(ok)[0] * 1e3:.0f} ms, '

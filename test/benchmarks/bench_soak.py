@@ -63,7 +63,8 @@ import time
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 sys.path.insert(0, str(HERE))
-from bench_shaper_node import percentiles, role_baseline, stop  # noqa: E402
+from bench_shaper_node import (percentiles, role_baseline, role_redesigner,  # noqa: E402
+                               stop)
 
 SPEED = 0.4                    # m/s, the moves' plateau
 RAMP_S, HOLD_S, REST_S = 1.0, 2.5, 6.0
@@ -148,38 +149,10 @@ def role_sender(args):
 
 
 def role_retuner(args):
-    """set_parameters_atomically every 0.5 s, round DESIGNS; log the answers."""
-    import rclpy
-    from rclpy.parameter import Parameter
-    from rcl_interfaces.srv import SetParametersAtomically
-    rclpy.init()
-    node = rclpy.create_node('soak_retuner')
-    cli = node.create_client(SetParametersAtomically, '/input_shaper/set_parameters_atomically')
-    cli.wait_for_service(10.0)
-    stopping = []
-    for sig in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(sig, lambda *_: stopping.append(1))
-    pending, log, k = [], [], 0
-    next_t = time.monotonic()
-    while not stopping:
-        if time.monotonic() >= next_t:
-            design = dict(insensitivity=0.0, negative_amplitude=0.5, frequency_hz=0.74)
-            design.update(DESIGNS[k % len(DESIGNS)])
-            req = SetParametersAtomically.Request()
-            req.parameters = [Parameter(f'shaper.{key}', value=v).to_parameter_msg()
-                              for key, v in design.items()]
-            pending.append((time.monotonic(), design['method'], cli.call_async(req)))
-            k += 1
-            next_t += 0.5
-        rclpy.spin_once(node, timeout_sec=max(0.0, min(0.05, next_t - time.monotonic())))
-        for item in [p for p in pending if p[2].done()]:
-            pending.remove(item)
-            t0, method, fut = item
-            res = fut.result().result
-            log.append((method, time.monotonic() - t0, res.successful, res.reason))
-    json.dump({'answered': log, 'unanswered': len(pending)}, open(args.out, 'w'))
-    node.destroy_node()
-    rclpy.try_shutdown()
+    """set_parameters_atomically every 0.5 s, round DESIGNS (bench_shaper_node's redesigner)."""
+    full = [dict(dict(insensitivity=0.0, negative_amplitude=0.5, frequency_hz=0.74), **d)
+            for d in DESIGNS]
+    role_redesigner(args, designs=full, period=0.5, atomic=True)
 
 
 # --------------------------------------------------------------- analysis
@@ -388,10 +361,10 @@ def main():
                node_cpu_percent=None if rss0 is None else
                100.0 * (cpu1 - cpu0) / (t_cpu1 - t_cpu0))
     res['rss_ok'] = res['rss_growth_mb'] is not None and res['rss_growth_mb'] < args.rss_limit_mb
-    ans = retunes['answered']
-    res['retunes'] = dict(answered=len(ans), accepted=sum(1 for a in ans if a[2]),
-                          unanswered=retunes['unanswered'],
-                          refusals=sorted({a[3] for a in ans if not a[2]}))
+    res['retunes'] = dict(answered=len(retunes), accepted=sum(1 for r in retunes if r[1]),
+                          round_trip_p50_s=percentiles([r[0] for r in retunes])[0],
+                          round_trip_max_s=max((r[0] for r in retunes), default=float('nan')),
+                          refusals=sorted({r[2] for r in retunes if not r[1]}))
     res['ok'] = res['lost_ok'] and res['envelope_ok'] and res['travel_ok'] and res['rss_ok']
     report(res, load, tmp)
     if args.json:
@@ -430,8 +403,9 @@ def report(r, load, tmp):
           f'{r["lost"] if r["lost"] is not None else "?":>6}')
     print(f'  {"ratio":26s} {s["p50"] / rl["p50"]:8.2f} {s["p99"] / rl["p99"]:8.2f}')
     t = r['retunes']
-    print(f'\n  retunes: {t["answered"]} answered, {t["accepted"]} accepted, '
-          f'{t["unanswered"]} unanswered at the end; refusals: {t["refusals"] or "none"}')
+    print(f'\n  retunes: {t["answered"]} answered, {t["accepted"]} accepted, round trip p50 '
+          f'{t["round_trip_p50_s"] * 1e3:.0f} ms, max {t["round_trip_max_s"] * 1e3:.0f} ms; '
+          f'refusals: {t["refusals"] or "none"}')
     print(f'  sender: {r["sender_stalls"]} stalls of more than one input period; node CPU '
           f'{r["node_cpu_percent"]:.0f} % of a core after the warm-up')
     if not r['answers_valid']:
