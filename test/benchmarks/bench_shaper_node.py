@@ -2,7 +2,7 @@
 """Benchmark the shaper node against a plain rclpy relay, in one run.
 
     .venv/bin/python test/benchmarks/bench_shaper_node.py [--seconds 6] [--redesign um_si]
-        [--min-inputs 1200]
+        [--min-inputs 1200] [--at-work-seconds 10] [--phases latency,jitter,at_work]
 
 Measures, for the shaper node and for a plain relay node (SingleThreadedExecutor,
 subscribe -> publish in the callback) under the same machine load:
@@ -12,9 +12,17 @@ subscribe -> publish in the callback) under the same machine load:
 * output period jitter (|interval - period| between timer outputs, p50 / p99)
   at publish_rate_hz 100 and 500, against a plain rclpy timer publisher;
 * messages lost;
+* at work (a fresh node, no redesign meanwhile): the paper's 0.74 Hz UM-SI
+  and SNA-SI at 1 kHz input, held in steps of 30-60 ms; for every later
+  impulse of every step, the lateness of the output that first carries it
+  (received - sent - t_i), p50 / p99 / max, against one input period (an
+  output answers every input) plus the relay's 1 kHz latency; the first
+  impulse's latency; every output's value checked exact against the
+  impulses named in it (see decode_at_work);
 
-while a redesign (UM-SI / SNA-SI by default, --redesign to switch) is
-requested from the shaper node every second by a separate process.
+while (latency and jitter phases) a redesign (UM-SI / SNA-SI by default,
+--redesign to switch) is requested from the shaper node every second by a
+separate process.
 
 How each output is matched to its input: a phase drives a pair of Twist
 channels with (u, u^2) for u = 1, 2, 3, ..., and the shapers are designed
