@@ -164,6 +164,7 @@ def rss_kb(pid):
 
 
 def count_ticks(src, after_ns):
+    import numpy as np
     """Timer outputs: those published after `after_ns`, and their grid before it.
 
     Ticks keep a strict period, so the grid is read off the first tick after
@@ -174,7 +175,9 @@ def count_ticks(src, after_ns):
     tail = src[src > after_ns]
     if not tail.size:
         return None
-    return int((tail[0] - src[0]) // period) + int(tail.size)
+    # Each tick runs a little after its grid point: the least late one places the grid.
+    grid = int(np.min(tail - period * np.arange(tail.size)))
+    return int((grid - src[0]) // period) + int(tail.size)
 
 
 def cpu_s(pid):
