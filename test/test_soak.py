@@ -8,7 +8,9 @@ in a 10 ms stall); at 250 Hz a stall must last 40 ms. Latency is the
 benchmark's to print, not CI's.
 """
 import json
+import os
 import pathlib
+import signal
 import subprocess
 import sys
 
@@ -21,11 +23,22 @@ BENCH = pathlib.Path(__file__).resolve().parent / 'benchmarks' / 'bench_soak.py'
 @pytest.fixture(scope='module')
 def soak(tmp_path_factory):
     out = tmp_path_factory.mktemp('soak') / 'soak.json'
-    proc = subprocess.run([sys.executable, str(BENCH), '--duration', '60', '--warmup', '15',
-                           '--input-rate', '250', '--json', str(out)],
-                          capture_output=True, text=True, timeout=240)
-    assert out.exists(), proc.stdout[-3000:] + proc.stderr[-3000:]
-    print(proc.stdout)
+    # Its own process group: on a timeout its node, relay and sender go too.
+    proc = subprocess.Popen([sys.executable, str(BENCH), '--duration', '60', '--warmup', '15',
+                             '--input-rate', '250', '--json', str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        stdout, stderr = proc.communicate(timeout=240)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            stdout, stderr = proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            stdout, stderr = proc.communicate()
+    assert out.exists(), stdout[-3000:] + stderr[-3000:]
+    print(stdout)
     return json.loads(out.read_text())
 
 
