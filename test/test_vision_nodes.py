@@ -34,32 +34,44 @@ def start(module, *params):
                             stderr=subprocess.STDOUT, text=True)
 
 
-def stop(proc, sig=signal.SIGINT):
-    """SIGINT or SIGTERM, and the node must exit 0 (clean shutdown, no traceback)."""
-    if proc.poll() is None:
-        proc.send_signal(sig)
-    try:
-        out, _ = proc.communicate(timeout=10)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, _ = proc.communicate()
-        pytest.fail(f'node did not stop on {sig!r}:\n{out}')
-    return proc.returncode, out
+def stop(procs, sig=signal.SIGINT):
+    """SIGINT or SIGTERM to each node; [(status, output)]. Each must stop within 10 s.
+
+    All are signalled first and all are reaped (killed if need be) before a
+    failure is reported, so no node outlives the test to disturb the next one.
+    """
+    for proc in procs:
+        if proc.poll() is None:
+            proc.send_signal(sig)
+    outs, stuck = [], []
+    for proc in procs:
+        try:
+            out, _ = proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, _ = proc.communicate()
+            stuck.append(f'{proc.args[2]} did not stop on {sig!r}:\n{out}')
+        outs.append((proc.returncode, out))
+    if stuck:
+        pytest.fail('\n'.join(stuck))
+    return outs
 
 
 class Harness:
     """In-process test node: the crane's publishers and the tracker's subscribers."""
 
-    def __init__(self):
+    def __init__(self, image_qos='reliable'):
         import rclpy
         import rclpy.executors
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
         from geometry_msgs.msg import PointStamped, Vector3Stamped
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
+        from crane_sim.camera_node import image_qos as camera_qos
         from sensor_msgs.msg import Image, JointState
 
         self.rclpy = rclpy
+        self.image_qos = image_qos
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx)
         self.node = rclpy.create_node('vision_test', context=self.ctx)
@@ -71,8 +83,9 @@ class Harness:
         self.clock_pub = self.node.create_publisher(Clock, '/clock', qos)
         self.images, self.positions, self.swings, self.diags = {}, {}, {}, []
         self.min_stamp = 0  # messages of the warm-up are ignored
-        for typ, topic, store in ((Image, 'camera/image_raw', self.images),
-                                  (PointStamped, 'payload/position', self.positions),
+        self.node.create_subscription(Image, 'camera/image_raw', self._keeper(self.images),
+                                      camera_qos(image_qos))
+        for typ, topic, store in ((PointStamped, 'payload/position', self.positions),
                                   (Vector3Stamped, 'payload/swing', self.swings)):
             self.node.create_subscription(typ, topic, self._keeper(store), qos)
         self.node.create_subscription(DiagnosticArray, '/diagnostics',
@@ -148,8 +161,8 @@ class Harness:
 
 
 @pytest.fixture
-def harness():
-    h = Harness()
+def harness(request):
+    h = Harness(getattr(request, 'param', 'reliable'))
     yield h
     h.close()
 
@@ -159,8 +172,8 @@ def error_px(pos, truth):
 
 
 def test_tracker_matches_ground_truth_and_skips_lost_frames(harness):
-    procs = [start('crane_sim.camera_node', 'trigger:=state', 'seed:=3'),
-             start('crane_sim.tracker_node', 'diagnostics_period_s:=0.2')]
+    procs = [start('crane_sim.camera_node', 'trigger:=state', 'seed:=3', 'image_qos:=reliable'),
+             start('crane_sim.tracker_node', 'diagnostics_period_s:=0.2', 'image_qos:=reliable')]
     try:
         t0 = harness.warm_up(procs)
         n = 48
@@ -210,16 +223,49 @@ def test_tracker_matches_ground_truth_and_skips_lost_frames(harness):
         assert harness.diags[-1].status[0].level == harness.WARN
         assert all(p.poll() is None for p in procs)
     finally:
-        outs = [stop(p) for p in procs]
+        outs = stop(procs)
     for code, out in outs:
         assert code == 0, out
         assert 'Traceback' not in out, out
     assert 'payload not tracked (not_found)' in outs[1][1]
 
 
+@pytest.mark.parametrize('harness', ['sensor_data', 'reliable'], indirect=True)
+def test_default_tracker_follows_a_best_effort_or_a_reliable_camera(harness):
+    """The tracker's default (best-effort) reader matches either camera profile.
+
+    A best-effort link may drop a sample (that is its contract): a frame not
+    tracked within 2 s is sent once more, and the test counts those resends.
+    """
+    camera = start('crane_sim.camera_node', 'trigger:=state', 'seed:=5',
+                   f'image_qos:={harness.image_qos}')
+    procs = [camera, start('crane_sim.tracker_node')]
+    try:
+        t0 = harness.warm_up(procs)
+        offered = harness.node.get_publishers_info_by_topic('/camera/image_raw')
+        assert [i.qos_profile.reliability.name for i in offered] == \
+            [{'sensor_data': 'BEST_EFFORT', 'reliable': 'RELIABLE'}[harness.image_qos]]
+        n, resends = 20, 0
+        for k in range(n):
+            t = t0 + k * PERIOD_NS
+            sx = 0.1 * np.sin(0.5 * k)
+            for _ in range(3):
+                harness.publish_state(t, 0.7, sx, 0.02)
+                if harness.spin_until(lambda: t in harness.positions, 2.0):
+                    break
+                resends += 1
+            assert t in harness.positions, (k, resends)
+            assert error_px(harness.positions[t], payload_in_camera(0.7, sx, 0.02)) < 0.15
+        assert resends <= n // 4
+    finally:
+        outs = stop(procs)
+    for code, out in outs:
+        assert code == 0, out
+
+
 def test_timer_trigger_runs_on_sim_time(harness):
-    procs = [start('crane_sim.camera_node', 'use_sim_time:=true', 'seed:=4'),
-             start('crane_sim.tracker_node', 'use_sim_time:=true')]
+    procs = [start('crane_sim.camera_node', 'use_sim_time:=true', 'seed:=4', 'image_qos:=reliable'),
+             start('crane_sim.tracker_node', 'use_sim_time:=true', 'image_qos:=reliable')]
     try:
         t0 = harness.warm_up(procs, clock=True)
         n = 30
@@ -250,7 +296,7 @@ def test_timer_trigger_runs_on_sim_time(harness):
         assert len(harness.images) == count
         assert all(p.poll() is None for p in procs)
     finally:
-        outs = [stop(p, signal.SIGTERM) for p in procs]
+        outs = stop(procs, signal.SIGTERM)
     for code, out in outs:
         assert code == 0, out
         assert 'Traceback' not in out, out
@@ -301,6 +347,18 @@ def test_tracker_node_callbacks_in_process():
         p = published[1].point
         assert np.linalg.norm([p.x, p.y, p.z]) == pytest.approx(1.2 + 0.1 * 5 / 6, abs=1e-12)
         assert node.counts['frames'] == node.counts['tracked'] == 2
+        # Malformed input is counted and dropped; no callback raises.
+        node._on_info(CameraInfo(width=160, height=120))        # K all zero: ignored
+        node._on_state(JointState(name=['hoist'], position=[]))
+        for bad in (dict(step=100), dict(data=array.array('B', bytes(10))),
+                    dict(encoding='rgb8')):
+            m = frame(2_600_000_000, 1.3)
+            for key, value in bad.items():
+                setattr(m, key, value)
+            node._on_image(m)
+        assert node.counts['bad_image'] == 3 and node.counts['tracked'] == 2
+        node._on_image(frame(2_600_000_000, 1.3))     # and it still tracks
+        assert node.counts['tracked'] == 3
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
