@@ -31,7 +31,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
 from sensor_msgs.msg import JointState
@@ -82,8 +83,11 @@ class ShaperNode(Node):
             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos)
-        self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, qos)
-        self.create_subscription(JointState, 'joint_command', self._on_joint_command, qos)
+        # Deep enough that a descheduled node drops no command (a reliable
+        # reader keeps only its depth; the oldest waiting input would go).
+        inputs = QoSProfile(depth=self.get_parameter('input_queue_depth').value)
+        self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, inputs)
+        self.create_subscription(JointState, 'joint_command', self._on_joint_command, inputs)
         self._timer = self.create_timer(1.0 / self._rate, self._tick)
         self._diag_count = 0
         self.create_timer(0.1, self._diag_tick)
@@ -102,21 +106,25 @@ class ShaperNode(Node):
         # end the start in a traceback, an int for a float be refused.
         overrides = self._parameter_overrides
         for p in PARAMETERS:
-            if p.name in overrides and not p.read_only:
-                value, reason = check_parameter(p.name, overrides[p.name].value)
+            if p.name in overrides and (p.at_start or not p.read_only):
+                value, reason = check_parameter(p.name, overrides[p.name].value, at_start=True)
                 if reason:
                     raise ValueError(reason)
                 overrides[p.name] = _parameter(p.name, value)
 
     def _declare(self, p):
         d = ParameterDescriptor(name=p.name, description=p.description, read_only=p.read_only)
-        if p.low is not None:      # inclusive in ROS; open ends are refused by the rules
+        if p.kind == 'int':
+            d.integer_range = [IntegerRange(from_value=p.low, to_value=p.high, step=1)]
+            d.additional_constraints = f'{p.name} in {p.interval}'
+        elif p.low is not None:    # inclusive in ROS; open ends are refused by the rules
             d.floating_point_range = [FloatingPointRange(from_value=float(p.low),
                                                          to_value=float(p.high))]
             d.additional_constraints = f'{p.name} in {p.interval}'
         if p.kind == 'band':
             d.dynamic_typing = True
-        self.declare_parameter(p.name, p.default, d, ignore_override=p.read_only)
+        self.declare_parameter(p.name, p.default, d,
+                               ignore_override=p.read_only and not p.at_start)
 
     def _values(self):
         return {k: self.get_parameter(k).value for k in DESIGN_KEYS + (USE_SIM_TIME,)}

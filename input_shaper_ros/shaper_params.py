@@ -25,10 +25,14 @@ AXES = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z
 class Param:
     """One node parameter: name, default, description, optional range.
 
-    ``low`` / ``high`` bound a ``double``; ``low_open`` / ``high_open`` make
-    an end exclusive (a ROS FloatingPointRange is always inclusive, so the
-    node declares the closed range and :func:`check_parameter` refuses the
-    open end, with the rule in the descriptor's ``additional_constraints``).
+    ``low`` / ``high`` bound a ``double`` (or an ``int``); ``low_open`` /
+    ``high_open`` make an end exclusive (a ROS FloatingPointRange is always
+    inclusive, so the node declares the closed range and
+    :func:`check_parameter` refuses the open end, with the rule in the
+    descriptor's ``additional_constraints``). A ``read_only`` parameter is
+    refused in every set; with ``at_start`` it is taken from ``-p`` /
+    ``--params-file`` when the node starts (checked by the same rules),
+    else it only shows the node's state.
     """
 
     name: str
@@ -36,8 +40,9 @@ class Param:
     description: str
     low: float = None
     high: float = None
-    kind: str = 'double'        # double, string, bool, double_array, band
+    kind: str = 'double'        # double, int, string, bool, double_array, band
     read_only: bool = False
+    at_start: bool = False
     low_open: bool = False
     high_open: bool = False
 
@@ -85,6 +90,10 @@ PARAMETERS = (
           kind='bool'),
     Param('design_timeout_s', 30.0, 'A design taking longer than this is refused, s',
           0.1, 3600.0),
+    Param('input_queue_depth', 100,
+          'Read-only, set at start: inputs (cmd_vel, joint_command) kept while the node '
+          'is descheduled; none is dropped unless this many wait', 1, 100000, kind='int',
+          read_only=True, at_start=True),
 )
 
 _BY_NAME = {p.name: p for p in PARAMETERS}
@@ -195,8 +204,8 @@ def _in_range(p, v):
     return None if above and below else f'{p.name} must be in {p.interval}, got {v:g}'
 
 
-def check_parameter(name, value, current=None):
-    """Check one parameter of a set request.
+def check_parameter(name, value, current=None, at_start=False):
+    """Check one parameter of a set request (or, `at_start`, of the node's start).
 
     Parameters
     ----------
@@ -207,6 +216,9 @@ def check_parameter(name, value, current=None):
     current : dict, optional
         The node's values now (for ``use_sim_time``, which may only be "set"
         to what it is).
+    at_start : bool
+        A ``-p`` / ``--params-file`` value: the ``at_start`` read-only
+        parameters are taken too.
 
     Returns
     -------
@@ -218,9 +230,17 @@ def check_parameter(name, value, current=None):
     if p is None:
         reason = _unknown(name, value, current or {})
         return (None, reason) if reason else (value, None)
-    if p.read_only:
+    if p.read_only and not (at_start and p.at_start):
+        if p.at_start:
+            return None, (f'{name} is read-only while the node runs; '
+                          f'restart it with -p {name}:=<value>')
         return None, (f'{name} is read-only: it shows the active shaper; '
                       'set shaper.method and the design parameters instead')
+    if p.kind == 'int':
+        if isinstance(value, bool) or not isinstance(value, int):
+            return None, f'{name} must be an integer, got {_show(value)}'
+        reason = _in_range(p, float(value))
+        return (None, reason) if reason else (value, None)
     if p.kind == 'band':
         band, reason = _band(value)
         return (None, reason) if reason else (band, None)

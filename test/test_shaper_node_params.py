@@ -315,3 +315,26 @@ def test_a_handler_that_raises_is_answered_and_the_services_serve_on():
         host.close()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.parametrize('wall_node', [('-p', 'input_queue_depth:=500')], indirect=True)
+def test_input_queue_depth_is_set_at_start_and_read_only_after(wall_node):
+    client, _, _ = wall_node
+    assert client.get_parameters(['input_queue_depth'])['input_queue_depth'] == 500
+    res = client.call(client.describe_client,
+                      DescribeParameters.Request(names=['input_queue_depth']))
+    (d,) = res.descriptors
+    assert d.read_only and d.type == ParameterType.PARAMETER_INTEGER
+    assert (d.integer_range[0].from_value, d.integer_range[0].to_value) == (1, 100000)
+    (r,) = client.set_parameters(input_queue_depth=1000)
+    assert_refused(r, 'input_queue_depth', 'read-only')
+    assert client.get_parameters(['input_queue_depth'])['input_queue_depth'] == 500
+
+
+@pytest.mark.parametrize('value, words', [('0', 'in [1, 100000]'), ('2.5', 'an integer')])
+def test_a_bad_input_queue_depth_stops_the_start_with_one_line(tmp_path, value, words):
+    log = tmp_path / 'node.log'
+    proc = start_node('-p', f'input_queue_depth:={value}', log=log)
+    assert proc.wait(30) != 0
+    text = log.read_text()
+    assert f'input_queue_depth must be {words}' in text and 'Traceback' not in text, text

@@ -254,3 +254,14 @@ def test_a_waiting_design_is_superseded_by_a_newer_one():
         np.testing.assert_allclose(newest.result(60).amplitudes, [1.0, -1.0, 1.0], atol=1e-9)
     finally:
         w.close()
+
+
+def test_input_queue_depth_is_taken_at_start_only():
+    assert check_parameter('input_queue_depth', 500, at_start=True) == (500, None)
+    for value in (0, 100001, 2.5, True, '100'):
+        value_, reason = check_parameter('input_queue_depth', value, at_start=True)
+        assert value_ is None and 'input_queue_depth' in reason and '\n' not in reason
+    _, reason = check_parameter('input_queue_depth', 500)
+    assert 'read-only while the node runs' in reason and '-p input_queue_depth' in reason
+    # The read-only parameters that show the shaper are not taken at start either.
+    assert 'read-only' in check_parameter('shaper.times', [0.0], at_start=True)[1]

@@ -72,8 +72,9 @@ def role_baseline(args):
     from geometry_msgs.msg import Twist
     rclpy.init()
     node = rclpy.create_node('bench_baseline')
+    depth = getattr(args, 'relay_depth', 10)        # the soak's relay: the node's input depth
     pub = node.create_publisher(Twist, 'relay_out', 10)
-    node.create_subscription(Twist, 'relay_in', pub.publish, 10)
+    node.create_subscription(Twist, 'relay_in', pub.publish, depth)
     tick = node.create_publisher(Twist, 'tick_out', 10)
     if args.rate:
         node.create_timer(1.0 / args.rate, lambda: tick.publish(Twist()))

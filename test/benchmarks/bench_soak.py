@@ -63,8 +63,15 @@ import time
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(ROOT))
 from bench_shaper_node import (percentiles, role_baseline, role_redesigner,  # noqa: E402
                                stop)
+from input_shaper_ros.shaper_params import PARAMETERS  # noqa: E402
+
+#: The node's default input_queue_depth: the relay's reader gets the same.
+NODE_INPUT_DEPTH = next(p.default for p in PARAMETERS if p.name == 'input_queue_depth')
+#: The sender's writers and the receiver's readers: no stall of ours loses a message.
+DEEP = 10000
 
 SPEED = 0.4                    # m/s, the moves' plateau
 RAMP_S, HOLD_S, REST_S = 1.0, 2.5, 6.0
@@ -287,9 +294,13 @@ def main():
     ap.add_argument('--travel-rtol', type=float, default=1e-9,
                     help="relative travel error allowed beyond the stream's resolution")
     ap.add_argument('--json', help='write the figures to this file')
-    ap.add_argument('--sender-depth', type=int, default=10,
-                    help="history depth of the sender's publishers")
+    ap.add_argument('--sender-depth', type=int, default=DEEP,
+                    help="history depth of the sender's publishers (and the receiver's readers)")
+    ap.add_argument('--input-queue-depth', type=int, default=None,
+                    help="the node's input_queue_depth, and the relay's reader's (default: "
+                    f"one second of input, at least the node's default {NODE_INPUT_DEPTH})")
     ap.add_argument('--rate', type=float, default=0.0, help=argparse.SUPPRESS)
+    ap.add_argument('--relay-depth', type=int, default=NODE_INPUT_DEPTH, help=argparse.SUPPRESS)
     ap.add_argument('--out', help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.role != 'main':
@@ -298,7 +309,9 @@ def main():
     warmup = args.warmup if args.warmup is not None else min(30.0, max(6.0, args.duration / 10))
 
     import rclpy
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from geometry_msgs.msg import Twist
+    from std_msgs.msg import Float64MultiArray
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', '62')
     tmp = pathlib.Path(tempfile.mkdtemp(prefix='bench_soak_'))
@@ -309,19 +322,29 @@ def main():
            '-p', 'shaper.method:=um_zv', '-p', 'shaper.frequency_hz:=0.74',
            '-p', f'publish_rate_hz:={TIMER_HZ}', '-p', f'input_timeout_s:={INPUT_TIMEOUT_S}',
            '-p', 'keep_travel:=true']
+    # A loaded 2-core machine deschedules a process for up to ~0.5 s (the
+    # relay's worst latency at a load of 20): one second of input rides it out.
+    input_depth = args.input_queue_depth or max(NODE_INPUT_DEPTH, int(args.input_rate))
+    cmd += ['-p', f'input_queue_depth:={input_depth}']
     me = [sys.executable, __file__]
     rclpy.init()
     rx = rclpy.create_node('soak_receiver')
-    outputs, relay_out = [], []
+    outputs, relay_out, active = [], [], []
     rx.create_subscription(Twist, 'shaped_out', lambda m, i: outputs.append(
         (i['source_timestamp'], i['received_timestamp'], i['publication_sequence_number'],
-         m.linear.x)), 1000)
+         m.linear.x)), args.sender_depth)
     rx.create_subscription(Twist, 'relay_out', lambda m, i: relay_out.append(
-        (i['received_timestamp'], m.linear.x)), 1000)
+        (i['received_timestamp'], m.linear.x)), args.sender_depth)
+    # Each shaper the node made active, stamped when it was (just after its set_shaper).
+    rx.create_subscription(Float64MultiArray, '/input_shaper/active_shaper', lambda m, i: active.append(
+        (i['source_timestamp'], list(m.data))), QoSProfile(
+            depth=args.sender_depth, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL))
     procs = []
     load = os.getloadavg()
     try:
-        procs.append(subprocess.Popen(me + ['baseline'], env=env))
+        procs.append(subprocess.Popen(me + ['baseline', '--relay-depth', str(input_depth)],
+                                      env=env))
         node = subprocess.Popen(cmd, env=env, cwd=ROOT)
         procs.append(node)
         deadline = time.monotonic() + 30.0
@@ -354,7 +377,8 @@ def main():
         stop(procs)
         rx.destroy_node()
         rclpy.try_shutdown()
-    json.dump({'outputs': outputs, 'relay': relay_out}, open(tmp / 'received.json', 'w'))
+    json.dump({'outputs': outputs, 'relay': relay_out, 'active': active},
+              open(tmp / 'received.json', 'w'))
     rec = json.load(open(tmp / 'sent.json'))
     retunes = json.load(open(tmp / 'retunes.json'))
     res = analyse(rec, outputs, relay_out, args)
