@@ -2,10 +2,20 @@
 
 Runs ``test/benchmarks/bench_soak.py --duration 60 --input-rate 250`` (real
 shaper node, relay, sender and retuner processes; moves, a retune every
-0.5 s, keep_travel on) and asserts its figures. At 1 kHz a loaded 2-core
-machine makes even a plain relay drop inputs (a depth-10 reader overflows
-in a 10 ms stall); at 250 Hz a stall must last 40 ms. Latency is the
-benchmark's to print, not CI's.
+0.5 s, keep_travel on) and asserts its figures. Every reader and writer on
+the way is deep enough that a descheduled process loses nothing: the
+sender's writers and the receiver's readers hold 10000 messages, the node
+(input_queue_depth) and the relay ten seconds of input (at a load of
+16-20 on 2 cores the node falls up to ~1 s of input behind for seconds;
+with depth 10 it lost 402 of 15000 inputs at load 14, with 250 one).
+250 Hz keeps the CI's CPU share small.
+Latency is the benchmark's to print, not CI's.
+
+The travel check compares each move's travel with its input's; the keeper
+only promises travel so far + debt = unshaped travel, the debt paid in a
+later move when a move cannot pay it (retunes every 0.5 s keep the stream
+from settling on a 2.5 s plateau), so per move the two differ by the debt
+carried in and out, which the stream does not show.
 """
 import json
 import os

@@ -298,7 +298,7 @@ def main():
                     help="history depth of the sender's publishers (and the receiver's readers)")
     ap.add_argument('--input-queue-depth', type=int, default=None,
                     help="the node's input_queue_depth, and the relay's reader's (default: "
-                    f"one second of input, at least the node's default {NODE_INPUT_DEPTH})")
+                    f"ten seconds of input, at least the node's default {NODE_INPUT_DEPTH})")
     ap.add_argument('--rate', type=float, default=0.0, help=argparse.SUPPRESS)
     ap.add_argument('--relay-depth', type=int, default=NODE_INPUT_DEPTH, help=argparse.SUPPRESS)
     ap.add_argument('--out', help=argparse.SUPPRESS)
@@ -322,9 +322,13 @@ def main():
            '-p', 'shaper.method:=um_zv', '-p', 'shaper.frequency_hz:=0.74',
            '-p', f'publish_rate_hz:={TIMER_HZ}', '-p', f'input_timeout_s:={INPUT_TIMEOUT_S}',
            '-p', 'keep_travel:=true']
-    # A loaded 2-core machine deschedules a process for up to ~0.5 s (the
-    # relay's worst latency at a load of 20): one second of input rides it out.
-    input_depth = args.input_queue_depth or max(NODE_INPUT_DEPTH, int(args.input_rate))
+    # On a 2-core machine at a load of 16-20 (two CPU hogs beside CI) the
+    # node's share of a core is below the ~20 % it needs for 250 Hz: it
+    # falls behind by up to ~1 s of input for seconds and catches up when
+    # the load eases (one second of depth lost 1 input of 15000 there). Ten
+    # seconds of input ride that out; the node's default suits a machine
+    # that keeps up on average.
+    input_depth = args.input_queue_depth or max(NODE_INPUT_DEPTH, int(10 * args.input_rate))
     cmd += ['-p', f'input_queue_depth:={input_depth}']
     me = [sys.executable, __file__]
     rclpy.init()
@@ -438,10 +442,13 @@ def report(r, load, tmp):
     if not r['answers_valid']:
         print('  shaper latency not shown: with inputs lost, outputs cannot be paired with '
               'inputs (the travel uses send times)')
-    print('  per move: input travel, output travel, |difference|, resolution (m)')
+    print('  per move: input travel, output travel, |difference|, resolution (m); since the '
+          'start: output - input, resolution (a debt a move leaves is paid in a later one)')
+    since, since_res = 0.0, 0.0
     for m, sign, ti, to, res in r['travel']:
+        since, since_res = since + to - ti, since_res + res
         print(f'    move {m:3d} {"+" if sign > 0 else "-"} {ti:+.9f} {to:+.9f} '
-              f'{abs(to - ti):.3g} {res:.3g}')
+              f'{abs(to - ti):.3g} {res:.3g}   {since:+.3g} {since_res:.3g}')
     print(f'  raw: {tmp}')
     print(f'\nsoak {"passed" if r["ok"] else "FAILED"}')
 
