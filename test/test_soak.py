@@ -1,4 +1,4 @@
-"""The soak benchmark for 60 s, in CI: nothing lost, the envelope, the travel, memory.
+"""The soak benchmark for 60 s, in CI: nothing lost, the envelope, memory.
 
 Runs ``test/benchmarks/bench_soak.py --duration 60 --input-rate 250`` (real
 shaper node, relay, sender and retuner processes; moves, a retune every
@@ -11,11 +11,14 @@ with depth 10 it lost 402 of 15000 inputs at load 14, with 250 one).
 250 Hz keeps the CI's CPU share small.
 Latency is the benchmark's to print, not CI's.
 
-The travel check compares each move's travel with its input's; the keeper
-only promises travel so far + debt = unshaped travel, the debt paid in a
-later move when a move cannot pay it (retunes every 0.5 s keep the stream
-from settling on a 2.5 s plateau), so per move the two differ by the debt
-carried in and out, which the stream does not show.
+The travel is not asserted here. The keeper promises travel so far + debt
+= unshaped travel, the debt paid in a later move when a move cannot pay it
+(retunes every 0.5 s keep the stream from settling on a 2.5 s plateau), so
+per move the two differ by the debt carried in and out, which the stream
+does not show; and outputs held between their stamps resolve travel only to
+about sum |change| x output interval. The exact check (1e-9) is
+test/test_travel.py, which integrates the shaped output between its
+breakpoints; the benchmark prints the per-move figures.
 """
 import json
 import os
@@ -62,12 +65,6 @@ def test_soak_loses_nothing(soak):
 
 def test_soak_output_stays_in_the_envelope(soak):
     assert soak['envelope_worst_excess'] <= 1e-9, soak['envelope_worst_excess']
-
-
-def test_soak_keeps_the_travel_of_every_move(soak):
-    assert len(soak['travel']) >= 4
-    # Beyond what the stream resolves (later impulses published at the next output).
-    assert soak['travel_worst_excess_rel'] <= 1e-9, soak['travel']
 
 
 def test_soak_node_memory_does_not_grow(soak):

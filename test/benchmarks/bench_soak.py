@@ -396,7 +396,9 @@ def main():
                           round_trip_p50_s=percentiles([r[0] for r in retunes])[0],
                           round_trip_max_s=max((r[0] for r in retunes), default=float('nan')),
                           refusals=sorted({r[2] for r in retunes if not r[1]}))
-    res['ok'] = res['lost_ok'] and res['envelope_ok'] and res['travel_ok'] and res['rss_ok']
+    # The per-move travel is printed, not judged: a move may leave a debt that a
+    # later one pays (the keeper's rule), which the stream does not show.
+    res['ok'] = res['lost_ok'] and res['envelope_ok'] and res['rss_ok']
     report(res, load, tmp)
     if args.json:
         json.dump(res, open(args.json, 'w'), indent=1)
