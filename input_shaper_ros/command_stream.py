@@ -15,13 +15,13 @@ import numpy as np
 from .streaming import StreamingShaper
 
 __all__ = ['InputFault', 'CommandStream', 'JointCommandStream', 'TravelKeeper',
-           'check_values', 'MAX_COMMAND', 'MAX_STAMP_LEAD_S']
+           'check_values', 'check_stamp', 'MAX_COMMAND', 'MAX_STAMP_LEAD_S']
 
 #: Largest |value| taken as a command. Far beyond any drive's range in SI
 #: units, and far enough from overflow that the shaper's sums of amplitude
 #: times change (and keep_travel's areas) stay finite and precise.
 MAX_COMMAND = 1e9
-#: A joint_command stamp this far ahead of the node's clock is refused: taken,
+#: A command stamp (joint_command, stamped cmd_vel) this far ahead of the node's clock is refused: taken,
 #: it would make every later, correctly stamped command "out of order".
 MAX_STAMP_LEAD_S = 1.0
 
@@ -38,6 +38,34 @@ def check_values(values, what):
     if u.size and np.max(np.abs(u)) > MAX_COMMAND:
         raise InputFault(f'{what} exceeds |{MAX_COMMAND:g}|: {_show(u)}')
     return u
+
+
+def check_stamp(stamp, last_stamp, now, stale_after, what):
+    """Refuse a header stamp (:class:`InputFault`) far ahead, out of order or stale.
+
+    Parameters
+    ----------
+    stamp : float or None
+        The stamp in node seconds; None if unset (0): not checked.
+    last_stamp : float or None
+        The stamp of the last input taken on this stream, if any.
+    now : float
+        The node's clock, same seconds.
+    stale_after : float
+        A stamp older than this is stale; 0 = never.
+    what : str
+        The input's name in the reason.
+    """
+    if stamp is None:
+        return
+    if stamp - now > MAX_STAMP_LEAD_S:
+        raise InputFault(f'{what} stamp is {stamp - now:.3f} s ahead of the '
+                         f'clock (more than {MAX_STAMP_LEAD_S:g} s)')
+    if last_stamp is not None and stamp < last_stamp:
+        raise InputFault(f'{what} stamp {stamp:.9f} is older than the last one '
+                         f'{last_stamp:.9f} (out of order)')
+    if stale_after > 0.0 and now - stamp > stale_after:
+        raise InputFault(f'{what} stamp is {now - stamp:.3f} s old (stale)')
 
 
 def _show(u, width=80):
@@ -189,15 +217,7 @@ class JointCommandStream:
             if values and len(values) != n:
                 raise InputFault(f'joint_command has {n} names but {len(values)} {field} values')
             check_values(values, f'joint_command {field}')
-        if stamp is not None:
-            if stamp - now > MAX_STAMP_LEAD_S:
-                raise InputFault(f'joint_command stamp is {stamp - now:.3f} s ahead of the '
-                                 f'clock (more than {MAX_STAMP_LEAD_S:g} s)')
-            if self.last_stamp is not None and stamp < self.last_stamp:
-                raise InputFault(f'joint_command stamp {stamp:.9f} is older than the last one '
-                                 f'{self.last_stamp:.9f} (out of order)')
-            if stale_after > 0.0 and now - stamp > stale_after:
-                raise InputFault(f'joint_command stamp is {now - stamp:.3f} s old (stale)')
+        check_stamp(stamp, self.last_stamp, now, stale_after, 'joint_command')
 
     def input(self, t, names, position, velocity, stamp=None):
         """Shape a validated command; return (names, positions, velocities) at `t`."""

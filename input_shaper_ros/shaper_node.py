@@ -33,15 +33,16 @@ from rclpy.task import Future
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, TwistStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from . import shapers
-from .command_stream import CommandStream, JointCommandStream, check_values
+from .command_stream import CommandStream, JointCommandStream, check_stamp, check_values
 from .design_worker import DesignWorker, one_line
 from .ros_main import ParameterHost, Throttled, log_line, spin_node
-from .shaper_params import (AXES, DESIGN_KEYS, PARAMETERS, USE_SIM_TIME, UnreadableValue,
+from .shaper_params import (AXES, DESIGN_KEYS, PARAMETERS, START_ONLY, USE_SIM_TIME,
+                            UnreadableValue,
                             check_parameter, format_value, plan_request, request_from_values,
                             velocity_limits)
 
@@ -50,7 +51,14 @@ _INFO, _WARN_LOG = LoggingSeverity.INFO, LoggingSeverity.WARN
 
 
 class ShaperNode(Node):
-    """Shapes ``cmd_vel`` and ``joint_command``; retunable through parameters."""
+    """Shapes ``cmd_vel`` and ``joint_command``; retunable through parameters.
+
+    ``cmd_vel`` is a Twist, or with ``enable_stamped_cmd_vel`` (at start) a
+    TwistStamped whose stamps follow the joint_command rules
+    (:func:`~input_shaper_ros.command_stream.check_stamp`); ``cmd_vel_shaped``
+    is then a TwistStamped too, stamped with the node's clock at the output
+    and carrying the input's ``frame_id``.
+    """
 
     def __init__(self, **kwargs):
         super().__init__('input_shaper', start_parameter_services=False, **kwargs)
@@ -72,17 +80,20 @@ class ShaperNode(Node):
         self._read_settings()
         self._twist = CommandStream(self._shaper, 6)
         self._joints = JointCommandStream(self._shaper)
-        self._twist_out = Twist()
+        self._stamped = self.get_parameter('enable_stamped_cmd_vel').value
+        twist_type = TwistStamped if self._stamped else Twist
+        self._twist_out = twist_type()
+        self._twist_stamp = None        # stamp of the last stamped cmd_vel taken, s
 
         qos = QoSProfile(depth=10)
-        self._pub_twist = self.create_publisher(Twist, 'cmd_vel_shaped', qos)
+        self._pub_twist = self.create_publisher(twist_type, 'cmd_vel_shaped', qos)
         self._pub_joints = self.create_publisher(JointState, 'joint_command_shaped', qos)
         self._pub_active = self.create_publisher(
             Float64MultiArray, '~/active_shaper',
             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos)
-        self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, qos)
+        self.create_subscription(twist_type, 'cmd_vel', self._on_cmd_vel, qos)
         self.create_subscription(JointState, 'joint_command', self._on_joint_command, qos)
         self._timer = self.create_timer(1.0 / self._rate, self._tick)
         self._diag_count = 0
@@ -109,7 +120,8 @@ class ShaperNode(Node):
                 overrides[p.name] = _parameter(p.name, value)
 
     def _declare(self, p):
-        d = ParameterDescriptor(name=p.name, description=p.description, read_only=p.read_only)
+        d = ParameterDescriptor(name=p.name, description=p.description,
+                                read_only=p.read_only or p.start_only)
         if p.low is not None:      # inclusive in ROS; open ends are refused by the rules
             d.floating_point_range = [FloatingPointRange(from_value=float(p.low),
                                                          to_value=float(p.high))]
@@ -119,7 +131,8 @@ class ShaperNode(Node):
         self.declare_parameter(p.name, p.default, d, ignore_override=p.read_only)
 
     def _values(self):
-        return {k: self.get_parameter(k).value for k in DESIGN_KEYS + (USE_SIM_TIME,)}
+        names = DESIGN_KEYS + START_ONLY + (USE_SIM_TIME,)
+        return {k: self.get_parameter(k).value for k in names}
 
     def _read_settings(self):
         self._rate = self.get_parameter('publish_rate_hz').value
@@ -308,28 +321,42 @@ class ShaperNode(Node):
         if self._last_ns is not None and ns < self._last_ns:
             self._twist = CommandStream(self._shaper, 6)
             self._joints = JointCommandStream(self._shaper)
+            self._twist_stamp = None
             self._epoch_ns = ns
             self._fault('clock', 'time jumped back; streams reset')
         self._last_ns = ns
         return (ns - self._epoch_ns) * 1e-9
 
+    def _stamp(self, header):
+        """A header stamp in node seconds (as :meth:`_now`), None if unset (0)."""
+        ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+        return None if ns == 0 else (ns - self._epoch_ns) * 1e-9
+
     def _on_cmd_vel(self, msg):
-        u = (msg.linear.x, msg.linear.y, msg.linear.z,
-             msg.angular.x, msg.angular.y, msg.angular.z)
+        twist = msg.twist if self._stamped else msg
+        u = (twist.linear.x, twist.linear.y, twist.linear.z,
+             twist.angular.x, twist.angular.y, twist.angular.z)
         with self._lock:
             t = self._now()
             try:
-                y = self._twist.input(t, check_values(u, 'cmd_vel'))
+                values = check_values(u, 'cmd_vel')
+                if self._stamped:
+                    stamp = self._stamp(msg.header)
+                    check_stamp(stamp, self._twist_stamp, t, self._timeout, 'cmd_vel')
+                y = self._twist.input(t, values)
             except Exception as exc:        # refused (InputFault, ValueError); never raised
                 return self._fault('cmd_vel', exc)
+            if self._stamped:
+                if stamp is not None:
+                    self._twist_stamp = stamp
+                self._twist_out.header.frame_id = msg.header.frame_id
             out = self._twist_msg(y)
         self._pub_twist.publish(out)
 
     def _on_joint_command(self, msg):
         with self._lock:
             t = self._now()
-            ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-            stamp = None if ns == 0 else (ns - self._epoch_ns) * 1e-9
+            stamp = self._stamp(msg.header)
             try:
                 self._joints.check(msg.name, msg.position, msg.velocity, stamp, t,
                                    self._timeout)
@@ -374,8 +401,11 @@ class ShaperNode(Node):
     def _twist_msg(self, y):
         v = [self._clamp(float(y[k]), self._limits[k], AXES[k]) for k in range(6)]
         msg = self._twist_out      # reused: publish() serialises it at once (stream thread)
-        msg.linear.x, msg.linear.y, msg.linear.z = v[:3]
-        msg.angular.x, msg.angular.y, msg.angular.z = v[3:]
+        twist = msg.twist if self._stamped else msg
+        if self._stamped:          # the frame is the last input's (set on input)
+            msg.header.stamp = self.get_clock().now().to_msg()
+        twist.linear.x, twist.linear.y, twist.linear.z = v[:3]
+        twist.angular.x, twist.angular.y, twist.angular.z = v[3:]
         return msg
 
     def _joint_msg(self, y):

@@ -13,7 +13,7 @@ import math
 
 from .shapers import DesignRequest, METHODS, ShaperDesignError, canonical_method
 
-__all__ = ['Param', 'PARAMETERS', 'DESIGN_KEYS', 'READ_ONLY', 'AXES', 'RequestPlan',
+__all__ = ['Param', 'PARAMETERS', 'DESIGN_KEYS', 'READ_ONLY', 'START_ONLY', 'AXES', 'RequestPlan',
            'request_from_values', 'check_parameter', 'check_setting', 'plan_request',
            'is_cheap', 'velocity_limits', 'format_value', 'UnreadableValue', 'USE_SIM_TIME']
 
@@ -25,6 +25,8 @@ AXES = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z
 class Param:
     """One node parameter: name, default, description, optional range.
 
+    ``read_only`` parameters show state (overrides ignored); ``start_only``
+    ones are taken at start and may then only be "set" to what they are.
     ``low`` / ``high`` bound a ``double``; ``low_open`` / ``high_open`` make
     an end exclusive (a ROS FloatingPointRange is always inclusive, so the
     node declares the closed range and :func:`check_parameter` refuses the
@@ -38,6 +40,7 @@ class Param:
     high: float = None
     kind: str = 'double'        # double, string, bool, double_array, band
     read_only: bool = False
+    start_only: bool = False    # set at start (-p, params file); fixed while the node runs
     low_open: bool = False
     high_open: bool = False
 
@@ -83,6 +86,9 @@ PARAMETERS = (
           'On a retune while moving, add back the travel the change of mean delay would '
           'cost, as a smooth shaped pulse; false: each change keeps its own shaper only',
           kind='bool'),
+    Param('enable_stamped_cmd_vel', False,
+          'cmd_vel in and cmd_vel_shaped out as TwistStamped (as Nav2 with the same '
+          'parameter), else Twist; set at start only', kind='bool', start_only=True),
     Param('design_timeout_s', 30.0, 'A design taking longer than this is refused, s',
           0.1, 3600.0),
 )
@@ -91,6 +97,7 @@ _BY_NAME = {p.name: p for p in PARAMETERS}
 DESIGN_KEYS = tuple(p.name for p in PARAMETERS
                     if p.name.startswith('shaper.') and not p.read_only)
 READ_ONLY = tuple(p.name for p in PARAMETERS if p.read_only)
+START_ONLY = tuple(p.name for p in PARAMETERS if p.start_only)
 #: Declared by rclpy itself; fixed once the node runs (it picks the executor).
 USE_SIM_TIME = 'use_sim_time'
 
@@ -205,8 +212,8 @@ def check_parameter(name, value, current=None):
         As rclpy gives it (None for NOT_SET, bool, int, float, str, or a
         sequence).
     current : dict, optional
-        The node's values now (for ``use_sim_time``, which may only be "set"
-        to what it is).
+        The node's values now (for ``use_sim_time`` and the start-only
+        parameters, which may only be "set" to what they are).
 
     Returns
     -------
@@ -225,9 +232,12 @@ def check_parameter(name, value, current=None):
         band, reason = _band(value)
         return (None, reason) if reason else (band, None)
     if p.kind == 'bool':
-        if isinstance(value, bool):
-            return value, None
-        return None, f'{name} must be true or false, got {_show(value)}'
+        if not isinstance(value, bool):
+            return None, f'{name} must be true or false, got {_show(value)}'
+        if p.start_only and name in (current or {}) and value != current[name]:
+            return None, (f'{name} is fixed while the node runs; restart it with '
+                          f'-p {name}:={str(value).lower()}')
+        return value, None
     if p.kind == 'string':
         if not isinstance(value, str):
             return None, f'{name} must be a string, got {_show(value)}'
@@ -338,7 +348,10 @@ def plan_request(current, items, atomic=False):
         first = next(r for r in reasons if r)
         plan.reasons = [r or f'not set: {first}' for r in reasons]
         return plan
-    plan.changes = {n: v for (n, _), (v, r) in zip(items, checked) if r is None}
+    # A start-only parameter "set" to what it is changes nothing (and rclpy
+    # refuses any set of a parameter its descriptor makes read-only).
+    plan.changes = {n: v for (n, _), (v, r) in zip(items, checked)
+                    if r is None and n not in START_ONLY}
     if any(k in plan.changes for k in DESIGN_KEYS):
         values = {k: current.get(k) for k in DESIGN_KEYS}
         values.update({k: v for k, v in plan.changes.items() if k in DESIGN_KEYS})

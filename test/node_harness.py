@@ -20,7 +20,7 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, TwistStamped
 from rcl_interfaces.msg import ParameterEvent
 from rcl_interfaces.srv import (DescribeParameters, GetParameters, SetParameters,
                                 SetParametersAtomically)
@@ -93,24 +93,36 @@ def to_time(ns):
 
 
 def twist_values(msg):
+    """The six axes of a Twist or TwistStamped."""
+    msg = getattr(msg, 'twist', msg)
     return [msg.linear.x, msg.linear.y, msg.linear.z, msg.angular.x, msg.angular.y,
             msg.angular.z]
 
 
-def make_twist(u):
+def make_twist(u, stamp_ns=None, frame_id=''):
+    """A Twist of `u`; a TwistStamped if `stamp_ns` is given (0: stamp unset)."""
     m = Twist()
     m.linear.x, m.linear.y, m.linear.z, m.angular.x, m.angular.y, m.angular.z = map(float, u)
-    return m
+    if stamp_ns is None:
+        return m
+    out = TwistStamped(twist=m)
+    out.header.stamp, out.header.frame_id = to_time(stamp_ns), frame_id
+    return out
 
 
 class Client:
-    """The test's own rclpy node: clock, inputs, outputs, parameter calls."""
+    """The test's own rclpy node: clock, inputs, outputs, parameter calls.
 
-    def __init__(self, ns='', domain_id=None):
+    `stamped`: cmd_vel and cmd_vel_shaped are TwistStamped (a node with
+    ``enable_stamped_cmd_vel``); `node_name`: the shaper node's (remapped) name.
+    """
+
+    def __init__(self, ns='', domain_id=None, stamped=False, node_name='input_shaper'):
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.ns = ns
-        self.fqn = f'{ns}/input_shaper'
+        self.stamped = stamped
+        self.fqn = f'{ns}/{node_name}'
         self.node = rclpy.create_node('shaper_test_client', namespace=ns or None,
                                       context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -119,10 +131,11 @@ class Client:
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.pub_clock = n.create_publisher(Clock, f'{ns}/clock', 10)
-        self.pub_twist = n.create_publisher(Twist, 'cmd_vel', 10)
+        twist_type = TwistStamped if stamped else Twist
+        self.pub_twist = n.create_publisher(twist_type, 'cmd_vel', 10)
         self.pub_joint = n.create_publisher(JointState, 'joint_command', 10)
         self.twists, self.joints, self.active, self.diags, self.events = [], [], [], [], []
-        n.create_subscription(Twist, 'cmd_vel_shaped', self.twists.append, 100)
+        n.create_subscription(twist_type, 'cmd_vel_shaped', self.twists.append, 100)
         n.create_subscription(JointState, 'joint_command_shaped', self.joints.append, 100)
         n.create_subscription(Float64MultiArray, f'{self.fqn}/active_shaper',
                               self.active.append, latched)
@@ -250,12 +263,17 @@ class TwistRig:
         self.period = period_ns
         self.active = False
         self.outputs, self.log = [], []
+        self.frames = []        # frame_id of each stamped output
 
     def _expect(self, n, what):
         target = len(self.outputs) + n
         self.c.spin_until(lambda: len(self.c.twists) >= target, what)
         assert len(self.c.twists) == target, f'extra output while waiting for {what}'
         for m in self.c.twists[len(self.outputs):]:
+            if self.c.stamped:           # stamped with the node's clock at the output
+                stamp = m.header.stamp
+                assert stamp.sec * 1_000_000_000 + stamp.nanosec == self.c.now_ns
+                self.frames.append(m.header.frame_id)
             self.outputs.append((self.c.now_ns, twist_values(m)))
 
     def advance_to(self, ns):
@@ -273,9 +291,11 @@ class TwistRig:
         if not self.c.clock_confirmed:
             self.c.sync_clock(self.c.now_ns)
 
-    def send(self, u):
+    def send(self, u, frame_id='base_link'):
+        """Publish `u` (stamped now on a stamped client) and await its immediate output."""
         self.ensure_clock()
-        self.c.pub_twist.publish(make_twist(u))
+        stamp = self.c.now_ns if self.c.stamped else None
+        self.c.pub_twist.publish(make_twist(u, stamp, frame_id))
         self.log.append((self.c.now_ns, 'in', [float(v) for v in u]))
         self.active = True
         self._expect(1, f'the immediate output at {self.c.now_ns}')

@@ -4,6 +4,7 @@ The test owns /clock, so every output's time is known and the node's output
 is checked against the convolution, sum_i A_i u(t - t_i), to 1e-9 at every
 published sample.
 """
+import contextlib
 import math
 import time
 
@@ -22,14 +23,18 @@ ZVD = design_shaper('zvd', 0.74)
 EI = design_shaper('ei', 0.74)
 
 
-@pytest.fixture
-def sim_node(tmp_path, request):
-    """A shaper node on the test's clock; yields (client, process)."""
-    args = list(getattr(request, 'param', ()))
+@contextlib.contextmanager
+def sim_node_at(log, *args):
+    """A shaper node on the test's clock (`args` after --ros-args); yields (client, process).
+
+    The client follows the node's ``enable_stamped_cmd_vel`` and ``__node``
+    remap in `args`.
+    """
     ns, remaps = private_ns()
     proc = start_node(*remaps, '-p', 'use_sim_time:=true', '-p', 'publish_rate_hz:=100.0',
-                      *args, log=tmp_path / 'node.log')
-    client = Client(ns)
+                      *args, log=log)
+    name = next((a.split(':=')[1] for a in args if a.startswith('__node:=')), 'input_shaper')
+    client = Client(ns, stamped='enable_stamped_cmd_vel:=true' in args, node_name=name)
     try:
         client.wait_ready(proc)
         client.sync_clock(T0_NS)
@@ -37,8 +42,15 @@ def sim_node(tmp_path, request):
     finally:
         client.close()
         rc = stop_node(proc)
-        print((tmp_path / 'node.log').read_text())
+        print(log.read_text())
         assert rc == 0, f'node exit code {rc}'
+
+
+@pytest.fixture
+def sim_node(tmp_path, request):
+    """A shaper node on the test's clock; yields (client, process)."""
+    with sim_node_at(tmp_path / 'node.log', *getattr(request, 'param', ())) as node:
+        yield node
 
 
 def check_exact(rig, shaper, initial=None):
@@ -374,6 +386,61 @@ def test_bad_inputs_never_reach_the_output_and_are_reported(sim_node):
         rig.outputs.append(None)                  # (twist timer outputs: not checked here)
     client.spin_until(lambda: diag_counter(client, 'joint_command_rejected') == len(bad_joints)
                       and diag_counter(client, 'cmd_vel_rejected') == 3, 'the rejection counts')
+
+
+# --------------------------------------------------------------------------
+def _stamped_timeline():
+    """A step, a ramp on two axes and a stop, off the timer grid; ends before ZVD settles."""
+    t = T0_NS + 23 * MS + 417
+    events = [(t, 'in', [1.0, 0.0, 0.0, 0.0, 0.0, -0.5])]
+    for k in range(1, 5):
+        t += 70 * MS + 3 * k
+        events.append((t, 'in', [1.0, 0.1 * k, 0.0, 0.0, 0.0, -0.5 + 0.2 * k]))
+    t += 250 * MS + 1
+    events.append((t, 'in', [0.0] * 6))
+    return events + [(t + 1300 * MS, 'end', None)]
+
+
+STAMPED_ARGS = ('-p', 'shaper.method:=zvd', '-p', 'input_timeout_s:=0.3')
+
+
+@pytest.mark.parametrize('sim_node', [STAMPED_ARGS + ('-p', 'enable_stamped_cmd_vel:=true')],
+                         indirect=True)
+def test_a_stamped_cmd_vel_is_shaped_like_a_plain_one_and_bad_stamps_are_refused(sim_node,
+                                                                                  tmp_path):
+    client, _ = sim_node
+    rig = TwistRig(client)
+    run(rig, _stamped_timeline())
+    check_exact(rig, ZVD)
+    assert set(rig.frames) == {'base_link'}      # the input's frame, on every output
+    # The same timeline through a plain Twist node: the same values at the same times.
+    with sim_node_at(tmp_path / 'plain.log', *STAMPED_ARGS) as (plain_client, _):
+        plain = TwistRig(plain_client)
+        run(plain, _stamped_timeline())
+    assert [ns for ns, _ in plain.outputs] == [ns for ns, _ in rig.outputs]
+    for (_, y), (_, z) in zip(rig.outputs, plain.outputs):
+        np.testing.assert_allclose(y, z, rtol=0, atol=1e-12)
+    # Bad stamps, by the joint_command rules, never reach the output: after
+    # each batch one good command gives exactly one output (rig.send checks).
+    good = [0.3, 0, 0, 0, 0, 0]
+    rig.send(good, frame_id='odom')
+    last = rig.c.now_ns
+    assert rig.frames[-1] == 'odom'
+    client.pub_twist.publish(make_twist(good, last - 1))              # out of order
+    client.pub_twist.publish(make_twist(good, last + 1500 * MS))      # > 1 s ahead
+    rig.send(good)
+    stale = rig.c.now_ns + 10 * MS                                    # newer than the last ...
+    for _ in range(35):                                               # ... then 0.34 s old
+        rig.advance_to((rig.c.now_ns // PERIOD_NS + 1) * PERIOD_NS)
+    client.pub_twist.publish(make_twist(good, stale))
+    rig.send([0.0] * 6)
+    client.pub_twist.publish(make_twist([float('nan')] + good[1:], rig.c.now_ns))
+    rig.send([0.0] * 6)
+    assert rig.log[-1][0] == rig.c.now_ns
+    for _ in range(12):                           # let a diagnostics report go out
+        rig.advance_to((rig.c.now_ns // PERIOD_NS + 1) * PERIOD_NS)
+    client.spin_until(lambda: diag_counter(client, 'cmd_vel_rejected') == 4,
+                      'the rejection count')
 
 
 # --------------------------------------------------------------------------

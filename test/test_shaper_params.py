@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from input_shaper_ros.command_stream import (MAX_COMMAND, CommandStream, InputFault,
-                                            JointCommandStream, check_values)
+                                            JointCommandStream, check_stamp, check_values)
 from input_shaper_ros.design_worker import DesignWorker
 from input_shaper_ros.shaper_params import (DESIGN_KEYS, PARAMETERS, UnreadableValue,
                                             check_parameter, check_setting, format_value,
@@ -73,6 +73,7 @@ def test_settings_checks():
 
 CURRENT = {p.name: p.default for p in PARAMETERS if p.name in DESIGN_KEYS}
 CURRENT['use_sim_time'] = False
+CURRENT['enable_stamped_cmd_vel'] = False
 
 
 @pytest.mark.parametrize('name, value, expected', [
@@ -88,6 +89,9 @@ CURRENT['use_sim_time'] = False
     ('keep_travel', False, False),
     ('use_sim_time', False, False),                   # what it is: a no-op
     ('use_sim_time', True, None),                     # fixed while running
+    ('enable_stamped_cmd_vel', False, False),         # start-only: what it is
+    ('enable_stamped_cmd_vel', True, None),
+    ('enable_stamped_cmd_vel', 1, None),
     ('shaper.method', 'UM-ZV', 'UM-ZV'),
 ])
 def test_check_parameter_normalizes_or_refuses(name, value, expected):
@@ -126,6 +130,26 @@ def test_a_plain_request_is_one_change_with_a_result_per_parameter():
     assert plan.request.band == (0.5, 1.5)
     plan = plan_request(dict(CURRENT, **{'shaper.damping_ratio': 0.5}), [('keep_travel', False)])
     assert plan.request is None and plan.changes == {'keep_travel': False}
+
+
+def test_a_start_only_parameter_set_to_what_it_is_changes_nothing():
+    plan = plan_request(CURRENT, [('enable_stamped_cmd_vel', False), ('keep_travel', False)])
+    assert plan.reasons == [None, None] and plan.changes == {'keep_travel': False}
+    plan = plan_request(CURRENT, [('enable_stamped_cmd_vel', True)])
+    assert 'fixed while the node runs' in plan.reasons[0] and not plan.changes
+    # At start (no current values) it is only type-checked.
+    assert check_parameter('enable_stamped_cmd_vel', True) == (True, None)
+
+
+def test_stamp_rules_name_the_input():
+    check_stamp(None, 5.0, 1.0, 0.5, 'cmd_vel')               # unset: not checked
+    check_stamp(10.9, 10.0, 10.0, 0.5, 'cmd_vel')
+    for args, reason in [((11.5, None, 10.0, 0.5), 'cmd_vel stamp is 1.500 s ahead'),
+                         ((9.99, 10.0, 10.0, 0.5), 'cmd_vel stamp 9.99.* older than the last one'),
+                         ((9.0, None, 10.0, 0.5), 'cmd_vel stamp is 1.000 s old')]:
+        with pytest.raises(InputFault, match=reason):
+            check_stamp(*args, 'cmd_vel')
+    check_stamp(1.0, None, 100.0, 0.0, 'cmd_vel')            # stale_after 0: never stale
 
 
 def test_an_atomic_request_is_all_or_nothing():
