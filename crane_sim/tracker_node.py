@@ -156,7 +156,7 @@ class PayloadTrackerNode(Node):
                                throttle_duration_sec=2.0)
 
     def _publish_diagnostics(self):
-        st = DiagnosticStatus(name='payload_tracker: payload', hardware_id='payload_camera')
+        st = DiagnosticStatus(name=f'{self.get_name()}: payload', hardware_id='payload_camera')
         lost = self.counts['lost']
         st.level = DiagnosticStatus.OK if lost == 0 else DiagnosticStatus.WARN
         st.message = ('tracking' if lost == 0 else f'payload not found in {lost} frames')

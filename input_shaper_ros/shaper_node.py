@@ -439,8 +439,12 @@ class ShaperNode(Node):
               ('last_design_error', self._design_error), ('designing', self._designing),
               ('design_worker_pid', self._worker.pid),
               ('design_worker_restarts', self._worker.restarts)]
+        # Named after the node as it runs (remapped too), so two shapers on
+        # one robot report apart; hardware_id: the fully qualified name.
+        name, hardware_id = self.get_name(), self.get_fully_qualified_name()
         shaper = DiagnosticStatus(
-            level=_WARN if self._design_error else _OK, name='input_shaper: shaper',
+            level=_WARN if self._design_error else _OK, name=f'{name}: shaper',
+            hardware_id=hardware_id,
             message=self._design_error or self._describe(),
             values=[KeyValue(key=k, value=format_value(v)) for k, v in kv])
         kv = [('cmd_vel', states[0]), ('joint_command', states[1]),
@@ -449,7 +453,7 @@ class ShaperNode(Node):
               ('velocity_clamped', stats['clamped']), ('last_fault', fault),
               ('input_timeout_s', self._timeout), ('publish_rate_hz', self._rate)]
         inputs = DiagnosticStatus(
-            level=_WARN if fault else _OK, name='input_shaper: inputs',
+            level=_WARN if fault else _OK, name=f'{name}: inputs', hardware_id=hardware_id,
             message=fault or 'ok', values=[KeyValue(key=k, value=format_value(v)) for k, v in kv])
         msg = DiagnosticArray(status=[shaper, inputs])
         msg.header.stamp = self.get_clock().now().to_msg()

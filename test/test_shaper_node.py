@@ -444,6 +444,25 @@ def test_a_stamped_cmd_vel_is_shaped_like_a_plain_one_and_bad_stamps_are_refused
 
 
 # --------------------------------------------------------------------------
+@pytest.mark.parametrize('sim_node', [('-r', '__node:=crane_2_shaper')], indirect=True)
+def test_a_remapped_node_reports_diagnostics_under_its_own_name(sim_node):
+    client, _ = sim_node
+    assert client.fqn.endswith('/crane_2_shaper')      # its services answer there too
+    rig = TwistRig(client)
+    rig.send([0.1, 0, 0, 0, 0, 0])
+    client.pub_twist.publish(make_twist([float('nan')] * 6))     # a refused input
+    rig.send([0.2, 0, 0, 0, 0, 0])
+    for _ in range(12):                           # let a diagnostics report go out
+        rig.advance_to((rig.c.now_ns // PERIOD_NS + 1) * PERIOD_NS)
+    client.spin_until(lambda: diag_counter(client, 'cmd_vel_rejected') == 1, 'the report')
+    statuses = [s for d in client.diags for s in d.status]
+    assert {s.name for s in statuses} == {'crane_2_shaper: shaper', 'crane_2_shaper: inputs'}
+    assert {s.hardware_id for s in statuses} == {client.fqn}
+    assert any(s.name == 'crane_2_shaper: inputs' and s.level == s.WARN
+               and s.message.startswith('cmd_vel: cmd_vel is not finite') for s in statuses)
+
+
+# --------------------------------------------------------------------------
 @pytest.mark.parametrize('sim_node', [('-p', 'shaper.method:=zvd', '-p',
                                        'input_timeout_s:=0.3')], indirect=True)
 def test_silence_is_a_shaped_stop_then_the_stream_goes_quiet(sim_node):
