@@ -18,7 +18,27 @@ import threading
 from . import shapers
 from .shaper_params import is_cheap
 
-__all__ = ['DesignWorker', 'one_line']
+__all__ = ['DesignWorker', 'design_product', 'one_line']
+
+
+def design_product(request):
+    """The Shaper of a DesignRequest, or of a ShaperRequest: its factors' designs convolved.
+
+    Raises
+    ------
+    ShaperDesignError
+        A factor cannot be designed; the reason names it (``shaper.mode2.*: ...``).
+    """
+    if isinstance(request, shapers.DesignRequest):
+        return shapers.design(request)
+    product = None
+    for names, factor in request.factors:
+        try:
+            shaper = shapers.design(factor)
+        except shapers.ShaperDesignError as exc:
+            raise shapers.ShaperDesignError(f'{names}: {one_line(exc)}') from None
+        product = shaper if product is None else product.convolve(shaper)   # multi-mode
+    return product
 
 
 def _serve(conn):
@@ -36,7 +56,7 @@ def _serve(conn):
         if req is None:
             return
         try:
-            s = shapers.design(req)
+            s = design_product(req)
             conn.send((True, (s.amplitudes.tolist(), s.times.tolist(), s.method,
                               s.frequency_hz, s.damping_ratio)))
         except Exception as exc:                    # report, never die on a bad design
@@ -87,11 +107,14 @@ class DesignWorker:
         self._thread.start()
 
     def submit(self, request, timeout=30.0):
-        """Start designing `request`; a Future of the Shaper (or ShaperDesignError)."""
+        """Start designing `request`; a Future of the Shaper (or ShaperDesignError).
+
+        `request` is a DesignRequest or a ShaperRequest (see :func:`design_product`).
+        """
         future = concurrent.futures.Future()
         if is_cheap(request):
             try:
-                future.set_result(shapers.design(request))
+                future.set_result(design_product(request))
             except shapers.ShaperDesignError as exc:
                 future.set_exception(exc)
             return future

@@ -39,11 +39,11 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from . import shapers
 from .command_stream import CommandStream, JointCommandStream, check_stamp, check_values
-from .design_worker import DesignWorker, one_line
+from .design_worker import DesignWorker, design_product, one_line
 from .ros_main import ParameterHost, Throttled, log_line, spin_node
 from .shaper_params import (AXES, DESIGN_KEYS, PARAMETERS, START_ONLY, USE_SIM_TIME,
                             UnreadableValue,
-                            check_parameter, format_value, plan_request, request_from_values,
+                            check_parameter, format_value, plan_request, shaper_request,
                             velocity_limits)
 
 _OK, _WARN = DiagnosticStatus.OK, DiagnosticStatus.WARN
@@ -65,8 +65,8 @@ class ShaperNode(Node):
         self._check_start_values()
         for p in PARAMETERS:
             self._declare(p)
-        self._request = request_from_values(self._values())   # ShaperDesignError: bad config
-        self._shaper = shapers.design(self._request)           # a parameter file: one design
+        self._request = shaper_request(self._values())   # ShaperDesignError: bad config
+        self._shaper = design_product(self._request)     # a parameter file: one design
         self._worker = DesignWorker(start_now=True)
         self._lock = threading.Lock()                    # streams and counters
         self._internal = threading.local()               # the plan a service set carries
@@ -424,15 +424,22 @@ class ShaperNode(Node):
         if not self._diag_dirty and self._diag_count % 10:
             return                  # full report once a second, or at once on news
         self._diag_dirty = False
-        s, req = self._shaper, self._request
+        s, req, second = self._shaper, self._request.first, self._request.second
         with self._lock:
             stats = dict(self._stats)
             states = [self._state(self._twist), self._state(self._joints.stream)]
             fault, self._last_fault = self._last_fault, ''
-        kv = [('method', s.method), ('frequency_hz', req.frequency_hz),
+        kv = [('method', req.method), ('frequency_hz', req.frequency_hz),
               ('damping_ratio', req.damping_ratio), ('vtol', req.vtol),
               ('insensitivity', req.insensitivity), ('band', req.band),
-              ('negative_amplitude', req.negative_amplitude), ('impulses', len(s.times)),
+              ('negative_amplitude', req.negative_amplitude),
+              ('mode2_method', second.method if second else 'none')]
+        if second:
+            kv += [('mode2_frequency_hz', second.frequency_hz),
+                   ('mode2_damping_ratio', second.damping_ratio), ('mode2_vtol', second.vtol),
+                   ('mode2_insensitivity', second.insensitivity), ('mode2_band', second.band),
+                   ('mode2_negative_amplitude', second.negative_amplitude)]
+        kv += [('impulses', len(s.times)),
               ('duration_s', s.duration), ('amplitudes', list(s.amplitudes)),
               ('times', list(s.times)), ('designs_accepted', stats['designs_accepted']),
               ('designs_refused', stats['designs_refused']),

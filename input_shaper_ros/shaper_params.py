@@ -7,14 +7,15 @@ into declared ROS parameters with descriptors, and hands every
 and merges the valid ones into at most one design request. Every rule lives
 here and is tested without ROS.
 """
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import difflib
 import math
 
 from .shapers import DesignRequest, METHODS, ShaperDesignError, canonical_method
 
 __all__ = ['Param', 'PARAMETERS', 'DESIGN_KEYS', 'READ_ONLY', 'START_ONLY', 'AXES', 'RequestPlan',
-           'request_from_values', 'check_parameter', 'check_setting', 'plan_request',
+           'request_from_values', 'ShaperRequest', 'shaper_request', 'MODE2',
+           'NO_MODE2', 'is_mode2_off', 'check_parameter', 'check_setting', 'plan_request',
            'is_cheap', 'velocity_limits', 'format_value', 'UnreadableValue', 'USE_SIM_TIME']
 
 #: Twist axes, in the order the node shapes them.
@@ -53,7 +54,12 @@ class Param:
                 f"{self.high:g}{')' if self.high_open else ']'}")
 
 
-PARAMETERS = (
+#: Prefix of the second mode's design parameters (a second factor, convolved).
+MODE2 = 'shaper.mode2.'
+#: ``shaper.mode2.method`` when there is no second factor.
+NO_MODE2 = 'none'
+
+_FIRST_MODE = (
     Param('shaper.method', 'zv', 'Shaper method: ' + ', '.join(METHODS)
           + " (case-insensitive, '-' = '_')", kind='string'),
     Param('shaper.frequency_hz', 0.74, 'Modeled natural frequency, Hz', 1e-3, 1e3),
@@ -68,9 +74,23 @@ PARAMETERS = (
           '[low, high] normalized band overriding insensitivity (unsymmetric SI), '
           '0 < low < 1 < high; [] or unset = none', kind='band'),
     Param('shaper.negative_amplitude', 0.5, 'A_max of the SNA methods, 0..1', 0.0, 1.0),
-    Param('shaper.amplitudes', [1.0], 'Read-only: amplitudes of the active shaper',
+)
+# The second mode: the same design parameters and defaults under shaper.mode2.,
+# off ('none') by default; its shaper is convolved with the first's.
+_SECOND_MODE = tuple(
+    replace(p, name=MODE2 + p.name[len('shaper.'):],
+            default=NO_MODE2 if p.name == 'shaper.method' else p.default,
+            description=('Second-mode factor (convolved with the first): '
+                         + (f"{NO_MODE2} (off) or a method as shaper.method"
+                            if p.name == 'shaper.method' else p.description)))
+    for p in _FIRST_MODE)
+
+PARAMETERS = _FIRST_MODE + _SECOND_MODE + (
+    Param('shaper.amplitudes', [1.0],
+          'Read-only: amplitudes of the active shaper (the product of both modes)',
           kind='double_array', read_only=True),
-    Param('shaper.times', [0.0], 'Read-only: impulse times of the active shaper, s',
+    Param('shaper.times', [0.0],
+          'Read-only: impulse times of the active shaper (the product of both modes), s',
           kind='double_array', read_only=True),
     Param('publish_rate_hz', 100.0, 'Rate of the shaped output stream, Hz', 1.0, 5000.0),
     Param('input_timeout_s', 0.5,
@@ -116,37 +136,88 @@ class UnreadableValue:
         return f'a value of unknown parameter type {self.type_id}'
 
 
-def request_from_values(values):
-    """A :class:`DesignRequest` from node parameter values.
+def request_from_values(values, prefix='shaper.'):
+    """A :class:`DesignRequest` from node parameter values, of one factor.
 
     Parameters
     ----------
     values : dict
         ``{'shaper.method': ..., 'shaper.frequency_hz': ..., ...}``; missing
         keys take their defaults.
+    prefix : str
+        ``'shaper.'`` (the first mode) or :data:`MODE2`.
 
     Raises
     ------
     ShaperDesignError
         One-line reason for a malformed request.
     """
-    def get(name):
-        v = values.get(name, _BY_NAME[name].default)
-        return _BY_NAME[name].default if v is None and name != 'shaper.band' else v
+    def get(key):
+        p = _BY_NAME[prefix + key]
+        v = values.get(p.name, p.default)
+        return p.default if v is None and p.kind != 'band' else v
 
-    insensitivity = get('shaper.insensitivity')
-    band, reason = _band(get('shaper.band'))
+    insensitivity = get('insensitivity')
+    band, reason = _band(get('band'), prefix + 'band')
     if reason:
         raise ShaperDesignError(reason)
     return DesignRequest(
-        method=get('shaper.method'),
-        frequency_hz=get('shaper.frequency_hz'),
-        damping_ratio=get('shaper.damping_ratio'),
-        vtol=get('shaper.vtol'),
+        method=get('method'),
+        frequency_hz=get('frequency_hz'),
+        damping_ratio=get('damping_ratio'),
+        vtol=get('vtol'),
         insensitivity=None if insensitivity in (0, 0.0) else insensitivity,
         band=tuple(band) if band else None,
-        negative_amplitude=get('shaper.negative_amplitude'),
+        negative_amplitude=get('negative_amplitude'),
     )
+
+
+@dataclass(frozen=True)
+class ShaperRequest:
+    """The active shaper's design: ``shaper.*``, times ``shaper.mode2.*`` if set.
+
+    The shaper is the first factor's design convolved with the second's
+    (:meth:`~input_shaper_ros.shapers.Shaper.convolve`); each factor is
+    designed and named on its own (:func:`~input_shaper_ros.design_worker.design_product`).
+    """
+
+    first: DesignRequest
+    second: DesignRequest = None
+
+    @property
+    def factors(self):
+        """``[(parameter names, DesignRequest)]``, e.g. ``('shaper.mode2.*', ...)``."""
+        out = [('shaper.*', self.first)]
+        return out + ([(MODE2 + '*', self.second)] if self.second is not None else [])
+
+    @property
+    def method(self):
+        """The methods of the factors, ``'sna_si*zv'`` for two."""
+        return '*'.join(r.method for _, r in self.factors)
+
+
+def is_mode2_off(method):
+    """True if `method` (a ``shaper.mode2.method`` value) is ``none``, in any case."""
+    return isinstance(method, str) and method.strip().lower() == NO_MODE2
+
+
+def shaper_request(values):
+    """The :class:`ShaperRequest` of node parameter values (both modes).
+
+    Raises
+    ------
+    ShaperDesignError
+        One-line reason naming the factor, e.g. ``shaper.mode2.*: ...``.
+    """
+    factors = []
+    for prefix in ('shaper.', MODE2):
+        if prefix == MODE2 and is_mode2_off(values.get(MODE2 + 'method', NO_MODE2)):
+            break
+        try:
+            factors.append(request_from_values(values, prefix))
+        except ShaperDesignError as exc:
+            raise ShaperDesignError(f'{prefix}*: {exc}') from None
+    return ShaperRequest(*factors)
 
 
 def _show(value, width=60):
@@ -175,19 +246,19 @@ def _numbers(value):
     return None if any(v is None for v in out) else out
 
 
-def _band(value):
-    """(band as [low, high] or [] for none, reason or None)."""
+def _band(value, name='shaper.band'):
+    """(band as [low, high] or [] for none, reason or None); `name` for the reason."""
     if value is None:
         return [], None
     band = _numbers(value)
     if band is None:
         if hasattr(value, '__len__') and not isinstance(value, (str, bytes)) and not len(value):
             return [], None         # an empty array of any type: none
-        return None, f'shaper.band must be numbers [low, high] or [] (none), got {_show(value)}'
+        return None, f'{name} must be numbers [low, high] or [] (none), got {_show(value)}'
     if not band:
         return [], None
     if len(band) != 2 or not all(map(math.isfinite, band)) or not 0.0 < band[0] < 1.0 < band[1]:
-        return None, ('shaper.band must be [low, high] normalized frequencies with '
+        return None, (f'{name} must be [low, high] normalized frequencies with '
                       f'0 < low < 1 < high, or [] (none), got {_show(band)}')
     return band, None
 
@@ -229,7 +300,7 @@ def check_parameter(name, value, current=None):
         return None, (f'{name} is read-only: it shows the active shaper; '
                       'set shaper.method and the design parameters instead')
     if p.kind == 'band':
-        band, reason = _band(value)
+        band, reason = _band(value, name)
         return (None, reason) if reason else (band, None)
     if p.kind == 'bool':
         if not isinstance(value, bool):
@@ -241,6 +312,8 @@ def check_parameter(name, value, current=None):
     if p.kind == 'string':
         if not isinstance(value, str):
             return None, f'{name} must be a string, got {_show(value)}'
+        if name == MODE2 + 'method' and is_mode2_off(value):
+            return value, None
         try:
             canonical_method(value)
         except ShaperDesignError as exc:        # (the name as typed may hold a newline)
@@ -291,13 +364,14 @@ class RequestPlan:
     ``reasons[k]`` is None if parameter ``k`` of the request is to be set,
     else its refusal; ``changes`` maps the names to set to their values
     (the last of a repeated name); ``request`` is the one
-    :class:`DesignRequest` the changes need (None: no design parameter set).
+    :class:`ShaperRequest` (both modes) the changes need (None: no design
+    parameter set).
     """
 
     names: list
     reasons: list
     changes: dict
-    request: DesignRequest = None
+    request: ShaperRequest = None
     atomic: bool = False
 
     def refuse_design(self, reason):
@@ -356,7 +430,7 @@ def plan_request(current, items, atomic=False):
         values = {k: current.get(k) for k in DESIGN_KEYS}
         values.update({k: v for k, v in plan.changes.items() if k in DESIGN_KEYS})
         try:
-            plan.request = request_from_values(values)
+            plan.request = shaper_request(values)
         except ShaperDesignError as exc:
             plan.refuse_design(f'cannot design: {exc}')
     return plan
@@ -374,7 +448,12 @@ def format_value(value):
 
 
 def is_cheap(request):
-    """True if `request` has a closed form (designed in microseconds)."""
+    """True if `request` (a DesignRequest, or every factor of a ShaperRequest) has a closed form.
+
+    Closed forms are designed in microseconds.
+    """
+    if isinstance(request, ShaperRequest):
+        return all(is_cheap(r) for _, r in request.factors)
     return request.method in _CHEAP or (
         request.method in _CHEAP_UNDAMPED and request.damping_ratio == 0.0)
 

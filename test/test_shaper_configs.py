@@ -47,7 +47,8 @@ def test_each_config_file_loads_into_the_node(tmp_path):
             runs.append((path, proc, Client(domain_id=domain)))
         for path, proc, client in runs:
             params = yaml.safe_load(path.read_text())['input_shaper']['ros__parameters']
-            design = params['shaper']
+            design = dict(params['shaper'])
+            mode2 = design.pop('mode2', None)            # a second factor, convolved
             client.spin_until(lambda: (client.active and _request_of(client))
                               or proc.poll() is not None, f'{path.name}: the active shaper',
                               120.0)
@@ -65,7 +66,16 @@ def test_each_config_file_loads_into_the_node(tmp_path):
                 if key in design:
                     assert float(got[key]) == design[key], (path.name, key)
             # ... and its active shaper is that design.
-            if design['method'] in SLOW:
+            if mode2 is not None:
+                # Two modes: the product of the two designs (SNA-SI from its
+                # warm-start table: fast enough to design here again).
+                assert got['mode2_method'] == mode2['method'], path.name
+                assert float(got['mode2_frequency_hz']) == mode2['frequency_hz'], path.name
+                expected = design_shaper(**design).convolve(design_shaper(**mode2))
+                assert n == len(expected.times) and expected.method.count('*') == 1
+                np.testing.assert_allclose(times, expected.times, rtol=0, atol=1e-9)
+                np.testing.assert_allclose(amps, expected.amplitudes, rtol=0, atol=1e-9)
+            elif design['method'] in SLOW:
                 # Optimisations of seconds: check what the method specifies
                 # rather than design it a second time here.
                 assert times[0] == 0.0 and abs(amps.sum() - 1.0) < 1e-9

@@ -524,6 +524,105 @@ def test_velocity_limit_clamps_the_negative_shaper_overshoot_and_reports_it(sim_
 
 
 # --------------------------------------------------------------------------
+ZVD_21 = design_shaper('zvd', 2.1)
+TWO_MODE = ZVD.convolve(ZVD_21)
+
+
+def _active(client):
+    m = client.active[-1]
+    n = m.layout.dim[1].size
+    return list(m.data[:n]), list(m.data[n:])
+
+
+def _design_events(client):
+    """The node's parameter events that carry design parameters."""
+    return [e for e in client.events if e.node == client.fqn
+            and any(p.name.startswith('shaper.') and p.name not in ('shaper.times',
+                                                                     'shaper.amplitudes')
+                    for p in e.changed_parameters)]
+
+
+@pytest.mark.parametrize('sim_node', [(
+    '-p', 'shaper.method:=zvd', '-p', 'shaper.mode2.method:=zvd',
+    '-p', 'shaper.mode2.frequency_hz:=2.1', '-p', 'input_timeout_s:=1000.0')], indirect=True)
+def test_a_two_mode_shaper_is_the_product_and_a_retune_of_either_mode_is_bumpless(sim_node):
+    """ZVD at 0.74 Hz * ZVD at 2.1 Hz; retuned in both modes by one request, then mid-move
+    the second mode becomes EI (the same mean delay, so the travel needs no correction)."""
+    client, _ = sim_node
+    # ~/active_shaper and shaper.times/amplitudes show the product (9 merged impulses).
+    times, amps = _active(client)
+    np.testing.assert_allclose(times, TWO_MODE.times, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(amps, TWO_MODE.amplitudes, rtol=0, atol=1e-12)
+    got = client.get_parameters(['shaper.times', 'shaper.amplitudes'])
+    assert (got['shaper.times'], got['shaper.amplitudes']) == (times, amps)
+    # One request touching both modes: one design, one shaper, one parameter event.
+    rig = TwistRig(client)
+    n = len(client.active)
+    client.events.clear()
+    run(rig, [(T0_NS + 5 * MS, 'retune', {'shaper__frequency_hz': 0.8,
+                                          'shaper__mode2__frequency_hz': 2.0})])
+    client.spin_until(lambda: _design_events(client), 'the design event')
+    (event,) = _design_events(client)
+    assert {p.name for p in event.changed_parameters} == {
+        'shaper.frequency_hz', 'shaper.mode2.frequency_hz', 'shaper.times', 'shaper.amplitudes'}
+    assert len(client.active) == n + 1
+    both = design_shaper('zvd', 0.8).convolve(design_shaper('zvd', 2.0))
+    np.testing.assert_allclose(rig.log[-1][2][1], both.times, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rig.log[-1][2][0], both.amplitudes, rtol=0, atol=1e-12)
+    # A step, and mid-move (impulses of the product still to come) a second-mode retune.
+    up = T0_NS + 17 * MS + 3
+    switch = up + 700 * MS + 9
+    v = [0.6, 0.0, 0.0, 0.0, 0.0, -0.2]
+    run(rig, [(up, 'in', v), (switch, 'retune', {'shaper__mode2__method': 'ei'}),
+              (switch, 'in', v)])
+    after = design_shaper('zvd', 0.8).convolve(design_shaper('ei', 2.0))
+    np.testing.assert_allclose(rig.log[-2][2][1], after.times, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rig.log[-2][2][0], after.amplitudes, rtol=0, atol=1e-12)
+    # No jump at the switch: the output just after the retune is the one before it.
+    np.testing.assert_allclose([y for ns, y in rig.outputs if ns == switch][-1],
+                               [y for ns, y in rig.outputs if ns < switch][-1], rtol=0,
+                               atol=1e-12)
+    run(rig, [(switch + 600 * MS + 1, 'in', [0.0] * 6), (switch + 3000 * MS, 'end', None)])
+    # Every output is the exact convolution with the product active at each change.
+    check_exact(rig, TWO_MODE)
+    assert rig.outputs[-1][1] == pytest.approx([0.0] * 6, abs=1e-12)
+
+
+@pytest.mark.parametrize('sim_node', [(
+    '-p', 'shaper.method:=zv', '-p', 'shaper.mode2.method:=zvd',
+    '-p', 'shaper.mode2.frequency_hz:=2.1')], indirect=True)
+def test_a_two_mode_request_either_factor_of_which_cannot_be_designed_is_refused(sim_node):
+    client, _ = sim_node
+    before = _active(client)
+    n = len(client.active)
+    names = ['shaper.method', 'shaper.damping_ratio', 'shaper.mode2.method',
+             'shaper.mode2.damping_ratio']
+    values = client.get_parameters(names)
+    # 3-hump EI has no solution at damping 0.9: the second factor, then the first.
+    for factor in ('shaper.mode2', 'shaper'):
+        key = factor.replace('.', '__')
+        results = client.set_parameters(**{f'{key}__method': '3hump_ei',
+                                           f'{key}__damping_ratio': 0.9})
+        for r in results:
+            assert not r.successful and '\n' not in r.reason, results
+            assert r.reason.startswith(f'cannot design: {factor}.*: 3-hump EI'), r.reason
+        assert client.get_parameters(names) == values
+    bad = client.set_parameters(shaper__mode2__method='bogus', shaper__frequency_hz=0.9)
+    assert not bad[0].successful and 'shaper.mode2.method' in bad[0].reason
+    assert bad[1].successful                              # the valid one is set
+    client.spin_until(lambda: len(client.active) > n, 'the retuned first mode')
+    # Nothing refused reached the active shaper; the valid change kept the second mode.
+    assert len(client.active) == n + 1
+    expected = design_shaper('zv', 0.9).convolve(ZVD_21)
+    np.testing.assert_allclose(_active(client)[0], expected.times, rtol=0, atol=1e-12)
+    assert _active(client) != before
+    # Off again: the first mode alone.
+    assert client.set_parameters(shaper__mode2__method='None')[0].successful
+    client.spin_until(lambda: len(client.active) > n + 1, 'the one-mode shaper')
+    np.testing.assert_allclose(_active(client)[0], design_shaper('zv', 0.9).times, atol=1e-12)
+
+
+# --------------------------------------------------------------------------
 def test_on_the_wall_clock_the_node_streams_retunes_and_changes_rate(tmp_path):
     """The node as a crane runs it (wall clock, EventsExecutor, parameter thread)."""
     ns, remaps = private_ns()

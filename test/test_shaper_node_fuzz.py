@@ -13,8 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from input_shaper_ros.shaper_params import DESIGN_KEYS, PARAMETERS, request_from_values
-from input_shaper_ros.shapers import design
+from input_shaper_ros.design_worker import design_product
+from input_shaper_ros.shaper_params import DESIGN_KEYS, PARAMETERS, shaper_request
 from node_harness import (PERIOD_NS, T0_NS, Client, diag_counter, make_twist, private_ns,
                           start_node, stop_node, to_time, twist_values)
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType as T, ParameterValue
@@ -127,8 +127,9 @@ def test_fuzz_parameter_services_1000_requests(tmp_path):
             else:
                 assert (new['shaper.times'], new['shaper.amplitudes']) == (
                     state['shaper.times'], state['shaper.amplitudes']), (k, items)
-            # The active shaper is the design of the parameters the node shows.
-            shaper = design(request_from_values(new))
+            # The active shaper is the design of the parameters the node shows
+            # (both modes when shaper.mode2.method is set).
+            shaper = design_product(shaper_request(new))
             np.testing.assert_allclose(new['shaper.times'], shaper.times, atol=1e-12)
             np.testing.assert_allclose(new['shaper.amplitudes'], shaper.amplitudes, atol=1e-12)
             state = new
@@ -139,13 +140,13 @@ def test_fuzz_parameter_services_1000_requests(tmp_path):
         results = client.set_parameters(publish_rate_hz=100.0, max_velocity=[0.0],
                                         max_joint_velocity=0.0, input_timeout_s=0.0,
                                         shaper__method='zv', shaper__frequency_hz=0.74,
-                                        shaper__damping_ratio=0.0)
+                                        shaper__damping_ratio=0.0, shaper__mode2__method='none')
         assert all(r.successful for r in results), results
         latches += 1
         client.spin_until(lambda: len(client.active) == 1 + latches, 'the last shaper')
         m = client.active[-1]
         n = m.layout.dim[1].size
-        np.testing.assert_allclose(m.data[:n], design(request_from_values(
+        np.testing.assert_allclose(m.data[:n], design_product(shaper_request(
             {'shaper.method': 'zv'})).times, atol=1e-12)
         assert len(client.active) == 1 + latches            # one latch per design request
         client.pub_twist.publish(make_twist([0.5, 0, 0, 0, 0, 0]))

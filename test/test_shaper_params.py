@@ -8,10 +8,11 @@ import pytest
 
 from input_shaper_ros.command_stream import (MAX_COMMAND, CommandStream, InputFault,
                                             JointCommandStream, check_stamp, check_values)
-from input_shaper_ros.design_worker import DesignWorker
+from input_shaper_ros.design_worker import DesignWorker, design_product
 from input_shaper_ros.shaper_params import (DESIGN_KEYS, PARAMETERS, UnreadableValue,
                                             check_parameter, check_setting, format_value,
-                                            is_cheap, plan_request, request_from_values,
+                                            ShaperRequest, is_cheap, plan_request,
+                                            request_from_values, shaper_request,
                                             velocity_limits)
 from input_shaper_ros.shapers import DesignRequest, ShaperDesignError, design_shaper
 
@@ -119,7 +120,7 @@ def test_a_plain_request_is_one_change_with_a_result_per_parameter():
     assert 'shaper.vtol' in plan.reasons[1]
     assert plan.changes == {'shaper.method': 'zvd', 'publish_rate_hz': 50.0,
                             'shaper.damping_ratio': 0.1}        # the last of a repeated name
-    assert plan.request == DesignRequest('zvd', damping_ratio=0.1)
+    assert plan.request == ShaperRequest(DesignRequest('zvd', damping_ratio=0.1))   # one mode
     # The design fails: its parameters are refused, the others still set.
     plan.refuse_design('cannot design: no solution')
     assert plan.changes == {'publish_rate_hz': 50.0} and plan.request is None
@@ -127,9 +128,37 @@ def test_a_plain_request_is_one_change_with_a_result_per_parameter():
     # A combination that cannot be a request: every design parameter refused together.
     plan = plan_request(CURRENT, [('shaper.method', 'si'), ('shaper.band', [0.5, 1.5]),
                                   ('input_timeout_s', 1.0)])
-    assert plan.request.band == (0.5, 1.5)
+    assert plan.request.first.band == (0.5, 1.5)
     plan = plan_request(dict(CURRENT, **{'shaper.damping_ratio': 0.5}), [('keep_travel', False)])
     assert plan.request is None and plan.changes == {'keep_travel': False}
+
+
+def test_two_mode_requests_name_the_factor_and_the_product_is_the_convolution():
+    one = shaper_request({})
+    assert one == ShaperRequest(DesignRequest()) and one.method == 'zv' and is_cheap(one)
+    two = shaper_request({'shaper.method': 'zvd', 'shaper.mode2.method': 'EI',
+                          'shaper.mode2.frequency_hz': 2.1, 'shaper.mode2.band': []})
+    assert two.second == DesignRequest('ei', 2.1) and two.method == 'zvd*ei' and is_cheap(two)
+    product = design_product(two)
+    expected = design_shaper('zvd').convolve(design_shaper('ei', 2.1))
+    np.testing.assert_array_equal(product.times, expected.times)
+    np.testing.assert_array_equal(product.amplitudes, expected.amplitudes)
+    assert not is_cheap(shaper_request({'shaper.mode2.method': 'um_si'}))
+    with pytest.raises(ShaperDesignError, match=r'^shaper.mode2.\*: shaper.mode2.band must'):
+        shaper_request({'shaper.mode2.method': 'zv', 'shaper.mode2.band': [0.3]})
+    with pytest.raises(ShaperDesignError, match=r'^shaper.mode2.\*: 3-hump EI equations'):
+        design_product(shaper_request({'shaper.mode2.method': '3hump_ei',
+                                       'shaper.mode2.damping_ratio': 0.9}))
+    with pytest.raises(ShaperDesignError, match=r'^shaper.\*: 3-hump EI equations'):
+        design_product(shaper_request({'shaper.method': '3hump_ei',
+                                       'shaper.damping_ratio': 0.9,
+                                       'shaper.mode2.method': 'zv'}))
+    # 'none' (any case) turns the second mode off; any other name is checked as a method.
+    assert check_parameter('shaper.mode2.method', ' None ') == (' None ', None)
+    assert 'unknown method' in check_parameter('shaper.mode2.method', 'nope')[1]
+    assert check_parameter('shaper.method', 'none')[1]
+    plan = plan_request(CURRENT, [('shaper.mode2.method', 'zv'), ('shaper.frequency_hz', 0.9)])
+    assert plan.request == ShaperRequest(DesignRequest(frequency_hz=0.9), DesignRequest())
 
 
 def test_a_start_only_parameter_set_to_what_it_is_changes_nothing():
