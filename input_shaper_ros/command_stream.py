@@ -21,8 +21,9 @@ __all__ = ['InputFault', 'CommandStream', 'JointCommandStream', 'TravelKeeper',
 #: units, and far enough from overflow that the shaper's sums of amplitude
 #: times change (and keep_travel's areas) stay finite and precise.
 MAX_COMMAND = 1e9
-#: A command stamp (joint_command, stamped cmd_vel) this far ahead of the node's clock is refused: taken,
-#: it would make every later, correctly stamped command "out of order".
+#: A command stamp (joint_command, a stamped cmd_vel) this far ahead of the
+#: node's clock is refused: taken, it would make every later, correctly
+#: stamped command "out of order".
 MAX_STAMP_LEAD_S = 1.0
 
 

@@ -374,9 +374,9 @@ class ShaperNode(Node):
             twist = None if y is None else self._twist_msg(y)
             joints = None if j is None else self._joint_msg(j)
         if stop1 or stop2:
-            self.get_logger().info(
-                f'{"cmd_vel" if stop1 else "joint_command"} silent for {self._timeout:g} s: '
-                'velocity to zero (shaped stop), positions held')
+            source = 'cmd_vel' if stop1 else 'joint_command'
+            self._log(_INFO, f'{source} silent for {self._timeout:g} s: velocity to zero '
+                             '(shaped stop), positions held')
             self._diag_dirty = True
         if twist is not None:
             self._pub_twist.publish(twist)
@@ -440,12 +440,12 @@ class ShaperNode(Node):
                    ('mode2_insensitivity', second.insensitivity), ('mode2_band', second.band),
                    ('mode2_negative_amplitude', second.negative_amplitude)]
         kv += [('impulses', len(s.times)),
-              ('duration_s', s.duration), ('amplitudes', list(s.amplitudes)),
-              ('times', list(s.times)), ('designs_accepted', stats['designs_accepted']),
-              ('designs_refused', stats['designs_refused']),
-              ('last_design_error', self._design_error), ('designing', self._designing),
-              ('design_worker_pid', self._worker.pid),
-              ('design_worker_restarts', self._worker.restarts)]
+               ('duration_s', s.duration), ('amplitudes', list(s.amplitudes)),
+               ('times', list(s.times)), ('designs_accepted', stats['designs_accepted']),
+               ('designs_refused', stats['designs_refused']),
+               ('last_design_error', self._design_error), ('designing', self._designing),
+               ('design_worker_pid', self._worker.pid),
+               ('design_worker_restarts', self._worker.restarts)]
         # Named after the node as it runs (remapped too), so two shapers on
         # one robot report apart; hardware_id: the fully qualified name.
         name, hardware_id = self.get_name(), self.get_fully_qualified_name()

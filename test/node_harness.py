@@ -78,14 +78,36 @@ def private_ns():
                 '-r', f'/diagnostics:={ns}/diagnostics']
 
 
+#: xdist workers the per-worker domains (conftest: base + worker) leave room for.
+MAX_WORKERS = 4
+#: Node numbers domain_of gives out: ``k`` in 0..DOMAINS - 1.
+DOMAINS = 16
+
+
 def domain_of(k):
-    """A ROS domain of its own for node `k` of this xdist worker (k < 20).
+    """A ROS domain of its own for node `k`, within this suite's block of 20.
 
     For nodes a params file names (``input_shaper:``), which cannot be moved
-    into a namespace.
+    into a namespace. The suite's INPUT_SHAPER_TEST_DOMAIN_BASE b (40 by
+    default) owns domains b..b+19: b + worker for the xdist workers
+    (conftest), b + 4 + k here, so suites with bases 20 apart never meet.
+    Numbers are given per test, not per worker (the config test uses one per
+    config file from 0, the ament test the last), so tests running at once
+    in two workers never share a domain.
+
+    Raises
+    ------
+    ValueError
+        `k` out of range, or a base that puts the domain beyond 232.
     """
-    worker = int(os.environ.get('PYTEST_XDIST_WORKER', 'gw0').lstrip('gw') or 0)
-    return 100 + 20 * worker + k
+    if not 0 <= k < DOMAINS:
+        raise ValueError(f'domain_of: node {k} is not in 0..{DOMAINS - 1}')
+    base = int(os.environ.get('INPUT_SHAPER_TEST_DOMAIN_BASE', '40'))
+    domain = base + MAX_WORKERS + k
+    if domain > 232:                     # the highest ROS domain id
+        raise ValueError(f'domain_of: INPUT_SHAPER_TEST_DOMAIN_BASE={base} puts node {k} on '
+                         f'ROS domain {domain}, beyond 232')
+    return domain
 
 
 def to_time(ns):
@@ -238,6 +260,21 @@ class Client:
         future = self.get_client.call_async(GetParameters.Request(names=[name]))
         self.spin_until(future.done, 'get_parameters')
         return parameter_value_to_python(future.result().values[0])
+
+
+def active(client):
+    """(times, amplitudes) of the latched ~/active_shaper."""
+    m = client.active[-1]
+    n = m.layout.dim[1].size
+    return list(m.data[:n]), list(m.data[n:])
+
+
+def design_events(client):
+    """The node's parameter events that carry design parameters."""
+    return [e for e in client.events if e.node == client.fqn
+            and any(p.name.startswith('shaper.') and p.name not in ('shaper.times',
+                                                                     'shaper.amplitudes')
+                    for p in e.changed_parameters)]
 
 
 def diag_counter(client, key):

@@ -12,7 +12,7 @@ import sys
 
 import pytest
 
-from node_harness import ROOT, Client, domain_of, start_node, stop_node
+from node_harness import DOMAINS, ROOT, Client, domain_of, start_node, stop_node
 
 pytestmark = pytest.mark.ros
 
@@ -73,10 +73,10 @@ def test_installed_executable_runs_like_ros2_run(install, tmp_path):
     prefix = install / 'input_shaper_ros'
     exe = prefix / 'lib/input_shaper_ros/shaper_node'
     config = prefix / 'share/input_shaper_ros/config/zvd.yaml'
-    env['ROS_DOMAIN_ID'] = str(domain_of(19))       # the params file names the node
+    env['ROS_DOMAIN_ID'] = str(domain_of(DOMAINS - 1))       # the params file names the node
     proc = start_node('--params-file', str(config), cmd=[str(exe)], cwd=tmp_path, env=env,
                       log=tmp_path / 'node.log')
-    client = Client(domain_id=domain_of(19))
+    client = Client(domain_id=domain_of(DOMAINS - 1))
     try:
         client.wait_ready(proc, sim_time=False)
         msg = client.active[-1]

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from input_shaper_ros.shapers import design_shaper
-from node_harness import (PERIOD_NS, T0_NS, Client, TwistRig, diag_counter, make_twist,
-                          private_ns, reference, start_node, stop_node, to_time)
+from node_harness import (PERIOD_NS, T0_NS, Client, TwistRig, active, design_events, diag_counter,
+                          make_twist, private_ns, reference, start_node, stop_node, to_time)
 from sensor_msgs.msg import JointState
 
 pytestmark = pytest.mark.ros
@@ -406,8 +406,8 @@ STAMPED_ARGS = ('-p', 'shaper.method:=zvd', '-p', 'input_timeout_s:=0.3')
 
 @pytest.mark.parametrize('sim_node', [STAMPED_ARGS + ('-p', 'enable_stamped_cmd_vel:=true')],
                          indirect=True)
-def test_a_stamped_cmd_vel_is_shaped_like_a_plain_one_and_bad_stamps_are_refused(sim_node,
-                                                                                  tmp_path):
+def test_a_stamped_cmd_vel_is_shaped_like_a_plain_one_and_bad_stamps_are_refused(
+        sim_node, tmp_path):
     client, _ = sim_node
     rig = TwistRig(client)
     run(rig, _stamped_timeline())
@@ -528,20 +528,6 @@ ZVD_21 = design_shaper('zvd', 2.1)
 TWO_MODE = ZVD.convolve(ZVD_21)
 
 
-def _active(client):
-    m = client.active[-1]
-    n = m.layout.dim[1].size
-    return list(m.data[:n]), list(m.data[n:])
-
-
-def _design_events(client):
-    """The node's parameter events that carry design parameters."""
-    return [e for e in client.events if e.node == client.fqn
-            and any(p.name.startswith('shaper.') and p.name not in ('shaper.times',
-                                                                     'shaper.amplitudes')
-                    for p in e.changed_parameters)]
-
-
 @pytest.mark.parametrize('sim_node', [(
     '-p', 'shaper.method:=zvd', '-p', 'shaper.mode2.method:=zvd',
     '-p', 'shaper.mode2.frequency_hz:=2.1', '-p', 'input_timeout_s:=1000.0')], indirect=True)
@@ -550,7 +536,7 @@ def test_a_two_mode_shaper_is_the_product_and_a_retune_of_either_mode_is_bumples
     the second mode becomes EI (the same mean delay, so the travel needs no correction)."""
     client, _ = sim_node
     # ~/active_shaper and shaper.times/amplitudes show the product (9 merged impulses).
-    times, amps = _active(client)
+    times, amps = active(client)
     np.testing.assert_allclose(times, TWO_MODE.times, rtol=0, atol=1e-12)
     np.testing.assert_allclose(amps, TWO_MODE.amplitudes, rtol=0, atol=1e-12)
     got = client.get_parameters(['shaper.times', 'shaper.amplitudes'])
@@ -561,8 +547,8 @@ def test_a_two_mode_shaper_is_the_product_and_a_retune_of_either_mode_is_bumples
     client.events.clear()
     run(rig, [(T0_NS + 5 * MS, 'retune', {'shaper__frequency_hz': 0.8,
                                           'shaper__mode2__frequency_hz': 2.0})])
-    client.spin_until(lambda: _design_events(client), 'the design event')
-    (event,) = _design_events(client)
+    client.spin_until(lambda: design_events(client), 'the design event')
+    (event,) = design_events(client)
     assert {p.name for p in event.changed_parameters} == {
         'shaper.frequency_hz', 'shaper.mode2.frequency_hz', 'shaper.times', 'shaper.amplitudes'}
     assert len(client.active) == n + 1
@@ -593,7 +579,7 @@ def test_a_two_mode_shaper_is_the_product_and_a_retune_of_either_mode_is_bumples
     '-p', 'shaper.mode2.frequency_hz:=2.1')], indirect=True)
 def test_a_two_mode_request_either_factor_of_which_cannot_be_designed_is_refused(sim_node):
     client, _ = sim_node
-    before = _active(client)
+    before = active(client)
     n = len(client.active)
     names = ['shaper.method', 'shaper.damping_ratio', 'shaper.mode2.method',
              'shaper.mode2.damping_ratio']
@@ -614,12 +600,12 @@ def test_a_two_mode_request_either_factor_of_which_cannot_be_designed_is_refused
     # Nothing refused reached the active shaper; the valid change kept the second mode.
     assert len(client.active) == n + 1
     expected = design_shaper('zv', 0.9).convolve(ZVD_21)
-    np.testing.assert_allclose(_active(client)[0], expected.times, rtol=0, atol=1e-12)
-    assert _active(client) != before
+    np.testing.assert_allclose(active(client)[0], expected.times, rtol=0, atol=1e-12)
+    assert active(client) != before
     # Off again: the first mode alone.
     assert client.set_parameters(shaper__mode2__method='None')[0].successful
     client.spin_until(lambda: len(client.active) > n + 1, 'the one-mode shaper')
-    np.testing.assert_allclose(_active(client)[0], design_shaper('zv', 0.9).times, atol=1e-12)
+    np.testing.assert_allclose(active(client)[0], design_shaper('zv', 0.9).times, atol=1e-12)
 
 
 # --------------------------------------------------------------------------

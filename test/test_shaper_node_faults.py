@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from input_shaper_ros.shapers import design_shaper
-from node_harness import Client, make_twist, private_ns, start_node, stop_node
+from node_harness import Client, active, make_twist, private_ns, start_node, stop_node
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 
@@ -43,12 +43,6 @@ def worker_pid(client, not_in=()):
                       and int(shaper_status(client)['design_worker_pid']) not in not_in,
                       'a (new) design worker on /diagnostics', 60.0)
     return int(shaper_status(client)['design_worker_pid'])
-
-
-def active(client):
-    m = client.active[-1]
-    n = m.layout.dim[1].size
-    return list(m.data[:n]), list(m.data[n:])
 
 
 def test_a_killed_design_worker_refuses_the_design_in_flight_and_is_restarted(tmp_path):

@@ -215,15 +215,19 @@ def test_fuzz_10000_malformed_inputs_never_reach_the_output(tmp_path):
         active = set()
         last_stamp = client.now_ns
         batches = 0
-        # A stamped command first: "out of order" needs one before it.
-        client.pub_joint.publish(_joint(NAMES, [0.0, 0.0], [0.0, 0.0], last_stamp))
-        expect['joint_command'] += 1
-        active.add('joint_command')
 
         def wait_outputs():
             for topic, n in expect.items():
                 client.spin_until(lambda: len(got[topic]) >= n, f'{topic} output {n}')
                 assert len(got[topic]) == n, (topic, len(got[topic]), n)
+
+        # A stamped command first: "out of order" needs one before it. Its
+        # output is awaited: a burst of 10 behind it (the queues' depth)
+        # could otherwise push it out of a history it had not left yet.
+        client.pub_joint.publish(_joint(NAMES, [0.0, 0.0], [0.0, 0.0], last_stamp))
+        expect['joint_command'] += 1
+        active.add('joint_command')
+        wait_outputs()
 
         while bad['cmd_vel'] + bad['joint_command'] < 10_000:
             k = min(int(rng.integers(1, 10)), 10_000 - bad['cmd_vel'] - bad['joint_command'])

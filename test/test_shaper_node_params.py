@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from input_shaper_ros.shapers import design_shaper
-from node_harness import Client, make_twist, private_ns, start_node, stop_node
+from node_harness import (Client, active, design_events, make_twist, private_ns, start_node,
+                          stop_node)
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters
 from rclpy.parameter import Parameter
@@ -44,13 +45,6 @@ def msg(name, value=None, type_=None):
     if type_ is None:
         return Parameter(name, value=value).to_parameter_msg()
     return ParameterMsg(name=name, value=ParameterValue(type=type_))
-
-
-def active(client):
-    """(times, amplitudes) of the latched ~/active_shaper."""
-    m = client.active[-1]
-    n = m.layout.dim[1].size
-    return list(m.data[:n]), list(m.data[n:])
 
 
 def assert_refused(result, *words):
@@ -203,14 +197,6 @@ def test_descriptors_match_what_the_node_accepts(wall_node):
 
 
 # --------------------------------------------------------------------------
-def _design_events(client):
-    """The node's parameter events that carry design parameters."""
-    return [e for e in client.events if e.node == client.fqn
-            and any(p.name.startswith('shaper.') and p.name not in ('shaper.times',
-                                                                     'shaper.amplitudes')
-                    for p in e.changed_parameters)]
-
-
 def _flatten(tree, prefix=''):
     out = {}
     for k, v in tree.items():
@@ -232,12 +218,12 @@ def test_a_request_of_several_design_parameters_is_designed_and_latched_once(wal
     values['shaper.frequency_hz'] = 0.9
     results = client.set_messages([msg(k, v) for k, v in values.items()])
     assert all(r.successful for r in results), results
-    client.spin_until(lambda: len(client.active) > n and _design_events(client),
+    client.spin_until(lambda: len(client.active) > n and design_events(client),
                       'the EI shaper and its event')
     times, amps = active(client)
     np.testing.assert_allclose(times, design_shaper('ei', 0.9).times, atol=1e-12)
     # One set: every parameter in one event, with the read-only ones showing the shaper.
-    (event,) = _design_events(client)
+    (event,) = design_events(client)
     shown = {p.name: list(p.value.double_array_value) for p in event.changed_parameters}
     assert set(shown) == set(values) | {'shaper.times', 'shaper.amplitudes'}
     assert (shown['shaper.times'], shown['shaper.amplitudes']) == (times, amps)
@@ -248,11 +234,11 @@ def test_a_request_of_several_design_parameters_is_designed_and_latched_once(wal
                                     shaper__damping_ratio=0.2, input_timeout_s=2.0)
     assert [r.successful for r in results] == [True, False, True, True]
     assert_refused(results[1], 'shaper.vtol')
-    client.spin_until(lambda: len(client.active) > n + 1 and _design_events(client),
+    client.spin_until(lambda: len(client.active) > n + 1 and design_events(client),
                       'the ZVD shaper and its event')
     np.testing.assert_allclose(active(client)[0], design_shaper('zvd', 0.9, 0.2).times,
                                atol=1e-12)
-    (event,) = _design_events(client)
+    (event,) = design_events(client)
     assert {p.name for p in event.changed_parameters} == {
         'shaper.method', 'shaper.damping_ratio', 'input_timeout_s', 'shaper.times',
         'shaper.amplitudes'}
