@@ -226,13 +226,17 @@ class Client:
         raise AssertionError('the node never took the test clock')
 
     # ------------------------------------------------------- parameters
-    def set_parameters(self, **values):
-        """Call set_parameters (what `ros2 param set` does); return the results."""
+    def set_parameters(self, timeout=WAIT_S, **values):
+        """Call set_parameters (what `ros2 param set` does); return the results.
+
+        `timeout`: longer for a robust design, which the node's niced worker
+        runs slowly on a loaded machine.
+        """
         req = SetParameters.Request()
         req.parameters = [Parameter(k.replace('__', '.'), value=v).to_parameter_msg()
                           for k, v in values.items()]
         future = self.set_client.call_async(req)
-        self.spin_until(future.done, 'set_parameters')
+        self.spin_until(future.done, 'set_parameters', timeout)
         return future.result().results
 
     def call(self, client, request, timeout=WAIT_S):

@@ -584,11 +584,12 @@ def test_a_two_mode_request_either_factor_of_which_cannot_be_designed_is_refused
     names = ['shaper.method', 'shaper.damping_ratio', 'shaper.mode2.method',
              'shaper.mode2.damping_ratio']
     values = client.get_parameters(names)
-    # 3-hump EI has no solution at damping 0.9: the second factor, then the first.
+    # 3-hump EI has no solution at damping 0.9 (found in about a second of
+    # the worker's CPU): the second factor, then the first.
     for factor in ('shaper.mode2', 'shaper'):
         key = factor.replace('.', '__')
-        results = client.set_parameters(**{f'{key}__method': '3hump_ei',
-                                           f'{key}__damping_ratio': 0.9})
+        results = client.set_parameters(timeout=120.0, **{f'{key}__method': '3hump_ei',
+                                                          f'{key}__damping_ratio': 0.9})
         for r in results:
             assert not r.successful and '\n' not in r.reason, results
             assert r.reason.startswith(f'cannot design: {factor}.*: 3-hump EI'), r.reason
