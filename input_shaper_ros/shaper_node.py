@@ -34,16 +34,17 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, TwistStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from . import shapers
-from .command_stream import CommandStream, JointCommandStream, check_values
-from .design_worker import DesignWorker, one_line
+from .command_stream import CommandStream, JointCommandStream, check_stamp, check_values
+from .design_worker import DesignWorker, design_product, one_line
 from .ros_main import ParameterHost, Throttled, log_line, spin_node
-from .shaper_params import (AXES, DESIGN_KEYS, PARAMETERS, USE_SIM_TIME, UnreadableValue,
-                            check_parameter, format_value, plan_request, request_from_values,
+from .shaper_params import (AXES, DESIGN_KEYS, PARAMETERS, START_ONLY, USE_SIM_TIME,
+                            UnreadableValue,
+                            check_parameter, format_value, plan_request, shaper_request,
                             velocity_limits)
 
 _OK, _WARN = DiagnosticStatus.OK, DiagnosticStatus.WARN
@@ -51,15 +52,22 @@ _INFO, _WARN_LOG = LoggingSeverity.INFO, LoggingSeverity.WARN
 
 
 class ShaperNode(Node):
-    """Shapes ``cmd_vel`` and ``joint_command``; retunable through parameters."""
+    """Shapes ``cmd_vel`` and ``joint_command``; retunable through parameters.
+
+    ``cmd_vel`` is a Twist, or with ``enable_stamped_cmd_vel`` (at start) a
+    TwistStamped whose stamps follow the joint_command rules
+    (:func:`~input_shaper_ros.command_stream.check_stamp`); ``cmd_vel_shaped``
+    is then a TwistStamped too, stamped with the node's clock at the output
+    and carrying the input's ``frame_id``.
+    """
 
     def __init__(self, **kwargs):
         super().__init__('input_shaper', start_parameter_services=False, **kwargs)
         self._check_start_values()
         for p in PARAMETERS:
             self._declare(p)
-        self._request = request_from_values(self._values())   # ShaperDesignError: bad config
-        self._shaper = shapers.design(self._request)           # a parameter file: one design
+        self._request = shaper_request(self._values())   # ShaperDesignError: bad config
+        self._shaper = design_product(self._request)     # a parameter file: one design
         self._worker = DesignWorker(start_now=True)
         self._lock = threading.Lock()                    # streams and counters
         self._internal = threading.local()               # the plan a service set carries
@@ -73,10 +81,13 @@ class ShaperNode(Node):
         self._read_settings()
         self._twist = CommandStream(self._shaper, 6)
         self._joints = JointCommandStream(self._shaper)
-        self._twist_out = Twist()
+        self._stamped = self.get_parameter('enable_stamped_cmd_vel').value
+        twist_type = TwistStamped if self._stamped else Twist
+        self._twist_out = twist_type()
+        self._twist_stamp = None        # stamp of the last stamped cmd_vel taken, s
 
         qos = QoSProfile(depth=10)
-        self._pub_twist = self.create_publisher(Twist, 'cmd_vel_shaped', qos)
+        self._pub_twist = self.create_publisher(twist_type, 'cmd_vel_shaped', qos)
         self._pub_joints = self.create_publisher(JointState, 'joint_command_shaped', qos)
         self._pub_active = self.create_publisher(
             Float64MultiArray, '~/active_shaper',
@@ -86,7 +97,7 @@ class ShaperNode(Node):
         # Deep enough that a descheduled node drops no command (a reliable
         # reader keeps only its depth; the oldest waiting input would go).
         inputs = QoSProfile(depth=self.get_parameter('input_queue_depth').value)
-        self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, inputs)
+        self.create_subscription(twist_type, 'cmd_vel', self._on_cmd_vel, inputs)
         self.create_subscription(JointState, 'joint_command', self._on_joint_command, inputs)
         self._timer = self.create_timer(1.0 / self._rate, self._tick)
         self._diag_count = 0
@@ -106,14 +117,15 @@ class ShaperNode(Node):
         # end the start in a traceback, an int for a float be refused.
         overrides = self._parameter_overrides
         for p in PARAMETERS:
-            if p.name in overrides and (p.at_start or not p.read_only):
+            if p.name in overrides and not p.read_only:
                 value, reason = check_parameter(p.name, overrides[p.name].value, at_start=True)
                 if reason:
                     raise ValueError(reason)
                 overrides[p.name] = _parameter(p.name, value)
 
     def _declare(self, p):
-        d = ParameterDescriptor(name=p.name, description=p.description, read_only=p.read_only)
+        d = ParameterDescriptor(name=p.name, description=p.description,
+                                read_only=p.read_only or p.start_only)
         if p.kind == 'int':
             d.integer_range = [IntegerRange(from_value=p.low, to_value=p.high, step=1)]
             d.additional_constraints = f'{p.name} in {p.interval}'
@@ -124,10 +136,11 @@ class ShaperNode(Node):
         if p.kind == 'band':
             d.dynamic_typing = True
         self.declare_parameter(p.name, p.default, d,
-                               ignore_override=p.read_only and not p.at_start)
+                               ignore_override=p.read_only)
 
     def _values(self):
-        return {k: self.get_parameter(k).value for k in DESIGN_KEYS + (USE_SIM_TIME,)}
+        names = DESIGN_KEYS + START_ONLY + (USE_SIM_TIME,)
+        return {k: self.get_parameter(k).value for k in names}
 
     def _read_settings(self):
         self._rate = self.get_parameter('publish_rate_hz').value
@@ -316,28 +329,42 @@ class ShaperNode(Node):
         if self._last_ns is not None and ns < self._last_ns:
             self._twist = CommandStream(self._shaper, 6)
             self._joints = JointCommandStream(self._shaper)
+            self._twist_stamp = None
             self._epoch_ns = ns
             self._fault('clock', 'time jumped back; streams reset')
         self._last_ns = ns
         return (ns - self._epoch_ns) * 1e-9
 
+    def _stamp(self, header):
+        """A header stamp in node seconds (as :meth:`_now`), None if unset (0)."""
+        ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+        return None if ns == 0 else (ns - self._epoch_ns) * 1e-9
+
     def _on_cmd_vel(self, msg):
-        u = (msg.linear.x, msg.linear.y, msg.linear.z,
-             msg.angular.x, msg.angular.y, msg.angular.z)
+        twist = msg.twist if self._stamped else msg
+        u = (twist.linear.x, twist.linear.y, twist.linear.z,
+             twist.angular.x, twist.angular.y, twist.angular.z)
         with self._lock:
             t = self._now()
             try:
-                y = self._twist.input(t, check_values(u, 'cmd_vel'))
+                values = check_values(u, 'cmd_vel')
+                if self._stamped:
+                    stamp = self._stamp(msg.header)
+                    check_stamp(stamp, self._twist_stamp, t, self._timeout, 'cmd_vel')
+                y = self._twist.input(t, values)
             except Exception as exc:        # refused (InputFault, ValueError); never raised
                 return self._fault('cmd_vel', exc)
+            if self._stamped:
+                if stamp is not None:
+                    self._twist_stamp = stamp
+                self._twist_out.header.frame_id = msg.header.frame_id
             out = self._twist_msg(y)
         self._pub_twist.publish(out)
 
     def _on_joint_command(self, msg):
         with self._lock:
             t = self._now()
-            ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-            stamp = None if ns == 0 else (ns - self._epoch_ns) * 1e-9
+            stamp = self._stamp(msg.header)
             try:
                 self._joints.check(msg.name, msg.position, msg.velocity, stamp, t,
                                    self._timeout)
@@ -355,9 +382,9 @@ class ShaperNode(Node):
             twist = None if y is None else self._twist_msg(y)
             joints = None if j is None else self._joint_msg(j)
         if stop1 or stop2:
-            self.get_logger().info(
-                f'{"cmd_vel" if stop1 else "joint_command"} silent for {self._timeout:g} s: '
-                'velocity to zero (shaped stop), positions held')
+            source = 'cmd_vel' if stop1 else 'joint_command'
+            self._log(_INFO, f'{source} silent for {self._timeout:g} s: velocity to zero '
+                             '(shaped stop), positions held')
             self._diag_dirty = True
         if twist is not None:
             self._pub_twist.publish(twist)
@@ -382,8 +409,11 @@ class ShaperNode(Node):
     def _twist_msg(self, y):
         v = [self._clamp(float(y[k]), self._limits[k], AXES[k]) for k in range(6)]
         msg = self._twist_out      # reused: publish() serialises it at once (stream thread)
-        msg.linear.x, msg.linear.y, msg.linear.z = v[:3]
-        msg.angular.x, msg.angular.y, msg.angular.z = v[3:]
+        twist = msg.twist if self._stamped else msg
+        if self._stamped:          # the frame is the last input's (set on input)
+            msg.header.stamp = self.get_clock().now().to_msg()
+        twist.linear.x, twist.linear.y, twist.linear.z = v[:3]
+        twist.angular.x, twist.angular.y, twist.angular.z = v[3:]
         return msg
 
     def _joint_msg(self, y):
@@ -402,23 +432,34 @@ class ShaperNode(Node):
         if not self._diag_dirty and self._diag_count % 10:
             return                  # full report once a second, or at once on news
         self._diag_dirty = False
-        s, req = self._shaper, self._request
+        s, req, second = self._shaper, self._request.first, self._request.second
         with self._lock:
             stats = dict(self._stats)
             states = [self._state(self._twist), self._state(self._joints.stream)]
             fault, self._last_fault = self._last_fault, ''
-        kv = [('method', s.method), ('frequency_hz', req.frequency_hz),
+        kv = [('method', req.method), ('frequency_hz', req.frequency_hz),
               ('damping_ratio', req.damping_ratio), ('vtol', req.vtol),
               ('insensitivity', req.insensitivity), ('band', req.band),
-              ('negative_amplitude', req.negative_amplitude), ('impulses', len(s.times)),
-              ('duration_s', s.duration), ('amplitudes', list(s.amplitudes)),
-              ('times', list(s.times)), ('designs_accepted', stats['designs_accepted']),
-              ('designs_refused', stats['designs_refused']),
-              ('last_design_error', self._design_error), ('designing', self._designing),
-              ('design_worker_pid', self._worker.pid),
-              ('design_worker_restarts', self._worker.restarts)]
+              ('negative_amplitude', req.negative_amplitude),
+              ('mode2_method', second.method if second else 'none')]
+        if second:
+            kv += [('mode2_frequency_hz', second.frequency_hz),
+                   ('mode2_damping_ratio', second.damping_ratio), ('mode2_vtol', second.vtol),
+                   ('mode2_insensitivity', second.insensitivity), ('mode2_band', second.band),
+                   ('mode2_negative_amplitude', second.negative_amplitude)]
+        kv += [('impulses', len(s.times)),
+               ('duration_s', s.duration), ('amplitudes', list(s.amplitudes)),
+               ('times', list(s.times)), ('designs_accepted', stats['designs_accepted']),
+               ('designs_refused', stats['designs_refused']),
+               ('last_design_error', self._design_error), ('designing', self._designing),
+               ('design_worker_pid', self._worker.pid),
+               ('design_worker_restarts', self._worker.restarts)]
+        # Named after the node as it runs (remapped too), so two shapers on
+        # one robot report apart; hardware_id: the fully qualified name.
+        name, hardware_id = self.get_name(), self.get_fully_qualified_name()
         shaper = DiagnosticStatus(
-            level=_WARN if self._design_error else _OK, name='input_shaper: shaper',
+            level=_WARN if self._design_error else _OK, name=f'{name}: shaper',
+            hardware_id=hardware_id,
             message=self._design_error or self._describe(),
             values=[KeyValue(key=k, value=format_value(v)) for k, v in kv])
         kv = [('cmd_vel', states[0]), ('joint_command', states[1]),
@@ -427,7 +468,7 @@ class ShaperNode(Node):
               ('velocity_clamped', stats['clamped']), ('last_fault', fault),
               ('input_timeout_s', self._timeout), ('publish_rate_hz', self._rate)]
         inputs = DiagnosticStatus(
-            level=_WARN if fault else _OK, name='input_shaper: inputs',
+            level=_WARN if fault else _OK, name=f'{name}: inputs', hardware_id=hardware_id,
             message=fault or 'ok', values=[KeyValue(key=k, value=format_value(v)) for k, v in kv])
         msg = DiagnosticArray(status=[shaper, inputs])
         msg.header.stamp = self.get_clock().now().to_msg()

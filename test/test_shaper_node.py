@@ -4,6 +4,7 @@ The test owns /clock, so every output's time is known and the node's output
 is checked against the convolution, sum_i A_i u(t - t_i), to 1e-9 at every
 published sample.
 """
+import contextlib
 import math
 import time
 
@@ -11,8 +12,8 @@ import numpy as np
 import pytest
 
 from input_shaper_ros.shapers import design_shaper
-from node_harness import (PERIOD_NS, T0_NS, Client, TwistRig, diag_counter, make_twist,
-                          private_ns, reference, start_node, stop_node, to_time)
+from node_harness import (PERIOD_NS, T0_NS, Client, TwistRig, active, design_events, diag_counter,
+                          make_twist, private_ns, reference, start_node, stop_node, to_time)
 from sensor_msgs.msg import JointState
 
 pytestmark = pytest.mark.ros
@@ -22,14 +23,18 @@ ZVD = design_shaper('zvd', 0.74)
 EI = design_shaper('ei', 0.74)
 
 
-@pytest.fixture
-def sim_node(tmp_path, request):
-    """A shaper node on the test's clock; yields (client, process)."""
-    args = list(getattr(request, 'param', ()))
+@contextlib.contextmanager
+def sim_node_at(log, *args):
+    """A shaper node on the test's clock (`args` after --ros-args); yields (client, process).
+
+    The client follows the node's ``enable_stamped_cmd_vel`` and ``__node``
+    remap in `args`.
+    """
     ns, remaps = private_ns()
     proc = start_node(*remaps, '-p', 'use_sim_time:=true', '-p', 'publish_rate_hz:=100.0',
-                      *args, log=tmp_path / 'node.log')
-    client = Client(ns)
+                      *args, log=log)
+    name = next((a.split(':=')[1] for a in args if a.startswith('__node:=')), 'input_shaper')
+    client = Client(ns, stamped='enable_stamped_cmd_vel:=true' in args, node_name=name)
     try:
         client.wait_ready(proc)
         client.sync_clock(T0_NS)
@@ -37,8 +42,15 @@ def sim_node(tmp_path, request):
     finally:
         client.close()
         rc = stop_node(proc)
-        print((tmp_path / 'node.log').read_text())
+        print(log.read_text())
         assert rc == 0, f'node exit code {rc}'
+
+
+@pytest.fixture
+def sim_node(tmp_path, request):
+    """A shaper node on the test's clock; yields (client, process)."""
+    with sim_node_at(tmp_path / 'node.log', *getattr(request, 'param', ())) as node:
+        yield node
 
 
 def check_exact(rig, shaper, initial=None):
@@ -377,6 +389,80 @@ def test_bad_inputs_never_reach_the_output_and_are_reported(sim_node):
 
 
 # --------------------------------------------------------------------------
+def _stamped_timeline():
+    """A step, a ramp on two axes and a stop, off the timer grid; ends before ZVD settles."""
+    t = T0_NS + 23 * MS + 417
+    events = [(t, 'in', [1.0, 0.0, 0.0, 0.0, 0.0, -0.5])]
+    for k in range(1, 5):
+        t += 70 * MS + 3 * k
+        events.append((t, 'in', [1.0, 0.1 * k, 0.0, 0.0, 0.0, -0.5 + 0.2 * k]))
+    t += 250 * MS + 1
+    events.append((t, 'in', [0.0] * 6))
+    return events + [(t + 1300 * MS, 'end', None)]
+
+
+STAMPED_ARGS = ('-p', 'shaper.method:=zvd', '-p', 'input_timeout_s:=0.3')
+
+
+@pytest.mark.parametrize('sim_node', [STAMPED_ARGS + ('-p', 'enable_stamped_cmd_vel:=true')],
+                         indirect=True)
+def test_a_stamped_cmd_vel_is_shaped_like_a_plain_one_and_bad_stamps_are_refused(
+        sim_node, tmp_path):
+    client, _ = sim_node
+    rig = TwistRig(client)
+    run(rig, _stamped_timeline())
+    check_exact(rig, ZVD)
+    assert set(rig.frames) == {'base_link'}      # the input's frame, on every output
+    # The same timeline through a plain Twist node: the same values at the same times.
+    with sim_node_at(tmp_path / 'plain.log', *STAMPED_ARGS) as (plain_client, _):
+        plain = TwistRig(plain_client)
+        run(plain, _stamped_timeline())
+    assert [ns for ns, _ in plain.outputs] == [ns for ns, _ in rig.outputs]
+    for (_, y), (_, z) in zip(rig.outputs, plain.outputs):
+        np.testing.assert_allclose(y, z, rtol=0, atol=1e-12)
+    # Bad stamps, by the joint_command rules, never reach the output: after
+    # each batch one good command gives exactly one output (rig.send checks).
+    good = [0.3, 0, 0, 0, 0, 0]
+    rig.send(good, frame_id='odom')
+    last = rig.c.now_ns
+    assert rig.frames[-1] == 'odom'
+    client.pub_twist.publish(make_twist(good, last - 1))              # out of order
+    client.pub_twist.publish(make_twist(good, last + 1500 * MS))      # > 1 s ahead
+    rig.send(good)
+    stale = rig.c.now_ns + 10 * MS                                    # newer than the last ...
+    for _ in range(35):                                               # ... then 0.34 s old
+        rig.advance_to((rig.c.now_ns // PERIOD_NS + 1) * PERIOD_NS)
+    client.pub_twist.publish(make_twist(good, stale))
+    rig.send([0.0] * 6)
+    client.pub_twist.publish(make_twist([float('nan')] + good[1:], rig.c.now_ns))
+    rig.send([0.0] * 6)
+    assert rig.log[-1][0] == rig.c.now_ns
+    for _ in range(12):                           # let a diagnostics report go out
+        rig.advance_to((rig.c.now_ns // PERIOD_NS + 1) * PERIOD_NS)
+    client.spin_until(lambda: diag_counter(client, 'cmd_vel_rejected') == 4,
+                      'the rejection count')
+
+
+# --------------------------------------------------------------------------
+@pytest.mark.parametrize('sim_node', [('-r', '__node:=crane_2_shaper')], indirect=True)
+def test_a_remapped_node_reports_diagnostics_under_its_own_name(sim_node):
+    client, _ = sim_node
+    assert client.fqn.endswith('/crane_2_shaper')      # its services answer there too
+    rig = TwistRig(client)
+    rig.send([0.1, 0, 0, 0, 0, 0])
+    client.pub_twist.publish(make_twist([float('nan')] * 6))     # a refused input
+    rig.send([0.2, 0, 0, 0, 0, 0])
+    for _ in range(12):                           # let a diagnostics report go out
+        rig.advance_to((rig.c.now_ns // PERIOD_NS + 1) * PERIOD_NS)
+    client.spin_until(lambda: diag_counter(client, 'cmd_vel_rejected') == 1, 'the report')
+    statuses = [s for d in client.diags for s in d.status]
+    assert {s.name for s in statuses} == {'crane_2_shaper: shaper', 'crane_2_shaper: inputs'}
+    assert {s.hardware_id for s in statuses} == {client.fqn}
+    assert any(s.name == 'crane_2_shaper: inputs' and s.level == s.WARN
+               and s.message.startswith('cmd_vel: cmd_vel is not finite') for s in statuses)
+
+
+# --------------------------------------------------------------------------
 @pytest.mark.parametrize('sim_node', [('-p', 'shaper.method:=zvd', '-p',
                                        'input_timeout_s:=0.3')], indirect=True)
 def test_silence_is_a_shaped_stop_then_the_stream_goes_quiet(sim_node):
@@ -435,6 +521,92 @@ def test_velocity_limit_clamps_the_negative_shaper_overshoot_and_reports_it(sim_
         assert y[5] == pytest.approx(max(-0.6, min(0.6, ref[5])), abs=1e-9)
     client.spin_until(lambda: (diag_counter(client, 'velocity_clamped') or 0) > 0,
                       'the clamp report')
+
+
+# --------------------------------------------------------------------------
+ZVD_21 = design_shaper('zvd', 2.1)
+TWO_MODE = ZVD.convolve(ZVD_21)
+
+
+@pytest.mark.parametrize('sim_node', [(
+    '-p', 'shaper.method:=zvd', '-p', 'shaper.mode2.method:=zvd',
+    '-p', 'shaper.mode2.frequency_hz:=2.1', '-p', 'input_timeout_s:=1000.0')], indirect=True)
+def test_a_two_mode_shaper_is_the_product_and_a_retune_of_either_mode_is_bumpless(sim_node):
+    """ZVD at 0.74 Hz * ZVD at 2.1 Hz; retuned in both modes by one request, then mid-move
+    the second mode becomes EI (the same mean delay, so the travel needs no correction)."""
+    client, _ = sim_node
+    # ~/active_shaper and shaper.times/amplitudes show the product (9 merged impulses).
+    times, amps = active(client)
+    np.testing.assert_allclose(times, TWO_MODE.times, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(amps, TWO_MODE.amplitudes, rtol=0, atol=1e-12)
+    got = client.get_parameters(['shaper.times', 'shaper.amplitudes'])
+    assert (got['shaper.times'], got['shaper.amplitudes']) == (times, amps)
+    # One request touching both modes: one design, one shaper, one parameter event.
+    rig = TwistRig(client)
+    n = len(client.active)
+    client.events.clear()
+    run(rig, [(T0_NS + 5 * MS, 'retune', {'shaper__frequency_hz': 0.8,
+                                          'shaper__mode2__frequency_hz': 2.0})])
+    client.spin_until(lambda: design_events(client), 'the design event')
+    (event,) = design_events(client)
+    assert {p.name for p in event.changed_parameters} == {
+        'shaper.frequency_hz', 'shaper.mode2.frequency_hz', 'shaper.times', 'shaper.amplitudes'}
+    assert len(client.active) == n + 1
+    both = design_shaper('zvd', 0.8).convolve(design_shaper('zvd', 2.0))
+    np.testing.assert_allclose(rig.log[-1][2][1], both.times, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rig.log[-1][2][0], both.amplitudes, rtol=0, atol=1e-12)
+    # A step, and mid-move (impulses of the product still to come) a second-mode retune.
+    up = T0_NS + 17 * MS + 3
+    switch = up + 700 * MS + 9
+    v = [0.6, 0.0, 0.0, 0.0, 0.0, -0.2]
+    run(rig, [(up, 'in', v), (switch, 'retune', {'shaper__mode2__method': 'ei'}),
+              (switch, 'in', v)])
+    after = design_shaper('zvd', 0.8).convolve(design_shaper('ei', 2.0))
+    np.testing.assert_allclose(rig.log[-2][2][1], after.times, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rig.log[-2][2][0], after.amplitudes, rtol=0, atol=1e-12)
+    # No jump at the switch: the output just after the retune is the one before it.
+    np.testing.assert_allclose([y for ns, y in rig.outputs if ns == switch][-1],
+                               [y for ns, y in rig.outputs if ns < switch][-1], rtol=0,
+                               atol=1e-12)
+    run(rig, [(switch + 600 * MS + 1, 'in', [0.0] * 6), (switch + 3000 * MS, 'end', None)])
+    # Every output is the exact convolution with the product active at each change.
+    check_exact(rig, TWO_MODE)
+    assert rig.outputs[-1][1] == pytest.approx([0.0] * 6, abs=1e-12)
+
+
+@pytest.mark.parametrize('sim_node', [(
+    '-p', 'shaper.method:=zv', '-p', 'shaper.mode2.method:=zvd',
+    '-p', 'shaper.mode2.frequency_hz:=2.1')], indirect=True)
+def test_a_two_mode_request_either_factor_of_which_cannot_be_designed_is_refused(sim_node):
+    client, _ = sim_node
+    before = active(client)
+    n = len(client.active)
+    names = ['shaper.method', 'shaper.damping_ratio', 'shaper.mode2.method',
+             'shaper.mode2.damping_ratio']
+    values = client.get_parameters(names)
+    # 3-hump EI has no solution at damping 0.9 (found in about a second of
+    # the worker's CPU): the second factor, then the first.
+    for factor in ('shaper.mode2', 'shaper'):
+        key = factor.replace('.', '__')
+        results = client.set_parameters(timeout=120.0, **{f'{key}__method': '3hump_ei',
+                                                          f'{key}__damping_ratio': 0.9})
+        for r in results:
+            assert not r.successful and '\n' not in r.reason, results
+            assert r.reason.startswith(f'cannot design: {factor}.*: 3-hump EI'), r.reason
+        assert client.get_parameters(names) == values
+    bad = client.set_parameters(shaper__mode2__method='bogus', shaper__frequency_hz=0.9)
+    assert not bad[0].successful and 'shaper.mode2.method' in bad[0].reason
+    assert bad[1].successful                              # the valid one is set
+    client.spin_until(lambda: len(client.active) > n, 'the retuned first mode')
+    # Nothing refused reached the active shaper; the valid change kept the second mode.
+    assert len(client.active) == n + 1
+    expected = design_shaper('zv', 0.9).convolve(ZVD_21)
+    np.testing.assert_allclose(active(client)[0], expected.times, rtol=0, atol=1e-12)
+    assert active(client) != before
+    # Off again: the first mode alone.
+    assert client.set_parameters(shaper__mode2__method='None')[0].successful
+    client.spin_until(lambda: len(client.active) > n + 1, 'the one-mode shaper')
+    np.testing.assert_allclose(active(client)[0], design_shaper('zv', 0.9).times, atol=1e-12)
 
 
 # --------------------------------------------------------------------------

@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 
 from input_shaper_ros.command_stream import (MAX_COMMAND, CommandStream, InputFault,
-                                            JointCommandStream, check_values)
-from input_shaper_ros.design_worker import DesignWorker
+                                            JointCommandStream, check_stamp, check_values)
+from input_shaper_ros.design_worker import DesignWorker, design_product
 from input_shaper_ros.shaper_params import (DESIGN_KEYS, PARAMETERS, UnreadableValue,
                                             check_parameter, check_setting, format_value,
-                                            is_cheap, plan_request, request_from_values,
+                                            ShaperRequest, is_cheap, plan_request,
+                                            request_from_values, shaper_request,
                                             velocity_limits)
 from input_shaper_ros.shapers import DesignRequest, ShaperDesignError, design_shaper
 
@@ -73,6 +74,7 @@ def test_settings_checks():
 
 CURRENT = {p.name: p.default for p in PARAMETERS if p.name in DESIGN_KEYS}
 CURRENT['use_sim_time'] = False
+CURRENT['enable_stamped_cmd_vel'] = False
 
 
 @pytest.mark.parametrize('name, value, expected', [
@@ -88,6 +90,9 @@ CURRENT['use_sim_time'] = False
     ('keep_travel', False, False),
     ('use_sim_time', False, False),                   # what it is: a no-op
     ('use_sim_time', True, None),                     # fixed while running
+    ('enable_stamped_cmd_vel', False, False),         # start-only: what it is
+    ('enable_stamped_cmd_vel', True, None),
+    ('enable_stamped_cmd_vel', 1, None),
     ('shaper.method', 'UM-ZV', 'UM-ZV'),
 ])
 def test_check_parameter_normalizes_or_refuses(name, value, expected):
@@ -115,7 +120,7 @@ def test_a_plain_request_is_one_change_with_a_result_per_parameter():
     assert 'shaper.vtol' in plan.reasons[1]
     assert plan.changes == {'shaper.method': 'zvd', 'publish_rate_hz': 50.0,
                             'shaper.damping_ratio': 0.1}        # the last of a repeated name
-    assert plan.request == DesignRequest('zvd', damping_ratio=0.1)
+    assert plan.request == ShaperRequest(DesignRequest('zvd', damping_ratio=0.1))   # one mode
     # The design fails: its parameters are refused, the others still set.
     plan.refuse_design('cannot design: no solution')
     assert plan.changes == {'publish_rate_hz': 50.0} and plan.request is None
@@ -123,9 +128,57 @@ def test_a_plain_request_is_one_change_with_a_result_per_parameter():
     # A combination that cannot be a request: every design parameter refused together.
     plan = plan_request(CURRENT, [('shaper.method', 'si'), ('shaper.band', [0.5, 1.5]),
                                   ('input_timeout_s', 1.0)])
-    assert plan.request.band == (0.5, 1.5)
+    assert plan.request.first.band == (0.5, 1.5)
     plan = plan_request(dict(CURRENT, **{'shaper.damping_ratio': 0.5}), [('keep_travel', False)])
     assert plan.request is None and plan.changes == {'keep_travel': False}
+
+
+def test_two_mode_requests_name_the_factor_and_the_product_is_the_convolution():
+    one = shaper_request({})
+    assert one == ShaperRequest(DesignRequest()) and one.method == 'zv' and is_cheap(one)
+    two = shaper_request({'shaper.method': 'zvd', 'shaper.mode2.method': 'EI',
+                          'shaper.mode2.frequency_hz': 2.1, 'shaper.mode2.band': []})
+    assert two.second == DesignRequest('ei', 2.1) and two.method == 'zvd*ei' and is_cheap(two)
+    product = design_product(two)
+    expected = design_shaper('zvd').convolve(design_shaper('ei', 2.1))
+    np.testing.assert_array_equal(product.times, expected.times)
+    np.testing.assert_array_equal(product.amplitudes, expected.amplitudes)
+    assert not is_cheap(shaper_request({'shaper.mode2.method': 'um_si'}))
+    with pytest.raises(ShaperDesignError, match=r'^shaper.mode2.\*: shaper.mode2.band must'):
+        shaper_request({'shaper.mode2.method': 'zv', 'shaper.mode2.band': [0.3]})
+    with pytest.raises(ShaperDesignError, match=r'^shaper.mode2.\*: 3-hump EI equations'):
+        design_product(shaper_request({'shaper.mode2.method': '3hump_ei',
+                                       'shaper.mode2.damping_ratio': 0.9}))
+    with pytest.raises(ShaperDesignError, match=r'^shaper.\*: 3-hump EI equations'):
+        design_product(shaper_request({'shaper.method': '3hump_ei',
+                                       'shaper.damping_ratio': 0.9,
+                                       'shaper.mode2.method': 'zv'}))
+    # 'none' (any case) turns the second mode off; any other name is checked as a method.
+    assert check_parameter('shaper.mode2.method', ' None ') == (' None ', None)
+    assert 'unknown method' in check_parameter('shaper.mode2.method', 'nope')[1]
+    assert check_parameter('shaper.method', 'none')[1]
+    plan = plan_request(CURRENT, [('shaper.mode2.method', 'zv'), ('shaper.frequency_hz', 0.9)])
+    assert plan.request == ShaperRequest(DesignRequest(frequency_hz=0.9), DesignRequest())
+
+
+def test_a_start_only_parameter_set_to_what_it_is_changes_nothing():
+    plan = plan_request(CURRENT, [('enable_stamped_cmd_vel', False), ('keep_travel', False)])
+    assert plan.reasons == [None, None] and plan.changes == {'keep_travel': False}
+    plan = plan_request(CURRENT, [('enable_stamped_cmd_vel', True)])
+    assert 'fixed while the node runs' in plan.reasons[0] and not plan.changes
+    # At start (no current values) it is only type-checked.
+    assert check_parameter('enable_stamped_cmd_vel', True) == (True, None)
+
+
+def test_stamp_rules_name_the_input():
+    check_stamp(None, 5.0, 1.0, 0.5, 'cmd_vel')               # unset: not checked
+    check_stamp(10.9, 10.0, 10.0, 0.5, 'cmd_vel')
+    for args, reason in [((11.5, None, 10.0, 0.5), 'cmd_vel stamp is 1.500 s ahead'),
+                         ((9.99, 10.0, 10.0, 0.5), 'cmd_vel stamp 9.99.* older than the last one'),
+                         ((9.0, None, 10.0, 0.5), 'cmd_vel stamp is 1.000 s old')]:
+        with pytest.raises(InputFault, match=reason):
+            check_stamp(*args, 'cmd_vel')
+    check_stamp(1.0, None, 100.0, 0.0, 'cmd_vel')            # stale_after 0: never stale
 
 
 def test_an_atomic_request_is_all_or_nothing():
@@ -261,7 +314,9 @@ def test_input_queue_depth_is_taken_at_start_only():
     for value in (0, 100001, 2.5, True, '100'):
         value_, reason = check_parameter('input_queue_depth', value, at_start=True)
         assert value_ is None and 'input_queue_depth' in reason and '\n' not in reason
-    _, reason = check_parameter('input_queue_depth', 500)
-    assert 'read-only while the node runs' in reason and '-p input_queue_depth' in reason
+    _, reason = check_parameter('input_queue_depth', 500, current={'input_queue_depth': 100})
+    assert 'fixed while the node runs' in reason and '-p input_queue_depth:=500' in reason
+    assert check_parameter('input_queue_depth', 100, current={'input_queue_depth': 100}) == \
+        (100, None)
     # The read-only parameters that show the shaper are not taken at start either.
     assert 'read-only' in check_parameter('shaper.times', [0.0], at_start=True)[1]
