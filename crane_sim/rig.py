@@ -35,6 +35,7 @@ import time
 
 import numpy as np
 
+from input_shaper_ros.shaper_params import NO_MODE2
 from input_shaper_ros.shapers import ShaperDesignError
 
 from .analysis import (MODE2_PREFIX, MOVE_VELOCITY, ExperimentError, MoveRefused,
@@ -400,7 +401,7 @@ class Rig:
             shaper_params = dict(shaper_params)
             mode2 = any(k.startswith(MODE2_PREFIX) for k in shaper_params)
             if self._mode2_set and not mode2:     # back to one mode: no second factor left
-                shaper_params[MODE2_PREFIX + 'method'] = ''
+                shaper_params[MODE2_PREFIX + 'method'] = NO_MODE2
             # The node may design each parameter of a set in turn and publish
             # each result; the moves need the final one, whenever it comes.
             try:
