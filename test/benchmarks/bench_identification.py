@@ -1,0 +1,107 @@
+"""Identification benchmark: time per move and accuracy, against a residual-sinusoid fit.
+
+    PYTHONPATH=. .venv/bin/python test/benchmarks/bench_identification.py [--seeds 3]
+
+Records are simulated moves seen by the camera (crane dynamics, renderer,
+tracker; test/swing_records.py) at four cable lengths, undamped and with
+swing damping 0.05, unshaped, shaped by ZV and UM-ZV designed for
+0.74 Hz, and by UM-ZV at the crane's own frequency (almost no residual).
+Each record is identified by
+:func:`input_shaper_ros.identification.identify_swing` (grey box, whole
+move, 1 s lead-in) and, as the baseline in the same run, by the
+free-residual sinusoid fit the experiment uses to measure vibration
+(:func:`crane_sim.tracker.residual_amplitude`, damped, over the record after
+the shaped command): time per move (median, p95, ms) and frequency error.
+"""
+import argparse
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # test/
+
+from crane_sim.dynamics import natural_frequency_hz  # noqa: E402
+from crane_sim.tracker import residual_amplitude  # noqa: E402
+from input_shaper_ros.identification import IdentificationError, identify_swing  # noqa: E402
+from input_shaper_ros.shapers import design_shaper  # noqa: E402
+from swing_records import simulate_move  # noqa: E402
+
+LENGTHS = (0.38, 0.6, 1.0, 1.57)
+SHAPERS = {'unshaped': None, 'zv': design_shaper('zv', 0.74), 'um_zv': design_shaper('um_zv', 0.74),
+           'um_zv_tuned': 'tuned'}     # UM-ZV at the crane's own frequency: ~no residual
+
+
+def timed(fn, repeats):
+    """Result and (wall s, CPU s) of each of `repeats` calls."""
+    spent = []
+    out = None
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        out = fn()
+        spent.append((time.perf_counter() - t0, time.process_time() - c0))
+    return out, spent
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--seeds', type=int, default=3)
+    ap.add_argument('--repeats', type=int, default=3, help='timings per record')
+    args = ap.parse_args(argv)
+    rows = []
+    for length in LENGTHS:
+        for damping in (0.0, 0.05):
+            for name, shaper in SHAPERS.items():
+                if shaper == 'tuned':
+                    shaper = design_shaper('um_zv', natural_frequency_hz(length))
+                for seed in range(args.seeds):
+                    rec = simulate_move(length, shaper, damping, seed=100 + seed)
+                    duration = 0.0 if shaper is None else shaper.duration
+                    late = rec.frame_times >= rec.move_start + duration + 0.4
+
+                    def grey_box():
+                        try:
+                            return identify_swing(rec.frame_times, rec.displacement,
+                                                  rec.axis_times, rec.axis_positions,
+                                                  rec.cable_lengths)
+                        except IdentificationError:
+                            return None
+
+                    def sinusoid():
+                        return residual_amplitude(rec.frame_times[late], *rec.displacement[late].T,
+                                                  damped=True, f_range_hz=(0.2, 2.0))
+
+                    est, t_grey = timed(grey_box, args.repeats)
+                    fit, t_sin = timed(sinusoid, args.repeats)
+                    f = rec.true_frequency_hz
+                    rows.append({'length': length, 'damping': damping, 'shaper': name,
+                                 't_grey': t_grey, 't_sin': t_sin,
+                                 'err_grey': None if est is None else est.frequency_hz / f - 1,
+                                 'err_sin': fit.frequency_hz / f - 1,
+                                 'zerr_grey': None if est is None else est.damping_ratio - damping})
+    print(f'{len(rows)} records, {args.repeats} timings each\n')
+    print(f"{'method':<34} {'wall median':>11} {'p95':>6} {'CPU median':>10} {'p95':>6} "
+          f"{'max |df/f| %':>13} {'refused':>8}")
+    for label, key, err in (('grey box, whole move (this)', 't_grey', 'err_grey'),
+                            ('residual sinusoid fit (baseline)', 't_sin', 'err_sin')):
+        spent = 1e3 * np.concatenate([r[key] for r in rows])
+        wall, cpu = spent[:, 0], spent[:, 1]
+        errs = [abs(r[err]) for r in rows if r[err] is not None]
+        print(f'{label:<34} {np.median(wall):11.2f} {np.percentile(wall, 95):6.2f} '
+              f'{np.median(cpu):10.2f} {np.percentile(cpu, 95):6.2f} '
+              f'{100 * max(errs):13.3f} {sum(r[err] is None for r in rows):8d}')
+    print('(ms per move; wall time includes the other work on the machine)')
+    print('\nmax |df/f| (%) by shaper, grey box / sinusoid; max |dz| grey box:')
+    for name in SHAPERS:
+        sel = [r for r in rows if r['shaper'] == name]
+        g = [abs(r['err_grey']) for r in sel if r['err_grey'] is not None]
+        s = [abs(r['err_sin']) for r in sel]
+        z = [abs(r['zerr_grey']) for r in sel if r['zerr_grey'] is not None]
+        print(f'  {name:<12} {100 * max(g) if g else float("nan"):7.3f} / {100 * max(s):7.3f}'
+              f'   dz {max(z) if z else float("nan"):.4f}   refused {len(sel) - len(g)}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
