@@ -29,6 +29,7 @@ setup(
     entry_points={
         'console_scripts': [
             'shaper_node = input_shaper_ros.shaper_node:main',
+            'shaper_tuner = input_shaper_ros.tuner_node:main',
             'shaper-design = input_shaper_ros.design_cli:main',
             'shaper-figures = input_shaper_ros.figures:main',
             'crane_sim = crane_sim.crane_node:main',

@@ -2,8 +2,8 @@
 
 The real crane dynamics (:class:`crane_sim.dynamics.Crane`), the camera
 renderer with its pixel noise and the OpenCV tracker, run in one process:
-the frames the tracker locates and the axis velocities the crane reports,
-at the rates of the experiment rig (30 Hz each).
+the frames the tracker locates and the axis positions and velocities the
+crane reports, at the rates of the experiment rig (30 Hz each).
 """
 from dataclasses import dataclass
 
@@ -24,9 +24,66 @@ class MoveRecord:
     displacement: np.ndarray     # (N, 2) tracked payload x, y relative to the trolley, m
     axis_times: np.ndarray       # (M,) s
     axis_positions: np.ndarray   # (M, 2) bridge, trolley, m
+    axis_velocity: np.ndarray    # (M, 2) bridge, trolley, m/s
     cable_lengths: np.ndarray    # (M,) m
     true_frequency_hz: float
     move_start: float            # the step's time, s
+
+
+class SimulatedCrane:
+    """Crane, camera and tracker stepped sample by sample; commands are shaped steps.
+
+    :meth:`step_velocity` queues a bridge velocity change as the shaper
+    would emit it (``sum A_i dv`` at ``t + t_i``); :meth:`sample` advances
+    to the next sample time and returns what the encoders and the tracker
+    report there.
+    """
+
+    def __init__(self, length, damping_ratio=0.0, seed=1, noise_std=2.0):
+        self.crane = Crane(CraneParams(length=length, swing_damping_ratio=damping_ratio,
+                                       max_step=0.004))
+        self.renderer = PayloadRenderer(CAM, seed=seed, noise_std=noise_std)
+        self.tracker = PayloadTracker(CAM)
+        self.events = []         # (time, bridge dv, hoist rate or None)
+        self.k = 0               # samples taken
+        self.level = 0.0         # bridge velocity after the queued changes
+
+    @property
+    def t(self):
+        return self.crane.state.t
+
+    def step_velocity(self, t, new_level, shaper=None, hoist_rate=None):
+        """Bridge reference from the current level to `new_level` from time `t`, shaped."""
+        amps, times = ((1.0,), (0.0,)) if shaper is None else (shaper.amplitudes, shaper.times)
+        dv = new_level - self.level
+        self.level = new_level
+        for i, (a, ti) in enumerate(zip(amps, times)):
+            self.events.append((t + ti, a * dv, hoist_rate if i == 0 else None))
+        self.events.sort(key=lambda e: e[0])
+
+    def set_hoist(self, t, rate):
+        self.events.append((t, 0.0, rate))
+        self.events.sort(key=lambda e: e[0])
+
+    def sample(self, camera=True):
+        """Advance to the next sample; ((t, x, y, L, vx, vy), frame (t, x, y) or None)."""
+        ts = self.k / RATE_HZ
+        self.k += 1
+        while self.events and self.events[0][0] <= ts + 1e-12:
+            te, dv, rate = self.events.pop(0)
+            self.crane.advance_to(te)
+            vx, vy, h = self.crane.command
+            self.crane.set_command(vx + dv, vy, h if rate is None else rate)
+        self.crane.advance_to(ts)
+        s = self.crane.state
+        axes = (ts, s.x, s.y, s.length, s.vx, s.vy)
+        frame = None
+        if camera:
+            res = self.tracker.locate(self.renderer.render(self.crane.payload_offset()),
+                                      range_m=s.length)
+            if res is not None:
+                frame = (ts, res.x, res.y)
+        return axes, frame
 
 
 def simulate_move(length, shaper=None, damping_ratio=0.0, periods=2.0, settle=0.4, seed=1,
@@ -37,35 +94,20 @@ def simulate_move(length, shaper=None, damping_ratio=0.0, periods=2.0, settle=0.
     shaper's last impulse plus `settle` plus `periods` swing periods, as
     the tuner records a move (the lead-in pins the payload's initial state).
     """
-    amps, times = ((1.0,), (0.0,)) if shaper is None else (shaper.amplitudes, shaper.times)
-    crane = Crane(CraneParams(length=length, swing_damping_ratio=damping_ratio,
-                              max_step=0.004))
+    sim = SimulatedCrane(length, damping_ratio, seed, noise_std)
     f = natural_frequency_hz(length)
-    end = start + times[-1] + settle + periods / f
-    renderer = PayloadRenderer(CAM, seed=seed, noise_std=noise_std)
-    tracker = PayloadTracker(CAM)
-    events = [start + t for t in times]
-    levels = velocity * np.cumsum(amps)
-    samples = np.arange(0.0, end + 1e-9, 1.0 / RATE_HZ)
-    ft, xy, at, vel, lengths = [], [], [], [], []
-    k = 0
-    for ts in samples:
-        while k < len(events) and events[k] <= ts + 1e-12:
-            crane.advance_to(events[k])
-            crane.set_command(levels[k], 0.0, hoist_rate if k == 0 else
-                              crane.command[2])
-            k += 1
-        crane.advance_to(ts)
-        s = crane.state
-        at.append(ts)
-        vel.append((s.x, s.y))
-        lengths.append(s.length)
-        if ts >= start - preroll - 1e-9:
-            res = tracker.locate(renderer.render(crane.payload_offset()), range_m=s.length)
-            if res is not None:
-                ft.append(ts)
-                xy.append((res.x, res.y))
-    at, ft = np.array(at), np.array(ft)
-    keep = at >= start - preroll - 1e-9
-    return MoveRecord(ft, np.array(xy), at[keep], np.array(vel)[keep],
-                      np.array(lengths)[keep], f, start)
+    duration = 0.0 if shaper is None else shaper.duration
+    end = start + duration + settle + periods / f
+    sim.step_velocity(start, velocity, shaper, hoist_rate=hoist_rate)
+    ft, xy, axes = [], [], []
+    while sim.k / RATE_HZ <= end + 1e-9:
+        in_view = sim.k / RATE_HZ >= start - preroll - 1e-9
+        a, frame = sim.sample(camera=in_view)
+        if in_view:
+            axes.append(a)
+            if frame is not None:
+                ft.append(frame[0])
+                xy.append(frame[1:])
+    axes = np.array(axes)
+    return MoveRecord(np.array(ft), np.array(xy), axes[:, 0], axes[:, 1:3], axes[:, 4:6],
+                      axes[:, 3], f, start)
