@@ -65,13 +65,17 @@ def plot_demo(results, length, path):
 def main(argv=None):
     """Entry point; exits 0 on success, 1 with a one-line reason otherwise."""
     ap = OneLineParser(prog='crane-demo', description=__doc__.splitlines()[0])
-    ap.add_argument('--length', type=float, default=DESIGN_LENGTH,
+    ap.add_argument('--length', type=float, default=None,
                     help=f'cable length, m (default {DESIGN_LENGTH:.4f}: the 0.74 Hz design)')
     ap.add_argument('--shaper', action='append', metavar='SPEC',
                     help=f"shaper spec, repeatable (default: {', '.join(DEMO_SHAPERS)})")
     ap.add_argument('--plot', default='crane_demo.png', metavar='FILE.png',
                     help='figure path (default crane_demo.png)')
     ap.add_argument('--quiet', action='store_true', help='no progress on stderr')
+    ap.add_argument('--auto-tune', action='store_true',
+                    help='ZV from 0.74 Hz with shaper_tuner on: the loop converging over '
+                         '--moves moves (default length 1.2 m)')
+    ap.add_argument('--moves', type=int, default=4, help='moves with --auto-tune (default 4)')
     try:
         args = ap.parse_args(argv)
     except SystemExit as exc:
@@ -80,6 +84,10 @@ def main(argv=None):
     def log(msg):
         if not args.quiet:
             print(msg, file=sys.stderr, flush=True)
+    if args.auto_tune:
+        from .tuning_session import main_tuning_demo
+        return main_tuning_demo(args, log)
+    args.length = DESIGN_LENGTH if args.length is None else args.length
     try:
         if not 0.2 <= args.length <= 2.0:
             raise ExperimentError(f'cable length {args.length:g} m is outside 0.2-2.0 m')

@@ -713,6 +713,14 @@ def _parser():
     ap.add_argument('--trials', type=int, default=3, help='trials per point (default 3)')
     ap.add_argument('--json', action='store_true', help='print the rows as a JSON array')
     ap.add_argument('--plot', metavar='FILE.png', help='write measured-vs-theory figure')
+    ap.add_argument('--moves', type=int, default=1, metavar='N',
+                    help='moves in a row at each length and trial (default 1)')
+    ap.add_argument('--auto-tune', action='store_true',
+                    help='run shaper_tuner: the shaper starts as designed and is retuned '
+                         'from the swing identified after each move')
+    ap.add_argument('--hoist', type=float, metavar='TO',
+                    help='each move hoists the cable from the length to TO m while it travels; '
+                         'the residual is measured at TO')
     return ap
 
 
@@ -732,18 +740,38 @@ def main(argv=None):
                 raise ExperimentError(f'cable length {length:g} m is outside 0.2-2.0 m')
         if args.plot and not args.plot.lower().endswith('.png'):
             raise ExperimentError(f'--plot needs a .png file name, got {args.plot}')
+        if args.moves < 1:
+            raise ExperimentError(f'--moves must be >= 1, got {args.moves}')
+        if args.hoist is not None and not (math.isfinite(args.hoist)
+                                           and 0.2 <= args.hoist <= 2.0):
+            raise ExperimentError(f'--hoist length {args.hoist:g} m is outside 0.2-2.0 m')
     except ExperimentError as exc:
         print(f'crane-experiment: error: {exc}', file=sys.stderr)
         return 2
+    session = args.auto_tune or args.moves > 1 or args.hoist is not None
     try:
         with Rig() as rig:
-            rows = run_experiment(specs, args.lengths, args.trials, rig)
+            if session:     # moves in a row, the tuner, hoisting: crane_sim.tuning_session
+                from .tuning_session import run_session
+                rows = run_session(rig, [(s, args.auto_tune) for s in specs], args.lengths,
+                                   args.moves, args.trials, args.hoist)
+            else:
+                rows = run_experiment(specs, args.lengths, args.trials, rig)
     except ExperimentError as exc:
         print(f'crane-experiment: error: {exc}', file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print('crane-experiment: interrupted', file=sys.stderr)
         return 130
+    if session:
+        from .tuning_session import plot_session, print_session
+        if args.plot:
+            plot_session(rows, args.plot)
+        if args.json:
+            print(json.dumps(rows, indent=1))
+        else:
+            print_session(rows)
+        return 0
     if args.plot:
         plot_results(rows, specs, args.plot)
     if args.json:

@@ -275,6 +275,13 @@ class _Record:
         return sum(4 if e else 3 for e in self.forced_axes)
 
 
+def _coarse_minimum(rec, grid):
+    """The grid frequency of least projected cost (undamped)."""
+    bs, as_ = _discrete_response(2.0 * math.pi * grid, 0.0, rec.h)
+    costs = [float(np.sum(rec.solve(f, 0.0, (b, a))[1] ** 2)) for f, b, a in zip(grid, bs, as_)]
+    return float(grid[int(np.argmin(costs))])
+
+
 def _as_axes(values, n, what):
     arr = np.asarray(values, dtype=float)
     if arr.ndim == 1:
@@ -286,7 +293,7 @@ def _as_axes(values, n, what):
 
 
 def identify_swing(frame_times, displacement, axis_times, axis_positions, cable_lengths=None,
-                   limits=IdentificationLimits()):
+                   limits=IdentificationLimits(), frequency_guess_hz=None):
     """Natural frequency and damping ratio of the swing from one move.
 
     Parameters
@@ -307,6 +314,11 @@ def identify_swing(frame_times, displacement, axis_times, axis_positions, cable_
         Cable lengths seen over the record, m: checked for a hoist, and their
         mean is reported.
     limits : IdentificationLimits
+    frequency_guess_hz : float, optional
+        A prior guess (e.g. the length model's): the coarse search starts
+        within a factor 1.5 of it, and widens to the whole range if its best
+        point lies on that window's edge. Only a speed-up: the estimate is
+        the same.
 
     Returns
     -------
@@ -373,9 +385,13 @@ def identify_swing(frame_times, displacement, axis_times, axis_positions, cable_
     # Coarse grid (undamped): the projected cost has a minimum about every
     # 1 / span Hz, so steps of a quarter of that land in the right basin.
     grid = np.arange(f_lo, f_hi, 1.0 / (4.0 * span))
-    bs, as_ = _discrete_response(2.0 * math.pi * grid, 0.0, rec.h)
-    costs = [float(np.sum(rec.solve(f, 0.0, (b, a))[1] ** 2)) for f, b, a in zip(grid, bs, as_)]
-    f0 = float(grid[int(np.argmin(costs))])
+    window = np.ones(grid.size, dtype=bool)
+    if frequency_guess_hz is not None and math.isfinite(frequency_guess_hz) \
+            and frequency_guess_hz > 0:
+        window = (grid >= frequency_guess_hz / 1.5) & (grid <= frequency_guess_hz * 1.5)
+    f0 = _coarse_minimum(rec, grid[window]) if window.sum() >= 3 else None
+    if f0 is None or (f0 in (grid[window][0], grid[window][-1]) and not window.all()):
+        f0 = _coarse_minimum(rec, grid)
     fit = least_squares(lambda q: rec.solve(q[0], q[1])[1], x0=[f0, 0.0],
                         bounds=([f_lo, z_lo], [f_hi, z_hi]), x_scale=[0.01 * f0, 0.01],
                         method='trf', xtol=1e-8, ftol=1e-10)

@@ -41,6 +41,7 @@ from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, Paramet
                                 SetParametersResult)
 from rcl_interfaces.srv import GetParameters, SetParametersAtomically
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -69,6 +70,7 @@ class ShaperTunerNode(Node):
                 d.floating_point_range = [FloatingPointRange(from_value=float(p.low),
                                                              to_value=float(p.high))]
                 d.dynamic_typing = True      # -p retune_threshold:=0 (an integer) is fine
+            d.dynamic_typing = d.dynamic_typing or p.kind == 'any'
             self.declare_parameter(p.name, p.default, d)
         values = {p.name: self.get_parameter(p.name).value for p in TUNER_PARAMETERS}
         self.tuner = SelfTuner(settings_from_values(values))     # ValueError: bad config
@@ -261,7 +263,8 @@ class ShaperTunerNode(Node):
 
 def main(args=None):
     """Run the tuner node; SIGINT and SIGTERM exit with status 0, a bad setting with 2."""
-    return spin_node(ShaperTunerNode, args, config_errors=(ValueError,), name='shaper_tuner')
+    return spin_node(ShaperTunerNode, args, name='shaper_tuner',
+                     config_errors=(ValueError, ParameterException, NameValidationException))
 
 
 if __name__ == '__main__':

@@ -45,13 +45,14 @@ __all__ = ['MODES', 'TUNER_PARAMETERS', 'TunerSettings', 'settings_from_values',
 MODES = ('off', 'identify', 'schedule', 'both')
 
 TUNER_PARAMETERS = (
+    # Dynamically typed: YAML reads a bare ``off`` (``-p mode:=off``) as false.
     Param('mode', 'both', 'off: nothing; identify: retune from each move\'s estimate; '
-          'schedule: retune from the cable-length model; both', kind='string'),
+          'schedule: retune from the cable-length model; both', kind='any'),
     Param('target_node', '/input_shaper', 'Shaper node to retune (a relative name is in this '
           "node's namespace)", kind='string', read_only=True),
     Param('retune_threshold', 0.02, 'Relative frequency change that makes an estimate retune',
           0.0, 1.0),
-    Param('schedule_threshold', 0.01, 'Relative change of the length model\'s frequency that '
+    Param('schedule_threshold', 0.005, 'Relative change of the length model\'s frequency that '
           'makes a scheduled retune', 0.0, 1.0),
     Param('max_retune_rate_hz', 2.0, 'Most retunes per second (of the stamps\' clock)',
           0.01, 100.0),
@@ -87,7 +88,7 @@ class TunerSettings:
 
     mode: str = 'both'
     retune_threshold: float = 0.02
-    schedule_threshold: float = 0.01
+    schedule_threshold: float = 0.005
     max_retune_rate_hz: float = 2.0
     damping_threshold: float = 0.01
     length_offset_m: float = 0.0
@@ -124,6 +125,7 @@ def settings_from_values(values, base=TunerSettings()):
             continue
         p = _BY_NAME[name]
         if name == 'mode':
+            value = 'off' if value is False else value
             if value not in MODES:
                 raise ValueError(f"mode must be one of {', '.join(MODES)}, got {value!r}")
         elif name == 'frequency_range_hz':
@@ -320,8 +322,15 @@ class SelfTuner:
                 raise IdentificationError(
                     f'camera frames cover only {frames[0][0]:.2f}-{frames[-1][0]:.2f} s of the '
                     f'record {start:.2f}-{end:.2f} s')
+            guess = None
+            lengths = axes[inside, 3]
+            if lengths.size and np.all(np.isfinite(lengths)) and lengths.mean() > 0:
+                try:
+                    guess = self.model.frequency_hz(float(lengths.mean()))
+                except ValueError:
+                    guess = None
             est = identify_swing(frames[:, 0], frames[:, 1:], axes[:, 0], axes[:, 1:3],
-                                 axes[inside, 3], limits=limits)
+                                 lengths, limits=limits, frequency_guess_hz=guess)
         except IdentificationError as exc:
             self.stats['refused'] += 1
             self.last_refusal = str(exc)

@@ -80,6 +80,16 @@ def test_the_stated_uncertainty_is_honest():
     assert 0.3 < rms < 2.5, scores
 
 
+def test_a_frequency_guess_only_speeds_the_search_up():
+    """Right, 40 % high or three times too low: the same estimate."""
+    rec = simulate_move(1.0, UM_ZV_074, seed=13)
+    f = natural_frequency_hz(1.0)
+    plain = identify(rec).frequency_hz
+    for guess in (f, 1.4 * f, f / 3.0):
+        assert identify(rec, frequency_guess_hz=guess).frequency_hz == pytest.approx(plain,
+                                                                                     rel=1e-6)
+
+
 @pytest.fixture(scope='module')
 def good():
     return simulate_move(1.0, None, seed=7)

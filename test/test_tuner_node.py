@@ -192,6 +192,18 @@ def test_bad_moves_never_retune_and_a_move_at_a_new_length_does(rig):
     assert crane.shaper_frequency()[0] == got_f
 
 
+def test_a_damped_crane_retunes_the_shaper_with_its_damping_ratio(rig):
+    crane, _ = rig
+    sim = SimulatedCrane(0.8, damping_ratio=0.05, seed=6)
+    status = play_move(crane, sim, design_shaper('zv', 0.74))
+    assert status['identified'] == '1', status
+    assert abs(float(status['last_damping_ratio']) - 0.05) < 0.01
+    crane.spin_until(lambda: crane.tuner_status.get('retunes_done') == '1', 'the retune')
+    f, zeta = crane.shaper_frequency()
+    assert abs(zeta - 0.05) < 0.01 and zeta == pytest.approx(crane.estimates[0].vector.y)
+    assert abs(f / natural_frequency_hz(0.8) - 1) < 0.01
+
+
 def test_parameters_are_validated_with_reasons(rig):
     crane, tuner = rig
     for values, match in (({'mode': 'auto'}, 'mode must be one of'),
@@ -236,3 +248,7 @@ def test_a_bad_start_up_setting_exits_2_with_one_line(tmp_path):
     assert done.returncode == 2
     assert done.stderr.strip().splitlines() == [
         "shaper_tuner: mode must be one of off, identify, schedule, both, got 'sometimes'"]
+    done = subprocess.run([sys.executable, '-m', 'input_shaper_ros.tuner_node', '--ros-args',
+                           '-p', 'target_node:=3'], cwd=ROOT, env=node_env(),
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1, done.stderr

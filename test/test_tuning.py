@@ -188,6 +188,8 @@ def test_settings_are_checked_and_a_bad_set_changes_nothing():
         with pytest.raises(ValueError, match=match):
             tuner.update_settings(bad)
         assert tuner.settings == TunerSettings()
+    tuner.update_settings({'mode': False})      # YAML's bare off
+    assert tuner.settings.mode == 'off'
     tuner.update_settings({'mode': 'identify', 'length_offset_m': 0.1, 'use_sim_time': True})
     assert tuner.settings.mode == 'identify' and tuner.model.offset()[0] == 0.1
     assert settings_from_values({'frequency_range_hz': [0.3, 3]}).frequency_range_hz == (0.3, 3.0)

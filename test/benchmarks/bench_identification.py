@@ -72,11 +72,24 @@ def main(argv=None):
                         return residual_amplitude(rec.frame_times[late], *rec.displacement[late].T,
                                                   damped=True, f_range_hz=(0.2, 2.0))
 
+                    def grey_box_guessed():
+                        # As the tuner runs it: a length-model guess, here 10 % off.
+                        try:
+                            return identify_swing(rec.frame_times, rec.displacement,
+                                                  rec.axis_times, rec.axis_positions,
+                                                  rec.cable_lengths,
+                                                  frequency_guess_hz=1.1 * rec.true_frequency_hz)
+                        except IdentificationError:
+                            return None
+
                     est, t_grey = timed(grey_box, args.repeats)
+                    est_g, t_guess = timed(grey_box_guessed, args.repeats)
                     fit, t_sin = timed(sinusoid, args.repeats)
                     f = rec.true_frequency_hz
                     rows.append({'length': length, 'damping': damping, 'shaper': name,
-                                 't_grey': t_grey, 't_sin': t_sin,
+                                 't_grey': t_grey, 't_guess': t_guess, 't_sin': t_sin,
+                                 'err_guess': None if est_g is None else
+                                 est_g.frequency_hz / f - 1,
                                  'err_grey': None if est is None else est.frequency_hz / f - 1,
                                  'err_sin': fit.frequency_hz / f - 1,
                                  'zerr_grey': None if est is None else est.damping_ratio - damping})
@@ -84,6 +97,7 @@ def main(argv=None):
     print(f"{'method':<34} {'wall median':>11} {'p95':>6} {'CPU median':>10} {'p95':>6} "
           f"{'max |df/f| %':>13} {'refused':>8}")
     for label, key, err in (('grey box, whole move (this)', 't_grey', 'err_grey'),
+                            ('grey box, length-model guess', 't_guess', 'err_guess'),
                             ('residual sinusoid fit (baseline)', 't_sin', 'err_sin')):
         spent = 1e3 * np.concatenate([r[key] for r in rows])
         wall, cpu = spent[:, 0], spent[:, 1]
