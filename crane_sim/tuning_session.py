@@ -82,6 +82,7 @@ class TunerLink:
                                           stdout=subprocess.DEVNULL, stderr=None))
         self.status = {}
         self.shaper = {}          # shaper.* parameters of input_shaper, from its events
+        self._designed = (None, None)
         self._to_python = parameter_value_to_python
         node = rig.node
         node.create_subscription(DiagnosticArray, 'diagnostics', self._on_diag, 50)
@@ -136,10 +137,18 @@ class TunerLink:
         rig._wait(lambda: self.status.get('retune_pending') == 'false' and self.count(
             'retunes_requested') == self.count('retunes_done') + self.count('retunes_failed'),
             'the tuner\'s retune', timeout)
-        expected = design(request_from_values(self.shaper)).times
-        rig._wait(lambda: rig.active is not None and len(rig.active[0]) == len(expected)
-                  and np.allclose(rig.active[0], expected, rtol=0.0, atol=1e-9),
-                  'the retuned shaper on ~/active_shaper', timeout)
+        # The parameters' events and ~/active_shaper come on two topics, in either order.
+        rig._wait(lambda: self._matches(rig.active), 'the retuned shaper on ~/active_shaper',
+                  timeout)
+
+    def _matches(self, active):
+        key = tuple(sorted((k, str(v)) for k, v in self.shaper.items()
+                           if k not in ('shaper.amplitudes', 'shaper.times')))
+        if key != self._designed[0]:
+            self._designed = (key, design(request_from_values(self.shaper)).times)
+        expected = self._designed[1]
+        return active is not None and len(active[0]) == len(expected) \
+            and np.allclose(active[0], expected, rtol=0.0, atol=1e-9)
 
     def run_until_record(self, records_before, max_sim_s=30.0):
         """Run the sim, camera on, until the tuner closes a record: (estimate or None, reason)."""
