@@ -21,6 +21,13 @@ is measured at ``hoist_to`` against the unshaped move with the same
 profile. The tuner (mode ``both``) schedules the shaper from its length
 model while the cable moves; a fixed shaper keeps its frequency.
 
+Rows are ``crane-experiment``'s plus ``auto_tune``, ``move``,
+``shaper_frequency_hz`` and ``shaper_damping_ratio`` (the shaper the move
+was shaped with), ``estimated_frequency_hz`` and ``estimated_damping_ratio``
+(None when refused or without the tuner; ``refusal`` says why), and for
+hoisting moves ``hoist_to_m`` and ``length_at_move_m``. The theoretical V
+is the shaper used at the crane's frequency at the move, undamped.
+
 The tuner runs in mode ``identify`` for moves at a fixed length (so that
 every length starts from the SPEC's design, not from the length model) and
 ``off`` for the unshaped references and the fixed shapers.
@@ -224,6 +231,8 @@ class MoveResult:
     frequency_hz: float        # the shaper node's shaper.frequency_hz then
     length_m: float            # cable length at the move (hoist_to as hoisted)
     estimate_hz: object        # the tuner's estimate from the move, or None
+    estimate_damping: object   # and its damping ratio
+    damping_ratio: float       # the shaper node's shaper.damping_ratio then
     refusal: str               # why the tuner refused, or ''
     t0: float                  # sim time of the move command
     samples: np.ndarray        # tracked (t, x, y) from the move command on
@@ -254,15 +263,17 @@ def _one_move(rig, length, hoist_to, tuner, mode='off'):
     records = tuner.count('records')
     times, amplitudes = (np.array(a) for a in rig.active)
     f_used, t0 = tuner.frequency_hz(), rig.t_clock
+    z_used = float(tuner.shaper.get('shaper.damping_ratio', 0.0))
     direction = 1.0 if rig.level == 0.0 else -1.0
     amp = rig.move(at, whole=True)[0]
-    estimate, reason = None, ''
+    estimate, reason, z_est = None, '', None
     if tuned:
         estimate, reason = tuner.run_until_record(records)
+        z_est = None if estimate is None else float(tuner.status['last_damping_ratio'])
         tuner.settle()
     samples = np.array(rig.samples).reshape(-1, 3)
-    return MoveResult(amp, times, amplitudes, f_used, at, estimate, reason, t0, samples,
-                      direction)
+    return MoveResult(amp, times, amplitudes, f_used, at, estimate, z_est, z_used, reason, t0,
+                      samples, direction)
 
 
 def measure_references(rig, tuner, lengths, trials=1, hoist_to=None):
@@ -331,6 +342,8 @@ def run_session(rig, entries, lengths, moves=1, trials=1, hoist_to=None, tuner=N
                            'length_m': float(length), 'trial': trial + 1, 'move': move,
                            'shaper_frequency_hz': float(f_used),
                            'estimated_frequency_hz': estimate,
+                           'shaper_damping_ratio': res.damping_ratio,
+                           'estimated_damping_ratio': res.estimate_damping,
                            'normalized_frequency': float(f_crane / f_used),
                            'measured_vibration': 100.0 * amp / ref[length],
                            'theoretical_vibration': 100.0 * float(v),

@@ -14,6 +14,8 @@ time), one set of unshaped references, then:
    the camera in percent of the unshaped move.
 2. Hoisting during the move 0.5 -> 1.3 m: the scheduled ZV (mode both)
    against the fixed 0.74 Hz ZV, ``--moves`` moves each.
+3. A damped crane (``swing_damping_ratio`` 0.05, a second rig) at 0.6 and
+   1.2 m: the self-tuned ZV, which starts undamped at 0.74 Hz.
 
 Writes ``self_tuning.json``, ``self_tuning.png`` (residual vs length) and
 ``self_tuning_hoist.png`` into OUT_DIR (default: the current directory).
@@ -34,6 +36,19 @@ from crane_sim.tuning_session import (TunerLink, measure_references, plot_sessio
                                       run_session)
 
 FIXED = ('zv', 'um_si:insensitivity=0.5', 'sna_si:negative_amplitude=0.25,insensitivity=0.5')
+DAMPING = 0.05
+DAMPED_LENGTHS = (0.6, 1.2)
+
+
+class DampedRig(Rig):
+    """The rig with a damped crane: ``swing_damping_ratio`` is a start-up parameter.
+
+    Every node of the rig gets the override; only the crane declares it (the
+    others ignore an override they do not declare).
+    """
+
+    def _ros_args(self, *params):
+        return super()._ros_args(*params, f'swing_damping_ratio:={DAMPING}')
 
 
 def plot_hoist(rows, path):
@@ -81,9 +96,11 @@ def main(argv=None):
         hoist_refs = measure_references(rig, tuner, [0.5], hoist_to=1.3)
         hoist = run_session(rig, [(parse_spec('zv'), True), (parse_spec('zv'), False)], [0.5],
                             args.moves, hoist_to=1.3, tuner=tuner, references=hoist_refs)
+    with DampedRig() as rig:
+        damped = run_session(rig, [(parse_spec('zv'), True)], list(DAMPED_LENGTHS), args.moves)
     rows = tuned + fixed
     with open(os.path.join(args.out, 'self_tuning.json'), 'w') as f:
-        json.dump({'lengths': rows, 'hoist': hoist}, f, indent=1)
+        json.dump({'lengths': rows, 'hoist': hoist, 'damped': damped}, f, indent=1)
     plot_session(rows, os.path.join(args.out, 'self_tuning.png'))
     plot_hoist(hoist, os.path.join(args.out, 'self_tuning_hoist.png'))
 
@@ -110,6 +127,13 @@ def main(argv=None):
               + '  '.join(f"move {r['move']}: {r['measured_vibration']:.2f} "
                           f"(shaped at {r['shaper_frequency_hz']:.4f} Hz, cable "
                           f"{r['length_at_move_m']:.4f} m)" for r in sel))
+    print(f'\ndamped crane (swing_damping_ratio {DAMPING}), self-tuned ZV from 0.74 Hz, undamped:')
+    for r in damped:
+        z = r['estimated_damping_ratio']
+        print(f"  L {r['length_m']:.2f} m move {r['move']}: shaped at "
+              f"{r['shaper_frequency_hz']:.4f} Hz, damping {r['shaper_damping_ratio']:.4f}; "
+              f"estimate {'refused' if z is None else f'damping {z:.4f}'}; residual "
+              f"{r['measured_vibration']:.2f} % of unshaped")
     print(f'total {time.monotonic() - wall0:.0f} s')
     return 0
 
