@@ -273,12 +273,12 @@ class SelfTuner:
         return self.settings.settle_s + self.settings.tail_periods / f
 
     def _record_end(self):
-        """Stamp where the open record ends (None: still moving or no record)."""
+        """Stamp where the open record ends, once the axes are past it (else None)."""
         if self.move_start is None:
             return None
-        if self.now - self.move_start >= self.settings.max_record_s:
-            return self.now
-        end = self.last_change + self._tail_s()
+        # A fixed stamp either way, so that lagging frames can catch up with it.
+        end = min(self.last_change + self._tail_s(),
+                  self.move_start + self.settings.max_record_s)
         return end if self.now >= end else None
 
     def step(self):

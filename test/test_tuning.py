@@ -178,6 +178,21 @@ def test_identify_mode_does_not_schedule_and_off_does_nothing():
     assert loop.records == [] and loop.retunes == []
 
 
+def test_motion_that_never_stops_is_cut_into_records_while_frames_lag():
+    """Axes always accelerating, frames 0.1 s behind them: a record every max_record_s."""
+    tuner = SelfTuner(TunerSettings(mode='identify', max_record_s=6.0))
+    tuner.set_shaper(0.74, 0.0)
+    records = []
+    for k in range(int(30 * 30)):
+        t = k / 30
+        tuner.add_axes(t, 0.1 * math.sin(t), 0.0, 1.0, 0.1 * math.cos(t), 0.0)
+        if t >= 0.1:
+            tuner.add_frame(t - 0.1, 0.0, 0.0)
+        records += [o for o in tuner.step() if isinstance(o, RecordOutcome)]
+    assert len(records) >= 4
+    assert all(r.end - r.start <= 6.0 + tuner.settings.lead_in_s + 1e-6 for r in records)
+
+
 def test_settings_are_checked_and_a_bad_set_changes_nothing():
     tuner = SelfTuner()
     for bad, match in (({'mode': 'auto'}, 'mode must be one of'),
