@@ -122,12 +122,13 @@ def _time(t):
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def play_move(crane, sim, shaper, frames=lambda f: f, rest=1.5, after=9.0):
-    """Rest, a shaped bridge start or stop, `after` s; then wait for the tuner's record."""
+def play_move(crane, sim, shaper, frames=lambda f: f, rest=1.5, after=9.0, to=None):
+    """Rest, a shaped bridge start or stop (or a change to `to`), `after` s; the tuner's record."""
     n = crane.records()
     for _ in range(int(rest * RATE_HZ)):
         crane.publish(*sim.sample())
-    sim.step_velocity(sim.t + 1 / RATE_HZ, 0.0 if sim.level else VELOCITY, shaper)
+    to = (0.0 if sim.level else VELOCITY) if to is None else to
+    sim.step_velocity(sim.t + 1 / RATE_HZ, to, shaper)
     for _ in range(int(after * RATE_HZ)):
         axes, frame = sim.sample()
         crane.publish(axes, None if frame is None else frames(frame))
@@ -177,8 +178,13 @@ def test_bad_moves_never_retune_and_a_move_at_a_new_length_does(rig):
         assert reason in status['last_refusal'], status
         assert status['retunes_requested'] == '0' and crane.estimates == []
         assert crane.shaper_frequency() == [0.74, 0.0]
+    # A nudge of 4 mm/s: the camera cannot see its swing against its noise.
+    status = play_move(crane, sim, zv, to=sim.level + 0.004)
+    assert status['refused'] == '4', status
+    assert status['retunes_requested'] == '0' and crane.estimates == []
+    assert crane.shaper_frequency() == [0.74, 0.0]
     status = play_move(crane, sim, zv)
-    assert status['identified'] == '1' and status['refused'] == '3'
+    assert status['identified'] == '1' and status['refused'] == '4'
     assert len(crane.estimates) == 1
     est = crane.estimates[0].vector
     assert abs(est.x / f - 1) < 0.01 and 0 < est.z < 0.005 * est.x
