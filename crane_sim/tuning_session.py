@@ -44,8 +44,9 @@ from input_shaper_ros.shaper_params import request_from_values
 from input_shaper_ros.shapers import design
 from input_shaper_ros.vibration import residual_vibration
 
+from .analysis import UNSHAPED_PARAMETERS, ExperimentError, check_length
 from .dynamics import natural_frequency_hz
-from .experiment import UNSHAPED_PARAMETERS, ExperimentError, _child_env, _ROOT
+from .rig import _ROOT, _child_env
 
 __all__ = ['HOIST_RATE', 'TunerLink', 'MoveResult', 'measure_references', 'run_session',
            'print_session', 'plot_session', 'run_tuning_demo', 'plot_tuning_demo']
@@ -139,7 +140,11 @@ class TunerLink:
         return float(self.shaper['shaper.frequency_hz'])
 
     def settle(self, timeout=30.0):
-        """Until no retune is in flight and the shaper's active impulses are its parameters'."""
+        """Until no retune is in flight and the shaper's active impulses are its parameters'.
+
+        Then they are the rig's planned shaper: the rig checks every move
+        against the shaper it expects, and the tuner's retunes change it.
+        """
         rig = self.rig
         rig._wait(lambda: self.status.get('retune_pending') == 'false' and self.count(
             'retunes_requested') == self.count('retunes_done') + self.count('retunes_failed'),
@@ -147,6 +152,7 @@ class TunerLink:
         # The parameters' events and ~/active_shaper come on two topics, in either order.
         rig._wait(lambda: self._matches(rig.active), 'the retuned shaper on ~/active_shaper',
                   timeout)
+        rig.planned = tuple(np.array(a) for a in rig.active)
 
     def _matches(self, active):
         key = tuple(sorted((k, str(v)) for k, v in self.shaper.items()
@@ -422,7 +428,8 @@ def plot_session(rows, path, last_moves_from=2):
 
 def run_tuning_demo(length, moves=4, log=None):
     """``crane-demo --auto-tune``: ZV from 0.74 Hz with the tuner on; (rows, MoveResults)."""
-    from .experiment import Rig, parse_spec
+    from .analysis import parse_spec
+    from .rig import Rig
     results = []
     with Rig(log=log) as rig:
         rows = run_session(rig, [(parse_spec('zv'), True)], [length], moves, log=log,
@@ -459,8 +466,7 @@ def main_tuning_demo(args, log):
     """The ``crane-demo --auto-tune`` command: prints the moves, writes the figure."""
     length = 1.2 if args.length is None else args.length
     try:
-        if not 0.2 <= length <= 2.0:
-            raise ExperimentError(f'cable length {length:g} m is outside 0.2-2.0 m')
+        check_length(length)
         if args.moves < 2:
             raise ExperimentError(f'--moves must be >= 2 to show the loop, got {args.moves}')
         rows, results = run_tuning_demo(length, args.moves, log)

@@ -19,7 +19,7 @@ pytestmark = pytest.mark.ros
 
 @pytest.mark.parametrize('argv, text', [
     (['--shaper', 'zv', '--lengths', '0.5', '--moves', '0'], '--moves must be >= 1'),
-    (['--shaper', 'zv', '--lengths', '0.5', '--hoist', '5'], '--hoist length 5 m is outside'),
+    (['--shaper', 'zv', '--lengths', '0.5', '--hoist', '5'], 'cable length 5 m is outside'),
 ])
 def test_bad_session_flags_are_one_line_errors(argv, text, capsys):
     assert main(argv) == 2
@@ -65,7 +65,8 @@ def test_moves_without_the_tuner_keep_the_shaper():
 
 @pytest.mark.slow
 def test_hoisting_the_scheduled_shaper_beats_the_fixed_one():
-    from crane_sim.experiment import Rig, parse_spec
+    from crane_sim.analysis import parse_spec
+    from crane_sim.rig import Rig
     from crane_sim.tuning_session import run_session
     with Rig(log=lambda msg: None) as rig:
         rows = run_session(rig, [(parse_spec('zv'), True), (parse_spec('zv'), False)], [0.5],

@@ -31,7 +31,8 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 
 from crane_sim.dynamics import natural_frequency_hz  # noqa: E402
-from crane_sim.experiment import PAPER_LENGTHS, Rig, parse_spec  # noqa: E402
+from crane_sim.analysis import PAPER_LENGTHS, parse_spec  # noqa: E402
+from crane_sim.rig import Rig  # noqa: E402
 from crane_sim.tuning_session import (TunerLink, measure_references, plot_session,  # noqa: E402
                                       run_session)
 
