@@ -165,6 +165,14 @@ def _parser():
                     metavar='KG', help=f'payload mass, kg (default {CraneParams.payload_mass:g})')
     ap.add_argument('--json', action='store_true', help='print the rows as a JSON array')
     ap.add_argument('--plot', metavar='FILE.png', help='write measured-vs-theory figure')
+    ap.add_argument('--moves', type=int, default=1, metavar='N',
+                    help='moves in a row at each length and trial (default 1)')
+    ap.add_argument('--auto-tune', action='store_true',
+                    help='run shaper_tuner: the shaper starts as designed and is retuned '
+                         'from the swing identified after each move')
+    ap.add_argument('--hoist', type=float, metavar='TO',
+                    help='each move hoists the cable from the length to TO m while it travels; '
+                         'the residual is measured at TO')
     return ap
 
 
@@ -184,19 +192,42 @@ def main(argv=None):
         if args.plot and not args.plot.lower().endswith('.png'):
             raise ExperimentError(f'--plot needs a .png file name, got {args.plot}')
         check_rigging(args.rigging_length, args.hook_mass, args.payload_mass)
+        if args.moves < 1:
+            raise ExperimentError(f'--moves must be >= 1, got {args.moves}')
+        if args.hoist is not None:
+            check_length(args.hoist)
+        if args.rigging_length > 0 and (args.auto_tune or args.moves > 1
+                                        or args.hoist is not None):
+            raise ExperimentError('--rigging-length runs single moves: it does not '
+                                  'combine with --moves, --auto-tune or --hoist')
     except ExperimentError as exc:
         print(f'crane-experiment: error: {exc}', file=sys.stderr)
         return 2
+    session = args.auto_tune or args.moves > 1 or args.hoist is not None
     try:
         with Rig(rigging_length=args.rigging_length, hook_mass=args.hook_mass,
                  payload_mass=args.payload_mass) as rig:
-            rows = run_experiment(specs, args.lengths, args.trials, rig)
+            if session:     # moves in a row, the tuner, hoisting: crane_sim.tuning_session
+                from .tuning_session import run_session
+                rows = run_session(rig, [(s, args.auto_tune) for s in specs], args.lengths,
+                                   args.moves, args.trials, args.hoist)
+            else:
+                rows = run_experiment(specs, args.lengths, args.trials, rig)
     except ExperimentError as exc:
         print(f'crane-experiment: error: {exc}', file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print('crane-experiment: interrupted', file=sys.stderr)
         return 130
+    if session:
+        from .tuning_session import plot_session, print_session
+        if args.plot:
+            plot_session(rows, args.plot)
+        if args.json:
+            print(json.dumps(rows, indent=1))
+        else:
+            print_session(rows)
+        return 0
     if args.plot:
         plot_results(rows, specs, args.plot)
     if args.json:
