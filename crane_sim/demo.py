@@ -21,10 +21,13 @@ from .rig import Rig
 DEMO_SHAPERS = ('zv', 'um_zv', 'sna_si:negative_amplitude=0.5,insensitivity=0.5')
 
 
-def run_demo(length, shapers, log):
-    """Moves on one rig; returns [(label, spec or None, amplitude m, samples, t0)]."""
+def run_demo(length, shapers, log, record=None):
+    """Moves on one rig; returns [(label, spec or None, amplitude m, samples, t0)].
+
+    With `record` (an ``.mcap`` path) every topic of the loop is recorded.
+    """
     results = []
-    with Rig(log=log) as rig:
+    with Rig(log=log, record=record) as rig:
         for label, spec in [('unshaped', None)] + [(s, parse_spec(s)) for s in shapers]:
             log(f'crane-demo: {label} move at L = {length:.3f} m')
             rig.configure(UNSHAPED_PARAMETERS if spec is None else spec.node_parameters(),
@@ -74,6 +77,8 @@ def main(argv=None):
     ap.add_argument('--plot', default='crane_demo.png', metavar='FILE.png',
                     help='figure path (default crane_demo.png)')
     ap.add_argument('--quiet', action='store_true', help='no progress on stderr')
+    ap.add_argument('--record', metavar='FILE.mcap',
+                    help='record every topic of the loop to this ROS 2 bag (MCAP)')
     ap.add_argument('--auto-tune', action='store_true',
                     help='ZV from 0.74 Hz with shaper_tuner on: the loop converging over '
                          '--moves moves (default length 1.2 m)')
@@ -86,6 +91,10 @@ def main(argv=None):
     def log(msg):
         if not args.quiet:
             print(msg, file=sys.stderr, flush=True)
+    if args.record and not args.record.lower().endswith('.mcap'):
+        print(f'crane-demo: error: --record needs a .mcap file name, got {args.record}',
+              file=sys.stderr)
+        return 2
     if args.auto_tune:
         from .tuning_session import main_tuning_demo
         return main_tuning_demo(args, log)
@@ -95,7 +104,7 @@ def main(argv=None):
         shapers = args.shaper or list(DEMO_SHAPERS)
         for spec in shapers:
             parse_spec(spec)
-        results = run_demo(args.length, shapers, log)
+        results = run_demo(args.length, shapers, log, record=args.record)
     except ExperimentError as exc:
         print(f'crane-demo: error: {exc}', file=sys.stderr)
         return 1

@@ -13,6 +13,7 @@ This module is the command line and the sweep; the pure analysis is
 """
 import json
 import math
+import os
 import sys
 import time
 
@@ -144,6 +145,13 @@ def run_experiment(specs, lengths, trials=3, rig=None, log=None, progress=True):
     return rows
 
 
+def _bag_path(folder):
+    """The run's bag in `folder` (None: no recording)."""
+    if not folder:
+        return None
+    return os.path.join(folder, time.strftime('crane_experiment_%Y%m%d_%H%M%S.mcap'))
+
+
 def _parser():
     ap = OneLineParser(
         prog='crane-experiment',
@@ -164,6 +172,9 @@ def _parser():
     ap.add_argument('--payload-mass', type=float, default=CraneParams.payload_mass,
                     metavar='KG', help=f'payload mass, kg (default {CraneParams.payload_mass:g})')
     ap.add_argument('--json', action='store_true', help='print the rows as a JSON array')
+    ap.add_argument('--record', metavar='DIR',
+                    help='record every topic of the loop, one ROS 2 bag (MCAP) per run, '
+                         'into DIR (crane_experiment_<date>_<time>.mcap)')
     ap.add_argument('--plot', metavar='FILE.png', help='write measured-vs-theory figure')
     ap.add_argument('--moves', type=int, default=1, metavar='N',
                     help='moves in a row at each length and trial (default 1)')
@@ -206,7 +217,7 @@ def main(argv=None):
     session = args.auto_tune or args.moves > 1 or args.hoist is not None
     try:
         with Rig(rigging_length=args.rigging_length, hook_mass=args.hook_mass,
-                 payload_mass=args.payload_mass) as rig:
+                 payload_mass=args.payload_mass, record=_bag_path(args.record)) as rig:
             if session:     # moves in a row, the tuner, hoisting: crane_sim.tuning_session
                 from .tuning_session import run_session
                 rows = run_session(rig, [(s, args.auto_tune) for s in specs], args.lengths,

@@ -27,6 +27,7 @@ LOOP_TOPICS = (
     ('camera/camera_info', 'sensor_msgs/msg/CameraInfo', SENSOR),
     ('payload/position', 'geometry_msgs/msg/PointStamped', RELIABLE),
     ('payload/swing', 'geometry_msgs/msg/Vector3Stamped', RELIABLE),
+    ('hook/position', 'geometry_msgs/msg/PointStamped', RELIABLE),
     ('input_shaper/active_shaper', 'std_msgs/msg/Float64MultiArray', LATCHED),
     ('/clock', 'rosgraph_msgs/msg/Clock', RELIABLE),
 )

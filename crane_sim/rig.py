@@ -82,6 +82,9 @@ class Rig:
         flight, well inside the camera publisher's reliable history of 200).
     record_truth : bool
         Also record ``joint_states`` (ground truth) and ``payload/swing``.
+    record : str or path-like, optional
+        Write every topic of the loop (:data:`crane_sim.recorder.LOOP_TOPICS`)
+        to this ROS 2 bag (MCAP) while the rig runs.
     camera_seed : int
         Seed of the camera noise (the sweep is repeatable).
     rigging_length, hook_mass, payload_mass : float
@@ -93,7 +96,8 @@ class Rig:
     def __init__(self, namespace=None, camera_rate_hz=30.0, shaper_command=None,
                  velocity=MOVE_VELOCITY, log=None, startup_timeout=30.0, chunk_frames=60,
                  record_truth=False, camera_seed=1, rigging_length=0.0,
-                 hook_mass=CraneParams.hook_mass, payload_mass=CraneParams.payload_mass):
+                 hook_mass=CraneParams.hook_mass, payload_mass=CraneParams.payload_mass,
+                 record=None):
         self.ns = namespace or f'/crane_experiment_{os.getpid()}'
         self.camera_rate_hz = float(camera_rate_hz)
         self.velocity = float(velocity)
@@ -107,6 +111,8 @@ class Rig:
         self.rigging_length = float(rigging_length)
         self.hook_mass, self.payload_mass = float(hook_mass), float(payload_mass)
         self._mode2_set = False   # whether the shaper node was last given a second factor
+        self.record = record      # an .mcap path: every topic of the loop is recorded there
+        self.recorder = None
         self.procs = []           # Popen of each node, named in PROCESS_NAMES order
         self.node = None
         self.level = 0.0          # bridge velocity command held now
@@ -168,6 +174,9 @@ class Rig:
                     parameter_overrides=[Parameter('use_sim_time', value=True)],
                     cli_args=['--ros-args', '-r', f'/clock:={self.ns}/clock'])
         self.node = node
+        if self.record:
+            from .recorder import TopicRecorder
+            self.recorder = TopicRecorder(node, self.record)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(node)
         self.t_clock = None
@@ -258,6 +267,11 @@ class Rig:
 
     def close(self):
         import rclpy
+        if self.recorder is not None:
+            self.recorder.close()
+            self.log(f'recorded {sum(self.recorder.counts.values())} messages to '
+                     f'{self.recorder.path}')
+            self.recorder = None
         if self.node is not None:
             self.node.destroy_node()
             self.node = None

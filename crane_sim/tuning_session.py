@@ -426,12 +426,15 @@ def plot_session(rows, path, last_moves_from=2):
     plt.close(fig)
 
 
-def run_tuning_demo(length, moves=4, log=None):
-    """``crane-demo --auto-tune``: ZV from 0.74 Hz with the tuner on; (rows, MoveResults)."""
+def run_tuning_demo(length, moves=4, log=None, record=None):
+    """``crane-demo --auto-tune``: ZV from 0.74 Hz with the tuner on; (rows, MoveResults).
+
+    With `record` (an ``.mcap`` path) every topic of the loop is recorded.
+    """
     from .analysis import parse_spec
     from .rig import Rig
     results = []
-    with Rig(log=log) as rig:
+    with Rig(log=log, record=record) as rig:
         rows = run_session(rig, [(parse_spec('zv'), True)], [length], moves, log=log,
                            on_move=results.append)
     return rows, results
@@ -469,7 +472,7 @@ def main_tuning_demo(args, log):
         check_length(length)
         if args.moves < 2:
             raise ExperimentError(f'--moves must be >= 2 to show the loop, got {args.moves}')
-        rows, results = run_tuning_demo(length, args.moves, log)
+        rows, results = run_tuning_demo(length, args.moves, log, record=args.record)
     except ExperimentError as exc:
         print(f'crane-demo: error: {exc}', file=sys.stderr)
         return 1

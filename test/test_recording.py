@@ -2,6 +2,7 @@
 import time
 import uuid
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -111,3 +112,51 @@ def test_a_live_graph_records_and_decodes_every_message_of_the_loop(tmp_path):
     assert [list(m.data) for m in decoded[f'{ns}/input_shaper/active_shaper']][-1] == [4.0, 8.0]
     assert [m.clock.sec for m in decoded['/clock']] == list(range(sent))
     assert decoded[f'{ns}/camera/image_raw'][3].data[0] == 3
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_crane_demo_records_every_topic_of_the_loop(tmp_path):
+    """``crane-demo --record``: a bag with every loop topic, counts as the rates say."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    bag_path = tmp_path / 'demo.mcap'
+    res = subprocess.run([sys.executable, '-m', 'crane_sim.demo', '--quiet', '--shaper', 'zv',
+                          '--plot', str(tmp_path / 'demo.png'), '--record', str(bag_path)],
+                         cwd=root, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    by_topic, stamps = {}, {}
+    with open(bag_path, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, _, msg in reader.iter_decoded_messages():
+            name = channel.topic.rsplit('/', 2)
+            key = '/'.join(name[-2:]) if name[-2] in ('camera', 'payload', 'input_shaper',
+                                                       'hook') else name[-1]
+            by_topic[key] = by_topic.get(key, 0) + 1
+            if key in ('camera/image_raw', 'payload/position'):
+                stamps.setdefault(key, set()).add(msg.header.stamp.sec * 10 ** 9
+                                                  + msg.header.stamp.nanosec)
+    expected = {'cmd_vel', 'cmd_vel_shaped', 'joint_states', 'camera/image_raw',
+                'camera/camera_info', 'payload/position', 'payload/swing',
+                'input_shaper/active_shaper', 'clock'}
+    assert expected <= set(by_topic), by_topic
+    images = by_topic['camera/image_raw']
+    # Every frame comes with its camera_info; every tracked position is a
+    # recorded frame's (same stamp), and comes with its swing.
+    assert by_topic['camera/camera_info'] == pytest.approx(images, rel=0.05)
+    positions = stamps['payload/position']
+    assert len(positions) > 0.5 * images
+    assert len(positions & stamps['camera/image_raw']) >= 0.95 * len(positions)
+    assert by_topic['payload/swing'] == by_topic['payload/position']
+    # The rig runs joint_states at the camera rate, 30 Hz of simulated time.
+    assert by_topic['joint_states'] == pytest.approx(images, rel=0.1)
+    t = 1e-9 * np.sort(np.array(list(stamps['camera/image_raw'])))
+    gaps = np.diff(t)
+    steady = gaps[gaps < 0.1]                          # moves and resets leave gaps
+    assert np.median(steady) == pytest.approx(1 / 30, rel=0.02)
+    # An unshaped reference and the ZV move: at least two shapers latched.
+    assert by_topic['input_shaper/active_shaper'] >= 2
+    assert by_topic['cmd_vel'] >= 2 and by_topic['cmd_vel_shaped'] >= by_topic['cmd_vel']
