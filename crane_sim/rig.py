@@ -175,8 +175,11 @@ class Rig:
                     cli_args=['--ros-args', '-r', f'/clock:={self.ns}/clock'])
         self.node = node
         if self.record:
-            from .recorder import TopicRecorder
-            self.recorder = TopicRecorder(node, self.record)
+            from .recorder import LOOP_TOPICS, RELIABLE, SENSOR, TopicRecorder
+            # The rig's camera path is reliable end to end: so is its recording.
+            self.recorder = TopicRecorder(node, self.record, [
+                (topic, kind_type, RELIABLE if kind == SENSOR else kind)
+                for topic, kind_type, kind in LOOP_TOPICS])
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(node)
         self.t_clock = None

@@ -144,12 +144,16 @@ def test_crane_demo_records_every_topic_of_the_loop(tmp_path):
                 'input_shaper/active_shaper', 'clock'}
     assert expected <= set(by_topic), by_topic
     images = by_topic['camera/image_raw']
-    # Every frame comes with its camera_info; every tracked position is a
-    # recorded frame's (same stamp), and comes with its swing.
-    assert by_topic['camera/camera_info'] == pytest.approx(images, rel=0.05)
-    positions = stamps['payload/position']
+    # The rig records its lossless camera path reliably: every frame comes with
+    # its camera_info, every tracked position is a recorded frame's (same
+    # stamp), and comes with its swing.
+    # (Each topic's recording starts when its subscription has matched: the
+    # rig's start-up probe frames may come before the first image.)
+    assert by_topic['camera/camera_info'] == pytest.approx(images, abs=5)
+    first_image = min(stamps['camera/image_raw'])
+    positions = {t for t in stamps['payload/position'] if t >= first_image}
     assert len(positions) > 0.5 * images
-    assert len(positions & stamps['camera/image_raw']) >= 0.95 * len(positions)
+    assert positions <= stamps['camera/image_raw']
     assert by_topic['payload/swing'] == by_topic['payload/position']
     # The rig runs joint_states at the camera rate, 30 Hz of simulated time.
     assert by_topic['joint_states'] == pytest.approx(images, rel=0.1)
