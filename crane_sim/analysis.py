@@ -12,7 +12,9 @@ import math
 
 import numpy as np
 
-from input_shaper_ros.shapers import ShaperDesignError, design_shaper
+from input_shaper_ros.shapers import (DEFAULT_DAMPING_RATIO, DEFAULT_FREQUENCY_HZ,
+                                      DEFAULT_NEGATIVE_AMPLITUDE, DEFAULT_VTOL,
+                                      ShaperDesignError, design_shaper)
 from input_shaper_ros.vibration import residual_vibration
 
 from .dynamics import GRAVITY, natural_frequency_hz
@@ -27,7 +29,7 @@ __all__ = ['DESIGN_FREQUENCY_HZ', 'PAPER_SHAPERS', 'PAPER_LENGTHS', 'MOVE_VELOCI
            'aggregate', 'max_deviation']
 
 #: The paper's design point: 0.74 Hz, zero damping (L ~ 0.454 m).
-DESIGN_FREQUENCY_HZ = 0.74
+DESIGN_FREQUENCY_HZ = DEFAULT_FREQUENCY_HZ
 
 #: The eight shapers of the paper's figures 12-17 (SI family at I(5 %) = 0.5).
 PAPER_SHAPERS = ('um_zv', 'um_zvd', 'um_ei', 'um_2hump_ei', 'um_si',
@@ -86,9 +88,11 @@ class ShaperSpec:
         # (insensitivity 0 = the method's own, as in the node).
         p = {'shaper.method': self.method,
              'shaper.frequency_hz': float(self.params.get('frequency_hz', DESIGN_FREQUENCY_HZ)),
-             'shaper.damping_ratio': float(self.params.get('damping_ratio', 0.0)),
-             'shaper.vtol': float(self.params.get('vtol', 0.05)),
-             'shaper.negative_amplitude': float(self.params.get('negative_amplitude', 0.5))}
+             'shaper.damping_ratio': float(self.params.get('damping_ratio',
+                                                           DEFAULT_DAMPING_RATIO)),
+             'shaper.vtol': float(self.params.get('vtol', DEFAULT_VTOL)),
+             'shaper.negative_amplitude': float(self.params.get('negative_amplitude',
+                                                                DEFAULT_NEGATIVE_AMPLITUDE))}
         p['shaper.insensitivity'] = float(self.params.get('insensitivity', 0.0))
         # An empty band means none (insensitivity applies).
         p['shaper.band'] = [float(b) for b in self.params.get('band', ())]

@@ -105,7 +105,6 @@ class PayloadCameraNode(Node):
         self._by_state = p['trigger'] == 'state'
         if not self._by_state:
             self.create_timer(1.0 / p['frame_rate_hz'], self._on_timer)
-        self.frames = 0
 
     def _make_info(self, frame_id):
         info = CameraInfo(**self.camera.camera_info_fields())
@@ -148,7 +147,6 @@ class PayloadCameraNode(Node):
         self._info.header.stamp = stamp
         self._info_pub.publish(self._info)
         self._image_pub.publish(msg)
-        self.frames += 1
 
 
 def main(args=None):

@@ -52,7 +52,7 @@ command changes (held between calls) fall on step boundaries. At 2 ms the
 step is 1/125 of the servo's time constant and 1/600 of the shortest swing
 period: the residual swing agrees with linear theory to well under 0.1 %.
 """
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 import math
 
 import numpy as np
@@ -384,7 +384,3 @@ class Crane:
         s = self.state
         w = math.sqrt(self.params.g / s.length)
         return math.hypot(math.hypot(s.swing_x, s.wx / w), math.hypot(s.swing_y, s.wy / w))
-
-    def with_params(self, **changes):
-        """A new Crane with some parameters changed (state reset)."""
-        return Crane(replace(self.params, **changes))

@@ -11,7 +11,9 @@ import sys
 
 import numpy as np
 
-from .shapers import DAMPING_RATIO_MAX, METHODS, ShaperDesignError, design_shaper
+from .shapers import (DAMPING_RATIO_MAX, DEFAULT_DAMPING_RATIO, DEFAULT_FREQUENCY_HZ,
+                      DEFAULT_INSENSITIVITY, DEFAULT_NEGATIVE_AMPLITUDE, DEFAULT_VTOL, METHODS,
+                      ShaperDesignError, design_shaper)
 from . import vibration
 
 
@@ -28,20 +30,22 @@ def build_parser():
         description='Design an input shaper (Vaughan, Yano & Singhose) and report its '
                     'duration, insensitivity, efficiency and high-mode excitation.')
     parser.add_argument('method', help='one of: ' + ', '.join(METHODS))
-    parser.add_argument('--frequency-hz', type=float, default=0.74,
-                        help='modeled natural frequency, Hz (default 0.74)')
-    parser.add_argument('--damping-ratio', type=float, default=0.0,
-                        help=f'modeled damping ratio, 0 <= z <= {DAMPING_RATIO_MAX:g} (default 0)')
-    parser.add_argument('--vtol', type=float, default=0.05,
-                        help='tolerable vibration, fraction (default 0.05)')
+    parser.add_argument('--frequency-hz', type=float, default=DEFAULT_FREQUENCY_HZ,
+                        help=f'modeled natural frequency, Hz (default {DEFAULT_FREQUENCY_HZ:g})')
+    parser.add_argument('--damping-ratio', type=float, default=DEFAULT_DAMPING_RATIO,
+                        help=f'modeled damping ratio, 0 <= z <= {DAMPING_RATIO_MAX:g} '
+                             f'(default {DEFAULT_DAMPING_RATIO:g})')
+    parser.add_argument('--vtol', type=float, default=DEFAULT_VTOL,
+                        help=f'tolerable vibration, fraction (default {DEFAULT_VTOL:g})')
     parser.add_argument('--insensitivity', type=float, default=None,
                         help='I(vtol) for the SI methods, symmetric band width / modeled '
-                             'frequency (default 0.5)')
+                             f'frequency (default {DEFAULT_INSENSITIVITY:g})')
     parser.add_argument('--band', type=float, nargs=2, metavar=('LO', 'HI'), default=None,
                         help='unsymmetric band of normalized frequencies (overrides '
                              '--insensitivity)')
-    parser.add_argument('--negative-amplitude', type=float, default=0.5,
-                        help='A_max for the SNA methods, 0..1 (default 0.5)')
+    parser.add_argument('--negative-amplitude', type=float, default=DEFAULT_NEGATIVE_AMPLITUDE,
+                        help=f'A_max for the SNA methods, 0..1 '
+                             f'(default {DEFAULT_NEGATIVE_AMPLITUDE:g})')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.add_argument('--plot', metavar='FILE.png', default=None,
                         help='write sensitivity curves (near w_m and up to 10 w_m)')

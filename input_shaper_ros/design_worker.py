@@ -16,7 +16,7 @@ import signal
 import threading
 
 from . import shapers
-from .shaper_params import is_cheap
+from .shaper_registry import is_closed_form
 
 __all__ = ['DesignWorker', 'one_line']
 
@@ -89,7 +89,7 @@ class DesignWorker:
     def submit(self, request, timeout=30.0):
         """Start designing `request`; a Future of the Shaper (or ShaperDesignError)."""
         future = concurrent.futures.Future()
-        if is_cheap(request):
+        if is_closed_form(request):  # microseconds: design here
             try:
                 future.set_result(shapers.design(request))
             except shapers.ShaperDesignError as exc:

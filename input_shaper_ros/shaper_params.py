@@ -11,11 +11,14 @@ from dataclasses import dataclass
 import difflib
 import math
 
-from .shapers import DesignRequest, METHODS, ShaperDesignError, canonical_method
+from .shapers import (DAMPING_RATIO_MAX, DEFAULT_DAMPING_RATIO, DEFAULT_FREQUENCY_HZ,
+                      DEFAULT_METHOD, DEFAULT_NEGATIVE_AMPLITUDE, DEFAULT_VTOL,
+                      FREQUENCY_RANGE_HZ, METHODS, VTOL_RANGE, DesignRequest,
+                      ShaperDesignError, canonical_method)
 
 __all__ = ['Param', 'PARAMETERS', 'DESIGN_KEYS', 'READ_ONLY', 'AXES', 'RequestPlan',
            'request_from_values', 'check_parameter', 'check_setting', 'plan_request',
-           'is_cheap', 'velocity_limits', 'format_value', 'UnreadableValue', 'USE_SIM_TIME']
+           'velocity_limits', 'format_value', 'UnreadableValue', 'USE_SIM_TIME']
 
 #: Twist axes, in the order the node shapes them.
 AXES = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z')
@@ -51,20 +54,23 @@ class Param:
 
 
 PARAMETERS = (
-    Param('shaper.method', 'zv', 'Shaper method: ' + ', '.join(METHODS)
+    Param('shaper.method', DEFAULT_METHOD, 'Shaper method: ' + ', '.join(METHODS)
           + " (case-insensitive, '-' = '_')", kind='string'),
-    Param('shaper.frequency_hz', 0.74, 'Modeled natural frequency, Hz', 1e-3, 1e3),
-    Param('shaper.damping_ratio', 0.0, 'Modeled damping ratio, 0 <= z < 1', 0.0, 1.0,
-          high_open=True),
-    Param('shaper.vtol', 0.05, 'Tolerable vibration, fraction (0.05 = 5 %), 0 < vtol < 1',
-          0.0, 1.0, low_open=True, high_open=True),
+    Param('shaper.frequency_hz', DEFAULT_FREQUENCY_HZ, 'Modeled natural frequency, Hz',
+          *FREQUENCY_RANGE_HZ),
+    Param('shaper.damping_ratio', DEFAULT_DAMPING_RATIO,
+          f'Modeled damping ratio, 0 <= z <= {DAMPING_RATIO_MAX:g}', 0.0, DAMPING_RATIO_MAX),
+    Param('shaper.vtol', DEFAULT_VTOL,
+          f'Tolerable vibration, fraction (0.05 = 5 %), {VTOL_RANGE[0]:g} <= vtol < 1',
+          *VTOL_RANGE, high_open=True),
     Param('shaper.insensitivity', 0.0,
           'I(vtol) for SI methods, band width / modeled frequency, < 2; 0 = method default',
           0.0, 2.0, high_open=True),
     Param('shaper.band', None,
           '[low, high] normalized band overriding insensitivity (unsymmetric SI), '
           '0 < low < 1 < high; [] or unset = none', kind='band'),
-    Param('shaper.negative_amplitude', 0.5, 'A_max of the SNA methods, 0..1', 0.0, 1.0),
+    Param('shaper.negative_amplitude', DEFAULT_NEGATIVE_AMPLITUDE,
+          'A_max of the SNA methods, 0..1', 0.0, 1.0),
     Param('shaper.amplitudes', [1.0], 'Read-only: amplitudes of the active shaper',
           kind='double_array', read_only=True),
     Param('shaper.times', [0.0], 'Read-only: impulse times of the active shaper, s',
@@ -93,10 +99,6 @@ DESIGN_KEYS = tuple(p.name for p in PARAMETERS
 READ_ONLY = tuple(p.name for p in PARAMETERS if p.read_only)
 #: Declared by rclpy itself; fixed once the node runs (it picks the executor).
 USE_SIM_TIME = 'use_sim_time'
-
-# Closed forms: microseconds, safe to design in the caller's thread.
-_CHEAP = {'zv', 'zvd', 'zvdd'}
-_CHEAP_UNDAMPED = {'ei', '2hump_ei', '3hump_ei'}
 
 
 class UnreadableValue:
@@ -358,12 +360,6 @@ def format_value(value):
     if isinstance(value, float) or type(value).__name__.startswith('float'):
         return repr(float(value))
     return str(value)
-
-
-def is_cheap(request):
-    """True if `request` has a closed form (designed in microseconds)."""
-    return request.method in _CHEAP or (
-        request.method in _CHEAP_UNDAMPED and request.damping_ratio == 0.0)
 
 
 def velocity_limits(value):

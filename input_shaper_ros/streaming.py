@@ -45,25 +45,17 @@ import math
 
 import numpy as np
 
+from .design_types import check_impulses
+
 __all__ = ['StreamingShaper']
 
 
 def _as_shaper(amplitudes, times):
-    """Validated float arrays (amplitudes, times) of one impulse sequence."""
+    """Validated float arrays (amplitudes, times) of one impulse sequence (ValueError)."""
     if times is None:
         # A Shaper-like object (input_shaper_ros.shapers.Shaper).
         amplitudes, times = amplitudes.amplitudes, amplitudes.times
-    a = np.array(amplitudes, dtype=float).ravel()
-    t = np.array(times, dtype=float).ravel()
-    if a.size == 0 or a.shape != t.shape:
-        raise ValueError('a shaper needs as many amplitudes as times, at least one')
-    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(t))):
-        raise ValueError('shaper amplitudes and times must be finite')
-    if t[0] != 0.0 or np.any(np.diff(t) < 0.0):
-        raise ValueError('shaper times must start at 0 and not decrease')
-    if abs(a.sum() - 1.0) > 1e-9:
-        raise ValueError(f'shaper amplitudes must sum to 1, got {a.sum():.12g}')
-    return a, t
+    return check_impulses(amplitudes, times, error=ValueError, unit_sum=True)
 
 
 class _Generation:
@@ -129,12 +121,6 @@ class _Generation:
     def done(self):
         """Every impulse has reached the newest sample."""
         return self.cursors[-1] == self.hi - 1
-
-    def last_due(self):
-        """When the last impulse reaches the newest sample (-inf if nothing pending)."""
-        if self.done():
-            return -math.inf
-        return self.times[self.hi - 1 - self.lo] + self.offsets[-1]
 
 
 class StreamingShaper:
@@ -208,11 +194,6 @@ class StreamingShaper:
     def history_len(self):
         """Number of input samples stored, over all generations."""
         return sum(g.hi - g.lo for g in self._gens)
-
-    @property
-    def settle_time(self):
-        """Time from which the output stays constant until the next push."""
-        return max(g.last_due() for g in self._gens)
 
     def settled(self):
         """True if, as of the last evaluation, no impulse is still pending."""

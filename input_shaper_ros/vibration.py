@@ -10,13 +10,41 @@ import numpy as np
 from scipy.optimize import brentq
 
 __all__ = [
-    'residual_vibration', 'sensitivity_curve', 'damping_sensitivity',
+    'impulse_phasors', 'residual_vibration', 'sensitivity_curve', 'damping_sensitivity',
     'insensitivity', 'insensitivity_intervals', 'duration_periods',
     'efficiency', 'high_mode_excitation', 'measures',
 ]
 
 #: Normalized-frequency range used for the average high-mode excitation.
 HIGH_MODE_RANGE = (2.0, 10.0)
+
+
+def _decay_and_phase(times, omega, damping_ratio):
+    """exp(z w (t_i - t_n)) and w_d t_i, w_d = w sqrt(1 - z^2): the terms of eqs. (1)-(3).
+
+    The exp(-z w t_n) of eq. (1) is folded into each term. `omega` and
+    `damping_ratio` broadcast; the impulses are the last axis.
+    """
+    times = np.asarray(times, dtype=float)
+    omega = np.asarray(omega, dtype=float)
+    zeta = np.asarray(damping_ratio, dtype=float)
+    if zeta.ndim:  # a scalar damping ratio (the solvers' case) needs no broadcast
+        omega, zeta = np.broadcast_arrays(omega, zeta)
+        zeta = zeta[..., None]
+    w = omega[..., None]
+    z = zeta
+    omega_d = w * np.sqrt(1.0 - z ** 2)
+    return np.exp(z * w * (times - times[-1])), omega_d * times
+
+
+def impulse_phasors(times, omega, damping_ratio=0.0):
+    """The terms of eqs. (2)-(3) as complex numbers, before the amplitudes.
+
+    p_i(w) = exp(z w (t_i - t_n)) exp(j w_d t_i): ``p @ amplitudes`` is
+    C + jS and V = |C + jS|. The solvers differentiate this form.
+    """
+    decay, phase = _decay_and_phase(times, omega, damping_ratio)
+    return decay * np.exp(1j * phase)
 
 
 def residual_vibration(amplitudes, times, omega, damping_ratio=0.0):
@@ -38,16 +66,9 @@ def residual_vibration(amplitudes, times, omega, damping_ratio=0.0):
         broadcast shape of `omega` and `damping_ratio`.
     """
     amplitudes = np.asarray(amplitudes, dtype=float)
-    times = np.asarray(times, dtype=float)
-    omega, zeta = np.broadcast_arrays(np.asarray(omega, dtype=float),
-                                      np.asarray(damping_ratio, dtype=float))
-    w = omega[..., None]
-    z = zeta[..., None]
-    omega_d = w * np.sqrt(1.0 - z ** 2)
-    # exp(z w (t_i - t_n)) folds the e^{-z w t_n} of eq. (1) into each term.
-    decay = np.exp(z * w * (times - times[-1]))
-    c = np.sum(amplitudes * decay * np.cos(omega_d * times), axis=-1)  # eq. (2)
-    s = np.sum(amplitudes * decay * np.sin(omega_d * times), axis=-1)  # eq. (3)
+    decay, phase = _decay_and_phase(times, omega, damping_ratio)
+    c = np.sum(amplitudes * decay * np.cos(phase), axis=-1)  # eq. (2)
+    s = np.sum(amplitudes * decay * np.sin(phase), axis=-1)  # eq. (3)
     return np.hypot(c, s)  # eq. (1)
 
 

@@ -122,7 +122,7 @@ def test_start_values_follow_the_rules_of_a_set(tmp_path):
     finally:
         client.close()
         assert stop_node(proc) == 0
-    for args, words in ((['-p', 'shaper.vtol:=1.0'], 'shaper.vtol must be in (0, 1)'),
+    for args, words in ((['-p', 'shaper.vtol:=1.0'], 'shaper.vtol must be in [0.0001, 1)'),
                         (['-p', 'shaper.band:=[1.2, 0.8]'], 'shaper.band'),
                         (['-p', 'publish_rate_hz:=fast'], 'publish_rate_hz')):
         proc = start_node(*args, log=tmp_path / 'bad.log')

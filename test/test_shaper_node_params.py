@@ -81,11 +81,11 @@ BAD = [
     ('shaper.frequency_hz', 1e308, 'shaper.frequency_hz'),
     ('shaper.frequency_hz', -1.0, 'shaper.frequency_hz'),
     ('shaper.frequency_hz', [0.74], 'shaper.frequency_hz'),
-    ('shaper.damping_ratio', 1.0, '[0, 1)'),
+    ('shaper.damping_ratio', 1.0, '[0, 0.99]'),
     ('shaper.damping_ratio', -INF, 'finite'),
-    ('shaper.vtol', 1.0, '(0, 1)'),
-    ('shaper.vtol', 0.0, '(0, 1)'),
-    ('shaper.vtol', 1, '(0, 1)'),
+    ('shaper.vtol', 1.0, '[0.0001, 1)'),
+    ('shaper.vtol', 0.0, '[0.0001, 1)'),
+    ('shaper.vtol', 1, '[0.0001, 1)'),
     ('shaper.insensitivity', 2.0, '[0, 2)'),
     ('shaper.insensitivity', NAN, 'finite'),
     ('shaper.negative_amplitude', 1.5, '[0, 1]'),
@@ -176,14 +176,16 @@ def test_descriptors_match_what_the_node_accepts(wall_node):
     assert d['shaper.amplitudes'].read_only and d['shaper.times'].read_only
     assert not d['shaper.vtol'].read_only and d['shaper.band'].dynamic_typing
     rng = d['shaper.damping_ratio'].floating_point_range[0]
-    assert (rng.from_value, rng.to_value) == (0.0, 1.0)
-    assert '[0, 1)' in d['shaper.damping_ratio'].additional_constraints
-    assert '(0, 1)' in d['shaper.vtol'].additional_constraints
+    # the library's own ranges (DAMPING_RATIO_MAX, VTOL_RANGE), not wider ones
+    assert (rng.from_value, rng.to_value) == (0.0, 0.99)
+    assert '[0, 0.99]' in d['shaper.damping_ratio'].additional_constraints
+    assert '[0.0001, 1)' in d['shaper.vtol'].additional_constraints
     # The inclusive ends the design takes are accepted, the open ones refused.
     (ok,) = client.set_parameters(shaper__damping_ratio=0.0)
     assert ok.successful
-    for name, value in (('shaper__damping_ratio', 1.0), ('shaper__vtol', 1.0),
-                        ('shaper__vtol', 0.0)):
+    for name, value in (('shaper__damping_ratio', 1.0), ('shaper__damping_ratio', 0.995),
+                        ('shaper__vtol', 1.0), ('shaper__vtol', 0.0),
+                        ('shaper__vtol', 5e-5)):
         (r,) = client.set_parameters(**{name: value})
         assert_refused(r, name.replace('__', '.'))
     (ok,) = client.set_parameters(shaper__vtol=0.999999)

@@ -11,9 +11,10 @@ from input_shaper_ros.command_stream import (MAX_COMMAND, CommandStream, InputFa
 from input_shaper_ros.design_worker import DesignWorker
 from input_shaper_ros.shaper_params import (DESIGN_KEYS, PARAMETERS, UnreadableValue,
                                             check_parameter, check_setting, format_value,
-                                            is_cheap, plan_request, request_from_values,
+                                            plan_request, request_from_values,
                                             velocity_limits)
 from input_shaper_ros.shapers import DesignRequest, ShaperDesignError, design_shaper
+from input_shaper_ros.shaper_registry import is_closed_form
 
 ZV = design_shaper('zv', 0.74)
 
@@ -66,9 +67,11 @@ def test_settings_checks():
     assert velocity_limits([2.0]) == [2.0] * 6
     assert velocity_limits([0.0, 1, 0, 0, 0, 3]) == [math.inf, 1, math.inf, math.inf,
                                                      math.inf, 3]
-    assert is_cheap(DesignRequest('zvd')) and is_cheap(DesignRequest('ei'))
-    assert not is_cheap(DesignRequest('ei', damping_ratio=0.1))
-    assert not is_cheap(DesignRequest('um_si'))
+    assert is_closed_form(DesignRequest('zvd')) and is_closed_form(DesignRequest('ei'))
+    assert is_closed_form(DesignRequest('um_zv'))
+    assert not is_closed_form(DesignRequest('ei', damping_ratio=0.1))
+    assert not is_closed_form(DesignRequest('um_zv', damping_ratio=0.1))
+    assert not is_closed_form(DesignRequest('um_si'))
 
 
 CURRENT = {p.name: p.default for p in PARAMETERS if p.name in DESIGN_KEYS}
@@ -228,9 +231,9 @@ def test_design_worker_designs_off_process_and_reports_reasons():
         cheap = w.design(DesignRequest('zvd'))
         assert w._proc is None                               # closed forms stay inline
         np.testing.assert_allclose(cheap.amplitudes, [0.25, 0.5, 0.25])
-        robust = w.design(DesignRequest('um_zv'), timeout=60.0)
+        robust = w.design(DesignRequest('um_zvd'), timeout=60.0)
         assert w._proc is not None and w._proc.pid != os.getpid()
-        np.testing.assert_allclose(robust.amplitudes, design_shaper('um_zv').amplitudes,
+        np.testing.assert_allclose(robust.amplitudes, design_shaper('um_zvd').amplitudes,
                                    atol=1e-9)
         with pytest.raises(ShaperDesignError, match='no solution'):   # infeasible
             w.design(DesignRequest('ei', damping_ratio=0.95, vtol=0.5), timeout=60.0)
@@ -247,7 +250,7 @@ def test_a_waiting_design_is_superseded_by_a_newer_one():
         while not (first.running() or first.done()):
             time.sleep(0.001)
         waiting = w.submit(DesignRequest('um_ei'), timeout=60.0)
-        newest = w.submit(DesignRequest('um_zv'), timeout=60.0)
+        newest = w.submit(DesignRequest('um_zv', damping_ratio=0.05), timeout=60.0)  # solved
         assert len(first.result(60).times) > 1
         with pytest.raises(ShaperDesignError, match='superseded'):
             waiting.result(60)

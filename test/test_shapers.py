@@ -5,6 +5,11 @@ import pytest
 from input_shaper_ros.shapers import (METHODS, Shaper, ShaperDesignError, canonical_method,
                                       design_shaper)
 from input_shaper_ros import vibration
+from input_shaper_ros.amplitude_families import family_for
+from input_shaper_ros.band_optimiser import Spec, band_reachable
+from input_shaper_ros.robust_designs import optimise_band
+from input_shaper_ros.starting_guesses import TABLE_WIDTHS
+from input_shaper_ros.table_builder import random_restart_design
 from shaper_checks import violations
 
 F = 0.74  # the paper's crane
@@ -143,7 +148,7 @@ def test_convolving_shapers_cancels_both_modes():
     two = design_shaper('zv', 0.74).convolve(design_shaper('um_zv', 2.9))
     assert abs(two.amplitudes.sum() - 1) < 1e-12
     for f in (0.74, 2.9):
-        assert two.vibration(2 * np.pi * f)[()] < 1e-12
+        assert vibration.residual_vibration(two.amplitudes, two.times, 2 * np.pi * f) < 1e-12
 
 
 # --- bad requests ---------------------------------------------------------
@@ -240,26 +245,23 @@ REACHED = [('si', 0.0, 0.05, (0.375, 1.625)),
 
 @pytest.mark.parametrize('method,a_max,vtol,band', REACHED)
 def test_the_bound_passes_what_the_optimiser_reaches(method, a_max, vtol, band):
-    from input_shaper_ros import robust
-    assert robust.band_reachable(0.0, vtol, band)
+    assert band_reachable(0.0, vtol, band)
     s = design_shaper(method, 1.0, vtol=vtol, band=band, negative_amplitude=a_max)
     assert violations(s, method, 1.0, 0.0, vtol, band, a_max) == []
 
 
 def test_the_bound_passes_every_table_width_and_the_property_tests_ranges():
-    from input_shaper_ros import robust
-    for width in robust.TABLE_WIDTHS:
+    for width in TABLE_WIDTHS:
         for vtol in (0.02, 0.05, 0.1):
-            assert robust.band_reachable(0.0, vtol, (1 - width / 2, 1 + width / 2))
+            assert band_reachable(0.0, vtol, (1 - width / 2, 1 + width / 2))
     for low, high in [(0.6, 1.5), (0.6, 1.05), (0.95, 1.5)]:  # test_unsymmetric_bands' box
-        assert robust.band_reachable(0.0, 0.02, (low, high))
+        assert band_reachable(0.0, 0.02, (low, high))
 
 
 def test_out_of_reach_bands_are_refused_by_the_bound_with_the_optimisers_reason():
     # the issue's request took 2.5 s to refuse (the optimiser gave up); the
     # bound refuses it before the optimiser starts (timed in bench_design.py)
-    from input_shaper_ros import robust
-    assert not robust.band_reachable(0.0, 0.05, (0.05, 1.95))
+    assert not band_reachable(0.0, 0.05, (0.05, 1.95))
     for method, family in [('si', 'positive'), ('um_si', 'unity-magnitude'),
                            ('sna_si', 'specified-negative-amplitude')]:
         with pytest.raises(ShaperDesignError) as error:
@@ -270,11 +272,10 @@ def test_out_of_reach_bands_are_refused_by_the_bound_with_the_optimisers_reason(
 
 def _edge_ratio(vtol, margin):
     """The band ratio just past the bound's edge at `vtol`."""
-    from input_shaper_ros import robust
     low, high = 1.0, 1000.0
     while high - low > 1e-6:
         mid = 0.5 * (low + high)
-        low, high = (mid, high) if robust.band_reachable(0.0, vtol, (1 / mid, 1.0)) else (low, mid)
+        low, high = (mid, high) if band_reachable(0.0, vtol, (1 / mid, 1.0)) else (low, mid)
     return high * margin
 
 
@@ -282,13 +283,11 @@ def _edge_ratio(vtol, margin):
 @pytest.mark.parametrize('kind,a_max,vtol', [('positive', 0.0, 0.05), ('um', 1.0, 0.2)])
 def test_what_the_bound_refuses_the_optimiser_cannot_design(kind, a_max, vtol):
     # just past the bound's edge, the optimiser on its own (no bound) finds nothing
-    from input_shaper_ros import robust
     ratio = _edge_ratio(vtol, 1.02)
     centre = 2.0 / (1.0 + ratio)  # symmetric about the modeled frequency
     band = (centre * 1.0, centre * ratio)
-    assert not robust.band_reachable(0.0, vtol, band)
-    amps = robust._amplitudes_for(kind, a_max)
-    assert robust.optimise_band(amps, robust.Spec('band', 0.0, vtol, band)) is None
+    assert not band_reachable(0.0, vtol, band)
+    assert optimise_band(family_for(kind, a_max), Spec('band', 0.0, vtol, band)) is None
 
 
 def test_method_names_are_case_and_dash_insensitive():
@@ -307,8 +306,7 @@ def test_shaper_rejects_malformed_sequences():
 @pytest.mark.parametrize('kind,a_max,width', [('um', 1.0, 0.5), ('sna', 0.5, 0.65),
                                               ('positive', 0.0, 0.5)])
 def test_designs_are_no_longer_than_the_best_of_random_restarts(kind, a_max, width):
-    from input_shaper_ros import robust
     band = (1 - width / 2, 1 + width / 2)
-    best_times, _ = robust.random_restart_design(kind, a_max, band, restarts=16, seed=5)
+    _, best_times = random_restart_design(kind, a_max, band, restarts=16, seed=5)
     s = design_shaper('sna_si', 1.0, insensitivity=width, negative_amplitude=a_max)
     assert s.duration <= best_times[-1] + 1e-6

@@ -16,7 +16,11 @@ import time
 
 import numpy as np
 
-from input_shaper_ros import robust, vibration
+from input_shaper_ros import vibration
+from input_shaper_ros.amplitude_families import family_for
+from input_shaper_ros.band_optimiser import Spec
+from input_shaper_ros.robust_designs import clear_caches, optimise_band
+from input_shaper_ros.table_builder import random_restart_design
 from input_shaper_ros.shapers import ShaperDesignError, design_shaper
 
 FIXED = ['zv', 'zvd', 'zvdd', 'ei', '2hump_ei', '3hump_ei', 'um_zv', 'um_zvd', 'um_ei',
@@ -37,7 +41,7 @@ BAD_REQUESTS = [{'method': 'bogus'}, {'frequency_hz': 0.0}, {'frequency_hz': flo
 def timed(method, repeats, **kw):
     times = []
     for _ in range(repeats):
-        robust.clear_caches()
+        clear_caches()
         start = time.perf_counter()
         shaper = design_shaper(method, 0.74, **kw)
         times.append(time.perf_counter() - start)
@@ -55,7 +59,7 @@ def refusal_ms(repeats, cold=True, **kw):
     times = []
     for _ in range(repeats):
         if cold:
-            robust.clear_caches()
+            clear_caches()
         start = time.perf_counter()
         try:
             design_shaper(**kw)
@@ -75,8 +79,7 @@ def refusals(repeats):
                                  negative_amplitude=a_max)
         kind = 'positive' if a_max == 0 else 'um' if a_max == 1 else 'sna'
         start = time.perf_counter()
-        found = robust.optimise_band(robust._amplitudes_for(kind, a_max),
-                                     robust.Spec('band', 0.0, vtol, band))
+        found = optimise_band(family_for(kind, a_max), Spec('band', 0.0, vtol, band))
         alone = time.perf_counter() - start
         assert found is None, (method, band)
         print(f'{method}({a_max:g}) V<={vtol:g} {list(band)}'.ljust(34) +
@@ -133,10 +136,10 @@ def main():
             shaper, median, _ = timed(method, 3, insensitivity=width, negative_amplitude=a_max)
             start = time.perf_counter()
             kind = 'positive' if a_max == 0 else 'um' if a_max == 1 else 'sna'
-            found = robust.random_restart_design(kind, a_max, band, restarts=args.restarts)
+            found = random_restart_design(kind, a_max, band, restarts=args.restarts)
             naive = time.perf_counter() - start
             library = shaper.duration * 0.74
-            best = found[0][-1] if found is not None else float('nan')
+            best = found[1][-1] if found is not None else float('nan')
             print(f'{method}({a_max:g}) I={width:g}'.ljust(26) +
                   f' {library:9.4f} {best:11.4f} {library / best:7.4f} {median:8.2f} {naive:8.2f}')
     refusals(args.repeats)

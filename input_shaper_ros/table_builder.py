@@ -1,0 +1,121 @@
+"""Offline builder of the warm-start table, and the random-restart yardstick.
+
+Not on the runtime path: the table (:data:`~input_shaper_ros.starting_guesses.TABLE_PATH`)
+is rebuilt by hand, by continuation over the widths plus random restarts::
+
+    python -m input_shaper_ros.table_builder --build-table
+
+:func:`random_restart_design` is the same optimiser from random starts and
+no table: the benchmarks and tests measure the table's designs against it.
+"""
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from .amplitude_families import family_for
+from .band_optimiser import Spec, optimise, tidy
+from .starting_guesses import (TABLE_A_MAX, TABLE_PATH, TABLE_WIDTHS, band_guesses,
+                               random_guesses)
+
+__all__ = ['build_table', 'polish_table', 'random_restart_design', 'main']
+
+
+def build_table(restarts=12, seed=1, progress=None, a_max_values=TABLE_A_MAX):
+    """Minimum-duration designs over a_max_values x TABLE_WIDTHS (Vtol 5 %)."""
+    rng = np.random.default_rng(seed)
+    families = {}
+    for a_max in a_max_values:
+        amps = family_for('sna', a_max)
+        rows, previous = [], None
+        for width in TABLE_WIDTHS:
+            band = (1.0 - width / 2.0, 1.0 + width / 2.0)
+            guesses = band_guesses(amps, band) + list(random_guesses(amps, band, restarts, rng))
+            if previous is not None:
+                full, times = previous
+                guesses.append((full, times * 1.02))
+                guesses.append(_insert_impulses(amps, full, times))
+            found = optimise(Spec('band', 0.0, 0.05, band), amps, guesses)
+            if found is None:
+                raise RuntimeError(f'table: no design for A_max {a_max}, I {width}')
+            previous = found
+            rows.append({'insensitivity': width, 'times': found[1].tolist(),
+                         'amplitudes': found[0].tolist()})
+            if progress:
+                progress(f'A_max {a_max:.2f} I {width:.2f}: {len(found[1])} impulses, '
+                         f'{found[1][-1]:.4f} periods')
+        families[f'{a_max:g}'] = rows
+    return polish_table({'vtol': 0.05, 'damping_ratio': 0.0, 'families': families})
+
+
+def _degenerate(amplitudes, times):
+    _, times = tidy(amplitudes, times)
+    return len(times) > 1 and np.min(np.diff(times)) < 1e-6
+
+
+def polish_table(table, tolerance=1e-5):
+    """Replace degenerate rows (impulses that coincide without cancelling).
+
+    Such optima have an equally short twin with fewer impulses; the twin is a
+    better warm start. Each is re-solved from its non-degenerate neighbours
+    and kept if it is no longer than the row by more than `tolerance`.
+    """
+    for key, rows in table['families'].items():
+        amps = family_for('sna', float(key))
+        clean = [r for r in rows if not _degenerate(r['amplitudes'], r['times'])]
+        for row in rows:
+            if not _degenerate(row['amplitudes'], row['times']):
+                continue
+            width = row['insensitivity']
+            near = sorted(clean, key=lambda r: abs(r['insensitivity'] - width))[:2]
+            band = (1.0 - width / 2.0, 1.0 + width / 2.0)
+            found = optimise(Spec('band', 0.0, 0.05, band), amps,
+                             [(np.array(r['amplitudes']), np.array(r['times'])) for r in near])
+            if found is not None and found[1][-1] <= row['times'][-1] + tolerance \
+                    and not _degenerate(*found):
+                row['amplitudes'], row['times'] = found[0].tolist(), found[1].tolist()
+    return table
+
+
+def _insert_impulses(amps, full, times):
+    """The same design with one more impulse (pair) in its longest gap: (amplitudes, times)."""
+    k = int(np.argmax(np.diff(times)))
+    count = amps.step
+    new_times = np.insert(times, k + 1, times[k] + np.diff(times)[k] * (np.arange(count) + 1)
+                          / (count + 1))
+    n = len(new_times)
+    if amps.kind == 'positive':
+        return np.insert(full, k + 1, 0.0), new_times
+    return amps.guess_amplitudes(n), new_times
+
+
+def random_restart_design(kind, a_max, band, vtol=0.05, zeta=0.0, restarts=40, seed=0):
+    """The best of `restarts` random starts, no table: the yardstick for minimality."""
+    amps = family_for(kind, a_max)
+    rng = np.random.default_rng(seed)
+    return optimise(Spec('band', zeta, vtol, band), amps,
+                    list(random_guesses(amps, band, restarts, rng)))
+
+
+def main(argv=None):
+    """Rebuild the warm-start table: python -m input_shaper_ros.table_builder --build-table."""
+    parser = argparse.ArgumentParser(description=main.__doc__)
+    parser.add_argument('--build-table', action='store_true', required=True)
+    parser.add_argument('--restarts', type=int, default=12)
+    parser.add_argument('--a-max', type=float, nargs='+', default=list(TABLE_A_MAX),
+                        help='rebuild only these families, keeping the others')
+    args = parser.parse_args(argv)
+    table = build_table(args.restarts, progress=lambda line: print(line, file=sys.stderr),
+                        a_max_values=args.a_max)
+    if TABLE_PATH.exists():
+        kept = json.loads(TABLE_PATH.read_text())
+        kept['families'].update(table['families'])
+        table = kept
+    table['families'] = dict(sorted(table['families'].items(), key=lambda kv: float(kv[0])))
+    TABLE_PATH.parent.mkdir(exist_ok=True)
+    TABLE_PATH.write_text(json.dumps(table, indent=1))
+
+
+if __name__ == '__main__':
+    main()

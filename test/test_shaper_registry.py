@@ -1,0 +1,51 @@
+"""The method registry: one row per method, and each row tells the truth about its method."""
+import numpy as np
+import pytest
+
+from input_shaper_ros.design_types import METHODS, DesignRequest
+from input_shaper_ros.shaper_registry import REGISTRY, is_closed_form
+from input_shaper_ros.shapers import design
+
+#: A value for each request parameter other than the default's.
+OTHER = {'frequency_hz': 1.3, 'damping_ratio': 0.05, 'vtol': 0.08, 'insensitivity': 0.6,
+         'band': (0.8, 1.3), 'negative_amplitude': 0.3}
+
+
+def test_every_method_has_exactly_one_row_in_methods_order():
+    assert tuple(REGISTRY) == METHODS
+    assert all(REGISTRY[name].name == name for name in METHODS)
+
+
+@pytest.mark.parametrize('method', METHODS)
+def test_a_parameter_a_method_does_not_read_leaves_its_design_alone(method):
+    row = REGISTRY[method]
+    base = design(DesignRequest(method))
+    for name, value in OTHER.items():
+        changed = design(DesignRequest(method, **{name: value}))
+        same = (changed.amplitudes.shape == base.amplitudes.shape
+                and np.array_equal(changed.amplitudes, base.amplitudes)
+                and np.array_equal(changed.times, base.times))
+        # a parameter the row lists changes the design; one it does not list cannot
+        assert same != (name in row.parameters), (method, name)
+
+
+@pytest.mark.parametrize('method', METHODS)
+def test_the_family_column_matches_the_designs_amplitudes(method):
+    a = design(DesignRequest(method, negative_amplitude=0.3)).amplitudes
+    family = REGISTRY[method].family
+    if family == 'positive':
+        assert np.all(a > 0)
+    elif family == 'um':
+        np.testing.assert_array_equal(a, (-1.0) ** np.arange(len(a)))
+    else:
+        np.testing.assert_allclose(a[1::2], -0.3, atol=1e-12)
+
+
+def test_closed_forms_as_the_registry_says():
+    assert [m for m in METHODS if REGISTRY[m].closed_form == 'always'] == \
+        [m for m in ('zv', 'mzv', 'zvd', 'zvdd') if m in METHODS]
+    for method in METHODS:
+        row = REGISTRY[method]
+        undamped, damped = DesignRequest(method), DesignRequest(method, damping_ratio=0.1)
+        assert is_closed_form(undamped) == (row.closed_form in ('always', 'undamped'))
+        assert is_closed_form(damped) == (row.closed_form == 'always')
