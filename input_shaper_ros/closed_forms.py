@@ -1,15 +1,15 @@
 """Closed-form shapers, Klipper style: each a short function of the modeled mode.
 
-Every function takes the modeled frequency (Hz) and damping ratio (and vtol
-where the method has one) and returns ``(amplitudes, times)``, times in
-seconds from 0. K = exp(-z pi / sqrt(1 - z^2)) is the decay over half a
+ZV, MZV, ZVD, ZVDD, undamped EI / UM-ZV / SNA-ZV. Every function takes the
+modeled frequency (Hz) and damping ratio (and vtol where the method has one)
+and returns ``(amplitudes, times)``, times in seconds from 0. K = exp(-z pi / sqrt(1 - z^2)) is the decay over half a
 damped period; Td is the damped period. Nothing of the package is imported.
 """
 import math
 
 import numpy as np
 
-__all__ = ['zv', 'zvd', 'zvdd', 'ei_undamped', 'um_zv_undamped', 'sna_zv_undamped']
+__all__ = ['zv', 'mzv', 'zvd', 'zvdd', 'ei_undamped', 'um_zv_undamped', 'sna_zv_undamped']
 
 TWO_PI = 2.0 * math.pi
 
@@ -30,6 +30,25 @@ def _binomial(order, frequency_hz, damping_ratio):
 def zv(frequency_hz, damping_ratio):
     """Zero vibration: two impulses half a damped period apart."""
     return _binomial(1, frequency_hz, damping_ratio)
+
+
+def mzv(frequency_hz, damping_ratio):
+    """Modified ZV (Klipper's MZV): three impulses at 0, 3/8 and 3/4 of the damped period.
+
+    The impulses sit at damped phases 0, 3 pi / 4 and 3 pi / 2. With
+    c = (1 - 1/sqrt2, sqrt2 - 1, 1 - 1/sqrt2) the vectors c_i exp(j phi_i)
+    sum to zero (real: c1 - c2/sqrt2 = 0; imaginary: c2/sqrt2 - c3 = 0) and
+    sum(c) = 1. Damped, eqs. (1)-(3) weigh impulse i by exp(z w t_i), so
+    A_i = c_i K^i, K = exp(-(3/4) z pi / sqrt(1 - z^2)) the decay over 3/8 of
+    a damped period, makes the weighted sum c_i exp(j phi_i) again: V = 0 at
+    the modeled frequency and damping. Normalized to sum 1.
+    """
+    root = math.sqrt(1.0 - damping_ratio ** 2)
+    k = math.exp(-0.75 * damping_ratio * math.pi / root)
+    outer = 1.0 - 1.0 / math.sqrt(2.0)
+    amplitudes = np.array([outer, (math.sqrt(2.0) - 1.0) * k, outer * k * k])
+    period = 1.0 / (frequency_hz * root)
+    return amplitudes / amplitudes.sum(), np.array([0.0, 0.375, 0.75]) * period
 
 
 def zvd(frequency_hz, damping_ratio):

@@ -51,7 +51,7 @@ VTOL_RANGE = (1e-4, 1.0)
 # Method names
 # --------------------------------------------------------------------------
 #: Every method, in the order the CLI and the node list them.
-METHODS = ('zv', 'zvd', 'zvdd', 'ei', '2hump_ei', '3hump_ei', 'si',
+METHODS = ('zv', 'mzv', 'zvd', 'zvdd', 'ei', '2hump_ei', '3hump_ei', 'si',
            'um_zv', 'um_zvd', 'um_ei', 'um_2hump_ei', 'um_3hump_ei', 'um_si',
            'sna_zv', 'sna_zvd', 'sna_si')
 

@@ -135,10 +135,10 @@ def make_all(out, widths=np.round(np.arange(0.04, 1.0001, 0.02), 3)):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     named = {m: (m.upper().replace('_', '-'), _design(m)) for m in
-             ('zv', 'zvd', 'um_zv', 'um_zvd', 'um_ei', 'um_2hump_ei', 'um_3hump_ei')}
+             ('zv', 'mzv', 'zvd', 'um_zv', 'um_zvd', 'um_ei', 'um_2hump_ei', 'um_3hump_ei')}
     sensitivity_figure(out / 'fig02_zv_zvd_um.png',
-                       [named[m] for m in ('zv', 'zvd', 'um_zv', 'um_zvd')],
-                       far=7.0, title='(UM-)ZV and (UM-)ZVD (Figs. 2, 3)')
+                       [named[m] for m in ('zv', 'mzv', 'zvd', 'um_zv', 'um_zvd')],
+                       far=7.0, title='(UM-)ZV, MZV and (UM-)ZVD (Figs. 2, 3)')
     sensitivity_figure(out / 'fig04_um_ei.png',
                        [named[m] for m in ('um_ei', 'um_2hump_ei', 'um_3hump_ei')],
                        title='UM-EI, two- and three-hump UM-EI (Fig. 4)')

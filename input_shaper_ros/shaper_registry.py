@@ -60,6 +60,8 @@ def _um_ei(humps):
 _ROWS = (
     ShaperMethod('zv', lambda req: closed_forms.zv(req.frequency_hz, req.damping_ratio),
                  'positive', 'always', _MODE),
+    ShaperMethod('mzv', lambda req: closed_forms.mzv(req.frequency_hz, req.damping_ratio),
+                 'positive', 'always', _MODE),
     ShaperMethod('zvd', lambda req: closed_forms.zvd(req.frequency_hz, req.damping_ratio),
                  'positive', 'always', _MODE),
     ShaperMethod('zvdd', lambda req: closed_forms.zvdd(req.frequency_hz, req.damping_ratio),

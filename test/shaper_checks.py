@@ -5,10 +5,10 @@ thing shared with the library is numpy.
 """
 import numpy as np
 
-POSITIVE = {'zv', 'zvd', 'zvdd', 'ei', '2hump_ei', '3hump_ei', 'si'}
+POSITIVE = {'zv', 'mzv', 'zvd', 'zvdd', 'ei', '2hump_ei', '3hump_ei', 'si'}
 UNITY = {'um_zv', 'um_zvd', 'um_ei', 'um_2hump_ei', 'um_3hump_ei', 'um_si'}
 SNA = {'sna_zv', 'sna_zvd', 'sna_si'}
-ZERO_VIBRATION = {'zv', 'zvd', 'zvdd', 'um_zv', 'um_zvd', 'sna_zv', 'sna_zvd'}
+ZERO_VIBRATION = {'zv', 'mzv', 'zvd', 'zvdd', 'um_zv', 'um_zvd', 'sna_zv', 'sna_zvd'}
 BAND_METHODS = {'si', 'um_si', 'sna_si'}
 
 

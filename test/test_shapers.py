@@ -310,3 +310,33 @@ def test_designs_are_no_longer_than_the_best_of_random_restarts(kind, a_max, wid
     _, best_times = random_restart_design(kind, a_max, band, restarts=16, seed=5)
     s = design_shaper('sna_si', 1.0, insensitivity=width, negative_amplitude=a_max)
     assert s.duration <= best_times[-1] + 1e-6
+
+
+# --- MZV (Klipper's modified ZV) ------------------------------------------
+@pytest.mark.parametrize('zeta', [0.0, 0.05, 0.2, 0.6])
+def test_mzv_has_zero_vibration_at_the_modeled_mode_damped_and_undamped(zeta):
+    s = design_shaper('mzv', F, damping_ratio=zeta)
+    assert violations(s, 'mzv', F, zeta) == []  # independent eqs. (1)-(3)
+    assert vibration.residual_vibration(s.amplitudes, s.times, 2 * np.pi * F, zeta) < 1e-12
+    damped_period = 1.0 / (F * np.sqrt(1 - zeta ** 2))
+    np.testing.assert_allclose(s.times, [0.0, 0.375 * damped_period, 0.75 * damped_period],
+                               rtol=1e-12)
+    # not zero vibration elsewhere: the zero is the modeled mode's
+    assert vibration.residual_vibration(s.amplitudes, s.times, 2 * np.pi * 1.3 * F, zeta) > 1e-3
+
+
+def test_mzv_undamped_is_klippers_closed_form():
+    s = design_shaper('mzv', 1.0)
+    r = 1.0 / np.sqrt(2.0)
+    np.testing.assert_allclose(s.amplitudes, [1 - r, np.sqrt(2) - 1, 1 - r], rtol=1e-12)
+    np.testing.assert_allclose(s.times, [0.0, 0.375, 0.75], rtol=1e-12)
+
+
+def test_mzv_damped_amplitudes_fall_with_the_decay_over_three_eighths_of_a_period():
+    zeta = 0.1
+    s = design_shaper('mzv', 1.0, damping_ratio=zeta)
+    k = np.exp(-0.75 * zeta * np.pi / np.sqrt(1 - zeta ** 2))
+    c = np.array([1 - 1 / np.sqrt(2), np.sqrt(2) - 1, 1 - 1 / np.sqrt(2)]) * [1, k, k * k]
+    np.testing.assert_allclose(s.amplitudes, c / c.sum(), rtol=1e-12)
+    # a mis-modeled damping leaves vibration: the damping is designed in, not ignored
+    assert vibration.residual_vibration(s.amplitudes, s.times, 2 * np.pi, 0.0) > 1e-3
