@@ -15,14 +15,15 @@ import numpy as np
 from .streaming import StreamingShaper
 
 __all__ = ['InputFault', 'CommandStream', 'JointCommandStream', 'TravelKeeper',
-           'check_values', 'MAX_COMMAND', 'MAX_STAMP_LEAD_S']
+           'check_values', 'check_stamp', 'MAX_COMMAND', 'MAX_STAMP_LEAD_S']
 
 #: Largest |value| taken as a command. Far beyond any drive's range in SI
 #: units, and far enough from overflow that the shaper's sums of amplitude
 #: times change (and keep_travel's areas) stay finite and precise.
 MAX_COMMAND = 1e9
-#: A joint_command stamp this far ahead of the node's clock is refused: taken,
-#: it would make every later, correctly stamped command "out of order".
+#: A command stamp (joint_command, a stamped cmd_vel) this far ahead of the
+#: node's clock is refused: taken, it would make every later, correctly
+#: stamped command "out of order".
 MAX_STAMP_LEAD_S = 1.0
 
 
@@ -38,6 +39,34 @@ def check_values(values, what):
     if u.size and np.max(np.abs(u)) > MAX_COMMAND:
         raise InputFault(f'{what} exceeds |{MAX_COMMAND:g}|: {_show(u)}')
     return u
+
+
+def check_stamp(stamp, last_stamp, now, stale_after, what):
+    """Refuse a header stamp (:class:`InputFault`) far ahead, out of order or stale.
+
+    Parameters
+    ----------
+    stamp : float or None
+        The stamp in node seconds; None if unset (0): not checked.
+    last_stamp : float or None
+        The stamp of the last input taken on this stream, if any.
+    now : float
+        The node's clock, same seconds.
+    stale_after : float
+        A stamp older than this is stale; 0 = never.
+    what : str
+        The input's name in the reason.
+    """
+    if stamp is None:
+        return
+    if stamp - now > MAX_STAMP_LEAD_S:
+        raise InputFault(f'{what} stamp is {stamp - now:.3f} s ahead of the '
+                         f'clock (more than {MAX_STAMP_LEAD_S:g} s)')
+    if last_stamp is not None and stamp < last_stamp:
+        raise InputFault(f'{what} stamp {stamp:.9f} is older than the last one '
+                         f'{last_stamp:.9f} (out of order)')
+    if stale_after > 0.0 and now - stamp > stale_after:
+        raise InputFault(f'{what} stamp is {now - stamp:.3f} s old (stale)')
 
 
 def _show(u, width=80):
@@ -72,7 +101,7 @@ class CommandStream:
 
     def input(self, t, values):
         """Take an input at `t`; return the output at `t` (first impulse applied)."""
-        self.shaper.push(t, values)      # validates: ValueError, state unchanged
+        self._push(t, values)            # validates: ValueError, state unchanged
         self.last_input, self.live, self.active = t, True, True
         return self._out(t)
 
@@ -90,7 +119,7 @@ class CommandStream:
             # Silence: velocities go to zero through the shaper, positions hold.
             held = self.shaper.held
             held[self.velocity] = 0.0
-            self.shaper.push(t, held)
+            self._push(t, held)
             self.live, timed_out = False, True
             self.timeouts += 1
         y = self._out(t)
@@ -101,52 +130,272 @@ class CommandStream:
     def set_shaper(self, shaper, keep_travel=True):
         """Retune; with `keep_travel` velocity channels keep their travel (TravelKeeper)."""
         area = self.shaper.lag_change(shaper) * self.velocity
-        now = self.shaper.last_time
         self.shaper.set_shaper(shaper)
         if keep_travel:
-            self.travel.add(now, area, shaper)
+            self.travel.owe(area)
+
+    def _push(self, t, values):
+        before = self.shaper.held
+        self.shaper.push(t, values)
+        self.travel.change(t, before, self.shaper.held, self.shaper.amplitudes, self.shaper.times)
 
     def _out(self, t):
         self.last_output = self.shaper.evaluate(t) + self.travel.evaluate(t)
+        if self.shaper.settled():
+            # A dip starts from 0 at t: planned after this output, it changes nothing now.
+            self.travel.plan(t, self.shaper.held, self.shaper.amplitudes, self.shaper.times)
         return self.last_output
 
 
 class TravelKeeper:
-    """Smooth, shaped corrections that give a retune its travel back.
+    r"""Give a retune its travel back without leaving the command's envelope.
 
-    A retune while a velocity is held changes the travel by the held
-    change times the difference of the shapers' mean delays
-    (:meth:`StreamingShaper.lag_change`). Each correction adds that area as
-    a raised-cosine pulse b (zero at both ends, so nothing jumps) lasting
-    twice the new shaper (at least 0.1 s), convolved with the new shaper so
-    it excites no vibration the shaper removes: sum_i A_i b(t - t0 - t_i).
+    Each input change du lags the unshaped travel by du x c, c = sum A_i t_i
+    the mean delay of the shaper it got. A retune while a level v is held
+    gives the changes still to come (the stop) the new delay, so the move
+    would end v (c_old - c_new) short (:meth:`StreamingShaper.lag_change`):
+    the *debt*, per channel, signed (positive = travel to add in the +
+    direction). Both ways of paying it rest on eq. (6): the running sums
+    S(x) = sum_{t_i <= x} A_i of every shaper lie in [0, 1], so a shaper
+    turns an input that moves one way into an output within that input's
+    range (y = u_0 + sum_k du_k S(t - tau_k)).
+
+    *Delay* - the debt points along the motion (a stop from v pays it), or
+    against it from rest (a start pays it): the change reaches the shaper d
+    later, d = debt / v for a stop (a ramp down to 0 pays v d in all),
+    debt / -du for a start, at most :attr:`max_delay_s`. Delaying du by d
+    adds the area -du d exactly; the correction is
+    du (S(t - tau - d) - S(t - tau)), the output is the shaped output of
+    a delayed input, and no change lands before an earlier delayed one (the
+    order, hence the one-way property, holds).
+
+    *Dip* - the debt points against the held level v (a retune to a longer
+    delay on a plateau; paying it at the stop would need an advance): once
+    the stream has settled at v, the input the shaper sees is lowered by a
+    flat-top q = -sign(v) h e(s) (raised-cosine edges of :attr:`edge_s`,
+    flat part P >= D the shaper's duration, h <= :attr:`headroom` |v|,
+    area h (w + P) = |debt|), shaped: sum_i A_i q(t - t_i). With P >= D the
+    fall has passed every impulse before the rise starts, so the output
+    stays in [v - h, v]; it starts from 0 with zero slope, nothing jumps,
+    and it excites no vibration the shaper removes. An input change toward
+    zero while q falls or is flat *freezes* it: q becomes a held level with
+    |q| <= |u|, so the input seen, u + q, keeps its sign and only goes
+    down (the output stays in [0, v]); the level ends by itself once it
+    has taken off what is owed, no sooner than D after the last change (so
+    its rise meets no fall in flight); a change away from zero ends it at
+    once. A change toward zero while q rises, or while a rise or an end is
+    in flight, lands once that has passed every impulse, and so does one
+    shaped by a shaper retuned after the dip started. What a delay of this
+    kind adds stays in the debt, for the next change or dip that can pay it.
+
+    Guarantee, per channel: the output stays within [min(0, u), max(0, u)]
+    over the input values in play (for a one-signed input: never reverses,
+    never exceeds the commanded speed) whenever the shaped input without
+    the correction does, i.e. for inputs whose changes of direction are at
+    least the longest shaper in play apart. An input that changes direction
+    faster is shaped as it would be without the correction (a negative
+    shaper can leave [0, v] on its own then). The travel is kept exactly:
+    in the move itself when it holds long enough (a dip needs 2 w + P + D
+    of still input, a delay of a stop d), else the rest in the next moves
+    (a delayed start, then dips); the travel so far plus the debt is the
+    unshaped travel at all times.
     """
+
+    max_delay_s = 1.0
+    headroom = 0.5        # a dip uses at most this fraction of |held|
+    edge_s = 0.25         # a dip's raised-cosine edges
 
     def __init__(self, channels):
         self.channels = channels
-        self.pending = []        # (start, area vector, amplitudes, times, width)
+        self.debt = np.zeros(channels)
+        self.delayed = []                      # (tau, du, d, amplitudes, times)
+        self.lands = np.full(channels, -math.inf)   # when the last delayed change lands
+        self.dips = {}                         # channel -> _Dip
 
-    def add(self, start, area, shaper):
-        if np.any(area != 0.0) and math.isfinite(start):
-            width = max(2.0 * float(shaper.times[-1]), 0.1)
-            self.pending.append((start, np.asarray(area, float), np.asarray(shaper.amplitudes),
-                                 np.asarray(shaper.times), width))
+    def owe(self, area):
+        """Add `area` (per channel) to the travel still to give back."""
+        self.debt += np.asarray(area, float)
+
+    def change(self, t, before, after, amplitudes, times):
+        """An input change from `before` to `after` at `t`, shaped by (amplitudes, times)."""
+        du = np.asarray(after, float) - np.asarray(before, float)
+        d = np.zeros(self.channels)
+        for k in np.flatnonzero(du):
+            dip = self.dips.get(k)
+            toward_zero = du[k] * before[k] < 0.0
+            # A change may not land before the last delayed one: the order holds.
+            floor = max(self.lands[k] - t, 0.0)
+            if dip is not None:
+                same = dip.shaped_like(amplitudes, times)
+                live = not dip.ended(t)
+                if live and not same:
+                    # A retune came since: the dip runs out on its own (a held
+                    # level ends as soon as it may) and a change toward zero
+                    # lands after it, so the two shapers never overlap.
+                    if dip.levels:
+                        self.debt[k] += dip.end(t)
+                    if toward_zero:
+                        floor = max(floor, dip.passed - t)
+                elif live and (dip.levels or (toward_zero and dip.falling_or_flat(t))):
+                    self.debt[k] += dip.follow(t, after[k], toward_zero, self.debt[k])
+                elif toward_zero:
+                    # Rising, or its rise or end still in flight: the change
+                    # lands once that has passed every impulse.
+                    floor = max(floor, dip.passed - t)
+            elif dip is None and -du[k] * self.debt[k] > 0.0:
+                if toward_zero and before[k] * self.debt[k] > 0.0:
+                    # Debt along the motion: stopping from v later by d pays v d.
+                    floor = max(floor, min(self.debt[k] / before[k], self.max_delay_s))
+                elif not toward_zero:
+                    # Debt against the motion: starting later by d pays du d.
+                    floor = max(floor, min(self.debt[k] / -du[k], self.max_delay_s))
+            d[k] = floor
+            if floor > 0.0:
+                self.lands[k] = t + floor
+        if np.any(d > 0.0):
+            self.debt += du * d                # the area -du d, exactly
+            self.delayed.append((t, np.where(d > 0.0, du, 0.0), d,
+                                 np.asarray(amplitudes, float), np.asarray(times, float)))
+
+    def plan(self, t, held, amplitudes, times):
+        """Start a dip for each debt that only a dip can pay (the stream is settled at `held`)."""
+        if self.delayed:
+            return
+        for k in np.flatnonzero(self.debt * held < 0.0):
+            if k in self.dips:
+                continue
+            self.dips[k] = dip = _Dip(t, self.debt[k], self.headroom * abs(held[k]),
+                                      self.edge_s, amplitudes, times)
+            self.debt[k] -= dip.area
 
     def evaluate(self, t):
         out = np.zeros(self.channels)
         keep = []
-        for start, area, amps, times, width in self.pending:
-            s = t - start - times
-            inside = (s > 0.0) & (s < width)
-            pulse = np.where(inside, (1.0 - np.cos(2.0 * np.pi * s / width)) / width, 0.0)
-            out += area * float(amps @ pulse)
-            if t < start + times[-1] + width:
-                keep.append((start, area, amps, times, width))
-        self.pending = keep
+        for tau, du, d, amps, times in self.delayed:
+            now = (tau + times <= t).astype(float) @ amps
+            late = (tau + d[:, None] + times[None, :] <= t).astype(float) @ amps
+            out += du * (late - now)
+            if t < tau + float(d.max()) + times[-1]:
+                keep.append((tau, du, d, amps, times))
+        self.delayed = keep
+        for k, dip in list(self.dips.items()):
+            out[k] += dip.evaluate(t)
+            if t >= dip.passed and (not dip.levels or dip.ended(t)):
+                del self.dips[k]
         return out
 
     def settled(self):
-        return not self.pending
+        return not self.delayed and not self.dips
+
+
+class _Dip:
+    """One channel's flat-top correction q, shaped: sum_i A_i q(t - t_i).
+
+    q = sign h e(s - start) until an input change freezes it; from then on
+    q is a held level (at most the input's magnitude, so u + q never
+    changes sign), lowered toward 0 with the input and ended by a change
+    away from zero.
+    """
+
+    def __init__(self, start, debt, height, edge, amplitudes, times):
+        self.amps, self.times = np.asarray(amplitudes, float), np.asarray(times, float)
+        self.duration = float(self.times[-1])
+        self.start, self.sign, self.width = start, math.copysign(1.0, debt), edge
+        # The flat part outlasts the shaper, so the fall has passed every
+        # impulse before the rise begins: the shaped dip stays in [-h, 0].
+        self.height = min(height, abs(debt) / (edge + self.duration))
+        self.flat = abs(debt) / self.height - edge
+        self.frozen_at = math.inf
+        self.levels = []                       # (from time, level) once frozen
+        self.passed = start + 2.0 * edge + self.flat + self.duration
+
+    @property
+    def area(self):
+        return self.sign * self.height * (self.width + self.flat)
+
+    def shaped_like(self, amplitudes, times):
+        return np.array_equal(self.amps, amplitudes) and np.array_equal(self.times, times)
+
+    def falling_or_flat(self, t):
+        return t - self.start < self.width + self.flat
+
+    def profile(self, s):
+        """e(s): 0 -> 1 over w, 1 for P, 1 -> 0 over w; C1, zero outside."""
+        w, p = self.width, self.flat
+        rise = 0.5 * (1.0 - np.cos(np.pi * np.clip(s, 0.0, w) / w))
+        fall = 0.5 * (1.0 + np.cos(np.pi * np.clip(s - w - p, 0.0, w) / w))
+        return np.where((s <= 0.0) | (s >= 2.0 * w + p), 0.0, np.minimum(rise, fall))
+
+    def integral(self, s):
+        """The integral of e over [0, s], in closed form."""
+        w, p = self.width, self.flat
+        r = min(max(s, 0.0), w)
+        f = min(max(s - w - p, 0.0), w)
+        return (0.5 * r - w / (2.0 * np.pi) * math.sin(np.pi * r / w)
+                + min(max(s - w, 0.0), p)
+                + 0.5 * f + w / (2.0 * np.pi) * math.sin(np.pi * f / w))
+
+    def follow(self, t, u, toward_zero, owed):
+        """The input changed to `u` at `t`: freeze or lower q; return the area change (signed).
+
+        Toward zero, |q| <= the input's magnitude against the dip; away from
+        zero (or across it) q ends. A held level ends by itself once it has
+        taken off what is `owed` (the channel's debt), no sooner than one
+        shaper duration after this change (so its end, a rise, never meets
+        a fall in flight). The returned area goes back to the debt: the
+        unrun part of the profile or of the level's planned run, less the
+        new level's planned run.
+        """
+        room = max(0.0, -self.sign * u) if toward_zero else 0.0
+        if not self.levels:
+            self.frozen_at = t
+            current = self.sign * self.height * float(self.profile(t - self.start))
+            back = self.sign * self.height * (self.width + self.flat
+                                              - self.integral(t - self.start))
+        else:
+            back = self._unplan(t)
+            current = self.levels[-1][1]
+        level = self.sign * min(abs(current), room)
+        self.levels.append((t, level))
+        back += self._plan_end(t, level, owed + back)
+        return back
+
+    def end(self, t):
+        """End the held level as soon as it may: at `t`, or one duration after it began."""
+        when, _ = self.levels.pop()           # its planned end (a held level has one)
+        since, level = self.levels[-1]
+        back = level * (when - since)          # its planned run, booked when it was planned
+        return back + self._plan_end(since, level, level * (t - since))
+
+    def _unplan(self, t):
+        # Drop the planned end of the held level: its run from `t` is not taken off.
+        when, _ = self.levels[-1]
+        if self.levels[-1][1] == 0.0 and len(self.levels) > 1:
+            self.levels.pop()
+            return self.levels[-1][1] * max(when - max(t, self.levels[-1][0]), 0.0)
+        return 0.0
+
+    def _plan_end(self, since, level, owed):
+        # Plan the end of `level` held from `since` and take its run off now.
+        if level == 0.0:
+            self.passed = since + self.duration
+            return 0.0
+        run = max(owed / level, 0.0)
+        when = since + max(run, self.duration)
+        self.levels.append((when, 0.0))
+        self.passed = when + self.duration
+        return -level * (when - since)
+
+    def ended(self, t):
+        return bool(self.levels) and self.levels[-1][1] == 0.0 and self.levels[-1][0] <= t
+
+    def evaluate(self, t):
+        # Impulse i reads q at t - t_i; a level is due as the input's own
+        # changes are (since + t_i <= t, the same rounding), so both land together.
+        q = self.sign * self.height * self.profile(t - self.times - self.start)
+        for since, level in self.levels:
+            q = np.where(since + self.times <= t, level, q)
+        return float(self.amps @ q)
 
 
 class JointCommandStream:
@@ -189,15 +438,7 @@ class JointCommandStream:
             if values and len(values) != n:
                 raise InputFault(f'joint_command has {n} names but {len(values)} {field} values')
             check_values(values, f'joint_command {field}')
-        if stamp is not None:
-            if stamp - now > MAX_STAMP_LEAD_S:
-                raise InputFault(f'joint_command stamp is {stamp - now:.3f} s ahead of the '
-                                 f'clock (more than {MAX_STAMP_LEAD_S:g} s)')
-            if self.last_stamp is not None and stamp < self.last_stamp:
-                raise InputFault(f'joint_command stamp {stamp:.9f} is older than the last one '
-                                 f'{self.last_stamp:.9f} (out of order)')
-            if stale_after > 0.0 and now - stamp > stale_after:
-                raise InputFault(f'joint_command stamp is {now - stamp:.3f} s old (stale)')
+        check_stamp(stamp, self.last_stamp, now, stale_after, 'joint_command')
 
     def input(self, t, names, position, velocity, stamp=None):
         """Shape a validated command; return (names, positions, velocities) at `t`."""

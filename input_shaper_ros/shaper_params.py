@@ -7,7 +7,7 @@ into declared ROS parameters with descriptors, and hands every
 and merges the valid ones into at most one design request. Every rule lives
 here and is tested without ROS.
 """
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import difflib
 import math
 
@@ -15,10 +15,12 @@ from .shapers import (DAMPING_RATIO_MAX, DEFAULT_DAMPING_RATIO, DEFAULT_FREQUENC
                       DEFAULT_METHOD, DEFAULT_NEGATIVE_AMPLITUDE, DEFAULT_VTOL,
                       FREQUENCY_RANGE_HZ, METHODS, VTOL_RANGE, DesignRequest,
                       ShaperDesignError, canonical_method)
+from .shaper_registry import is_closed_form
 
-__all__ = ['Param', 'PARAMETERS', 'DESIGN_KEYS', 'READ_ONLY', 'AXES', 'RequestPlan',
-           'request_from_values', 'check_parameter', 'check_setting', 'plan_request',
-           'velocity_limits', 'format_value', 'UnreadableValue', 'USE_SIM_TIME']
+__all__ = ['Param', 'PARAMETERS', 'DESIGN_KEYS', 'READ_ONLY', 'START_ONLY', 'AXES', 'RequestPlan',
+           'request_from_values', 'ShaperRequest', 'shaper_request', 'MODE2',
+           'NO_MODE2', 'is_mode2_off', 'check_parameter', 'check_setting', 'plan_request',
+           'is_cheap', 'velocity_limits', 'format_value', 'UnreadableValue', 'USE_SIM_TIME']
 
 #: Twist axes, in the order the node shapes them.
 AXES = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z')
@@ -28,7 +30,9 @@ AXES = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z
 class Param:
     """One node parameter: name, default, description, optional range.
 
-    ``low`` / ``high`` bound a ``double``; ``low_open`` / ``high_open`` make
+    ``read_only`` parameters show state (overrides ignored); ``start_only``
+    ones are taken at start and may then only be "set" to what they are.
+    ``low`` / ``high`` bound a ``double`` (or an ``int``); ``low_open`` / ``high_open`` make
     an end exclusive (a ROS FloatingPointRange is always inclusive, so the
     node declares the closed range and :func:`check_parameter` refuses the
     open end, with the rule in the descriptor's ``additional_constraints``).
@@ -39,8 +43,9 @@ class Param:
     description: str
     low: float = None
     high: float = None
-    kind: str = 'double'        # double, string, bool, double_array, band
+    kind: str = 'double'        # double, int, string, bool, double_array, band
     read_only: bool = False
+    start_only: bool = False    # set at start (-p, params file); fixed while the node runs
     low_open: bool = False
     high_open: bool = False
 
@@ -53,7 +58,12 @@ class Param:
                 f"{self.high:g}{')' if self.high_open else ']'}")
 
 
-PARAMETERS = (
+#: Prefix of the second mode's design parameters (a second factor, convolved).
+MODE2 = 'shaper.mode2.'
+#: ``shaper.mode2.method`` when there is no second factor.
+NO_MODE2 = 'none'
+
+_FIRST_MODE = (
     Param('shaper.method', DEFAULT_METHOD, 'Shaper method: ' + ', '.join(METHODS)
           + " (case-insensitive, '-' = '_')", kind='string'),
     Param('shaper.frequency_hz', DEFAULT_FREQUENCY_HZ, 'Modeled natural frequency, Hz',
@@ -71,9 +81,23 @@ PARAMETERS = (
           '0 < low < 1 < high; [] or unset = none', kind='band'),
     Param('shaper.negative_amplitude', DEFAULT_NEGATIVE_AMPLITUDE,
           'A_max of the SNA methods, 0..1', 0.0, 1.0),
-    Param('shaper.amplitudes', [1.0], 'Read-only: amplitudes of the active shaper',
+)
+# The second mode: the same design parameters and defaults under shaper.mode2.,
+# off ('none') by default; its shaper is convolved with the first's.
+_SECOND_MODE = tuple(
+    replace(p, name=MODE2 + p.name[len('shaper.'):],
+            default=NO_MODE2 if p.name == 'shaper.method' else p.default,
+            description=('Second-mode factor (convolved with the first): '
+                         + (f"{NO_MODE2} (off) or a method as shaper.method"
+                            if p.name == 'shaper.method' else p.description)))
+    for p in _FIRST_MODE)
+
+PARAMETERS = _FIRST_MODE + _SECOND_MODE + (
+    Param('shaper.amplitudes', [1.0],
+          'Read-only: amplitudes of the active shaper (the product of both modes)',
           kind='double_array', read_only=True),
-    Param('shaper.times', [0.0], 'Read-only: impulse times of the active shaper, s',
+    Param('shaper.times', [0.0],
+          'Read-only: impulse times of the active shaper (the product of both modes), s',
           kind='double_array', read_only=True),
     Param('publish_rate_hz', 100.0, 'Rate of the shaped output stream, Hz', 1.0, 5000.0),
     Param('input_timeout_s', 0.5,
@@ -89,14 +113,22 @@ PARAMETERS = (
           'On a retune while moving, add back the travel the change of mean delay would '
           'cost, as a smooth shaped pulse; false: each change keeps its own shaper only',
           kind='bool'),
+    Param('enable_stamped_cmd_vel', False,
+          'cmd_vel in and cmd_vel_shaped out as TwistStamped (as Nav2 with the same '
+          'parameter), else Twist; set at start only', kind='bool', start_only=True),
     Param('design_timeout_s', 30.0, 'A design taking longer than this is refused, s',
           0.1, 3600.0),
+    Param('input_queue_depth', 100,
+          'Read-only, set at start: inputs (cmd_vel, joint_command) kept while the node '
+          'is descheduled; none is dropped unless this many wait', 1, 100000, kind='int',
+          start_only=True),
 )
 
 _BY_NAME = {p.name: p for p in PARAMETERS}
 DESIGN_KEYS = tuple(p.name for p in PARAMETERS
                     if p.name.startswith('shaper.') and not p.read_only)
 READ_ONLY = tuple(p.name for p in PARAMETERS if p.read_only)
+START_ONLY = tuple(p.name for p in PARAMETERS if p.start_only)
 #: Declared by rclpy itself; fixed once the node runs (it picks the executor).
 USE_SIM_TIME = 'use_sim_time'
 
@@ -111,37 +143,88 @@ class UnreadableValue:
         return f'a value of unknown parameter type {self.type_id}'
 
 
-def request_from_values(values):
-    """A :class:`DesignRequest` from node parameter values.
+def request_from_values(values, prefix='shaper.'):
+    """A :class:`DesignRequest` from node parameter values, of one factor.
 
     Parameters
     ----------
     values : dict
         ``{'shaper.method': ..., 'shaper.frequency_hz': ..., ...}``; missing
         keys take their defaults.
+    prefix : str
+        ``'shaper.'`` (the first mode) or :data:`MODE2`.
 
     Raises
     ------
     ShaperDesignError
         One-line reason for a malformed request.
     """
-    def get(name):
-        v = values.get(name, _BY_NAME[name].default)
-        return _BY_NAME[name].default if v is None and name != 'shaper.band' else v
+    def get(key):
+        p = _BY_NAME[prefix + key]
+        v = values.get(p.name, p.default)
+        return p.default if v is None and p.kind != 'band' else v
 
-    insensitivity = get('shaper.insensitivity')
-    band, reason = _band(get('shaper.band'))
+    insensitivity = get('insensitivity')
+    band, reason = _band(get('band'), prefix + 'band')
     if reason:
         raise ShaperDesignError(reason)
     return DesignRequest(
-        method=get('shaper.method'),
-        frequency_hz=get('shaper.frequency_hz'),
-        damping_ratio=get('shaper.damping_ratio'),
-        vtol=get('shaper.vtol'),
+        method=get('method'),
+        frequency_hz=get('frequency_hz'),
+        damping_ratio=get('damping_ratio'),
+        vtol=get('vtol'),
         insensitivity=None if insensitivity in (0, 0.0) else insensitivity,
         band=tuple(band) if band else None,
-        negative_amplitude=get('shaper.negative_amplitude'),
+        negative_amplitude=get('negative_amplitude'),
     )
+
+
+@dataclass(frozen=True)
+class ShaperRequest:
+    """The active shaper's design: ``shaper.*``, times ``shaper.mode2.*`` if set.
+
+    The shaper is the first factor's design convolved with the second's
+    (:meth:`~input_shaper_ros.shapers.Shaper.convolve`); each factor is
+    designed and named on its own (:func:`~input_shaper_ros.design_worker.design_product`).
+    """
+
+    first: DesignRequest
+    second: DesignRequest = None
+
+    @property
+    def factors(self):
+        """``[(parameter names, DesignRequest)]``, e.g. ``('shaper.mode2.*', ...)``."""
+        out = [('shaper.*', self.first)]
+        return out + ([(MODE2 + '*', self.second)] if self.second is not None else [])
+
+    @property
+    def method(self):
+        """The methods of the factors, ``'sna_si*zv'`` for two."""
+        return '*'.join(r.method for _, r in self.factors)
+
+
+def is_mode2_off(method):
+    """True if `method` (a ``shaper.mode2.method`` value) is ``none``, in any case."""
+    return isinstance(method, str) and method.strip().lower() == NO_MODE2
+
+
+def shaper_request(values):
+    """The :class:`ShaperRequest` of node parameter values (both modes).
+
+    Raises
+    ------
+    ShaperDesignError
+        One-line reason naming the factor, e.g. ``shaper.mode2.*: ...``.
+    """
+    factors = []
+    for prefix in ('shaper.', MODE2):
+        if prefix == MODE2 and is_mode2_off(values.get(MODE2 + 'method', NO_MODE2)):
+            break
+        try:
+            factors.append(request_from_values(values, prefix))
+        except ShaperDesignError as exc:
+            raise ShaperDesignError(f'{prefix}*: {exc}') from None
+    return ShaperRequest(*factors)
 
 
 def _show(value, width=60):
@@ -170,19 +253,19 @@ def _numbers(value):
     return None if any(v is None for v in out) else out
 
 
-def _band(value):
-    """(band as [low, high] or [] for none, reason or None)."""
+def _band(value, name='shaper.band'):
+    """(band as [low, high] or [] for none, reason or None); `name` for the reason."""
     if value is None:
         return [], None
     band = _numbers(value)
     if band is None:
         if hasattr(value, '__len__') and not isinstance(value, (str, bytes)) and not len(value):
             return [], None         # an empty array of any type: none
-        return None, f'shaper.band must be numbers [low, high] or [] (none), got {_show(value)}'
+        return None, f'{name} must be numbers [low, high] or [] (none), got {_show(value)}'
     if not band:
         return [], None
     if len(band) != 2 or not all(map(math.isfinite, band)) or not 0.0 < band[0] < 1.0 < band[1]:
-        return None, ('shaper.band must be [low, high] normalized frequencies with '
+        return None, (f'{name} must be [low, high] normalized frequencies with '
                       f'0 < low < 1 < high, or [] (none), got {_show(band)}')
     return band, None
 
@@ -197,8 +280,16 @@ def _in_range(p, v):
     return None if above and below else f'{p.name} must be in {p.interval}, got {v:g}'
 
 
-def check_parameter(name, value, current=None):
-    """Check one parameter of a set request.
+def _fixed(p, value, current, at_start):
+    """Why a start-only parameter may not take `value` now, or None."""
+    if p.start_only and not at_start and p.name in (current or {}) and value != current[p.name]:
+        shown = str(value).lower() if isinstance(value, bool) else value
+        return f'{p.name} is fixed while the node runs; restart it with -p {p.name}:={shown}'
+    return None
+
+
+def check_parameter(name, value, current=None, at_start=False):
+    """Check one parameter of a set request (or, `at_start`, of the node's start).
 
     Parameters
     ----------
@@ -207,8 +298,10 @@ def check_parameter(name, value, current=None):
         As rclpy gives it (None for NOT_SET, bool, int, float, str, or a
         sequence).
     current : dict, optional
-        The node's values now (for ``use_sim_time``, which may only be "set"
-        to what it is).
+        The node's values now (for ``use_sim_time`` and the start-only
+        parameters, which may only be "set" to what they are).
+    at_start : bool
+        A ``-p`` / ``--params-file`` value: start-only parameters are taken.
 
     Returns
     -------
@@ -223,16 +316,27 @@ def check_parameter(name, value, current=None):
     if p.read_only:
         return None, (f'{name} is read-only: it shows the active shaper; '
                       'set shaper.method and the design parameters instead')
+    if p.kind == 'int':
+        if isinstance(value, bool) or not isinstance(value, int):
+            return None, f'{name} must be an integer, got {_show(value)}'
+        # Compared as ints: a huge one has no float.
+        reason = (None if p.low <= value <= p.high else
+                  f'{name} must be in {p.interval}, got {_show(value)}')
+        reason = reason or _fixed(p, value, current, at_start)
+        return (None, reason) if reason else (value, None)
     if p.kind == 'band':
-        band, reason = _band(value)
+        band, reason = _band(value, name)
         return (None, reason) if reason else (band, None)
     if p.kind == 'bool':
-        if isinstance(value, bool):
-            return value, None
-        return None, f'{name} must be true or false, got {_show(value)}'
+        if not isinstance(value, bool):
+            return None, f'{name} must be true or false, got {_show(value)}'
+        reason = _fixed(p, value, current, at_start)
+        return (None, reason) if reason else (value, None)
     if p.kind == 'string':
         if not isinstance(value, str):
             return None, f'{name} must be a string, got {_show(value)}'
+        if name == MODE2 + 'method' and is_mode2_off(value):
+            return value, None
         try:
             canonical_method(value)
         except ShaperDesignError as exc:        # (the name as typed may hold a newline)
@@ -283,13 +387,14 @@ class RequestPlan:
     ``reasons[k]`` is None if parameter ``k`` of the request is to be set,
     else its refusal; ``changes`` maps the names to set to their values
     (the last of a repeated name); ``request`` is the one
-    :class:`DesignRequest` the changes need (None: no design parameter set).
+    :class:`ShaperRequest` (both modes) the changes need (None: no design
+    parameter set).
     """
 
     names: list
     reasons: list
     changes: dict
-    request: DesignRequest = None
+    request: ShaperRequest = None
     atomic: bool = False
 
     def refuse_design(self, reason):
@@ -340,12 +445,15 @@ def plan_request(current, items, atomic=False):
         first = next(r for r in reasons if r)
         plan.reasons = [r or f'not set: {first}' for r in reasons]
         return plan
-    plan.changes = {n: v for (n, _), (v, r) in zip(items, checked) if r is None}
+    # A start-only parameter "set" to what it is changes nothing (and rclpy
+    # refuses any set of a parameter its descriptor makes read-only).
+    plan.changes = {n: v for (n, _), (v, r) in zip(items, checked)
+                    if r is None and n not in START_ONLY}
     if any(k in plan.changes for k in DESIGN_KEYS):
         values = {k: current.get(k) for k in DESIGN_KEYS}
         values.update({k: v for k, v in plan.changes.items() if k in DESIGN_KEYS})
         try:
-            plan.request = request_from_values(values)
+            plan.request = shaper_request(values)
         except ShaperDesignError as exc:
             plan.refuse_design(f'cannot design: {exc}')
     return plan
@@ -360,6 +468,16 @@ def format_value(value):
     if isinstance(value, float) or type(value).__name__.startswith('float'):
         return repr(float(value))
     return str(value)
+
+
+def is_cheap(request):
+    """True if `request` (a DesignRequest, or every factor of a ShaperRequest) has a closed form.
+
+    Closed forms are designed in microseconds; the registry says which.
+    """
+    if isinstance(request, ShaperRequest):
+        return all(is_cheap(r) for _, r in request.factors)
+    return is_closed_form(request)
 
 
 def velocity_limits(value):

@@ -20,7 +20,7 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, TwistStamped
 from rcl_interfaces.msg import ParameterEvent
 from rcl_interfaces.srv import (DescribeParameters, GetParameters, SetParameters,
                                 SetParametersAtomically)
@@ -78,14 +78,36 @@ def private_ns():
                 '-r', f'/diagnostics:={ns}/diagnostics']
 
 
+#: xdist workers the per-worker domains (conftest: base + worker) leave room for.
+MAX_WORKERS = 4
+#: Node numbers domain_of gives out: ``k`` in 0..DOMAINS - 1.
+DOMAINS = 16
+
+
 def domain_of(k):
-    """A ROS domain of its own for node `k` of this xdist worker (k < 20).
+    """A ROS domain of its own for node `k`, within this suite's block of 20.
 
     For nodes a params file names (``input_shaper:``), which cannot be moved
-    into a namespace.
+    into a namespace. The suite's INPUT_SHAPER_TEST_DOMAIN_BASE b (40 by
+    default) owns domains b..b+19: b + worker for the xdist workers
+    (conftest), b + 4 + k here, so suites with bases 20 apart never meet.
+    Numbers are given per test, not per worker (the config test uses one per
+    config file from 0, the ament test the last), so tests running at once
+    in two workers never share a domain.
+
+    Raises
+    ------
+    ValueError
+        `k` out of range, or a base that puts the domain beyond 232.
     """
-    worker = int(os.environ.get('PYTEST_XDIST_WORKER', 'gw0').lstrip('gw') or 0)
-    return 100 + 20 * worker + k
+    if not 0 <= k < DOMAINS:
+        raise ValueError(f'domain_of: node {k} is not in 0..{DOMAINS - 1}')
+    base = int(os.environ.get('INPUT_SHAPER_TEST_DOMAIN_BASE', '40'))
+    domain = base + MAX_WORKERS + k
+    if domain > 232:                     # the highest ROS domain id
+        raise ValueError(f'domain_of: INPUT_SHAPER_TEST_DOMAIN_BASE={base} puts node {k} on '
+                         f'ROS domain {domain}, beyond 232')
+    return domain
 
 
 def to_time(ns):
@@ -93,24 +115,36 @@ def to_time(ns):
 
 
 def twist_values(msg):
+    """The six axes of a Twist or TwistStamped."""
+    msg = getattr(msg, 'twist', msg)
     return [msg.linear.x, msg.linear.y, msg.linear.z, msg.angular.x, msg.angular.y,
             msg.angular.z]
 
 
-def make_twist(u):
+def make_twist(u, stamp_ns=None, frame_id=''):
+    """A Twist of `u`; a TwistStamped if `stamp_ns` is given (0: stamp unset)."""
     m = Twist()
     m.linear.x, m.linear.y, m.linear.z, m.angular.x, m.angular.y, m.angular.z = map(float, u)
-    return m
+    if stamp_ns is None:
+        return m
+    out = TwistStamped(twist=m)
+    out.header.stamp, out.header.frame_id = to_time(stamp_ns), frame_id
+    return out
 
 
 class Client:
-    """The test's own rclpy node: clock, inputs, outputs, parameter calls."""
+    """The test's own rclpy node: clock, inputs, outputs, parameter calls.
 
-    def __init__(self, ns='', domain_id=None):
+    `stamped`: cmd_vel and cmd_vel_shaped are TwistStamped (a node with
+    ``enable_stamped_cmd_vel``); `node_name`: the shaper node's (remapped) name.
+    """
+
+    def __init__(self, ns='', domain_id=None, stamped=False, node_name='input_shaper'):
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.ns = ns
-        self.fqn = f'{ns}/input_shaper'
+        self.stamped = stamped
+        self.fqn = f'{ns}/{node_name}'
         self.node = rclpy.create_node('shaper_test_client', namespace=ns or None,
                                       context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -119,10 +153,11 @@ class Client:
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.pub_clock = n.create_publisher(Clock, f'{ns}/clock', 10)
-        self.pub_twist = n.create_publisher(Twist, 'cmd_vel', 10)
+        twist_type = TwistStamped if stamped else Twist
+        self.pub_twist = n.create_publisher(twist_type, 'cmd_vel', 10)
         self.pub_joint = n.create_publisher(JointState, 'joint_command', 10)
         self.twists, self.joints, self.active, self.diags, self.events = [], [], [], [], []
-        n.create_subscription(Twist, 'cmd_vel_shaped', self.twists.append, 100)
+        n.create_subscription(twist_type, 'cmd_vel_shaped', self.twists.append, 100)
         n.create_subscription(JointState, 'joint_command_shaped', self.joints.append, 100)
         n.create_subscription(Float64MultiArray, f'{self.fqn}/active_shaper',
                               self.active.append, latched)
@@ -191,13 +226,17 @@ class Client:
         raise AssertionError('the node never took the test clock')
 
     # ------------------------------------------------------- parameters
-    def set_parameters(self, **values):
-        """Call set_parameters (what `ros2 param set` does); return the results."""
+    def set_parameters(self, timeout=WAIT_S, **values):
+        """Call set_parameters (what `ros2 param set` does); return the results.
+
+        `timeout`: longer for a robust design, which the node's niced worker
+        runs slowly on a loaded machine.
+        """
         req = SetParameters.Request()
         req.parameters = [Parameter(k.replace('__', '.'), value=v).to_parameter_msg()
                           for k, v in values.items()]
         future = self.set_client.call_async(req)
-        self.spin_until(future.done, 'set_parameters')
+        self.spin_until(future.done, 'set_parameters', timeout)
         return future.result().results
 
     def call(self, client, request, timeout=WAIT_S):
@@ -227,6 +266,21 @@ class Client:
         return parameter_value_to_python(future.result().values[0])
 
 
+def active(client):
+    """(times, amplitudes) of the latched ~/active_shaper."""
+    m = client.active[-1]
+    n = m.layout.dim[1].size
+    return list(m.data[:n]), list(m.data[n:])
+
+
+def design_events(client):
+    """The node's parameter events that carry design parameters."""
+    return [e for e in client.events if e.node == client.fqn
+            and any(p.name.startswith('shaper.') and p.name not in ('shaper.times',
+                                                                     'shaper.amplitudes')
+                    for p in e.changed_parameters)]
+
+
 def diag_counter(client, key):
     """The newest integer `key` the node reported on /diagnostics, or None."""
     for d in reversed(client.diags):
@@ -250,12 +304,17 @@ class TwistRig:
         self.period = period_ns
         self.active = False
         self.outputs, self.log = [], []
+        self.frames = []        # frame_id of each stamped output
 
     def _expect(self, n, what):
         target = len(self.outputs) + n
         self.c.spin_until(lambda: len(self.c.twists) >= target, what)
         assert len(self.c.twists) == target, f'extra output while waiting for {what}'
         for m in self.c.twists[len(self.outputs):]:
+            if self.c.stamped:           # stamped with the node's clock at the output
+                stamp = m.header.stamp
+                assert stamp.sec * 1_000_000_000 + stamp.nanosec == self.c.now_ns
+                self.frames.append(m.header.frame_id)
             self.outputs.append((self.c.now_ns, twist_values(m)))
 
     def advance_to(self, ns):
@@ -273,9 +332,11 @@ class TwistRig:
         if not self.c.clock_confirmed:
             self.c.sync_clock(self.c.now_ns)
 
-    def send(self, u):
+    def send(self, u, frame_id='base_link'):
+        """Publish `u` (stamped now on a stamped client) and await its immediate output."""
         self.ensure_clock()
-        self.c.pub_twist.publish(make_twist(u))
+        stamp = self.c.now_ns if self.c.stamped else None
+        self.c.pub_twist.publish(make_twist(u, stamp, frame_id))
         self.log.append((self.c.now_ns, 'in', [float(v) for v in u]))
         self.active = True
         self._expect(1, f'the immediate output at {self.c.now_ns}')

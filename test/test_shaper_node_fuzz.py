@@ -13,8 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from input_shaper_ros.shaper_params import DESIGN_KEYS, PARAMETERS, request_from_values
-from input_shaper_ros.shapers import design
+from input_shaper_ros.design_worker import design_product
+from input_shaper_ros.shaper_params import DESIGN_KEYS, PARAMETERS, shaper_request
 from node_harness import (PERIOD_NS, T0_NS, Client, diag_counter, make_twist, private_ns,
                           start_node, stop_node, to_time, twist_values)
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType as T, ParameterValue
@@ -127,8 +127,9 @@ def test_fuzz_parameter_services_1000_requests(tmp_path):
             else:
                 assert (new['shaper.times'], new['shaper.amplitudes']) == (
                     state['shaper.times'], state['shaper.amplitudes']), (k, items)
-            # The active shaper is the design of the parameters the node shows.
-            shaper = design(request_from_values(new))
+            # The active shaper is the design of the parameters the node shows
+            # (both modes when shaper.mode2.method is set).
+            shaper = design_product(shaper_request(new))
             np.testing.assert_allclose(new['shaper.times'], shaper.times, atol=1e-12)
             np.testing.assert_allclose(new['shaper.amplitudes'], shaper.amplitudes, atol=1e-12)
             state = new
@@ -139,13 +140,13 @@ def test_fuzz_parameter_services_1000_requests(tmp_path):
         results = client.set_parameters(publish_rate_hz=100.0, max_velocity=[0.0],
                                         max_joint_velocity=0.0, input_timeout_s=0.0,
                                         shaper__method='zv', shaper__frequency_hz=0.74,
-                                        shaper__damping_ratio=0.0)
+                                        shaper__damping_ratio=0.0, shaper__mode2__method='none')
         assert all(r.successful for r in results), results
         latches += 1
         client.spin_until(lambda: len(client.active) == 1 + latches, 'the last shaper')
         m = client.active[-1]
         n = m.layout.dim[1].size
-        np.testing.assert_allclose(m.data[:n], design(request_from_values(
+        np.testing.assert_allclose(m.data[:n], design_product(shaper_request(
             {'shaper.method': 'zv'})).times, atol=1e-12)
         assert len(client.active) == 1 + latches            # one latch per design request
         client.pub_twist.publish(make_twist([0.5, 0, 0, 0, 0, 0]))
@@ -160,6 +161,9 @@ def test_fuzz_parameter_services_1000_requests(tmp_path):
 
 # --------------------------------------------------------------------------
 BAD_VALUES = [NAN, INF, -INF, 1e308, -1e308, 2e9, -1e10]
+#: History depth of the node's cmd_vel / joint_command subscriptions (keep
+#: last): an 11th unread message pushes out the oldest.
+INPUT_DEPTH = 10
 NAMES = ['a', 'b']
 
 
@@ -198,6 +202,23 @@ def _bad_joint(rng, now_ns, last_stamp_ns):
     return _joint(names, pos, vel, stamp)
 
 
+def _node_report(client, log):
+    """Report the node's refusal counts, last fault and log: a failed wait explains itself."""
+    # Diagnostics go out on the node's clock: move it for a fresh report.
+    n = len(client.diags)
+    client.set_clock(client.now_ns + 20 * PERIOD_NS)
+    try:
+        client.spin_until(lambda: len(client.diags) > n, 'a fresh diagnostics report', 5.0)
+    except AssertionError:
+        pass                                # report what there is
+    faults = [kv.value for d in client.diags for s in d.status for kv in s.values
+              if kv.key == 'last_fault' and kv.value]
+    counts = {k: diag_counter(client, k) for k in ('cmd_vel_rejected', 'joint_command_rejected')}
+    tail = log.read_text()[-1500:] if log.exists() else ''
+    return (f'node counters {counts}, last fault {faults[-1] if faults else None!r}, '
+            f'{len(client.diags)} diagnostics received; node log tail:\n{tail}')
+
+
 def test_fuzz_10000_malformed_inputs_never_reach_the_output(tmp_path):
     rng = np.random.default_rng(7)
     ns, remaps = private_ns()
@@ -214,18 +235,27 @@ def test_fuzz_10000_malformed_inputs_never_reach_the_output(tmp_path):
         active = set()
         last_stamp = client.now_ns
         batches = 0
-        # A stamped command first: "out of order" needs one before it.
-        client.pub_joint.publish(_joint(NAMES, [0.0, 0.0], [0.0, 0.0], last_stamp))
-        expect['joint_command'] += 1
-        active.add('joint_command')
 
         def wait_outputs():
             for topic, n in expect.items():
-                client.spin_until(lambda: len(got[topic]) >= n, f'{topic} output {n}')
+                try:
+                    client.spin_until(lambda: len(got[topic]) >= n, f'{topic} output {n}')
+                except AssertionError as exc:
+                    raise AssertionError(f'{exc} (batch {batches}, refused so far {bad}); '
+                                         f'{_node_report(client, log)}') from None
                 assert len(got[topic]) == n, (topic, len(got[topic]), n)
 
+        # A stamped command first: "out of order" needs one before it. Its
+        # output is awaited like every batch's: the node keeps the last
+        # INPUT_DEPTH messages of a topic, so no more than that may be in flight.
+        client.pub_joint.publish(_joint(NAMES, [0.0, 0.0], [0.0, 0.0], last_stamp))
+        expect['joint_command'] += 1
+        active.add('joint_command')
+        wait_outputs()
         while bad['cmd_vel'] + bad['joint_command'] < 10_000:
-            k = min(int(rng.integers(1, 10)), 10_000 - bad['cmd_vel'] - bad['joint_command'])
+            # k bad ones and a valid one: at most INPUT_DEPTH (10) in flight.
+            k = min(int(rng.integers(1, INPUT_DEPTH)),
+                    10_000 - bad['cmd_vel'] - bad['joint_command'])
             if rng.random() < 0.5:
                 for _ in range(k):
                     u = list(rng.uniform(-1, 1, 6))
