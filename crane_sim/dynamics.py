@@ -56,7 +56,7 @@ Why this module is a little over ~400 lines: a seventh of it is the model's
 documentation above; the single and the double pendulum share the axes,
 the hoist and the integrator.
 """
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 import math
 
 import numpy as np
@@ -408,7 +408,3 @@ class Crane:
         s = self.state
         w = math.sqrt(self.params.g / s.length)
         return math.hypot(math.hypot(s.swing_x, s.wx / w), math.hypot(s.swing_y, s.wy / w))
-
-    def with_params(self, **changes):
-        """A new Crane with some parameters changed (state reset)."""
-        return Crane(replace(self.params, **changes))

@@ -112,7 +112,7 @@ class DesignWorker:
         `request` is a DesignRequest or a ShaperRequest (see :func:`design_product`).
         """
         future = concurrent.futures.Future()
-        if is_cheap(request):
+        if is_cheap(request):  # closed forms (the registry's): microseconds, design here
             try:
                 future.set_result(design_product(request))
             except shapers.ShaperDesignError as exc:

@@ -11,7 +11,11 @@ from dataclasses import dataclass, replace
 import difflib
 import math
 
-from .shapers import DesignRequest, METHODS, ShaperDesignError, canonical_method
+from .shapers import (DAMPING_RATIO_MAX, DEFAULT_DAMPING_RATIO, DEFAULT_FREQUENCY_HZ,
+                      DEFAULT_METHOD, DEFAULT_NEGATIVE_AMPLITUDE, DEFAULT_VTOL,
+                      FREQUENCY_RANGE_HZ, METHODS, VTOL_RANGE, DesignRequest,
+                      ShaperDesignError, canonical_method)
+from .shaper_registry import is_closed_form
 
 __all__ = ['Param', 'PARAMETERS', 'DESIGN_KEYS', 'READ_ONLY', 'START_ONLY', 'AXES', 'RequestPlan',
            'request_from_values', 'ShaperRequest', 'shaper_request', 'MODE2',
@@ -60,20 +64,23 @@ MODE2 = 'shaper.mode2.'
 NO_MODE2 = 'none'
 
 _FIRST_MODE = (
-    Param('shaper.method', 'zv', 'Shaper method: ' + ', '.join(METHODS)
+    Param('shaper.method', DEFAULT_METHOD, 'Shaper method: ' + ', '.join(METHODS)
           + " (case-insensitive, '-' = '_')", kind='string'),
-    Param('shaper.frequency_hz', 0.74, 'Modeled natural frequency, Hz', 1e-3, 1e3),
-    Param('shaper.damping_ratio', 0.0, 'Modeled damping ratio, 0 <= z < 1', 0.0, 1.0,
-          high_open=True),
-    Param('shaper.vtol', 0.05, 'Tolerable vibration, fraction (0.05 = 5 %), 0 < vtol < 1',
-          0.0, 1.0, low_open=True, high_open=True),
+    Param('shaper.frequency_hz', DEFAULT_FREQUENCY_HZ, 'Modeled natural frequency, Hz',
+          *FREQUENCY_RANGE_HZ),
+    Param('shaper.damping_ratio', DEFAULT_DAMPING_RATIO,
+          f'Modeled damping ratio, 0 <= z <= {DAMPING_RATIO_MAX:g}', 0.0, DAMPING_RATIO_MAX),
+    Param('shaper.vtol', DEFAULT_VTOL,
+          f'Tolerable vibration, fraction (0.05 = 5 %), {VTOL_RANGE[0]:g} <= vtol < 1',
+          *VTOL_RANGE, high_open=True),
     Param('shaper.insensitivity', 0.0,
           'I(vtol) for SI methods, band width / modeled frequency, < 2; 0 = method default',
           0.0, 2.0, high_open=True),
     Param('shaper.band', None,
           '[low, high] normalized band overriding insensitivity (unsymmetric SI), '
           '0 < low < 1 < high; [] or unset = none', kind='band'),
-    Param('shaper.negative_amplitude', 0.5, 'A_max of the SNA methods, 0..1', 0.0, 1.0),
+    Param('shaper.negative_amplitude', DEFAULT_NEGATIVE_AMPLITUDE,
+          'A_max of the SNA methods, 0..1', 0.0, 1.0),
 )
 # The second mode: the same design parameters and defaults under shaper.mode2.,
 # off ('none') by default; its shaper is convolved with the first's.
@@ -124,10 +131,6 @@ READ_ONLY = tuple(p.name for p in PARAMETERS if p.read_only)
 START_ONLY = tuple(p.name for p in PARAMETERS if p.start_only)
 #: Declared by rclpy itself; fixed once the node runs (it picks the executor).
 USE_SIM_TIME = 'use_sim_time'
-
-# Closed forms: microseconds, safe to design in the caller's thread.
-_CHEAP = {'zv', 'zvd', 'zvdd'}
-_CHEAP_UNDAMPED = {'ei', '2hump_ei', '3hump_ei'}
 
 
 class UnreadableValue:
@@ -470,12 +473,11 @@ def format_value(value):
 def is_cheap(request):
     """True if `request` (a DesignRequest, or every factor of a ShaperRequest) has a closed form.
 
-    Closed forms are designed in microseconds.
+    Closed forms are designed in microseconds; the registry says which.
     """
     if isinstance(request, ShaperRequest):
         return all(is_cheap(r) for _, r in request.factors)
-    return request.method in _CHEAP or (
-        request.method in _CHEAP_UNDAMPED and request.damping_ratio == 0.0)
+    return is_closed_form(request)
 
 
 def velocity_limits(value):
