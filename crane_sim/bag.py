@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""ROS 2 bags in MCAP, written without rosbag2 (no rclpy import here).
+"""
+ROS 2 bags in MCAP, written without rosbag2 (no rclpy import here).
 
 MCAP is the default storage of ``ros2 bag`` since Iron. A file written here
 follows the ``ros2`` MCAP profile: each channel carries CDR messages
@@ -61,7 +62,7 @@ def _msg_file(package, name):
 
 
 def _field_types(text, package):
-    """The non-primitive types a ``.msg`` text uses, as ``pkg/Type``, in order."""
+    """Return the non-primitive types a ``.msg`` text uses, as ``pkg/Type``, in order."""
     used = []
     for line in text.splitlines():
         line = line.split('#', 1)[0].strip()
@@ -81,7 +82,8 @@ def _field_types(text, package):
 
 
 def message_definition(type_name):
-    """The ``ros2msg`` schema text of a type, its dependencies appended.
+    """
+    Return the ``ros2msg`` schema text of a type, its dependencies appended.
 
     Parameters
     ----------
@@ -93,6 +95,7 @@ def message_definition(type_name):
     str
         The type's ``.msg`` text, then for every type it uses (depth first,
         each once) a line of 80 ``=``, ``MSG: pkg/Type`` and its text.
+
     """
     package, name = _split(type_name)
     root = _msg_file(package, name).read_text()
@@ -131,7 +134,8 @@ def qos_metadata(reliable=True, transient_local=False, depth=10):
 
 
 class BagWriter:
-    """One MCAP file in the ``ros2`` profile.
+    """
+    One MCAP file in the ``ros2`` profile.
 
     Parameters
     ----------
@@ -143,6 +147,7 @@ class BagWriter:
     >>> with BagWriter('run.mcap') as bag:               # doctest: +SKIP
     ...     bag.add_topic('/cmd_vel', 'geometry_msgs/msg/Twist')
     ...     bag.write('/cmd_vel', cdr_bytes, log_time_ns, publish_time_ns)
+
     """
 
     def __init__(self, path):

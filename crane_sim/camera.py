@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Simulated trolley camera: pinhole model, swing geometry and a payload renderer.
+"""
+Simulated trolley camera: pinhole model, swing geometry and a payload renderer.
 
 The camera hangs on the trolley at the cable's suspension point and looks
 straight down. Its optical frame (``payload_camera_optical``) has x along
@@ -46,7 +47,8 @@ OPTICAL_FRAME = 'payload_camera_optical'
 
 
 def payload_in_camera(length, swing_x, swing_y):
-    """Payload centre in the camera frame from cable length and swing angles.
+    """
+    Payload centre in the camera frame from cable length and swing angles.
 
     Parameters
     ----------
@@ -60,6 +62,7 @@ def payload_in_camera(length, swing_x, swing_y):
     -------
     ndarray, shape (..., 3)
         (x, y, z) in metres, camera optical frame.
+
     """
     length, sx, sy = np.broadcast_arrays(np.asarray(length, dtype=float),
                                          np.asarray(swing_x, dtype=float),
@@ -70,7 +73,8 @@ def payload_in_camera(length, swing_x, swing_y):
 
 
 def payload_below_hook(hook, rigging_length, swing_x, swing_y):
-    """A double pendulum's payload in the camera frame, from its hook and its swing angles.
+    """
+    Return a double pendulum's payload in the camera frame, from its hook and its swing angles.
 
     The payload lies on the ray of its swing angles (seen from the
     suspension point, as ``joint_states`` reports them) at `rigging_length`
@@ -85,7 +89,8 @@ def payload_below_hook(hook, rigging_length, swing_x, swing_y):
 
 
 def swing_from_payload(point):
-    """Invert `payload_in_camera`: (x, y, z) -> (length, swing_x, swing_y).
+    """
+    Invert `payload_in_camera`: (x, y, z) -> (length, swing_x, swing_y).
 
     Parameters
     ----------
@@ -96,6 +101,7 @@ def swing_from_payload(point):
     -------
     tuple of ndarray
         ``(length, swing_x, swing_y)``; length in metres, angles in rad.
+
     """
     p = np.asarray(point, dtype=float)
     x, y, z = p[..., 0], p[..., 1], p[..., 2]
@@ -105,7 +111,8 @@ def swing_from_payload(point):
 
 @dataclass
 class PinholeCamera:
-    """Distortion-free pinhole camera (sensor_msgs/CameraInfo plumb_bob, d = 0).
+    """
+    Distortion-free pinhole camera (sensor_msgs/CameraInfo plumb_bob, d = 0).
 
     The defaults (160 x 120 px, f = 75 px, principal point at the image
     centre) give a field of view of 93.7 deg x 77.3 deg (bridge x trolley
@@ -146,7 +153,7 @@ class PinholeCamera:
                          self.fy * p[:, 1] / z + self.cy], axis=-1)
 
     def ray(self, u, v):
-        """Un-normalised viewing ray (x/z, y/z, 1) through pixel (u, v)."""
+        """Return the un-normalised viewing ray (x/z, y/z, 1) through pixel (u, v)."""
         u, v = np.broadcast_arrays(np.asarray(u, dtype=float), np.asarray(v, dtype=float))
         return np.stack([(u - self.cx) / self.fx, (v - self.cy) / self.fy,
                          np.ones_like(u)], axis=-1)
@@ -156,7 +163,8 @@ class PinholeCamera:
         return self.ray(u, v) * np.asarray(depth, dtype=float)[..., None]
 
     def pixel_to_range(self, u, v, distance):
-        """Back-project pixel (u, v) to the point at `distance` from the camera centre.
+        """
+        Back-project pixel (u, v) to the point at `distance` from the camera centre.
 
         With the camera at the suspension point the payload centre lies on
         the sphere of radius = cable length, so this is exact where
@@ -181,7 +189,8 @@ class PinholeCamera:
 
 
 class PayloadRenderer:
-    """Renders mono8 frames of a bright spherical payload on a dark floor (and the hook).
+    """
+    Renders mono8 frames of a bright spherical payload on a dark floor (and the hook).
 
     The sphere is drawn as a disc centred on the projection of its centre,
     with the radius of its silhouette cone, blurred by a Gaussian lens PSF
@@ -208,6 +217,7 @@ class PayloadRenderer:
         The hook block of a double pendulum (see :meth:`render`): a sphere
         darker than the floor (bare steel against a lit floor), drawn in front
         of the payload, which it hides where they overlap, as seen from above.
+
     """
 
     _SUPERSAMPLE = 3
@@ -234,7 +244,8 @@ class PayloadRenderer:
         return self.camera.fx * r / np.sqrt(max(dist * dist - r * r, 1e-12))
 
     def render(self, payload_in_camera, hook_in_camera=None):
-        """Render one frame.
+        """
+        Render one frame.
 
         Parameters
         ----------
@@ -250,6 +261,7 @@ class PayloadRenderer:
         ndarray, uint8, shape (height, width)
             The mono8 frame. A payload behind or too close to the camera, or
             out of view, simply does not appear.
+
         """
         img = self.scene(payload_in_camera, hook_in_camera)
         if self.noise_std > 0:
@@ -260,7 +272,7 @@ class PayloadRenderer:
         return img.astype(np.uint8)
 
     def scene(self, payload_in_camera, hook_in_camera=None):
-        """The frame before noise and quantisation (float32 grey levels), as :meth:`render`."""
+        """Return the frame before noise and quantisation (float32 grey levels), as :meth:`render`."""
         cam = self.camera
         img = np.full((cam.height, cam.width), self.background, dtype=np.float32)
         self._draw_sphere(img, payload_in_camera, self.payload_radius_m,

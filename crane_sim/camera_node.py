@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``payload_camera``: renders the trolley camera's view of the payload from joint_states.
+"""
+``payload_camera``: renders the trolley camera's view of the payload from joint_states.
 
 Thin rclpy adapter over `crane_sim.camera`. With ``trigger: timer`` (the
 default), every 1 / frame_rate_hz of the node's clock (ROS time, so
@@ -31,14 +32,13 @@ hangs ``payload_offset_m`` (the rigging) below the hook.
 import array
 import sys
 
-from rcl_interfaces.msg import ParameterDescriptor
+from crane_sim.camera import (OPTICAL_FRAME, payload_below_hook, payload_in_camera,
+                              PayloadRenderer, PinholeCamera)
 from input_shaper_ros.ros_main import spin_node
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import HistoryPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, JointState
-
-from crane_sim.camera import (OPTICAL_FRAME, PayloadRenderer, PinholeCamera, payload_below_hook,
-                              payload_in_camera)
 
 #: Reliable, keep last 100 on both sides: a reader that falls behind a burst
 #: (a simulator stepping much faster than real time) would silently lose
@@ -58,12 +58,13 @@ IMAGE_QOS_HELP = ("Camera topics' QoS: 'sensor_data' (best effort) or 'reliable'
 
 
 def image_qos(kind):
-    """The QoS profile named by an ``image_qos`` parameter value."""
+    """Return the QoS profile named by an ``image_qos`` parameter value."""
     try:
         return IMAGE_QOS[kind]
     except (KeyError, TypeError):
         raise ValueError(f'image_qos must be one of {", ".join(sorted(IMAGE_QOS))}, '
                          f'got {kind!r}') from None
+
 
 _PARAMS = {
     'frame_rate_hz': (30.0, 'Frames per second of the node clock (ROS time).'),
@@ -84,7 +85,8 @@ _PARAMS = {
 
 
 def declare_parameters(node, specs):
-    """Declare read-only parameters {name: (default, description)}; return their values.
+    """
+    Declare read-only parameters {name: (default, description)}; return their values.
 
     Float parameters also accept integers (``-p frame_rate_hz:=60``).
     """

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""ROS adapter of the simulated crane (``ros2 run input_shaper_ros crane_sim``).
+"""
+ROS adapter of the simulated crane (``ros2 run input_shaper_ros crane_sim``).
 
 Node ``crane_sim``. Topics (relative, remappable):
 
@@ -67,23 +68,21 @@ import math
 import sys
 import time
 
-import rclpy
+from builtin_interfaces.msg import Time as TimeMsg
+from geometry_msgs.msg import Twist
+from input_shaper_ros.ros_main import spin_node
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-
-from builtin_interfaces.msg import Time as TimeMsg
-from geometry_msgs.msg import Twist
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import Trigger
 
-from input_shaper_ros.ros_main import spin_node
-
-from .camera_node import IMAGE_QOS, IMAGE_QOS_HELP, image_qos
-from .dynamics import DESIGN_LENGTH, Crane, CraneParams
+from .camera_node import IMAGE_QOS, image_qos, IMAGE_QOS_HELP
+from .dynamics import Crane, CraneParams, DESIGN_LENGTH
 from .simclock import COMMAND_TOLERANCE, NOW_TOLERANCE_S, plan_ticks, tick_ns
 
 #: Wall seconds between re-sends of the current /clock while the crane waits.
@@ -135,7 +134,8 @@ SEED_RANGE = (-1, 2 ** 32 - 1)
 
 
 def check_parameter(name, value):
-    """Why `value` is not a valid setting of crane parameter `name`, or '' if it is.
+    """
+    Why `value` is not a valid setting of crane parameter `name`, or '' if it is.
 
     Floats take any finite real number in their range (an integer too, as
     ``-p clock_rate_hz:=200`` gives one); flags take a bool; the seed an integer.
@@ -365,7 +365,8 @@ class CraneNode(Node):
 
     # ------------------------------------------------------------- the loop
     def integrate_to(self, t_end, camera_from=-math.inf):
-        """Advance the crane to `t_end`, publishing joint states and frames on the way.
+        """
+        Advance the crane to `t_end`, publishing joint states and frames on the way.
 
         Frames are rendered at multiples of the frame period from `camera_from` on.
         """

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``crane-demo``: shaper, crane, camera and tracker on topics; swing with and without shaping.
+"""
+``crane-demo``: shaper, crane, camera and tracker on topics; swing with and without shaping.
 
 One command brings up the ``input_shaper`` node, the simulated crane (with its
 camera) and the payload tracker under simulated time, makes the same bridge
@@ -22,13 +23,12 @@ tracked swing against time.
 """
 import sys
 
+from input_shaper_ros.design_cli import OneLineParser
 import numpy as np
 
-from input_shaper_ros.design_cli import OneLineParser
-
+from .analysis import (check_length, DESIGN_FREQUENCY_HZ, ExperimentError, parse_spec,
+                       theoretical_vibration, UNSHAPED_PARAMETERS)
 from .dynamics import DESIGN_LENGTH, natural_frequency_hz
-from .analysis import (DESIGN_FREQUENCY_HZ, UNSHAPED_PARAMETERS, ExperimentError, check_length,
-                       parse_spec, theoretical_vibration)
 from .rig import Rig
 
 #: The demo's shapers: a positive one, a unity-magnitude one, a robust SNA-SI.
@@ -36,7 +36,8 @@ DEMO_SHAPERS = ('zv', 'um_zv', 'sna_si:negative_amplitude=0.5,insensitivity=0.5'
 
 
 def run_demo(length, shapers, log, record=None):
-    """Moves on one rig; returns [(label, spec or None, amplitude m, samples, t0)].
+    """
+    Moves on one rig; returns [(label, spec or None, amplitude m, samples, t0)].
 
     With `record` (an ``.mcap`` path) every topic of the loop is recorded.
     """
@@ -82,11 +83,11 @@ def plot_demo(results, length, path):
 
 def main(argv=None):
     """Entry point; exits 0 on success, 1 with a one-line reason otherwise."""
-    ap = OneLineParser(prog='crane-demo', description=__doc__.splitlines()[0])
+    ap = OneLineParser(prog='crane-demo', description=__doc__.strip().splitlines()[0])
     ap.add_argument('--length', type=float, default=None,
                     help=f'cable length, m (default {DESIGN_LENGTH:.4f}: the 0.74 Hz design)')
     ap.add_argument('--shaper', action='append', metavar='SPEC',
-                    help=f"shaper spec method[:key=value,...] or SPEC*SPEC (two modes), "
+                    help=f'shaper spec method[:key=value,...] or SPEC*SPEC (two modes), '
                          f"repeatable (default: {', '.join(DEMO_SHAPERS)})")
     ap.add_argument('--plot', default='crane_demo.png', metavar='FILE.png',
                     help='figure path (default crane_demo.png)')

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Bridge-crane dynamics: velocity-servoed bridge and trolley, hoist, swinging payload.
+"""
+Bridge-crane dynamics: velocity-servoed bridge and trolley, hoist, swinging payload.
 
 No ROS here; :mod:`crane_sim.crane_node` is the adapter.
 
@@ -104,7 +105,8 @@ def length_for_frequency(frequency_hz, g=GRAVITY):
 
 
 def double_pendulum_modes(cable_length, rigging_length, hook_mass, payload_mass, g=GRAVITY):
-    """Linearised modes of the hook-plus-payload pendulum: (frequencies Hz, shapes).
+    """
+    Linearised modes of the hook-plus-payload pendulum: (frequencies Hz, shapes).
 
     Small swings in one plane, cable angle q1 and rigging angle q2::
 
@@ -181,7 +183,8 @@ class CraneParams:
 
 @dataclass
 class CraneState:
-    """Full state. Angles in rad, lengths in m, time in s.
+    """
+    Full state. Angles in rad, lengths in m, time in s.
 
     ``swing_x, swing_y`` are the cable's (hook's, for the double pendulum)
     Cardan angles; ``rig_x, rig_y`` the rigging's (double pendulum only).
@@ -231,11 +234,13 @@ def _n_and_derivatives(sx, sy):
 
 
 class Crane:
-    """The crane: set a command, advance time, read the state.
+    """
+    The crane: set a command, advance time, read the state.
 
     Parameters
     ----------
     params : CraneParams, optional
+
     """
 
     def __init__(self, params=None):
@@ -243,7 +248,8 @@ class Crane:
         self.reset()
 
     def reset(self, length=None, t=0.0, keep_motion=False):
-        """Payload at rest below the trolley, cable `length` (default params.length).
+        """
+        Payload at rest below the trolley, cable `length` (default params.length).
 
         With `keep_motion` the axes keep their positions and move steadily at
         the held command (servo settled, hoist still), as if the payload had
@@ -405,7 +411,8 @@ class Crane:
         return dist, math.atan2(x, z), math.asin(max(-1.0, min(1.0, y / dist)))
 
     def energy(self):
-        """Swing energy per unit payload mass in the trolley frame (J/kg), single pendulum.
+        """
+        Swing energy per unit payload mass in the trolley frame (J/kg), single pendulum.
 
         Kinetic energy relative to the suspension point plus potential energy
         above the lowest point; conserved when the trolley moves at constant

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``crane-experiment``: the paper's bridge-crane experiment (Section VII) in simulation.
+"""
+``crane-experiment``: the paper's bridge-crane experiment (Section VII) in simulation.
 
 For each cable length, trial and shaper, the crane makes one move from rest
 (a velocity step of the bridge, shaped live by the ``input_shaper`` node)
@@ -31,13 +32,12 @@ import os
 import sys
 import time
 
-import numpy as np
-
 from input_shaper_ros.design_cli import OneLineParser
 from input_shaper_ros.vibration import sensitivity_curve
+import numpy as np
 
-from .analysis import (DESIGN_FREQUENCY_HZ, UNSHAPED_PARAMETERS, ExperimentError, aggregate,
-                       check_length, check_rigging, parse_spec, result_row)
+from .analysis import (aggregate, check_length, check_rigging, DESIGN_FREQUENCY_HZ,
+                       ExperimentError, parse_spec, result_row, UNSHAPED_PARAMETERS)
 from .dynamics import CraneParams
 from .rig import Rig
 
@@ -45,7 +45,8 @@ __all__ = ['run_experiment', 'plot_results', 'main']
 
 
 def plot_results(rows, specs, path, design_frequency_hz=DESIGN_FREQUENCY_HZ):
-    """Measured points (mean, min/max bars) over theoretical curves, a panel per shaper.
+    """
+    Measured points (mean, min/max bars) over theoretical curves, a panel per shaper.
 
     Rows of a double pendulum get a second panel per shaper: the second
     mode's measured points over the theory around its frequency.
@@ -94,7 +95,7 @@ def plot_results(rows, specs, path, design_frequency_hz=DESIGN_FREQUENCY_HZ):
 
 
 def _plot_second_mode(ax, spec, points, design_frequency_hz):
-    """The second mode's measured points (mean, min/max) over eq. (1) around their frequencies."""
+    """Return the second mode's measured points (mean, min/max) over eq. (1) around their frequencies."""
     f2 = np.array([a['second_mode_frequency_hz'] for a in points]) / design_frequency_hz
     nf = np.linspace(0.7 * f2.min(), 1.3 * f2.max(), 400)
     v = 100.0 * sensitivity_curve(spec.shaper.amplitudes, spec.shaper.times,
@@ -160,7 +161,7 @@ def run_experiment(specs, lengths, trials=3, rig=None, log=None, progress=True):
 
 
 def _bag_path(folder):
-    """The run's bag in `folder` (None: no recording)."""
+    """Return the run's bag in `folder` (None: no recording)."""
     if not folder:
         return None
     return os.path.join(folder, time.strftime('crane_experiment_%Y%m%d_%H%M%S.mcap'))
@@ -172,7 +173,7 @@ def _parser():
         description="Reproduce the paper's bridge-crane experiment in simulation: residual "
                     'swing measured by the camera tracker, percent of the unshaped move.')
     ap.add_argument('--shaper', action='append', required=True, metavar='SPEC',
-                    help="method[:key=value,...], e.g. um_zv or "
+                    help='method[:key=value,...], e.g. um_zv or '
                          "'sna_si:negative_amplitude=0.25,insensitivity=0.5', or SPEC*SPEC "
                          "(two modes), e.g. 'sna_si:negative_amplitude=0.25*zv:frequency_hz=2.1'")
     ap.add_argument('--lengths', nargs='+', type=float, required=True, metavar='L',

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Swing modes of the crane: linearised frequencies and residual amplitudes per mode.
+"""
+Swing modes of the crane: linearised frequencies and residual amplitudes per mode.
 
 A double pendulum (cable to the hook, rigging to the payload) has two swing
 modes; the tracked motion of hook and payload holds both. These are the
@@ -26,7 +27,7 @@ import math
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
-from .dynamics import CraneParams, GRAVITY, double_pendulum_frequencies_hz, natural_frequency_hz
+from .dynamics import CraneParams, double_pendulum_frequencies_hz, GRAVITY, natural_frequency_hz
 
 __all__ = ['mode_frequencies_hz', 'ModalFit', 'measure_modes', 'ResidualFit',
            'residual_amplitude']
@@ -34,7 +35,8 @@ __all__ = ['mode_frequencies_hz', 'ModalFit', 'measure_modes', 'ResidualFit',
 
 def mode_frequencies_hz(length, rigging_length=0.0, hook_mass=CraneParams.hook_mass,
                         payload_mass=CraneParams.payload_mass, g=GRAVITY):
-    """Swing mode frequencies (Hz, ascending) of the linearised crane: one, or two with rigging.
+    """
+    Swing mode frequencies (Hz, ascending) of the linearised crane: one, or two with rigging.
 
     The double pendulum's come from :func:`crane_sim.dynamics.double_pendulum_frequencies_hz`
     (cable `length` to the hook of `hook_mass`, `rigging_length` to the payload).
@@ -47,7 +49,8 @@ def mode_frequencies_hz(length, rigging_length=0.0, hook_mass=CraneParams.hook_m
 
 @dataclass(frozen=True)
 class ModalFit:
-    """Residual amplitudes of the swing modes, fitted at known frequencies (:func:`measure_modes`).
+    """
+    Residual amplitudes of the swing modes, fitted at known frequencies (:func:`measure_modes`).
 
     Attributes
     ----------
@@ -58,6 +61,7 @@ class ModalFit:
     rms_residual : float
         RMS of what the fit leaves (noise plus unmodelled motion).
     n_samples : int
+
     """
 
     amplitudes: tuple
@@ -67,12 +71,13 @@ class ModalFit:
 
     @property
     def amplitude(self):
-        """The first mode's amplitude."""
+        """Return the first mode's amplitude."""
         return self.amplitudes[0]
 
 
 def measure_modes(times, channels, frequencies_hz, start, end):
-    """Each mode's residual amplitude from tracked positions in [start, end].
+    """
+    Each mode's residual amplitude from tracked positions in [start, end].
 
     Linear least squares of every channel (e.g. the hook's and the payload's
     camera x, y) on an undamped sinusoid at each of the model's mode
@@ -93,6 +98,7 @@ def measure_modes(times, channels, frequencies_hz, start, end):
     frequencies_hz : sequence of float
     start, end : float
         Window, s (`times` units).
+
     """
     t = np.asarray(times, dtype=float)
     ys = np.atleast_2d(np.asarray(channels, dtype=float))
@@ -115,7 +121,8 @@ def measure_modes(times, channels, frequencies_hz, start, end):
 
 @dataclass
 class ResidualFit:
-    """Sinusoid fitted to a swing time series (see `residual_amplitude`).
+    """
+    Sinusoid fitted to a swing time series (see `residual_amplitude`).
 
     Attributes
     ----------
@@ -134,6 +141,7 @@ class ResidualFit:
         RMS of the fit residual over both axes (noise plus unmodelled motion).
     n_samples : int
         Samples used.
+
     """
 
     amplitude: float
@@ -180,7 +188,8 @@ def _initial_frequency(t, ys, f_lo, f_hi, step):
 
 def residual_amplitude(times, x, y=None, start_time=None, end_time=None,
                        frequency_hz=None, damped=False, f_range_hz=(0.1, 5.0)):
-    """Fit a sinusoid to tracked positions and return the residual swing amplitude.
+    """
+    Fit a sinusoid to tracked positions and return the residual swing amplitude.
 
     Model, per axis, with t measured from `start_time`::
 
@@ -211,6 +220,7 @@ def residual_amplitude(times, x, y=None, start_time=None, end_time=None,
     Returns
     -------
     ResidualFit
+
     """
     t = np.asarray(times, dtype=float)
     series = [np.asarray(x, dtype=float)] + ([] if y is None else [np.asarray(y, dtype=float)])

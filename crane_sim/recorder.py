@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Record topics of a running ROS graph into an MCAP bag (:mod:`crane_sim.bag`).
+"""
+Record topics of a running ROS graph into an MCAP bag (:mod:`crane_sim.bag`).
 
 A thin rclpy adapter: one raw subscription per topic hands the CDR bytes the
 publisher sent straight to the file, so nothing is decoded or re-encoded.
@@ -54,7 +55,8 @@ def message_class(type_name):
 
 
 class TopicRecorder:
-    """Subscribe ``node`` to ``topics`` and write every message to ``path``.
+    """
+    Subscribe ``node`` to ``topics`` and write every message to ``path``.
 
     Parameters
     ----------
@@ -66,6 +68,7 @@ class TopicRecorder:
         ``(topic, type, kind)``, kind one of ``RELIABLE``, ``SENSOR`` (best
         effort) and ``LATCHED`` (reliable, transient local); relative names
         resolve in the node's namespace, the bag stores the resolved names.
+
     """
 
     def __init__(self, node, path, topics=LOOP_TOPICS):

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The crane experiment's rig: the node processes and the rclpy node that drives them.
+"""
+The crane experiment's rig: the node processes and the rclpy node that drives them.
 
 Everything is on topics, in separate processes, under simulated time::
 
@@ -47,14 +48,12 @@ import subprocess
 import sys
 import time
 
-import numpy as np
-
 from input_shaper_ros.shaper_params import NO_MODE2
 from input_shaper_ros.shapers import ShaperDesignError
+import numpy as np
 
-from .analysis import (MODE2_PREFIX, MOVE_VELOCITY, ExperimentError, MoveRefused,
-                       check_executed, measure_residual, plan_move, planned_commands,
-                       planned_shaper)
+from .analysis import (check_executed, ExperimentError, measure_residual, MODE2_PREFIX,
+                       MOVE_VELOCITY, MoveRefused, plan_move, planned_commands, planned_shaper)
 from .dynamics import CraneParams
 from .modes import measure_modes, mode_frequencies_hz
 from .simclock import NOW_TOLERANCE_S, report_sections
@@ -77,7 +76,8 @@ def _child_env():
 
 
 class Rig:
-    """Shaper node, crane (with camera) and tracker as processes, driven from here.
+    """
+    Shaper node, crane (with camera) and tracker as processes, driven from here.
 
     Parameters
     ----------
@@ -105,6 +105,7 @@ class Rig:
         With `rigging_length` > 0 the crane is a double pendulum (cable to
         the hook, rigging to the payload, masses in kg); the tracker then
         also reports the hook, and :meth:`move` measures both modes.
+
     """
 
     def __init__(self, namespace=None, camera_rate_hz=30.0, shaper_command=None,
@@ -242,14 +243,15 @@ class Rig:
         # The crane free-runs until its first schedule; hold it at its next tick.
         self._wait(lambda: self.t_clock is not None, 'the sim clock', self.startup_timeout)
         self.schedule(self.t_clock + 0.05)
-        self._wait(lambda: self.active is not None, 'the shaper\'s active_shaper',
+        self._wait(lambda: self.active is not None, "the shaper's active_shaper",
                    self.startup_timeout)
         self.run_to_end()
         self._probe_camera_path(time.monotonic() + self.startup_timeout)
         return self
 
     def _probe_camera_path(self, deadline):
-        """Run the camera until a frame comes back tracked: crane -> tracker -> us matched.
+        """
+        Run the camera until a frame comes back tracked: crane -> tracker -> us matched.
 
         Graph discovery seen from this node says nothing of whether the crane's
         image writer has matched the tracker's reader (or the tracker's writer
@@ -420,10 +422,11 @@ class Rig:
         msg.linear.x = float(vx)
         self.cmd_pub.publish(msg)
         self._wait(lambda: any(abs(m[1][0] - expect) < 1e-9 for m in self.shaped[n0:]),
-                   'the shaper\'s pass-through output')
+                   "the shaper's pass-through output")
 
     def configure(self, shaper_params, length, seed=None):
-        """Retune the shaper (if `shaper_params`), set the crane's length (and seed), reset it.
+        """
+        Retune the shaper (if `shaper_params`), set the crane's length (and seed), reset it.
 
         Crane parameters are sent only when they change: trials at one length
         differ by the camera noise, whose stream runs on from move to move.
@@ -468,7 +471,8 @@ class Rig:
                    for a, b in zip(shaper, self.planned))
 
     def move(self, length, periods=1.5, whole=False):
-        """One checked move with the planned shaper; returns (residual swing m, fit, samples).
+        """
+        One checked move with the planned shaper; returns (residual swing m, fit, samples).
 
         The camera runs over the fit window only, or from the step on if `whole`.
 
@@ -575,7 +579,8 @@ class Rig:
         self.run_to_end(answer=True)
 
     def _wait_frames(self, until, timeout=3.0):
-        """Until the tracker has reported the last frame at or before sim time `until`.
+        """
+        Until the tracker has reported the last frame at or before sim time `until`.
 
         Bounded, as it may miss a frame: gives up after `timeout` s in which no
         frame came, however long a loaded machine keeps it catching up (a

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""How the simulated crane steps time: tick planning for the sim clock (no ROS).
+"""
+How the simulated crane steps time: tick planning for the sim clock (no ROS).
 
 Why event ticks
 ---------------
@@ -64,7 +65,8 @@ MIN_TICK_GAP_S = 0.002
 
 
 def report_sections(dims, data):
-    """The crane's ``sim/executed`` report as {label: values}; ``applied`` as rows of 4.
+    """
+    Return the crane's ``sim/executed`` report as {label: values}; ``applied`` as rows of 4.
 
     `dims` are the message's ``layout.dim`` (label and size of each section,
     in order), `data` its values.
@@ -86,7 +88,8 @@ def tick_ns(t, event=False):
 
 
 def plan_ticks(t_now, run_until, grid_period, events=(), min_gap=MIN_TICK_GAP_S):
-    """Clock ticks from `t_now` (exclusive) to `run_until` (inclusive).
+    """
+    Clock ticks from `t_now` (exclusive) to `run_until` (inclusive).
 
     Parameters
     ----------
@@ -106,6 +109,7 @@ def plan_ticks(t_now, run_until, grid_period, events=(), min_gap=MIN_TICK_GAP_S)
     -------
     list of (float, bool)
         Ascending ``(time, is_event)`` pairs.
+
     """
     if run_until <= t_now:
         return []

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Payload tracker: find the payload in a mono8 frame and measure residual swing.
+"""
+Payload tracker: find the payload in a mono8 frame and measure residual swing.
 
 `PayloadTracker.locate` segments the bright payload (robust background and
 noise estimate, threshold, largest 8-connected component), takes a
@@ -33,7 +34,7 @@ from scipy.optimize import least_squares
 
 from .camera import PayloadRenderer, PinholeCamera
 # The residual fits live with the modal fit; importable from here as before.
-from .modes import ResidualFit, residual_amplitude  # noqa: F401
+from .modes import residual_amplitude, ResidualFit  # noqa: F401
 
 __all__ = ['TrackResult', 'PayloadTracker', 'ResidualFit', 'residual_amplitude']
 
@@ -43,7 +44,8 @@ FAILURE_REASONS = ('not_found', 'too_small', 'border')
 
 @dataclass
 class TrackResult:
-    """One located payload.
+    """
+    One located payload.
 
     Attributes
     ----------
@@ -55,6 +57,7 @@ class TrackResult:
         Apparent radius from the blob's second moments (PSF removed).
     area_px : float
         Pixels above the segmentation threshold.
+
     """
 
     u: float
@@ -67,7 +70,8 @@ class TrackResult:
 
 
 class PayloadTracker:
-    """Locates a bright spherical payload in frames of a `PinholeCamera`.
+    """
+    Locates a bright spherical payload in frames of a `PinholeCamera`.
 
     Parameters
     ----------
@@ -91,6 +95,7 @@ class PayloadTracker:
         Grey levels of the payload and of the hook, and the hook's radius, as calibrated on the
         rig: a small payload's image half hidden by the hook never shows its
         own level (used by :meth:`locate_with_hook` only).
+
     """
 
     def __init__(self, camera, payload_radius_m=0.03, min_contrast=25.0,
@@ -110,7 +115,8 @@ class PayloadTracker:
         self._hook_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (9, 9))
 
     def locate(self, image, depth_m=None, range_m=None, floor=None):
-        """Find the payload in one frame.
+        """
+        Find the payload in one frame.
 
         Parameters
         ----------
@@ -132,6 +138,7 @@ class PayloadTracker:
         TrackResult or None
             None when no payload is found; `last_failure` then says why
             (one of `FAILURE_REASONS`).
+
         """
         img = self._checked(image)
         self.last_failure = None
@@ -184,7 +191,8 @@ class PayloadTracker:
                            radius, float(area))
 
     def locate_with_hook(self, image, range_m=None, hook_range_m=None):
-        """Find the payload and, if in view, the hook (darker than the floor) in one frame.
+        """
+        Find the payload and, if in view, the hook (darker than the floor) in one frame.
 
         Seen from the trolley the hook hangs in front of the payload and
         hides part of it. Each is located with the other taken out of the
@@ -207,6 +215,7 @@ class PayloadTracker:
         (TrackResult or None, TrackResult or None)
             Payload and hook; the hook is None when no dark blob is in view,
             the payload None as :meth:`locate` (``last_failure`` says why).
+
         """
         img = self._checked(image)
         bg, sigma = self._floor(img)
@@ -241,7 +250,8 @@ class PayloadTracker:
         return self._refine_pair(img, payload, hook_res, range_m, hook_range_m, bg, near)
 
     def _refine_pair(self, img, payload, hook, range_m, hook_range_m, bg, near):
-        """Both centroids by least squares of the camera model's frame to `img`.
+        """
+        Both centroids by least squares of the camera model's frame to `img`.
 
         Starting from the separate estimates, the four image coordinates are
         fitted (scipy's ``least_squares``) to the pixels around the two
@@ -279,7 +289,8 @@ class PayloadTracker:
                             hook.radius_px, hook.area_px))
 
     def _hook_centroid(self, img, near, behind, hook_level, range_m):
-        """The hook's coverage-weighted centroid over the pixels `near` it, a TrackResult.
+        """
+        Return the hook's coverage-weighted centroid over the pixels `near` it, a TrackResult.
 
         The coverage of a pixel is ``(behind - I) / (behind - hook level)``.
         """
@@ -303,7 +314,8 @@ class PayloadTracker:
 
     @staticmethod
     def _floor(img):
-        """(grey level, noise sigma) of the floor from a sparse sample of `img`.
+        """
+        (grey level, noise sigma) of the floor from a sparse sample of `img`.
 
         The payload covers a few percent of the frame at most, so median and
         MAD ignore it.

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``payload_tracker``: payload position and swing from camera frames alone.
+"""
+``payload_tracker``: payload position and swing from camera frames alone.
 
 Thin rclpy adapter over `crane_sim.tracker`. Per ``camera/image_raw`` frame
 (with the K of ``camera/camera_info``) it publishes ``payload/position``
@@ -28,21 +29,20 @@ front of the payload), is located too and published on ``hook/position``
 then placed on its ray ``payload_offset_m`` (the rigging) from the hook.
 """
 import bisect
+from collections import Counter, deque
 import sys
 import time
-from collections import Counter, deque
 
-import numpy as np
+from crane_sim.camera import payload_below_hook, PinholeCamera, swing_from_payload
+from crane_sim.camera_node import declare_parameters, image_qos, IMAGE_QOS_HELP, QOS
+from crane_sim.tracker import PayloadTracker
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Vector3Stamped
-from rclpy.clock import Clock, ClockType
 from input_shaper_ros.ros_main import spin_node
+import numpy as np
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
-
-from crane_sim.camera import PinholeCamera, payload_below_hook, swing_from_payload
-from crane_sim.camera_node import IMAGE_QOS_HELP, QOS, declare_parameters, image_qos
-from crane_sim.tracker import PayloadTracker
 
 _PARAMS = {
     'payload_radius_m': (0.03, 'Payload radius, m (range from apparent size).'),

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Moves in a row, the self-tuner, hoisting moves: ``crane-experiment --moves/--auto-tune/--hoist``.
+"""
+Moves in a row, the self-tuner, hoisting moves: ``crane-experiment --moves/--auto-tune/--hoist``.
 
 Runs on a started :class:`crane_sim.experiment.Rig` (shaper node, crane with
 camera, tracker), adding the ``shaper_tuner`` node as one more process::
@@ -52,15 +53,14 @@ import subprocess
 import sys
 import time
 
-import numpy as np
-
 from input_shaper_ros.shaper_params import request_from_values
 from input_shaper_ros.shapers import design
 from input_shaper_ros.vibration import residual_vibration
+import numpy as np
 
-from .analysis import UNSHAPED_PARAMETERS, ExperimentError, check_length
+from .analysis import check_length, ExperimentError, UNSHAPED_PARAMETERS
 from .dynamics import natural_frequency_hz
-from .rig import _ROOT, _child_env
+from .rig import _child_env, _ROOT
 
 __all__ = ['HOIST_RATE', 'TunerLink', 'MoveResult', 'measure_references', 'run_session',
            'print_session', 'plot_session', 'run_tuning_demo', 'plot_tuning_demo']
@@ -79,13 +79,15 @@ _CHUNK_S = 0.25
 
 
 class TunerLink:
-    """The ``shaper_tuner`` process on a rig, and what the session reads of it.
+    """
+    The ``shaper_tuner`` process on a rig, and what the session reads of it.
 
     Parameters
     ----------
     rig : crane_sim.experiment.Rig
         Started; the tuner joins its namespace and clock, and is stopped
         with the rig's other processes.
+
     """
 
     def __init__(self, rig, timeout=60.0):
@@ -127,7 +129,7 @@ class TunerLink:
             self._length_stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
     def length_now(self):
-        """The cable length (m) the crane reports at the rig's current sim time."""
+        """Return the cable length (m) the crane reports at the rig's current sim time."""
         t = self.rig.t_clock
         self.rig._wait(lambda: self.cable_length is not None and self._length_stamp
                        >= t - 1.5 / self.rig.camera_rate_hz, 'the hoist length')
@@ -149,12 +151,13 @@ class TunerLink:
             self.mode = mode
 
     def frequency_hz(self):
-        """The frequency the shaper node is set to now (as its parameter events say)."""
+        """Return the frequency the shaper node is set to now (as its parameter events say)."""
         self.rig._wait(lambda: 'shaper.frequency_hz' in self.shaper, "the shaper's frequency")
         return float(self.shaper['shaper.frequency_hz'])
 
     def settle(self, timeout=30.0):
-        """Until no retune is in flight and the shaper's active impulses are its parameters'.
+        """
+        Until no retune is in flight and the shaper's active impulses are its parameters'.
 
         Then they are the rig's planned shaper: the rig checks every move
         against the shaper it expects, and the tuner's retunes change it.
@@ -162,7 +165,7 @@ class TunerLink:
         rig = self.rig
         rig._wait(lambda: self.status.get('retune_pending') == 'false' and self.count(
             'retunes_requested') == self.count('retunes_done') + self.count('retunes_failed'),
-            'the tuner\'s retune', timeout)
+            "the tuner's retune", timeout)
         # The parameters' events and ~/active_shaper come on two topics, in either order.
         rig._wait(lambda: self._matches(rig.active), 'the retuned shaper on ~/active_shaper',
                   timeout)
@@ -219,7 +222,8 @@ def _mean_delay(rig):
 
 
 def _hoist(rig, tuner, length, hoist_to, rate=HOIST_RATE):
-    """Hoist from `length` to `hoist_to` at `rate` while the bridge coasts.
+    """
+    Hoist from `length` to `hoist_to` at `rate` while the bridge coasts.
 
     The hoist command goes through the shaper like every axis, and each of
     its two changes lags by the mean delay of the shaper active then; a
@@ -260,7 +264,8 @@ class MoveResult:
 
 
 def _one_move(rig, length, hoist_to, tuner, mode='off'):
-    """One move from rest at `length`, as a :class:`MoveResult`.
+    """
+    One move from rest at `length`, as a :class:`MoveResult`.
 
     With the tuner in `mode` (not 'off'), the camera runs until the tuner
     has closed the move's record and its retune has landed.
@@ -311,7 +316,8 @@ def measure_references(rig, tuner, lengths, trials=1, hoist_to=None):
 
 def run_session(rig, entries, lengths, moves=1, trials=1, hoist_to=None, tuner=None, log=None,
                 references=None, on_move=None):
-    """Moves in a row per (entry, length, trial); returns the JSON rows.
+    """
+    Moves in a row per (entry, length, trial); returns the JSON rows.
 
     Parameters
     ----------
@@ -332,6 +338,7 @@ def run_session(rig, entries, lengths, moves=1, trials=1, hoist_to=None, tuner=N
         same rig, so that several sessions share them); measured if None.
     on_move : callable, optional
         Called with each shaped move's :class:`MoveResult`.
+
     """
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     tuner = tuner or TunerLink(rig)
@@ -399,7 +406,8 @@ def _label(row):
 
 
 def plot_session(rows, path, last_moves_from=2):
-    """Residual vibration against cable length, one line per shaper (self-tuned: moves >= 2).
+    """
+    Residual vibration against cable length, one line per shaper (self-tuned: moves >= 2).
 
     Measured points (mean over moves and trials, min/max bars) with the
     theoretical V of the shaper each move used, dashed.
@@ -441,7 +449,8 @@ def plot_session(rows, path, last_moves_from=2):
 
 
 def run_tuning_demo(length, moves=4, log=None, record=None):
-    """``crane-demo --auto-tune``: ZV from 0.74 Hz with the tuner on; (rows, MoveResults).
+    """
+    ``crane-demo --auto-tune``: ZV from 0.74 Hz with the tuner on; (rows, MoveResults).
 
     With `record` (an ``.mcap`` path) every topic of the loop is recorded.
     """
@@ -480,7 +489,7 @@ def plot_tuning_demo(rows, results, length, path):
 
 
 def main_tuning_demo(args, log):
-    """The ``crane-demo --auto-tune`` command: prints the moves, writes the figure."""
+    """Return the ``crane-demo --auto-tune`` command: prints the moves, writes the figure."""
     length = 1.2 if args.length is None else args.length
     try:
         check_length(length)

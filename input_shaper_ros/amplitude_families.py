@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Amplitude families of the robust shapers, as small objects (Sections I and IV).
+"""
+Amplitude families of the robust shapers, as small objects (Sections I and IV).
 
 A design vector is x = [gaps (n - 1), free amplitudes]; a family says which
 amplitudes are free, how they expand to the full vector, their bounds and
@@ -81,15 +82,15 @@ class _Family:
         return n >= 3 and n % 2 == 1
 
     def amplitudes_hold(self, amplitudes):
-        """The family's own amplitude rules, checked apart from the optimiser."""
+        """Return the family's own amplitude rules, checked apart from the optimiser."""
         return True
 
     def free_part(self, full):
-        """The free amplitudes of a full amplitude vector."""
+        """Return the free amplitudes of a full amplitude vector."""
         return np.zeros(0)
 
     def conform(self, full):
-        """A full amplitude vector projected onto the family."""
+        """Return a full amplitude vector projected onto the family."""
         return self.expand(len(full), self.free_part(full))
 
 
@@ -225,7 +226,7 @@ class SnaFamily(_Family):
 
 
 def family_for(kind, a_max=0.0):
-    """The family of `kind` ('positive', 'um', 'sna') with negative amplitude `a_max`."""
+    """Return the family of `kind` ('positive', 'um', 'sna') with negative amplitude `a_max`."""
     if kind == 'positive' or (kind == 'sna' and a_max <= NEGLIGIBLE_AMPLITUDE):
         return PositiveFamily()  # SNA(0) is the positive family
     if kind == 'um' or (kind == 'sna' and a_max >= 1.0):

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The band optimiser: minimum-duration shapers by SLSQP with constraint exchange.
+"""
+The band optimiser: minimum-duration shapers by SLSQP with constraint exchange.
 
 Designs are made in normalized units -- modeled frequency 1 Hz, times in
 undamped periods -- and scaled by 1 / frequency_hz by the caller: V depends
@@ -36,8 +37,8 @@ import math
 import numpy as np
 from scipy.optimize import minimize
 
-from .design_types import merge_coincident
 from . import vibration
+from .design_types import merge_coincident
 
 __all__ = ['Spec', 'optimise', 'optimise_screened', 'band_reachable', 'tidy', 'MAX_IMPULSES']
 
@@ -90,7 +91,8 @@ def _times_to_gaps_jacobian(d_times):
 # --------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Spec:
-    """What the normalized shaper must satisfy.
+    """
+    What the normalized shaper must satisfy.
 
     kind 'band': V <= vtol over normalized [low, high];
     kind 'zv' / 'zvd': zero vibration (and slope) at the modeled frequency.
@@ -191,7 +193,8 @@ def _feasible(spec, amps, x, n, dense=None):
 
 
 def _tidy_checked(spec, amps, x, n, dense):
-    """tidy() of a feasible x, or None if tidying broke the spec.
+    """
+    tidy() of a feasible x, or None if tidying broke the spec.
 
     Dropping a vanishing impulse at the end moves the instant V is measured
     from (eq. 1): with heavy damping a long shaper whose last impulse is tiny
@@ -216,7 +219,8 @@ def _humps(grid, v):
 
 
 def _refine_band(spec, amps, x, n, base_points=13, rounds=6, ftol=1e-10):
-    """Solve on a coarse grid plus the dense check's humps until the band holds.
+    """
+    Solve on a coarse grid plus the dense check's humps until the band holds.
 
     A semi-infinite constraint handled by exchange: each round adds every
     local maximum of V on the dense grid, so few constraints stay in the QP.
@@ -260,7 +264,8 @@ def optimise(spec, amps, guesses, ftol=1e-10):
 
 
 def optimise_screened(spec, amps, guesses, screen_iterations=40):
-    """Warm starts for a band design: screen each briefly, refine the best.
+    """
+    Warm starts for a band design: screen each briefly, refine the best.
 
     Every guess gets a short SLSQP run on the coarse grid; the shortest
     (fewest impulses on a tie) is refined to the dense check, the next ones
@@ -299,7 +304,8 @@ def optimise_screened(spec, amps, guesses, screen_iterations=40):
 
 
 def tidy(amplitudes, times, time_tol=1e-9, amplitude_tol=1e-9):
-    """Drop what an optimum left degenerate, keeping the family's structure.
+    """
+    Drop what an optimum left degenerate, keeping the family's structure.
 
     Two impulses at one instant that cancel (a +A_max between -A_max ones
     sliding onto a neighbour) are removed together; coincident impulses of
@@ -316,7 +322,8 @@ REACH_DEGREE = 2 * MAX_IMPULSES
 
 
 def band_reachable(zeta, vtol, band):
-    """False if no shaper the optimiser can build holds V <= vtol over `band`.
+    """
+    Return False if no shaper the optimiser can build holds V <= vtol over `band`.
 
     A feasibility bound, checked before the optimiser so that a hopeless
     request is refused in microseconds instead of seconds. Undamped, V

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Command streams of the shaper node: validation, liveness, timeout, joint layout.
+"""
+Command streams of the shaper node: validation, liveness, timeout, joint layout.
 
 No ROS here. :class:`CommandStream` wraps a :class:`StreamingShaper` with
 what a drive expects of a command stream: the shaped output is published
@@ -56,7 +57,8 @@ def check_values(values, what):
 
 
 def check_stamp(stamp, last_stamp, now, stale_after, what):
-    """Refuse a header stamp (:class:`InputFault`) far ahead, out of order or stale.
+    """
+    Refuse a header stamp (:class:`InputFault`) far ahead, out of order or stale.
 
     Parameters
     ----------
@@ -70,6 +72,7 @@ def check_stamp(stamp, last_stamp, now, stale_after, what):
         A stamp older than this is stale; 0 = never.
     what : str
         The input's name in the reason.
+
     """
     if stamp is None:
         return
@@ -89,7 +92,8 @@ def _show(u, width=80):
 
 
 class CommandStream:
-    """One multichannel shaped command with liveness and timeout.
+    """
+    One multichannel shaped command with liveness and timeout.
 
     Parameters
     ----------
@@ -100,6 +104,7 @@ class CommandStream:
         Level before the first input (zeros by default).
     velocity : array_like of bool, optional
         Channels that are velocities (zeroed on timeout); all by default.
+
     """
 
     def __init__(self, shaper, channels, initial=None, velocity=None):
@@ -120,11 +125,13 @@ class CommandStream:
         return self._out(t)
 
     def tick(self, t, timeout):
-        """The output to publish at timer time `t`, or None when quiet.
+        """
+        Return the output to publish at timer time `t`, or None when quiet.
 
         Returns
         -------
         (output or None, timed_out_now)
+
         """
         if not self.active:
             return None, False
@@ -162,7 +169,8 @@ class CommandStream:
 
 
 class TravelKeeper:
-    r"""Give a retune its travel back without leaving the command's envelope.
+    r"""
+    Give a retune its travel back without leaving the command's envelope.
 
     Each input change du lags the unshaped travel by du x c, c = sum A_i t_i
     the mean delay of the shaper it got. A retune while a level v is held
@@ -231,7 +239,7 @@ class TravelKeeper:
         self.debt += np.asarray(area, float)
 
     def change(self, t, before, after, amplitudes, times):
-        """An input change from `before` to `after` at `t`, shaped by (amplitudes, times)."""
+        """Return an input change from `before` to `after` at `t`, shaped by (amplitudes, times)."""
         du = np.asarray(after, float) - np.asarray(before, float)
         d = np.zeros(self.channels)
         for k in np.flatnonzero(du):
@@ -303,7 +311,8 @@ class TravelKeeper:
 
 
 class _Dip:
-    """One channel's flat-top correction q, shaped: sum_i A_i q(t - t_i).
+    """
+    One channel's flat-top correction q, shaped: sum_i A_i q(t - t_i).
 
     q = sign h e(s - start) until an input change freezes it; from then on
     q is a held level (at most the input's magnitude, so u + q never
@@ -341,7 +350,7 @@ class _Dip:
         return np.where((s <= 0.0) | (s >= 2.0 * w + p), 0.0, np.minimum(rise, fall))
 
     def integral(self, s):
-        """The integral of e over [0, s], in closed form."""
+        """Return the integral of e over [0, s], in closed form."""
         w, p = self.width, self.flat
         r = min(max(s, 0.0), w)
         f = min(max(s - w - p, 0.0), w)
@@ -350,7 +359,8 @@ class _Dip:
                 + 0.5 * f + w / (2.0 * np.pi) * math.sin(np.pi * f / w))
 
     def follow(self, t, u, toward_zero, owed):
-        """The input changed to `u` at `t`: freeze or lower q; return the area change (signed).
+        """
+        Return the input changed to `u` at `t`: freeze or lower q; return the area change (signed).
 
         Toward zero, |q| <= the input's magnitude against the dip; away from
         zero (or across it) q ends. A held level ends by itself once it has
@@ -413,7 +423,8 @@ class _Dip:
 
 
 class JointCommandStream:
-    """JointState commands: positions and/or velocities of named joints.
+    """
+    JointState commands: positions and/or velocities of named joints.
 
     The channels are the positions (if given) then the velocities (if
     given). A change of the name list or of which fields are present starts
@@ -435,7 +446,8 @@ class JointCommandStream:
             self.stream.set_shaper(shaper, keep_travel)
 
     def check(self, names, position, velocity, stamp, now, stale_after):
-        """Validate a JointState; raise :class:`InputFault` with the reason.
+        """
+        Validate a JointState; raise :class:`InputFault` with the reason.
 
         `stamp` is the header stamp in node seconds, or None if unset (0).
         """

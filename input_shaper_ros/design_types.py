@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The design library's shared vocabulary: requests, shapers, errors, defaults, ranges.
+"""
+The design library's shared vocabulary: requests, shapers, errors, defaults, ranges.
 
 A leaf module: it imports nothing of the package, so every other module of
 the library (the closed forms, the solvers, the registry, the façade
@@ -89,7 +90,8 @@ def canonical_method(name):
 # --------------------------------------------------------------------------
 def merge_coincident(amplitudes, times, time_tol=1e-9, amplitude_tol=1e-12,
                      keep_opposite=False):
-    """Impulses within `time_tol` of each other merged, vanishing ones dropped.
+    """
+    Impulses within `time_tol` of each other merged, vanishing ones dropped.
 
     Coincident impulses are summed at the first instant. With
     ``keep_opposite`` (the solvers' tidying, which keeps a family's
@@ -100,6 +102,7 @@ def merge_coincident(amplitudes, times, time_tol=1e-9, amplitude_tol=1e-12,
     Returns
     -------
     (amplitudes, times) : ndarray, ndarray
+
     """
     merged = []  # [amplitude, time] of each kept impulse
     for a, t in zip(np.asarray(amplitudes, dtype=float), np.asarray(times, dtype=float)):
@@ -123,7 +126,8 @@ def merge_coincident(amplitudes, times, time_tol=1e-9, amplitude_tol=1e-12,
 
 
 def check_impulses(amplitudes, times, error=ShaperDesignError, unit_sum=False):
-    """Validated float arrays (amplitudes, times) of one impulse sequence.
+    """
+    Validated float arrays (amplitudes, times) of one impulse sequence.
 
     Raises `error` with a one-line reason: empty, mismatched, non-finite,
     times not starting at 0 or decreasing, or (``unit_sum``) amplitudes not
@@ -165,7 +169,7 @@ class Shaper:
         return float(self.times[-1])
 
     def convolve(self, other):
-        """The shaper for both modes: every impulse pair, times added (multi-mode)."""
+        """Return the shaper for both modes: every impulse pair, times added (multi-mode)."""
         amplitudes = np.multiply.outer(self.amplitudes, other.amplitudes).ravel()
         times = np.add.outer(self.times, other.times).ravel()
         order = np.argsort(times, kind='stable')
@@ -179,7 +183,8 @@ class Shaper:
 # --------------------------------------------------------------------------
 @dataclass(frozen=True)
 class DesignRequest:
-    """A validated design request: the design parameters of the CLI, the node and the YAML.
+    """
+    A validated design request: the design parameters of the CLI, the node and the YAML.
 
     Every field is checked here, so a design function only ever sees finite
     numbers in range; anything else raises :class:`ShaperDesignError` with a
@@ -214,7 +219,7 @@ class DesignRequest:
         if not 0.0 < self.vtol < 1.0:
             raise ShaperDesignError(f'vtol must be in (0, 1), got {self.vtol:g}')
         if self.vtol < low:
-            raise ShaperDesignError(f'vtol must be at least {low:g} (below it the solvers\' '
+            raise ShaperDesignError(f"vtol must be at least {low:g} (below it the solvers' "
                                     f'tolerance is not small beside it), got {self.vtol:g}')
         if not 0.0 <= self.negative_amplitude <= 1.0:
             raise ShaperDesignError(
@@ -237,7 +242,7 @@ class DesignRequest:
 
 
 def shown(value, limit=60):
-    """A value as it reads in a one-line reason: repr, one line, at most `limit` chars."""
+    """Return a value as it reads in a one-line reason: repr, one line, at most `limit` chars."""
     try:
         text = repr(value)
     except Exception:  # a foreign object's broken __repr__ must not hide the reason
@@ -260,7 +265,7 @@ def _finite(name, value):
 
 
 def _band(band):
-    """A band as (low, high) floats with 0 < low < 1 < high."""
+    """Return a band as (low, high) floats with 0 < low < 1 < high."""
     if isinstance(band, (str, bytes, dict, set)) or not hasattr(band, '__len__'):
         raise ShaperDesignError(f'band must be [low, high], got {shown(band)}')
     if len(band) != 2:

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Design shapers off the streaming path: in a separate process, with a timeout.
+"""
+Design shapers off the streaming path: in a separate process, with a timeout.
 
 The robust designs (UM, SNA, SI) are numerical optimisations taking tens of
 milliseconds to seconds of pure-Python work. Run in a thread of the node's
@@ -36,12 +37,14 @@ __all__ = ['DesignWorker', 'design_product', 'one_line']
 
 
 def design_product(request):
-    """The Shaper of a DesignRequest, or of a ShaperRequest: its factors' designs convolved.
+    """
+    Return the Shaper of a DesignRequest, or of a ShaperRequest: its factors' designs convolved.
 
     Raises
     ------
     ShaperDesignError
         A factor cannot be designed; the reason names it (``shaper.mode2.*: ...``).
+
     """
     if isinstance(request, shapers.DesignRequest):
         return shapers.design(request)
@@ -78,13 +81,14 @@ def _serve(conn):
 
 
 def one_line(exc):
-    """The first line of `exc`'s message (its type's name if it has none)."""
+    """Return the first line of `exc`'s message (its type's name if it has none)."""
     text = str(exc).strip().splitlines()
     return text[0] if text else type(exc).__name__
 
 
 class DesignWorker:
-    """Designs shapers; expensive ones in a persistent worker process.
+    """
+    Designs shapers; expensive ones in a persistent worker process.
 
     :meth:`submit` returns at once with a ``concurrent.futures.Future``; one
     design runs at a time, and a request still waiting when a newer one
@@ -99,6 +103,7 @@ class DesignWorker:
         Process id of the worker process (None before it first starts).
     restarts : int
         How many times the worker process has been replaced.
+
     """
 
     def __init__(self, start_now=False):
@@ -121,7 +126,8 @@ class DesignWorker:
         self._thread.start()
 
     def submit(self, request, timeout=30.0):
-        """Start designing `request`; a Future of the Shaper (or ShaperDesignError).
+        """
+        Start designing `request`; a Future of the Shaper (or ShaperDesignError).
 
         `request` is a DesignRequest or a ShaperRequest (see :func:`design_product`).
         """
@@ -146,12 +152,14 @@ class DesignWorker:
         return future
 
     def design(self, request, timeout=30.0):
-        """The :class:`~input_shaper_ros.shapers.Shaper` for `request` (blocking).
+        """
+        Return the :class:`~input_shaper_ros.shapers.Shaper` for `request` (blocking).
 
         Raises
         ------
         ShaperDesignError
             The request cannot be designed (one-line reason), or timed out.
+
         """
         return self.submit(request, timeout).result()
 

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The extra-insensitive family: the hump equations (Section III-B).
+"""
+The extra-insensitive family: the hump equations (Section III-B).
 
 EI shapers hold V at Vtol with zero slope at each hump and V = 0 between
 humps. Undamped UM-EI shapers are time-symmetric, so their equations are
@@ -26,8 +27,8 @@ import math
 import numpy as np
 from scipy.optimize import least_squares
 
-from .design_types import ShaperDesignError
 from . import vibration
+from .design_types import ShaperDesignError
 
 __all__ = ['um_ei_undamped', 'ei_damped', 'UM_EI_SEEDS']
 
@@ -35,7 +36,8 @@ TWO_PI = 2.0 * math.pi
 
 
 def _symmetric_um_response(tau, omega):
-    """R(w) of a time-symmetric UM shaper about its centre; V = |R| undamped.
+    """
+    R(w) of a time-symmetric UM shaper about its centre; V = |R| undamped.
 
     tau are the half-distances of the outer impulses from the centre,
     outermost first; amplitudes alternate from +1 outside, so the centre
@@ -63,7 +65,8 @@ SEED_VTOL = 0.05
 
 
 def _um_ei_residual(z, humps, vtol, sign):
-    """Hump equations of a symmetric UM-EI shaper (zero damping).
+    """
+    Hump equations of a symmetric UM-EI shaper (zero damping).
 
     Unknowns z: the half-distances tau (humps + 1) and the side-hump
     frequencies (rad/s, normalized). At each hump V = vtol with zero slope;
@@ -136,7 +139,7 @@ def _um_ei_multistart(humps, vtol, starts=60, seed=3):
 
 
 def _ei_shape_ok(amps, times, humps, vtol, zeta):
-    """The V <= vtol band round w_m holds `humps` humps touching vtol."""
+    """Return the V <= vtol band round w_m holds `humps` humps touching vtol."""
     grid = np.linspace(0.3, 1.9, 3201)
     v = vibration.residual_vibration(amps, times, TWO_PI * grid, zeta)
     inside = v <= vtol + 1e-7
@@ -235,7 +238,8 @@ def _ei_name(humps, positive):
 
 
 def _ei_refusal(humps, positive, vtol, zeta, limit):
-    """The reason naming the request and the damping ratio the continuation reached.
+    """
+    Return the reason naming the request and the damping ratio the continuation reached.
 
     That limit depends a little on the path (the step size follows the
     requested damping), hence "about": within ~0.015 of the fold.

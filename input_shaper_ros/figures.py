@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``shaper-figures``: regenerate the paper's analysis figures from the library.
+"""
+``shaper-figures``: regenerate the paper's analysis figures from the library.
 
     shaper-figures --out figures/
 
@@ -27,8 +28,8 @@ import sys
 
 import numpy as np
 
-from .shapers import ShaperDesignError, design_shaper
 from . import vibration
+from .shapers import design_shaper, ShaperDesignError
 
 VTOL = 0.05
 UM_POINTS = ('um_zv', 'um_zvd', 'um_ei', 'um_2hump_ei', 'um_3hump_ei')
@@ -75,7 +76,8 @@ def sensitivity_figure(path, shapers, near=(0.0, 2.0), far=10.0, title=''):
 
 
 def insensitivity_duration(a_max, widths):
-    """(duration in periods, I(5 %)) of minimum-duration SNA-SI designs.
+    """
+    (duration in periods, I(5 %)) of minimum-duration SNA-SI designs.
 
     The I is the design's requirement: the shortest shaper that holds it.
     (Its measured band can be wider where a design snaps to a structure.)
@@ -169,7 +171,7 @@ def make_all(out, widths=np.round(np.arange(0.04, 1.0001, 0.02), 3)):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog='shaper-figures', description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog='shaper-figures', description=__doc__.strip().splitlines()[0])
     parser.add_argument('--out', default='figures', help='output folder (default ./figures)')
     args = parser.parse_args(argv)
     try:

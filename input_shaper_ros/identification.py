@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Identify the swing mode from one recorded move, and the cable-length model.
+"""
+Identify the swing mode from one recorded move, and the cable-length model.
 
 No ROS here; :mod:`input_shaper_ros.tuner_node` is the adapter.
 
@@ -89,7 +90,8 @@ class IdentificationError(ValueError):
 
 @dataclass(frozen=True)
 class IdentificationLimits:
-    """What a record must hold before its estimate is believed.
+    """
+    What a record must hold before its estimate is believed.
 
     Attributes
     ----------
@@ -118,6 +120,7 @@ class IdentificationLimits:
     damping_bounds : (float, float)
         Damping ratios searched (slightly below 0 so that an undamped mode
         is not pinned to a bound).
+
     """
 
     f_range_hz: tuple = (0.2, 2.0)
@@ -135,7 +138,8 @@ class IdentificationLimits:
 
 @dataclass(frozen=True)
 class SwingEstimate:
-    """The identified swing mode of one record.
+    """
+    The identified swing mode of one record.
 
     Attributes
     ----------
@@ -155,6 +159,7 @@ class SwingEstimate:
         Time from the first to the last frame, s.
     cable_length_m : float or None
         Mean cable length over the record, when given.
+
     """
 
     frequency_hz: float
@@ -174,7 +179,8 @@ class SwingEstimate:
 
 
 def _discrete_response(omega, zeta, h):
-    """lfilter coefficients (b, a) of X/V = -s / (s^2 + 2 z w s + w^2), first-order hold, step h.
+    """
+    Return lfilter coefficients (b, a) of X/V = -s / (s^2 + 2 z w s + w^2), first-order hold, step h.
 
     State s = (y, y') with y'' + 2 z w y' + w^2 y = -v and x = y', so
     ``s' = A s + B v`` with ``A = [[0, 1], [-w^2, -2 z w]]``, ``B = (0, -1)``.
@@ -214,7 +220,8 @@ def _discrete_response(omega, zeta, h):
 
 
 def pendulum_velocity_response(velocity, h, frequency_hz, damping_ratio=0.0, _filter=None):
-    """Swing displacement (m) forced by an axis velocity sampled every `h` s, from rest.
+    """
+    Swing displacement (m) forced by an axis velocity sampled every `h` s, from rest.
 
     The linearised pendulum's response (gain 1) to `velocity` linearly
     interpolated between samples; the velocity before the first sample is
@@ -227,7 +234,8 @@ def pendulum_velocity_response(velocity, h, frequency_hz, damping_ratio=0.0, _fi
 
 
 def _linear_least_squares(a, y):
-    """argmin |a c - y| for a few well-scaled columns: normal equations, columns normalised.
+    """
+    Return argmin |a c - y| for a few well-scaled columns: normal equations, columns normalised.
 
     (``np.linalg.lstsq`` goes through a threaded LAPACK SVD that takes 10x
     longer on a loaded two-core machine; four unit columns keep the normal
@@ -290,7 +298,7 @@ class _Record:
 
 
 def _coarse_minimum(rec, grid):
-    """The grid frequency of least projected cost (undamped)."""
+    """Return the grid frequency of least projected cost (undamped)."""
     bs, as_ = _discrete_response(2.0 * math.pi * grid, 0.0, rec.h)
     costs = [float(np.sum(rec.solve(f, 0.0, (b, a))[1] ** 2)) for f, b, a in zip(grid, bs, as_)]
     return float(grid[int(np.argmin(costs))])
@@ -308,7 +316,8 @@ def _as_axes(values, n, what):
 
 def identify_swing(frame_times, displacement, axis_times, axis_positions, cable_lengths=None,
                    limits=IdentificationLimits(), frequency_guess_hz=None):
-    """Natural frequency and damping ratio of the swing from one move.
+    """
+    Natural frequency and damping ratio of the swing from one move.
 
     Parameters
     ----------
@@ -345,6 +354,7 @@ def identify_swing(frame_times, displacement, axis_times, axis_positions, cable_
         non-finite sample, too few frames or too short, too many frames
         missing, no excitation, a hoist during the record, a poor fit or an
         uncertain estimate.
+
     """
     t = np.asarray(frame_times, dtype=float).ravel()
     n = t.size
@@ -452,7 +462,8 @@ def identify_swing(frame_times, displacement, axis_times, axis_positions, cable_
 
 @dataclass
 class LengthModel:
-    """f(L) = sqrt(g / (L + l0)) / 2 pi, with the offset l0 fitted from estimates.
+    """
+    f(L) = sqrt(g / (L + l0)) / 2 pi, with the offset l0 fitted from estimates.
 
     Each estimate (cable length L_i, frequency f_i +- s_i) is an effective
     pendulum length ``g / (2 pi f_i)^2 = L_i + l0`` with standard deviation
@@ -467,6 +478,7 @@ class LengthModel:
     max_estimates : int
         Only the newest estimates count (a payload change moves l0).
     g : float
+
     """
 
     prior_offset_m: float = 0.0

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Robust designs per family: UM, SNA and SI (and damped EI), cached, normalized.
+"""
+Robust designs per family: UM, SNA and SI (and damped EI), cached, normalized.
 
 The designers the registry (:mod:`input_shaper_ros.shaper_registry`) names
 for every method without a closed form. Each takes a validated
@@ -26,8 +27,8 @@ from functools import lru_cache, wraps
 import numpy as np
 
 from . import closed_forms
-from .amplitude_families import NEGLIGIBLE_AMPLITUDE, family_for
-from .band_optimiser import MAX_IMPULSES, Spec, band_reachable, optimise, optimise_screened
+from .amplitude_families import family_for, NEGLIGIBLE_AMPLITUDE
+from .band_optimiser import band_reachable, MAX_IMPULSES, optimise, optimise_screened, Spec
 from .design_types import ShaperDesignError
 from .ei_humps import ei_damped, um_ei_undamped
 from .starting_guesses import band_guesses, sna_zvd_seed, table_guesses
@@ -37,7 +38,8 @@ __all__ = ['si', 'um_si', 'sna_si', 'um_zv', 'um_zvd', 'sna_zv', 'sna_zvd', 'ei_
 
 
 def _cached(maxsize):
-    """lru_cache that remembers refusals too: a refused request is refused again at once.
+    """
+    lru_cache that remembers refusals too: a refused request is refused again at once.
 
     The optimiser can take seconds to give up on a request; a node asked the
     same infeasible design twice (a retry, a parameter file reloaded) should
@@ -80,7 +82,8 @@ def _normalized_band_design(kind, a_max, zeta, vtol, band):
 
 
 def optimise_band(amps, spec):
-    """The optimiser alone, no feasibility bound: (amplitudes, times) or None.
+    """
+    Return the optimiser alone, no feasibility bound: (amplitudes, times) or None.
 
     Table starts first; outside the table's reach, the slower generic starts.
     """

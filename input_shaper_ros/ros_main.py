@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""How this project's nodes run: spin until SIGINT/SIGTERM, exit 0.
+"""
+How this project's nodes run: spin until SIGINT/SIGTERM, exit 0.
 
 Also :class:`ParameterHost`, which serves a node's parameter services on a
 thread of their own, so the node itself can run under the EventsExecutor.
@@ -24,6 +25,7 @@ import sys
 import threading
 import time
 
+from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -34,14 +36,14 @@ from rclpy.node import Node
 from rclpy.parameter_service import ParameterService
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
-from rcl_interfaces.msg import SetParametersResult
 
 from .design_worker import one_line
 
 
 def spin_node(node_class, args=None, config_errors=(), name=None, run=None,
               events_executor=False):
-    """Create `node_class()`, spin it, stop cleanly on SIGINT/SIGTERM; return the exit status.
+    """
+    Create `node_class()`, spin it, stop cleanly on SIGINT/SIGTERM; return the exit status.
 
     Parameters
     ----------
@@ -59,6 +61,7 @@ def spin_node(node_class, args=None, config_errors=(), name=None, run=None,
     events_executor : bool or callable
         Spin under rclpy's EventsExecutor instead of a SingleThreadedExecutor;
         a callable decides from the node, ``events_executor(node) -> bool``.
+
     """
     stop = []
     if events_executor:
@@ -103,7 +106,8 @@ def spin_node(node_class, args=None, config_errors=(), name=None, run=None,
 
 
 def log_line(logger, severity, message):
-    """Log `message` at `severity` through rcutils (console, /rosout), cheaply.
+    """
+    Log `message` at `severity` through rcutils (console, /rosout), cheaply.
 
     rclpy's ``RcutilsLogger.log`` finds its caller with ``inspect`` on every
     call, even a throttled one: 0.2-0.9 ms of file stats here, held on the
@@ -159,7 +163,8 @@ class _ServedNode:
 
 
 class ParameterHost:
-    """Serves `node`'s six parameter services from a hidden helper node on its own thread.
+    """
+    Serves `node`'s six parameter services from a hidden helper node on its own thread.
 
     rclpy's EventsExecutor (C++) costs a quarter of the SingleThreadedExecutor's
     CPU per callback, but in rclpy 7.1.6 (the Jazzy wheels) it cannot await
@@ -181,6 +186,7 @@ class ParameterHost:
     (rclpy's or the node's) is logged and answered as a refusal with its
     one-line reason, and the thread spins on; an exception that escaped a
     callback would otherwise end the spin, and no service would answer again.
+
     """
 
     def __init__(self, node, set_parameters=None, set_parameters_atomically=None):

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The real-time shaper node: ``ros2 run input_shaper_ros shaper_node``.
+"""
+The real-time shaper node: ``ros2 run input_shaper_ros shaper_node``.
 
 A thin rclpy adapter: parameters, topics, QoS, clock and threads. The
 shaping is :mod:`input_shaper_ros.streaming`, the stream rules
@@ -40,33 +41,33 @@ import math
 import sys
 import threading
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist, TwistStamped
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
 from rclpy.logging import LoggingSeverity
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.task import Future
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Twist, TwistStamped
+from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from . import shapers
-from .command_stream import CommandStream, JointCommandStream, check_stamp, check_values
-from .design_worker import DesignWorker, design_product, one_line
-from .ros_main import ParameterHost, Throttled, log_line, spin_node
-from .shaper_params import (AXES, DESIGN_KEYS, PARAMETERS, START_ONLY, USE_SIM_TIME,
-                            UnreadableValue,
-                            check_parameter, format_value, plan_request, shaper_request,
-                            velocity_limits)
+from .command_stream import check_stamp, check_values, CommandStream, JointCommandStream
+from .design_worker import design_product, DesignWorker, one_line
+from .ros_main import log_line, ParameterHost, spin_node, Throttled
+from .shaper_params import (AXES, check_parameter, DESIGN_KEYS, format_value, PARAMETERS,
+                            plan_request, shaper_request, START_ONLY, UnreadableValue,
+                            USE_SIM_TIME, velocity_limits)
 
 _OK, _WARN = DiagnosticStatus.OK, DiagnosticStatus.WARN
 _INFO, _WARN_LOG = LoggingSeverity.INFO, LoggingSeverity.WARN
 
 
 class ShaperNode(Node):
-    """Shapes ``cmd_vel`` and ``joint_command``; retunable through parameters.
+    """
+    Shapes ``cmd_vel`` and ``joint_command``; retunable through parameters.
 
     ``cmd_vel`` is a Twist, or with ``enable_stamped_cmd_vel`` (at start) a
     TwistStamped whose stamps follow the joint_command rules
@@ -350,7 +351,7 @@ class ShaperNode(Node):
         return (ns - self._epoch_ns) * 1e-9
 
     def _stamp(self, header):
-        """A header stamp in node seconds (as :meth:`_now`), None if unset (0)."""
+        """Return a header stamp in node seconds (as :meth:`_now`), None if unset (0)."""
         ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
         return None if ns == 0 else (ns - self._epoch_ns) * 1e-9
 
@@ -495,7 +496,8 @@ class ShaperNode(Node):
         return 'live' if stream.live else 'stopping'
 
     def on_wall_clock(self):
-        """True unless ``use_sim_time`` (then the SingleThreadedExecutor runs the node).
+        """
+        Return True unless ``use_sim_time`` (then the SingleThreadedExecutor runs the node).
 
         rclpy 7.1.6's EventsExecutor can miss a /clock update and leave a
         sim-time timer asleep (seen in this package's tests).
@@ -516,7 +518,7 @@ def _item(msg):
 
 
 def _parameter(name, value):
-    """The rclpy Parameter of a checked value (lists are double arrays, [] too)."""
+    """Return the rclpy Parameter of a checked value (lists are double arrays, [] too)."""
     if isinstance(value, list):
         return Parameter(name, Parameter.Type.DOUBLE_ARRAY, value)
     return Parameter(name, value=value)

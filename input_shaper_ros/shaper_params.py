@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The shaper node's parameters as data, and the rules of a parameter request.
+"""
+The shaper node's parameters as data, and the rules of a parameter request.
 
 No ROS here: :mod:`input_shaper_ros.shaper_node` turns :data:`PARAMETERS`
 into declared ROS parameters with descriptors, and hands every
@@ -25,11 +26,11 @@ from dataclasses import dataclass, replace
 import difflib
 import math
 
-from .shapers import (DAMPING_RATIO_MAX, DEFAULT_DAMPING_RATIO, DEFAULT_FREQUENCY_HZ,
-                      DEFAULT_METHOD, DEFAULT_NEGATIVE_AMPLITUDE, DEFAULT_VTOL,
-                      FREQUENCY_RANGE_HZ, METHODS, VTOL_RANGE, DesignRequest,
-                      ShaperDesignError, canonical_method)
 from .shaper_registry import is_closed_form
+from .shapers import (canonical_method, DAMPING_RATIO_MAX, DEFAULT_DAMPING_RATIO,
+                      DEFAULT_FREQUENCY_HZ, DEFAULT_METHOD, DEFAULT_NEGATIVE_AMPLITUDE,
+                      DEFAULT_VTOL, DesignRequest, FREQUENCY_RANGE_HZ, METHODS, ShaperDesignError,
+                      VTOL_RANGE)
 
 __all__ = ['Param', 'PARAMETERS', 'DESIGN_KEYS', 'READ_ONLY', 'START_ONLY', 'AXES', 'RequestPlan',
            'request_from_values', 'ShaperRequest', 'shaper_request', 'MODE2',
@@ -42,7 +43,8 @@ AXES = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z
 
 @dataclass(frozen=True)
 class Param:
-    """One node parameter: name, default, description, optional range.
+    """
+    One node parameter: name, default, description, optional range.
 
     ``read_only`` parameters show state (overrides ignored); ``start_only``
     ones are taken at start and may then only be "set" to what they are.
@@ -65,7 +67,7 @@ class Param:
 
     @property
     def interval(self):
-        """The accepted range as text, e.g. ``[0, 1)``; '' if unbounded."""
+        """Return the accepted range as text, e.g. ``[0, 1)``; '' if unbounded."""
         if self.low is None:
             return ''
         return (f"{'(' if self.low_open else '['}{self.low:g}, "
@@ -102,7 +104,7 @@ _SECOND_MODE = tuple(
     replace(p, name=MODE2 + p.name[len('shaper.'):],
             default=NO_MODE2 if p.name == 'shaper.method' else p.default,
             description=('Second-mode factor (convolved with the first): '
-                         + (f"{NO_MODE2} (off) or a method as shaper.method"
+                         + (f'{NO_MODE2} (off) or a method as shaper.method'
                             if p.name == 'shaper.method' else p.description)))
     for p in _FIRST_MODE)
 
@@ -158,7 +160,8 @@ class UnreadableValue:
 
 
 def request_from_values(values, prefix='shaper.'):
-    """A :class:`DesignRequest` from node parameter values, of one factor.
+    """
+    Return a :class:`DesignRequest` from node parameter values, of one factor.
 
     Parameters
     ----------
@@ -172,6 +175,7 @@ def request_from_values(values, prefix='shaper.'):
     ------
     ShaperDesignError
         One-line reason for a malformed request.
+
     """
     def get(key):
         p = _BY_NAME[prefix + key]
@@ -195,7 +199,8 @@ def request_from_values(values, prefix='shaper.'):
 
 @dataclass(frozen=True)
 class ShaperRequest:
-    """The active shaper's design: ``shaper.*``, times ``shaper.mode2.*`` if set.
+    """
+    The active shaper's design: ``shaper.*``, times ``shaper.mode2.*`` if set.
 
     The shaper is the first factor's design convolved with the second's
     (:meth:`~input_shaper_ros.shapers.Shaper.convolve`); each factor is
@@ -213,22 +218,24 @@ class ShaperRequest:
 
     @property
     def method(self):
-        """The methods of the factors, ``'sna_si*zv'`` for two."""
+        """Return the methods of the factors, ``'sna_si*zv'`` for two."""
         return '*'.join(r.method for _, r in self.factors)
 
 
 def is_mode2_off(method):
-    """True if `method` (a ``shaper.mode2.method`` value) is ``none``, in any case."""
+    """Return True if `method` (a ``shaper.mode2.method`` value) is ``none``, in any case."""
     return isinstance(method, str) and method.strip().lower() == NO_MODE2
 
 
 def shaper_request(values):
-    """The :class:`ShaperRequest` of node parameter values (both modes).
+    """
+    Return the :class:`ShaperRequest` of node parameter values (both modes).
 
     Raises
     ------
     ShaperDesignError
         One-line reason naming the factor, e.g. ``shaper.mode2.*: ...``.
+
     """
     factors = []
     for prefix in ('shaper.', MODE2):
@@ -260,7 +267,7 @@ def _number(value):
 
 
 def _numbers(value):
-    """A list of floats from a sequence of numbers, or None."""
+    """Return a list of floats from a sequence of numbers, or None."""
     if isinstance(value, (str, bytes)) or not hasattr(value, '__len__'):
         return None
     out = [_number(v) for v in value]
@@ -303,7 +310,8 @@ def _fixed(p, value, current, at_start):
 
 
 def check_parameter(name, value, current=None, at_start=False):
-    """Check one parameter of a set request (or, `at_start`, of the node's start).
+    """
+    Check one parameter of a set request (or, `at_start`, of the node's start).
 
     Parameters
     ----------
@@ -322,6 +330,7 @@ def check_parameter(name, value, current=None, at_start=False):
     (value, reason)
         The value to set (ints made floats, band normalized) and None, or
         None and a one-line refusal reason.
+
     """
     p = _BY_NAME.get(name)
     if p is None:
@@ -396,7 +405,8 @@ def check_setting(name, value):
 
 @dataclass
 class RequestPlan:
-    """What one set request does: a result per parameter, and at most one design.
+    """
+    What one set request does: a result per parameter, and at most one design.
 
     ``reasons[k]`` is None if parameter ``k`` of the request is to be set,
     else its refusal; ``changes`` maps the names to set to their values
@@ -412,7 +422,7 @@ class RequestPlan:
     atomic: bool = False
 
     def refuse_design(self, reason):
-        """The design cannot be done: refuse its parameters (atomic: all)."""
+        """Return the design cannot be done: refuse its parameters (atomic: all)."""
         self.request = None
         for k, name in enumerate(self.names):
             if self.reasons[k] is None and (self.atomic or name in DESIGN_KEYS):
@@ -432,7 +442,8 @@ class RequestPlan:
 
 
 def plan_request(current, items, atomic=False):
-    """Check a set request and merge its valid parameters into one change.
+    """
+    Check a set request and merge its valid parameters into one change.
 
     Parameters
     ----------
@@ -450,6 +461,7 @@ def plan_request(current, items, atomic=False):
     Returns
     -------
     RequestPlan
+
     """
     names = [n for n, _ in items]
     checked = [check_parameter(n, v, current) for n, v in items]
@@ -485,7 +497,8 @@ def format_value(value):
 
 
 def is_cheap(request):
-    """True if `request` (a DesignRequest, or every factor of a ShaperRequest) has a closed form.
+    """
+    Return True if `request` (a DesignRequest, or every factor of a ShaperRequest) has a closed form.
 
     Closed forms are designed in microseconds; the registry says which.
     """

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The registry of shaper methods: one row each, in the spirit of Klipper's ``INPUT_SHAPERS``.
+"""
+The registry of shaper methods: one row each, in the spirit of Klipper's ``INPUT_SHAPERS``.
 
 Each :class:`ShaperMethod` row names the method, its designer (a function of
 a validated :class:`~input_shaper_ros.design_types.DesignRequest` returning
@@ -38,7 +39,8 @@ _SNA = ('negative_amplitude',)
 
 @dataclass(frozen=True)
 class ShaperMethod:
-    """One method: name, designer, amplitude family, closed form, parameters read.
+    """
+    One method: name, designer, amplitude family, closed form, parameters read.
 
     ``closed_form`` is 'always', 'undamped' (closed form at zero damping,
     solved otherwise) or 'never' (a numerical design, up to seconds).
@@ -51,13 +53,13 @@ class ShaperMethod:
     parameters: tuple
 
     def is_closed_form(self, request):
-        """True if `request` is designed by a closed form (microseconds)."""
+        """Return True if `request` is designed by a closed form (microseconds)."""
         return self.closed_form == 'always' or (
             self.closed_form == 'undamped' and request.damping_ratio == 0.0)
 
 
 def _ei(humps):
-    """The positive EI designer: closed form undamped, hump equations damped."""
+    """Return the positive EI designer: closed form undamped, hump equations damped."""
     def design(req):
         if req.damping_ratio == 0.0:
             return closed_forms.ei_undamped(humps, req.frequency_hz, req.vtol)
@@ -104,5 +106,5 @@ if tuple(REGISTRY) != METHODS or len(_ROWS) != len(METHODS):
 
 
 def is_closed_form(request):
-    """True if `request` (a validated DesignRequest) has a closed form: microseconds."""
+    """Return True if `request` (a validated DesignRequest) has a closed form: microseconds."""
     return REGISTRY[request.method].is_closed_form(request)

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Input shaper design: the library's public façade and entry point.
+"""
+Input shaper design: the library's public façade and entry point.
 
     from input_shaper_ros.shapers import design_shaper
     shaper = design_shaper('zvd', frequency_hz=0.74)
@@ -28,10 +29,10 @@ and re-exported here.
 """
 import numpy as np
 
-from .design_types import (DAMPING_RATIO_MAX, DEFAULT_DAMPING_RATIO, DEFAULT_FREQUENCY_HZ,
-                           DEFAULT_INSENSITIVITY, DEFAULT_METHOD, DEFAULT_NEGATIVE_AMPLITUDE,
-                           DEFAULT_VTOL, FREQUENCY_RANGE_HZ, METHODS, VTOL_RANGE, DesignRequest,
-                           Shaper, ShaperDesignError, canonical_method)
+from .design_types import (canonical_method, DAMPING_RATIO_MAX, DEFAULT_DAMPING_RATIO,
+                           DEFAULT_FREQUENCY_HZ, DEFAULT_INSENSITIVITY, DEFAULT_METHOD,
+                           DEFAULT_NEGATIVE_AMPLITUDE, DEFAULT_VTOL, DesignRequest,
+                           FREQUENCY_RANGE_HZ, METHODS, Shaper, ShaperDesignError, VTOL_RANGE)
 from .shaper_registry import REGISTRY
 
 __all__ = ['Shaper', 'ShaperDesignError', 'DesignRequest', 'design_shaper', 'design',
@@ -43,7 +44,8 @@ __all__ = ['Shaper', 'ShaperDesignError', 'DesignRequest', 'design_shaper', 'des
 def design_shaper(method=DEFAULT_METHOD, frequency_hz=DEFAULT_FREQUENCY_HZ,
                   damping_ratio=DEFAULT_DAMPING_RATIO, vtol=DEFAULT_VTOL, insensitivity=None,
                   band=None, negative_amplitude=DEFAULT_NEGATIVE_AMPLITUDE):
-    """Design an input shaper.
+    """
+    Design an input shaper.
 
     Parameters
     ----------
@@ -72,6 +74,7 @@ def design_shaper(method=DEFAULT_METHOD, frequency_hz=DEFAULT_FREQUENCY_HZ,
     ------
     ShaperDesignError
         The request is malformed or cannot be designed; one-line reason.
+
     """
     req = DesignRequest(method, frequency_hz, damping_ratio, vtol, insensitivity, band,
                         negative_amplitude)

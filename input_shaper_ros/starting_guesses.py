@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Starting points for the band optimiser: generic starts and the warm-start table.
+"""
+Starting points for the band optimiser: generic starts and the warm-start table.
 
 Every guess is ``(amplitudes, times)`` in normalized units (modeled
 frequency 1 Hz). Generic starts spread a family's bell-shaped amplitudes

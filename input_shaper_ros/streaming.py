@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Streaming multichannel input shaping with exact impulse times.
+"""
+Streaming multichannel input shaping with exact impulse times.
 
 The output of a shaper with amplitudes ``A_i`` and times ``t_i`` for an input
 ``u`` held between samples is::
@@ -109,7 +110,8 @@ class _Generation:
         self.next_due = min(self.next_due, t + self.offsets[0])
 
     def advance(self, t):
-        """Move every impulse's cursor to the newest sample due at ``t``.
+        """
+        Move every impulse's cursor to the newest sample due at ``t``.
 
         Returns True if the contribution changed (then ``cache`` is updated).
         """
@@ -139,7 +141,8 @@ class _Generation:
 
 
 class StreamingShaper:
-    """Shape a multichannel held input with exact impulse times.
+    """
+    Shape a multichannel held input with exact impulse times.
 
     Parameters
     ----------
@@ -159,6 +162,7 @@ class StreamingShaper:
     last push or evaluation, :meth:`evaluate` no earlier than the last
     evaluation. A refused call raises ``ValueError`` with a one-line reason
     and leaves the state unchanged. Use :meth:`reset` after a clock jump.
+
     """
 
     def __init__(self, amplitudes, times=None, channels=1, initial=None):
@@ -193,7 +197,7 @@ class StreamingShaper:
 
     @property
     def held(self):
-        """The input level held now (the last sample pushed)."""
+        """Return the input level held now (the last sample pushed)."""
         return self._held.copy()
 
     @property
@@ -212,11 +216,12 @@ class StreamingShaper:
         return sum(g.hi - g.lo for g in self._gens)
 
     def settled(self):
-        """True if, as of the last evaluation, no impulse is still pending."""
+        """Return True if, as of the last evaluation, no impulse is still pending."""
         return len(self._gens) == 1 and self._gens[0].done()
 
     def lag_change(self, amplitudes, times=None):
-        """Travel the held input would lose if `amplitudes, times` became active.
+        """
+        Travel the held input would lose if `amplitudes, times` became active.
 
         A change shaped by a shaper of mean delay c = sum A_i t_i lags the
         unshaped input's integral by (change) x c, for good. The changes
@@ -232,7 +237,8 @@ class StreamingShaper:
 
     # ------------------------------------------------------------ operations
     def set_shaper(self, amplitudes, times=None):
-        """Make a new shaper active for the input changes pushed from now on.
+        """
+        Make a new shaper active for the input changes pushed from now on.
 
         Changes pushed earlier finish under the shaper they started with, so
         the output does not jump.
@@ -266,7 +272,7 @@ class StreamingShaper:
         self._held = u
 
     def evaluate(self, t):
-        """The shaped output at time `t` (seconds), a new array."""
+        """Return the shaped output at time `t` (seconds), a new array."""
         t = self._time(t)
         if t < self._last_eval:
             raise ValueError(f'output time {t!r} is earlier than the last one {self._last_eval!r}')

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Offline builder of the warm-start table, and the random-restart yardstick.
+"""
+Offline builder of the warm-start table, and the random-restart yardstick.
 
 Not on the runtime path: the table (:data:`~input_shaper_ros.starting_guesses.TABLE_PATH`)
 is rebuilt by hand, by continuation over the widths plus random restarts::
@@ -29,9 +30,8 @@ import sys
 import numpy as np
 
 from .amplitude_families import family_for
-from .band_optimiser import Spec, optimise, tidy
-from .starting_guesses import (TABLE_A_MAX, TABLE_PATH, TABLE_WIDTHS, band_guesses,
-                               random_guesses)
+from .band_optimiser import optimise, Spec, tidy
+from .starting_guesses import band_guesses, random_guesses, TABLE_A_MAX, TABLE_PATH, TABLE_WIDTHS
 
 __all__ = ['build_table', 'polish_table', 'random_restart_design', 'main']
 
@@ -69,7 +69,8 @@ def _degenerate(amplitudes, times):
 
 
 def polish_table(table, tolerance=1e-5):
-    """Replace degenerate rows (impulses that coincide without cancelling).
+    """
+    Replace degenerate rows (impulses that coincide without cancelling).
 
     Such optima have an equally short twin with fewer impulses; the twin is a
     better warm start. Each is re-solved from its non-degenerate neighbours
@@ -93,7 +94,7 @@ def polish_table(table, tolerance=1e-5):
 
 
 def _insert_impulses(amps, full, times):
-    """The same design with one more impulse (pair) in its longest gap: (amplitudes, times)."""
+    """Return the same design with one more impulse (pair) in its longest gap: (amplitudes, times)."""
     k = int(np.argmax(np.diff(times)))
     count = amps.step
     new_times = np.insert(times, k + 1, times[k] + np.diff(times)[k] * (np.arange(count) + 1)
@@ -105,7 +106,7 @@ def _insert_impulses(amps, full, times):
 
 
 def random_restart_design(kind, a_max, band, vtol=0.05, zeta=0.0, restarts=40, seed=0):
-    """The best of `restarts` random starts, no table: the yardstick for minimality."""
+    """Return the best of `restarts` random starts, no table: the yardstick for minimality."""
     amps = family_for(kind, a_max)
     rng = np.random.default_rng(seed)
     return optimise(Spec('band', zeta, vtol, band), amps,

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The self-tuning node: ``ros2 run input_shaper_ros shaper_tuner`` (node ``shaper_tuner``).
+"""
+The self-tuning node: ``ros2 run input_shaper_ros shaper_tuner`` (node ``shaper_tuner``).
 
 A thin rclpy adapter over :class:`input_shaper_ros.tuning.SelfTuner`: it
 feeds the camera-measured swing and the axis motion in, and carries the
@@ -62,7 +63,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from .ros_main import spin_node
-from .tuning import TUNER_PARAMETERS, RecordOutcome, SelfTuner, settings_from_values
+from .tuning import RecordOutcome, SelfTuner, settings_from_values, TUNER_PARAMETERS
 
 _SHAPER_KEYS = ('shaper.frequency_hz', 'shaper.damping_ratio')
 _OK, _WARN = DiagnosticStatus.OK, DiagnosticStatus.WARN

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The self-tuner's logic: move detection, records, retune decisions, scheduling (no ROS).
+"""
+The self-tuner's logic: move detection, records, retune decisions, scheduling (no ROS).
 
 :mod:`input_shaper_ros.tuner_node` is the adapter; it feeds samples in and
 carries the decisions out (a ``set_parameters_atomically`` call on the
@@ -48,8 +49,7 @@ import math
 
 import numpy as np
 
-from .identification import (IdentificationError, IdentificationLimits, LengthModel,
-                             identify_swing)
+from .identification import IdentificationError, IdentificationLimits, identify_swing, LengthModel
 from .shaper_params import Param
 
 __all__ = ['MODES', 'TUNER_PARAMETERS', 'TunerSettings', 'settings_from_values',
@@ -60,22 +60,22 @@ MODES = ('off', 'identify', 'schedule', 'both')
 
 TUNER_PARAMETERS = (
     # Dynamically typed: YAML reads a bare ``off`` (``-p mode:=off``) as false.
-    Param('mode', 'both', 'off: nothing; identify: retune from each move\'s estimate; '
+    Param('mode', 'both', "off: nothing; identify: retune from each move's estimate; "
           'schedule: retune from the cable-length model; both', kind='any'),
     Param('target_node', '/input_shaper', 'Shaper node to retune (a relative name is in this '
           "node's namespace)", kind='string', read_only=True),
     Param('retune_threshold', 0.02, 'Relative frequency change that makes an estimate retune',
           0.0, 1.0),
-    Param('schedule_threshold', 0.005, 'Relative change of the length model\'s frequency that '
+    Param('schedule_threshold', 0.005, "Relative change of the length model's frequency that "
           'makes a scheduled retune', 0.0, 1.0),
-    Param('max_retune_rate_hz', 2.0, 'Most retunes per second (of the stamps\' clock)',
+    Param('max_retune_rate_hz', 2.0, "Most retunes per second (of the stamps' clock)",
           0.01, 100.0),
     Param('damping_threshold', 0.01, 'Least damping ratio applied to the shaper (below: 0); '
           'also the change of damping that retunes', 0.0, 0.5),
     Param('length_offset_m', 0.0, 'Length-model offset l0 before any estimate, m '
           '(hook, rigging, payload centre below the cable length)', -1.0, 5.0),
     Param('lead_in_s', 1.0, 'Record kept from before a move starts, s', 0.0, 10.0),
-    Param('settle_s', 0.4, 'Steady axes before the record\'s tail starts, s', 0.0, 10.0),
+    Param('settle_s', 0.4, "Steady axes before the record's tail starts, s", 0.0, 10.0),
     Param('tail_periods', 2.0, 'Record after the axes settle, swing periods', 0.5, 20.0),
     Param('max_record_s', 30.0, 'Longest record, s', 2.0, 600.0),
     Param('accel_threshold', 0.02, 'Axis acceleration that marks a move, m/s^2', 1e-4, 10.0),
@@ -128,7 +128,8 @@ class TunerSettings:
 
 
 def settings_from_values(values, base=TunerSettings()):
-    """`base` with `values` ({parameter name: value}) applied; ValueError with a reason.
+    """
+    `base` with `values` ({parameter name: value}) applied; ValueError with a reason.
 
     Names that are not settings (read-only ones, ``use_sim_time``) are ignored;
     ranges are checked here too, so the rules hold without ROS descriptors.
@@ -184,7 +185,8 @@ class RetuneRequest:
 
 
 class SelfTuner:
-    """Samples in, decisions out. See the module docstring.
+    """
+    Samples in, decisions out. See the module docstring.
 
     Feed it with :meth:`add_frame` (camera: payload displacement from the
     trolley), :meth:`add_axes` (bridge and trolley positions and velocities,
@@ -224,7 +226,7 @@ class SelfTuner:
         self.settings = new
 
     def set_shaper(self, frequency_hz=None, damping_ratio=None):
-        """The target shaper's frequency and/or damping ratio as it now is."""
+        """Return the target shaper's frequency and/or damping ratio as it now is."""
         f, z = self.shaper if self.shaper is not None else (None, 0.0)
         if frequency_hz is not None:
             f = float(frequency_hz)
@@ -233,7 +235,7 @@ class SelfTuner:
         self.shaper = None if f is None else (f, z)
 
     def add_frame(self, t, x, y):
-        """A tracked camera frame (stamp s, payload x, y from the trolley, m); NaN is kept."""
+        """Return a tracked camera frame (stamp s, payload x, y from the trolley, m); NaN is kept."""
         self.frames.append((float(t), float(x), float(y)))
 
     def add_axes(self, t, bridge, trolley, length, v_bridge=math.nan, v_trolley=math.nan):
@@ -259,7 +261,7 @@ class SelfTuner:
             self._prev = (t, v[0], v[1])
 
     def retune_done(self, ok, reason=''):
-        """The retune in flight has ended (accepted, or refused with `reason`)."""
+        """Return the retune in flight has ended (accepted, or refused with `reason`)."""
         req, self.pending = self.pending, None
         if req is None:
             return
@@ -355,7 +357,7 @@ class SelfTuner:
         return RecordOutcome(start, end, est, '')
 
     def _decide(self, est):
-        """A RetuneRequest for an accepted estimate, or None if the shaper is close enough."""
+        """Return a RetuneRequest for an accepted estimate, or None if the shaper is close enough."""
         s = self.settings
         zeta = est.damping_ratio if (est.damping_ratio >= s.damping_threshold
                                      and est.damping_ratio > 3.0 * est.damping_std) else 0.0
@@ -376,7 +378,7 @@ class SelfTuner:
         return None
 
     def _schedule(self):
-        """A RetuneRequest from the length model if the cable length has moved it enough."""
+        """Return a RetuneRequest from the length model if the cable length has moved it enough."""
         s = self.settings
         length = self._length_now()
         if not s.schedules or length is None or self.shaper is None:

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Residual vibration and the robustness measures built on it.
+"""
+Residual vibration and the robustness measures built on it.
 
 Everything here is the paper's Section II: the residual vibration of an
 impulse sequence, eqs. (1)-(3), the sensitivity curve, Insensitivity I(Vtol),
@@ -34,7 +35,8 @@ HIGH_MODE_RANGE = (2.0, 10.0)
 
 
 def _decay_and_phase(times, omega, damping_ratio):
-    """exp(z w (t_i - t_n)) and w_d t_i, w_d = w sqrt(1 - z^2): the terms of eqs. (1)-(3).
+    """
+    exp(z w (t_i - t_n)) and w_d t_i, w_d = w sqrt(1 - z^2): the terms of eqs. (1)-(3).
 
     The exp(-z w t_n) of eq. (1) is folded into each term. `omega` and
     `damping_ratio` broadcast; the impulses are the last axis.
@@ -52,7 +54,8 @@ def _decay_and_phase(times, omega, damping_ratio):
 
 
 def impulse_phasors(times, omega, damping_ratio=0.0):
-    """The terms of eqs. (2)-(3) as complex numbers, before the amplitudes.
+    """
+    Return the terms of eqs. (2)-(3) as complex numbers, before the amplitudes.
 
     p_i(w) = exp(z w (t_i - t_n)) exp(j w_d t_i): ``p @ amplitudes`` is
     C + jS and V = |C + jS|. The solvers differentiate this form.
@@ -62,7 +65,8 @@ def impulse_phasors(times, omega, damping_ratio=0.0):
 
 
 def residual_vibration(amplitudes, times, omega, damping_ratio=0.0):
-    """Residual vibration V(w, z) of an impulse sequence, eqs. (1)-(3).
+    """
+    Residual vibration V(w, z) of an impulse sequence, eqs. (1)-(3).
 
     Parameters
     ----------
@@ -78,6 +82,7 @@ def residual_vibration(amplitudes, times, omega, damping_ratio=0.0):
     ndarray
         V as a fraction of the vibration of a unit impulse at t = 0, with the
         broadcast shape of `omega` and `damping_ratio`.
+
     """
     amplitudes = np.asarray(amplitudes, dtype=float)
     decay, phase = _decay_and_phase(times, omega, damping_ratio)
@@ -102,7 +107,8 @@ def damping_sensitivity(amplitudes, times, frequency_hz, damping_ratios):
 def insensitivity_intervals(amplitudes, times, frequency_hz, vtol=0.05,
                             damping_ratio=0.0, span=(0.0, 2.0), points=6001,
                             slack=1e-7):
-    """Intervals of normalized frequency in `span` where V <= vtol.
+    """
+    Intervals of normalized frequency in `span` where V <= vtol.
 
     The grid finds the sign changes of V - vtol; brentq refines each edge.
     Two intervals split only by a hump that touches vtol to within `slack`
@@ -111,6 +117,7 @@ def insensitivity_intervals(amplitudes, times, frequency_hz, vtol=0.05,
     Returns
     -------
     list of (low, high) tuples, sorted.
+
     """
     def curve(r):
         return sensitivity_curve(amplitudes, times, frequency_hz, r, damping_ratio)
@@ -143,7 +150,8 @@ def insensitivity_intervals(amplitudes, times, frequency_hz, vtol=0.05,
 
 def insensitivity(amplitudes, times, frequency_hz, vtol=0.05, damping_ratio=0.0,
                   total=False, span=(0.0, 2.0)):
-    """Insensitivity I(vtol): width of the V <= vtol band / modeled frequency.
+    """
+    Insensitivity I(vtol): width of the V <= vtol band / modeled frequency.
 
     By default the contiguous band that holds the modeled frequency (0 if V
     there exceeds vtol). With ``total=True`` the summed width of every
@@ -190,7 +198,8 @@ def high_mode_excitation(amplitudes, times, frequency_hz, damping_ratio=0.0,
 
 
 def measures(amplitudes, times, frequency_hz, damping_ratio=0.0, vtol=0.05):
-    """The paper's figures of merit for one shaper, as a dict.
+    """
+    Return the paper's figures of merit for one shaper, as a dict.
 
     duration_s, duration_periods, insensitivity (contiguous I(vtol)),
     insensitivity_total (every sub-vtol interval), efficiency and

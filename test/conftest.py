@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Test-wide ROS isolation: localhost discovery, a domain per worker, temp logs.
+"""
+Test-wide ROS isolation: localhost discovery, a domain per worker, temp logs.
 
 Set before anything imports rclpy (../shared/ROS_NOTES.md).
 """

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Drive a shaper node in a subprocess on a test-owned /clock (use_sim_time).
+"""
+Drive a shaper node in a subprocess on a test-owned /clock (use_sim_time).
 
 The test is the only source of time, so every output's time is known: after
 the clock is published, the node's timer output for that time is awaited
@@ -28,16 +29,16 @@ import subprocess
 import sys
 import time
 
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter, parameter_value_to_python
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped
 from rcl_interfaces.msg import ParameterEvent
 from rcl_interfaces.srv import (DescribeParameters, GetParameters, SetParameters,
                                 SetParametersAtomically)
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -81,7 +82,8 @@ _count = [0]
 
 
 def private_ns():
-    """A namespace no one else's node uses, and the remaps that keep us in it.
+    """
+    Return a namespace no one else's node uses, and the remaps that keep us in it.
 
     Other test runs on this machine may share the ROS domain: the node's
     absolute topics (/clock, /diagnostics) move into the namespace too.
@@ -99,7 +101,8 @@ DOMAINS = 16
 
 
 def domain_of(k):
-    """A ROS domain of its own for node `k`, within this suite's block of 20.
+    """
+    Return a ROS domain of its own for node `k`, within this suite's block of 20.
 
     For nodes a params file names (``input_shaper:``), which cannot be moved
     into a namespace. The suite's INPUT_SHAPER_TEST_DOMAIN_BASE b (40 by
@@ -113,6 +116,7 @@ def domain_of(k):
     ------
     ValueError
         `k` out of range, or a base that puts the domain beyond 232.
+
     """
     if not 0 <= k < DOMAINS:
         raise ValueError(f'domain_of: node {k} is not in 0..{DOMAINS - 1}')
@@ -129,14 +133,14 @@ def to_time(ns):
 
 
 def twist_values(msg):
-    """The six axes of a Twist or TwistStamped."""
+    """Return the six axes of a Twist or TwistStamped."""
     msg = getattr(msg, 'twist', msg)
     return [msg.linear.x, msg.linear.y, msg.linear.z, msg.angular.x, msg.angular.y,
             msg.angular.z]
 
 
 def make_twist(u, stamp_ns=None, frame_id=''):
-    """A Twist of `u`; a TwistStamped if `stamp_ns` is given (0: stamp unset)."""
+    """Return a Twist of `u`; a TwistStamped if `stamp_ns` is given (0: stamp unset)."""
     m = Twist()
     m.linear.x, m.linear.y, m.linear.z, m.angular.x, m.angular.y, m.angular.z = map(float, u)
     if stamp_ns is None:
@@ -147,7 +151,8 @@ def make_twist(u, stamp_ns=None, frame_id=''):
 
 
 class Client:
-    """The test's own rclpy node: clock, inputs, outputs, parameter calls.
+    """
+    The test's own rclpy node: clock, inputs, outputs, parameter calls.
 
     `stamped`: cmd_vel and cmd_vel_shaped are TwistStamped (a node with
     ``enable_stamped_cmd_vel``); `node_name`: the shaper node's (remapped) name.
@@ -206,7 +211,7 @@ class Client:
             self.executor.spin_once(timeout_sec=0.05)
 
     def wait_ready(self, proc, sim_time=True):
-        """The node is up, has published its shaper and sees our topics."""
+        """Return the node is up, has published its shaper and sees our topics."""
         def ready():
             if proc.poll() is not None:
                 raise AssertionError(f'node exited with {proc.returncode}')
@@ -241,7 +246,8 @@ class Client:
 
     # ------------------------------------------------------- parameters
     def set_parameters(self, timeout=WAIT_S, **values):
-        """Call set_parameters (what `ros2 param set` does); return the results.
+        """
+        Set parameters as `ros2 param set` does (set_parameters); return the results.
 
         `timeout`: longer for a robust design, which the node's niced worker
         runs slowly on a loaded machine.
@@ -268,12 +274,12 @@ class Client:
         return self.call(self.set_client, SetParameters.Request(parameters=msgs)).results
 
     def get_parameters(self, names):
-        """The node's values of `names`, as Python values."""
+        """Return the node's values of `names`, as Python values."""
         res = self.call(self.get_client, GetParameters.Request(names=list(names)))
         return {n: parameter_value_to_python(v) for n, v in zip(names, res.values)}
 
     def get_parameter(self, name):
-        """The node's value of parameter `name` (what `ros2 param get` asks)."""
+        """Return the node's value of parameter `name` (what `ros2 param get` asks)."""
         self.spin_until(self.get_client.service_is_ready, 'get_parameters')
         future = self.get_client.call_async(GetParameters.Request(names=[name]))
         self.spin_until(future.done, 'get_parameters')
@@ -288,7 +294,7 @@ def active(client):
 
 
 def design_events(client):
-    """The node's parameter events that carry design parameters."""
+    """Return the node's parameter events that carry design parameters."""
     return [e for e in client.events if e.node == client.fqn
             and any(p.name.startswith('shaper.') and p.name not in ('shaper.times',
                                                                      'shaper.amplitudes')
@@ -296,7 +302,7 @@ def design_events(client):
 
 
 def diag_counter(client, key):
-    """The newest integer `key` the node reported on /diagnostics, or None."""
+    """Return the newest integer `key` the node reported on /diagnostics, or None."""
     for d in reversed(client.diags):
         for s in d.status:
             for kv in s.values:
@@ -306,7 +312,8 @@ def diag_counter(client, key):
 
 
 class TwistRig:
-    """A timeline on the clock: ticks, inputs, retunes; every output recorded.
+    """
+    A timeline on the clock: ticks, inputs, retunes; every output recorded.
 
     ``log`` holds (time_ns, kind, payload) for the reference: kind 'in' with the
     6-vector, 'shaper' with (amplitudes, times); ``outputs`` holds

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Independent checks of a designed shaper's constraints.
+"""
+Independent checks of a designed shaper's constraints.
 
 Written from the paper's definitions, not from the design code: the only
 thing shared with the library is numpy.

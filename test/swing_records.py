@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Records of simulated moves as the tuner sees them, made offline (no ROS).
+"""
+Records of simulated moves as the tuner sees them, made offline (no ROS).
 
 The real crane dynamics (:class:`crane_sim.dynamics.Crane`), the camera
 renderer with its pixel noise and the OpenCV tracker, run in one process:
@@ -21,11 +22,10 @@ crane reports, at the rates of the experiment rig (30 Hz each).
 """
 from dataclasses import dataclass
 
-import numpy as np
-
 from crane_sim.camera import PayloadRenderer, PinholeCamera
 from crane_sim.dynamics import Crane, CraneParams, natural_frequency_hz
 from crane_sim.tracker import PayloadTracker
+import numpy as np
 
 CAM = PinholeCamera()
 RATE_HZ = 30.0
@@ -45,7 +45,8 @@ class MoveRecord:
 
 
 class SimulatedCrane:
-    """Crane, camera and tracker stepped sample by sample; commands are shaped steps.
+    """
+    Crane, camera and tracker stepped sample by sample; commands are shaped steps.
 
     :meth:`step_velocity` queues a bridge velocity change as the shaper
     would emit it (``sum A_i dv`` at ``t + t_i``); :meth:`sample` advances
@@ -102,7 +103,8 @@ class SimulatedCrane:
 
 def simulate_move(length, shaper=None, damping_ratio=0.0, periods=2.0, settle=0.4, seed=1,
                   start=3.0, hoist_rate=0.0, noise_std=2.0, velocity=VELOCITY, preroll=1.0):
-    """One bridge velocity step 0 -> `velocity`, shaped by `shaper` (None: unshaped).
+    """
+    One bridge velocity step 0 -> `velocity`, shaped by `shaper` (None: unshaped).
 
     The camera runs from `preroll` s before `start` (the step) to the
     shaper's last impulse plus `settle` plus `periods` swing periods, as

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The package builds the way colcon builds it, and runs the way `ros2 run` runs it.
+"""
+The package builds the way colcon builds it, and runs the way `ros2 run` runs it.
 
 colcon (from PyPI) builds a copy of the package into an install prefix; the
 executable is then started from ``<prefix>/lib/input_shaper_ros/`` with the
@@ -24,9 +25,8 @@ import shutil
 import subprocess
 import sys
 
+from node_harness import Client, domain_of, DOMAINS, ROOT, start_node, stop_node
 import pytest
-
-from node_harness import DOMAINS, ROOT, Client, domain_of, start_node, stop_node
 
 pytestmark = pytest.mark.ros
 

@@ -13,13 +13,11 @@
 # limitations under the License.
 
 """Camera model, payload renderer, tracker and residual-swing fit (no ROS)."""
+from crane_sim.camera import payload_in_camera, PayloadRenderer, PinholeCamera, swing_from_payload
+from crane_sim.tracker import FAILURE_REASONS, PayloadTracker, residual_amplitude
+from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
-
-from crane_sim.camera import (PayloadRenderer, PinholeCamera, payload_in_camera,
-                              swing_from_payload)
-from crane_sim.tracker import FAILURE_REASONS, PayloadTracker, residual_amplitude
 
 CAM = PinholeCamera()
 G = 9.81
@@ -125,7 +123,8 @@ def _workspace(rng, n, length):
 
 
 def predicted_centroid_sigma_px(radius_px, noise_std, contrast=180.0, halo_px=2.5):
-    """Centroid noise per axis: noise * sqrt(sum of du^2 over the window) / m00.
+    """
+    Centroid noise per axis: noise * sqrt(sum of du^2 over the window) / m00.
 
     The window is the blob dilated by ~2.5 px; grey-level rounding adds
     1/12 to the noise variance.
@@ -323,7 +322,8 @@ def test_residual_amplitude_from_rendered_frames(length, amp, tol):
 
 @pytest.mark.parametrize('length', [0.46, 1.57])
 def test_camera_measured_vibration_matches_the_simulated_swing(length):
-    """Crane dynamics -> frames -> tracker -> fit, against a fit of the true swing.
+    """
+    Crane dynamics -> frames -> tracker -> fit, against a fit of the true swing.
 
     The experiment's measure: ZV-shaped over unshaped residual swing, fitted
     over 1.5 swing periods at 30 fps. Measured over 10 seeds, the camera

@@ -12,19 +12,19 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Closed loop on topics: shaper node -> crane_sim (+camera) -> payload_tracker, sim time.
+"""
+Closed loop on topics: shaper node -> crane_sim (+camera) -> payload_tracker, sim time.
 
 One rig (three node processes) serves the module; every measurement comes
 from the tracker's ``payload/position`` except where ground truth is the point.
 """
 import math
 
+from crane_sim.analysis import parse_spec, UNSHAPED_PARAMETERS
+from crane_sim.dynamics import DESIGN_LENGTH
+from crane_sim.rig import Rig
 import numpy as np
 import pytest
-
-from crane_sim.dynamics import DESIGN_LENGTH
-from crane_sim.analysis import UNSHAPED_PARAMETERS, parse_spec
-from crane_sim.rig import Rig
 
 
 @pytest.fixture(scope='module')

@@ -15,22 +15,21 @@
 """Crane dynamics (no ROS): pendulum frequency, linear-theory residuals, energy, hoist."""
 import math
 
-import numpy as np
-import pytest
-
-from crane_sim.dynamics import (DESIGN_LENGTH, GRAVITY, Crane, CraneParams,
-                                double_pendulum_frequencies_hz, double_pendulum_modes,
-                                length_for_frequency, natural_frequency_hz)
+from crane_sim.dynamics import (Crane, CraneParams, DESIGN_LENGTH, double_pendulum_frequencies_hz,
+                                double_pendulum_modes, GRAVITY, length_for_frequency,
+                                natural_frequency_hz)
 from crane_sim.modes import residual_amplitude
 from crane_sim.simclock import EVENT_MARGIN_NS, plan_ticks, tick_ns
 from input_shaper_ros.shapers import design_shaper
 from input_shaper_ros.vibration import residual_vibration
+import numpy as np
+import pytest
 
 V = 0.15   # the experiment's move velocity, m/s
 
 
 def shaped_move(length, amplitudes, times, v=V, tail=1.5, **params):
-    """A velocity step of `v` shaped by the impulses; returns the crane after `tail` s."""
+    """Return a velocity step of `v` shaped by the impulses; returns the crane after `tail` s."""
     crane = Crane(CraneParams(length=length, **params))
     level, t0 = 0.0, 0.1
     for a, ti in zip(amplitudes, times):
@@ -159,7 +158,7 @@ def test_velocity_and_acceleration_limits_clip_and_are_counted():
 
 
 def test_double_pendulum_modes_match_the_linear_eigenvalues():
-    params = dict(length=0.4, rigging_length=0.2, hook_mass=0.5, payload_mass=1.0)
+    params = {'length': 0.4, 'rigging_length': 0.2, 'hook_mass': 0.5, 'payload_mass': 1.0}
     f1, f2 = double_pendulum_frequencies_hz(0.4, 0.2, 0.5, 1.0)
     # The first mode is slower than the cable alone, the second faster than the rigging alone.
     assert f1 < natural_frequency_hz(0.4) and f2 > natural_frequency_hz(0.2)

@@ -18,15 +18,13 @@ import os
 import subprocess
 import sys
 
+from crane_sim.analysis import (aggregate, check_executed, ExperimentError, max_deviation,
+                                measure_residual, PAPER_LENGTHS, PAPER_SHAPERS, parse_spec,
+                                plan_move, planned_commands, theoretical_vibration)
+from crane_sim.dynamics import DESIGN_LENGTH, double_pendulum_frequencies_hz, natural_frequency_hz
+from crane_sim.experiment import main, plot_results
 import numpy as np
 import pytest
-
-from crane_sim.dynamics import (DESIGN_LENGTH, double_pendulum_frequencies_hz,
-                                natural_frequency_hz)
-from crane_sim.analysis import (PAPER_LENGTHS, PAPER_SHAPERS, ExperimentError, aggregate,
-                                check_executed, max_deviation, measure_residual, parse_spec,
-                                plan_move, planned_commands, theoretical_vibration)
-from crane_sim.experiment import main, plot_results
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

@@ -20,11 +20,11 @@ import subprocess
 import sys
 import time
 
+from geometry_msgs.msg import Vector3
 import pytest
 import rclpy
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from geometry_msgs.msg import Vector3
+from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image, JointState
 
@@ -83,7 +83,7 @@ def test_crane_demo_prints_the_table_and_writes_the_figure(tmp_path):
 
 
 def _random_value(rng, name):
-    """A parameter value a fuzzer would send: valid, out of range, non-finite or mistyped."""
+    """Return a parameter value a fuzzer would send: valid, out of range, non-finite or mistyped."""
     from crane_sim.crane_node import _PARAMS
     default, desc = _PARAMS.get(name, (1.0, None))
     kind = rng.integers(8)
@@ -105,7 +105,8 @@ def _random_value(rng, name):
 
 
 class ScheduledCrane:
-    """A crane_sim process held on sim/schedule, and a node that drives it (context manager).
+    """
+    A crane_sim process held on sim/schedule, and a node that drives it (context manager).
 
     Held on a schedule the crane integrates only what it is told to, so a
     test that fuzzes it (a real_time_factor of 0, say) spends no CPU meanwhile.
@@ -170,7 +171,8 @@ class ScheduledCrane:
 
 
 def test_seeded_fuzz_of_parameters_and_reset_every_request_answered_node_stays_up():
-    """300 random sets (one and several parameters, plain and atomic) and resets.
+    """
+    300 random sets (one and several parameters, plain and atomic) and resets.
 
     Every request is answered; each parameter is accepted exactly when it is
     valid (check_parameter, not read-only), a refusal gives a reason, nothing
@@ -239,7 +241,10 @@ def test_seeded_fuzz_of_parameters_and_reset_every_request_answered_node_stays_u
 
 
 def test_an_event_tick_waits_for_its_command_not_for_a_rounding_of_the_held_one():
-    """The rig's race, made on purpose: at an event tick a reply that only
+    """
+    Make the rig's race on purpose: the crane applies the event's real command.
+
+    The rig's race, made on purpose: at an event tick a reply that only
     changes the last bit of the held command comes first (the shaper's output
     after it re-sums its running total, answering an earlier uniform tick),
     the event's own command 60 ms of wall time later. The crane must apply the

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Fuzz: 10,000 random design requests through the library.
+"""
+Fuzz: 10,000 random design requests through the library.
 
 Every request either designs a shaper that meets its constraints (checked by
 the independent :mod:`shaper_checks`) or is refused with a
@@ -43,11 +44,10 @@ rest draws the out-of-reach band. The whole run is about 2 s of CPU.
 import math
 import random
 
+from input_shaper_ros.shapers import (design, design_shaper, DesignRequest, METHODS,
+                                      ShaperDesignError)
 import numpy as np
 import pytest
-
-from input_shaper_ros.shapers import (DesignRequest, METHODS, ShaperDesignError, design,
-                                      design_shaper)
 from shaper_checks import violations
 
 REQUESTS = 10_000
@@ -66,7 +66,7 @@ ALIASES = ['ZV', 'Zvd', 'UM-ZV', 'um-2hump-ei', 'two_hump_ei', 'um_three_hump_ei
 BAD_BANDS = [(), (0.8,), (0.8, 1.2, 1.4), 'ab', '0.8,1.2', {'low': 0.8, 'high': 1.2}, 1.2,
              [[0.8, 1.2]], (float('nan'), 1.2), (0.8, float('inf')), (1.2, 0.8), (0.0, 1.2),
              (-0.5, 1.5), (0.8, 1.0), (1.0, 1.2), (True, 1.2), (0.8, None), (0.8, '1.2'),
-             np.array([[0.8], [1.2]]), (0.5, 10 ** 400), (1e-300, 1e300), set([0.8, 1.2])]
+             np.array([[0.8], [1.2]]), (0.5, 10 ** 400), (1e-300, 1e300), {0.8, 1.2}]
 
 CHEAP = {'zv', 'zvd', 'zvdd'}
 CHEAP_UNDAMPED = {'ei', '2hump_ei', '3hump_ei', 'um_zv', 'sna_zv'}

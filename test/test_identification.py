@@ -12,22 +12,21 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Swing identification and the length model, on moves of the simulated crane seen by the camera.
+"""
+Swing identification and the length model, on moves of the simulated crane seen by the camera.
 
 Every record is made by the real dynamics, the camera renderer (2 grey
 levels of pixel noise) and the OpenCV tracker, offline (test/swing_records.py).
 """
 import math
 
-import numpy as np
-import pytest
-
 from crane_sim.dynamics import DESIGN_LENGTH, natural_frequency_hz
 from input_shaper_ros.identification import (IdentificationError, IdentificationLimits,
-                                             LengthModel, identify_swing,
+                                             identify_swing, LengthModel,
                                              pendulum_velocity_response)
 from input_shaper_ros.shapers import design_shaper
-
+import numpy as np
+import pytest
 from swing_records import simulate_move
 
 UM_ZV_074 = design_shaper('um_zv', frequency_hz=0.74)

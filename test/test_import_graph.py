@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The packages' import graph: no cycle, and the math never reaches rclpy.
+"""
+The packages' import graph: no cycle, and the math never reaches rclpy.
 
 Parsed with ``ast`` (nothing is imported), every import counted, including
 those inside functions: a deferred import is still an edge.

@@ -16,13 +16,12 @@
 import time
 import uuid
 
-import numpy as np
-import pytest
+from crane_sim import bag
+from crane_sim.recorder import LOOP_TOPICS, message_class, TopicRecorder
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-
-from crane_sim import bag
-from crane_sim.recorder import LOOP_TOPICS, TopicRecorder, message_class
+import numpy as np
+import pytest
 
 
 def test_message_definitions_append_every_dependency_once():
@@ -41,7 +40,7 @@ def test_unknown_type_is_a_one_line_error(tmp_path):
 
 
 def _fill(msg, k):
-    """A message with a per-message value in it, so decoding is checked, not just parsing."""
+    """Return a message with a per-message value in it, so decoding is checked, not just parsing."""
     if hasattr(msg, 'linear'):
         msg.linear.x = float(k)
     elif hasattr(msg, 'point'):

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""crane-experiment --moves / --auto-tune / --hoist: the tuner in the loop, on topics.
+"""
+crane-experiment --moves / --auto-tune / --hoist: the tuner in the loop, on topics.
 
 Everything real: shaper node, crane with camera, tracker and shaper_tuner as
 processes under simulated time; the residual is measured by the camera.
@@ -21,12 +22,10 @@ import json
 import subprocess
 import sys
 
-import pytest
-
 from crane_sim.dynamics import natural_frequency_hz
 from crane_sim.experiment import main
-
 from node_harness import ROOT
+import pytest
 
 pytestmark = pytest.mark.ros
 

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Every config/*.yaml loads into the real node and gives the shaper it names.
+"""
+Every config/*.yaml loads into the real node and gives the shaper it names.
 
 Also: the node stops cleanly (exit 0) on SIGINT and SIGTERM. The nodes start
 at once, each on its own ROS domain with its own client, so the slow robust
@@ -20,13 +21,11 @@ designs overlap.
 """
 import signal
 
+from input_shaper_ros.shapers import design_shaper
+from node_harness import Client, domain_of, node_env, private_ns, ROOT, start_node, stop_node
 import numpy as np
 import pytest
 import yaml
-
-from input_shaper_ros.shapers import design_shaper
-from node_harness import (ROOT, Client, domain_of, node_env, private_ns, start_node,
-                          stop_node)
 
 pytestmark = pytest.mark.ros
 
@@ -39,7 +38,7 @@ SLOW = {'um_si', 'sna_si', 'si'}
 
 
 def _request_of(client):
-    """The design request the node reports on /diagnostics, or None."""
+    """Return the design request the node reports on /diagnostics, or None."""
     for d in reversed(client.diags):
         for st in d.status:
             if st.name == 'input_shaper: shaper':

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Topic-level tests of the shaper node: a real node in a subprocess, on sim time.
+"""
+Topic-level tests of the shaper node: a real node in a subprocess, on sim time.
 
 The test owns /clock, so every output's time is known and the node's output
 is checked against the convolution, sum_i A_i u(t - t_i), to 1e-9 at every
@@ -22,12 +23,11 @@ import contextlib
 import math
 import time
 
+from input_shaper_ros.shapers import design_shaper
+from node_harness import (active, Client, design_events, diag_counter, make_twist, PERIOD_NS,
+                          private_ns, reference, start_node, stop_node, T0_NS, to_time, TwistRig)
 import numpy as np
 import pytest
-
-from input_shaper_ros.shapers import design_shaper
-from node_harness import (PERIOD_NS, T0_NS, Client, TwistRig, active, design_events, diag_counter,
-                          make_twist, private_ns, reference, start_node, stop_node, to_time)
 from sensor_msgs.msg import JointState
 
 pytestmark = pytest.mark.ros
@@ -39,7 +39,8 @@ EI = design_shaper('ei', 0.74)
 
 @contextlib.contextmanager
 def sim_node_at(log, *args):
-    """A shaper node on the test's clock (`args` after --ros-args); yields (client, process).
+    """
+    Return a shaper node on the test's clock (`args` after --ros-args); yields (client, process).
 
     The client follows the node's ``enable_stamped_cmd_vel`` and ``__node``
     remap in `args`.
@@ -62,7 +63,7 @@ def sim_node_at(log, *args):
 
 @pytest.fixture
 def sim_node(tmp_path, request):
-    """A shaper node on the test's clock; yields (client, process)."""
+    """Return a shaper node on the test's clock; yields (client, process)."""
     with sim_node_at(tmp_path / 'node.log', *getattr(request, 'param', ())) as node:
         yield node
 
@@ -213,7 +214,8 @@ def test_joint_command_is_shaped_exactly_and_a_new_name_set_restarts_smoothly(si
 @pytest.mark.parametrize('sim_node', [('-p', 'shaper.method:=zvd', '-p',
                                        'input_timeout_s:=1000.0')], indirect=True)
 def test_retune_mid_move_is_bumpless_and_keeps_final_velocity_and_travel(sim_node):
-    """ZVD -> EI through set_parameters while the ZVD impulses of a step are pending.
+    """
+    ZVD -> EI through set_parameters while the ZVD impulses of a step are pending.
 
     Both are symmetric about half their duration, so each change keeps the
     same mean delay and the travel is the unshaped command's exactly.
@@ -248,7 +250,7 @@ def test_retune_mid_move_is_bumpless_and_keeps_final_velocity_and_travel(sim_nod
     last_tick_before = [y for ns, y in rig.outputs if ns < switch][-1]
     np.testing.assert_allclose(just_after, last_tick_before, rtol=0, atol=1e-12)
     # Final velocity and travel: integrate the node's own outputs at the probes.
-    probes = {ns: y for ns, y in rig.outputs}
+    probes = dict(rig.outputs)
     pts = [up] + [down if b == down else math.ceil(b) + 1000 for b in breakpoints if b != up]
     knots = [up * 1e-9] + [b * 1e-9 for b in breakpoints if b != up]
     travel = np.zeros(6)
@@ -264,8 +266,12 @@ def test_retune_mid_move_is_bumpless_and_keeps_final_velocity_and_travel(sim_nod
      '-p', f'keep_travel:={keep}') for keep in ('true', 'false')], indirect=True,
     ids=['keep_travel', 'no_keep_travel'])
 def test_retune_to_a_shorter_mean_delay_keeps_the_travel_only_with_keep_travel(sim_node):
-    """ZV (mean delay T/4) -> UM-ZV (T/6) mid-move, then a stop: the stop comes
-    out T/12 earlier, a travel deficit of v T/12 unless keep_travel adds it back."""
+    """
+    Retune ZV -> UM-ZV mid-move, then stop: keep_travel decides the travel.
+
+    ZV (mean delay T/4) -> UM-ZV (T/6) mid-move, then a stop: the stop comes
+    out T/12 earlier, a travel deficit of v T/12 unless keep_travel adds it back.
+    """
     client, _ = sim_node
     keep = client.get_parameter('keep_travel')
     period = 2 * MS
@@ -306,15 +312,15 @@ def test_refused_sets_leave_the_active_shaper_and_designing_never_stalls_the_str
     zv_times = list(client.active[-1].data)
     assert zv_times[:2] == pytest.approx(design_shaper('zv', 0.74, 0.95).times)
     cases = [
-        (dict(shaper__method='nonsense'), 'unknown method'),
-        (dict(shaper__vtol=1.0), 'vtol'),                          # in range, not designable
-        (dict(shaper__method='ei'), 'no solution'),                # infeasible at damping 0.95
-        (dict(shaper__frequency_hz=-1.0), ''),                     # out of the descriptor range
-        (dict(shaper__band=[1.2, 0.8]), 'band'),
-        (dict(shaper__amplitudes=[1.0]), 'read-only'),
-        (dict(max_velocity=[1.0, 2.0]), 'max_velocity'),
-        (dict(publish_rate_hz=0.0), ''),
-        (dict(shaper__damping_ratio=1.0), 'damping_ratio'),
+        ({'shaper__method': 'nonsense'}, 'unknown method'),
+        ({'shaper__vtol': 1.0}, 'vtol'),                          # in range, not designable
+        ({'shaper__method': 'ei'}, 'no solution'),                # infeasible at damping 0.95
+        ({'shaper__frequency_hz': -1.0}, ''),                     # out of the descriptor range
+        ({'shaper__band': [1.2, 0.8]}, 'band'),
+        ({'shaper__amplitudes': [1.0]}, 'read-only'),
+        ({'max_velocity': [1.0, 2.0]}, 'max_velocity'),
+        ({'publish_rate_hz': 0.0}, ''),
+        ({'shaper__damping_ratio': 1.0}, 'damping_ratio'),
     ]
     for values, reason in cases:
         (result,) = client.set_parameters(**values)
@@ -333,7 +339,7 @@ def test_refused_sets_leave_the_active_shaper_and_designing_never_stalls_the_str
     assert ok.successful
     # Vtol 1 % over I = 0.8 is beyond the library's warm-start table: its
     # generic multistart takes a second or more.
-    for values in (dict(shaper__vtol=0.01), dict(shaper__insensitivity=0.8)):
+    for values in ({'shaper__vtol': 0.01}, {'shaper__insensitivity': 0.8}):
         (ok,) = rig.retune(**values)
         assert ok.successful
     n_active = len(client.active)
@@ -404,7 +410,7 @@ def test_bad_inputs_never_reach_the_output_and_are_reported(sim_node):
 
 # --------------------------------------------------------------------------
 def _stamped_timeline():
-    """A step, a ramp on two axes and a stop, off the timer grid; ends before ZVD settles."""
+    """Return a step, a ramp on two axes and a stop, off the timer grid; ends before ZVD settles."""
     t = T0_NS + 23 * MS + 417
     events = [(t, 'in', [1.0, 0.0, 0.0, 0.0, 0.0, -0.5])]
     for k in range(1, 5):
@@ -546,8 +552,12 @@ TWO_MODE = ZVD.convolve(ZVD_21)
     '-p', 'shaper.method:=zvd', '-p', 'shaper.mode2.method:=zvd',
     '-p', 'shaper.mode2.frequency_hz:=2.1', '-p', 'input_timeout_s:=1000.0')], indirect=True)
 def test_a_two_mode_shaper_is_the_product_and_a_retune_of_either_mode_is_bumpless(sim_node):
-    """ZVD at 0.74 Hz * ZVD at 2.1 Hz; retuned in both modes by one request, then mid-move
-    the second mode becomes EI (the same mean delay, so the travel needs no correction)."""
+    """
+    Retune a two-mode shaper in both modes, then its second mode mid-move.
+
+    ZVD at 0.74 Hz * ZVD at 2.1 Hz; retuned in both modes by one request, then mid-move
+    the second mode becomes EI (the same mean delay, so the travel needs no correction).
+    """
     client, _ = sim_node
     # ~/active_shaper and shaper.times/amplitudes show the product (9 merged impulses).
     times, amps = active(client)

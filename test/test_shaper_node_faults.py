@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Faults: the design worker dies, the shaper node is killed and restarted.
+"""
+Faults: the design worker dies, the shaper node is killed and restarted.
 
 Real processes, real signals: the design worker's pid comes from the node's
 /diagnostics, and is checked to be the node's child in /proc.
@@ -21,20 +22,19 @@ import os
 import signal
 import time
 
+from input_shaper_ros.shapers import design_shaper
+from node_harness import active, Client, make_twist, private_ns, start_node, stop_node
 import numpy as np
 import pytest
-import yaml
-
-from input_shaper_ros.shapers import design_shaper
-from node_harness import Client, active, make_twist, private_ns, start_node, stop_node
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
+import yaml
 
 pytestmark = pytest.mark.ros
 
 
 def shaper_status(client):
-    """The newest 'input_shaper: shaper' diagnostics values, or {}."""
+    """Return the newest 'input_shaper: shaper' diagnostics values, or {}."""
     for d in reversed(client.diags):
         for s in d.status:
             if s.name == 'input_shaper: shaper':
@@ -43,7 +43,7 @@ def shaper_status(client):
 
 
 def parent_of(pid):
-    """The parent pid of `pid` (from /proc), or None if it is gone or a zombie."""
+    """Return the parent pid of `pid` (from /proc), or None if it is gone or a zombie."""
     try:
         with open(f'/proc/{pid}/stat') as f:
             fields = f.read().rsplit(')', 1)[1].split()

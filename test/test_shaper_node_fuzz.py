@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Seeded, bounded fuzz of the shaper node, through its real services and topics.
+"""
+Seeded, bounded fuzz of the shaper node, through its real services and topics.
 
 (a) 1,000 random parameter requests through ``set_parameters`` and
 ``set_parameters_atomically``: every one answered, each refusal with a
@@ -24,13 +25,12 @@ envelope of the valid inputs, every refusal is counted on /diagnostics.
 """
 import math
 
-import numpy as np
-import pytest
-
 from input_shaper_ros.design_worker import design_product
 from input_shaper_ros.shaper_params import DESIGN_KEYS, PARAMETERS, shaper_request
-from node_harness import (PERIOD_NS, T0_NS, Client, diag_counter, make_twist, private_ns,
-                          start_node, stop_node, to_time, twist_values)
+from node_harness import (Client, diag_counter, make_twist, PERIOD_NS, private_ns, start_node,
+                          stop_node, T0_NS, to_time, twist_values)
+import numpy as np
+import pytest
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType as T, ParameterValue
 from sensor_msgs.msg import JointState
 

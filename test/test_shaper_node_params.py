@@ -12,19 +12,19 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The shaper node's parameter services, through the real services of a real node.
+"""
+The shaper node's parameter services, through the real services of a real node.
 
 Every request is answered (refusals with a one-line reason), nothing refused
 changes the active shaper, and a plain ``set_parameters`` of several design
 parameters (what ``ros2 param load`` sends) is designed and latched once.
 """
 
+from input_shaper_ros.shapers import design_shaper
+from node_harness import (active, Client, design_events, make_twist, private_ns, start_node,
+                          stop_node)
 import numpy as np
 import pytest
-
-from input_shaper_ros.shapers import design_shaper
-from node_harness import (Client, active, design_events, make_twist, private_ns, start_node,
-                          stop_node)
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters
 from rclpy.parameter import Parameter
@@ -36,7 +36,7 @@ NAN, INF = float('nan'), float('inf')
 
 @pytest.fixture
 def wall_node(tmp_path, request):
-    """A shaper node on the wall clock (as a crane runs it); yields (client, process, log)."""
+    """Return a shaper node on the wall clock (as a crane runs it); yields (client, process, log)."""
     args = list(getattr(request, 'param', ()))
     ns, remaps = private_ns()
     log = tmp_path / 'node.log'
@@ -55,7 +55,7 @@ def wall_node(tmp_path, request):
 
 
 def msg(name, value=None, type_=None):
-    """A Parameter message; `type_` forces the type (a raw request, as any client may send)."""
+    """Return a Parameter message; `type_` forces the type (a raw request, as any client may send)."""
     if type_ is None:
         return Parameter(name, value=value).to_parameter_msg()
     return ParameterMsg(name=name, value=ParameterValue(type=type_))

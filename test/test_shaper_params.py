@@ -17,19 +17,17 @@ import math
 import os
 import time
 
+from input_shaper_ros.command_stream import (check_stamp, check_values, CommandStream, InputFault,
+                                             JointCommandStream, MAX_COMMAND)
+from input_shaper_ros.design_worker import design_product, DesignWorker
+from input_shaper_ros.shaper_params import (check_parameter, check_setting, DESIGN_KEYS,
+                                            format_value, is_cheap, PARAMETERS, plan_request,
+                                            request_from_values, shaper_request, ShaperRequest,
+                                            UnreadableValue, velocity_limits)
+from input_shaper_ros.shaper_registry import is_closed_form
+from input_shaper_ros.shapers import design_shaper, DesignRequest, ShaperDesignError
 import numpy as np
 import pytest
-
-from input_shaper_ros.command_stream import (MAX_COMMAND, CommandStream, InputFault,
-                                            JointCommandStream, check_stamp, check_values)
-from input_shaper_ros.design_worker import DesignWorker, design_product
-from input_shaper_ros.shaper_params import (DESIGN_KEYS, PARAMETERS, UnreadableValue,
-                                            check_parameter, check_setting, format_value,
-                                            ShaperRequest, is_cheap, plan_request,
-                                            request_from_values, shaper_request,
-                                            velocity_limits)
-from input_shaper_ros.shapers import DesignRequest, ShaperDesignError, design_shaper
-from input_shaper_ros.shaper_registry import is_closed_form
 
 ZV = design_shaper('zv', 0.74)
 
@@ -47,12 +45,12 @@ def test_every_design_parameter_is_declared_with_a_description_and_default():
 
 
 @pytest.mark.parametrize('values, expected', [
-    ({'shaper.insensitivity': 0.0}, dict(insensitivity=None)),
-    ({'shaper.insensitivity': 0.4}, dict(insensitivity=0.4)),
-    ({'shaper.band': []}, dict(band=None)),
-    ({'shaper.band': None}, dict(band=None)),
-    ({'shaper.band': [0.7, 1.4]}, dict(band=(0.7, 1.4))),
-    ({'shaper.method': 'UM-ZV'}, dict(method='um_zv')),
+    ({'shaper.insensitivity': 0.0}, {'insensitivity': None}),
+    ({'shaper.insensitivity': 0.4}, {'insensitivity': 0.4}),
+    ({'shaper.band': []}, {'band': None}),
+    ({'shaper.band': None}, {'band': None}),
+    ({'shaper.band': [0.7, 1.4]}, {'band': (0.7, 1.4)}),
+    ({'shaper.method': 'UM-ZV'}, {'method': 'um_zv'}),
 ])
 def test_request_mapping(values, expected):
     req = request_from_values(values)
@@ -242,19 +240,19 @@ def test_command_stream_without_timeout_keeps_publishing():
 
 def test_joint_checks():
     j = JointCommandStream(ZV)
-    ok = dict(names=['a', 'b'], position=[1.0, 2.0], velocity=[], stamp=10.0, now=10.0,
-              stale_after=0.5)
+    ok = {'names': ['a', 'b'], 'position': [1.0, 2.0], 'velocity': [], 'stamp': 10.0, 'now': 10.0,
+              'stale_after': 0.5}
     j.check(**ok)
-    for change, reason in [(dict(names=[]), 'no joint names'), (dict(names=['a', 'a']), 'repeated'),
-                           (dict(position=[1.0]), '2 names but 1 position'),
-                           (dict(velocity=[1.0, 2.0, 3.0]), 'velocity'),
-                           (dict(position=[], velocity=[]), 'neither'),
-                           (dict(position=[math.nan, 1.0]), 'not finite'),
-                           (dict(position=[1e308, 1.0]), 'exceeds'),
-                           (dict(velocity=[0.0, -2e9]), 'exceeds'),
-                           (dict(names=['a', '']), 'empty joint name'),
-                           (dict(stamp=11.5), 'ahead of the clock'),
-                           (dict(stamp=9.0), 'stale')]:
+    for change, reason in [({'names': []}, 'no joint names'), ({'names': ['a', 'a']}, 'repeated'),
+                           ({'position': [1.0]}, '2 names but 1 position'),
+                           ({'velocity': [1.0, 2.0, 3.0]}, 'velocity'),
+                           ({'position': [], 'velocity': []}, 'neither'),
+                           ({'position': [math.nan, 1.0]}, 'not finite'),
+                           ({'position': [1e308, 1.0]}, 'exceeds'),
+                           ({'velocity': [0.0, -2e9]}, 'exceeds'),
+                           ({'names': ['a', '']}, 'empty joint name'),
+                           ({'stamp': 11.5}, 'ahead of the clock'),
+                           ({'stamp': 9.0}, 'stale')]:
         with pytest.raises(InputFault, match=reason):
             j.check(**dict(ok, **change))
     j.input(10.0, ['a', 'b'], [1.0, 2.0], [], stamp=10.0)

@@ -13,11 +13,10 @@
 # limitations under the License.
 
 """Property-based checks (hypothesis) over the design space."""
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import given, HealthCheck, settings, strategies as st
+from input_shaper_ros.shapers import design_shaper
 import numpy as np
 import pytest
-
-from input_shaper_ros.shapers import design_shaper
 from shaper_checks import violations
 
 frequency = st.floats(0.2, 5.0)

@@ -13,12 +13,11 @@
 # limitations under the License.
 
 """The method registry: one row per method, and each row tells the truth about its method."""
+from input_shaper_ros.design_types import DesignRequest, METHODS
+from input_shaper_ros.shaper_registry import is_closed_form, REGISTRY
+from input_shaper_ros.shapers import design
 import numpy as np
 import pytest
-
-from input_shaper_ros.design_types import METHODS, DesignRequest
-from input_shaper_ros.shaper_registry import REGISTRY, is_closed_form
-from input_shaper_ros.shapers import design
 
 #: A value for each request parameter other than the default's.
 OTHER = {'frequency_hz': 1.3, 'damping_ratio': 0.05, 'vtol': 0.08, 'insensitivity': 0.6,

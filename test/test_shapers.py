@@ -13,17 +13,16 @@
 # limitations under the License.
 
 """The paper's numbers and statements, and every family's constraints."""
-import numpy as np
-import pytest
-
-from input_shaper_ros.shapers import (METHODS, Shaper, ShaperDesignError, canonical_method,
-                                      design_shaper)
 from input_shaper_ros import vibration
 from input_shaper_ros.amplitude_families import family_for
-from input_shaper_ros.band_optimiser import Spec, band_reachable
+from input_shaper_ros.band_optimiser import band_reachable, Spec
 from input_shaper_ros.robust_designs import optimise_band
+from input_shaper_ros.shapers import (canonical_method, design_shaper, METHODS, Shaper,
+                                      ShaperDesignError)
 from input_shaper_ros.starting_guesses import TABLE_WIDTHS
 from input_shaper_ros.table_builder import random_restart_design
+import numpy as np
+import pytest
 from shaper_checks import violations
 
 F = 0.74  # the paper's crane
@@ -140,8 +139,8 @@ def test_every_design_satisfies_its_constraints(method, kw, damping):
 @pytest.mark.parametrize('damping', [0.0, 0.1])
 def test_ei_humps_touch_vtol_and_never_exceed_it(method, damping):
     s = design_shaper(method, F, damping_ratio=damping, vtol=0.05)
-    low, high = [(l, h) for l, h in vibration.insensitivity_intervals(
-        s.amplitudes, s.times, F, 0.05, damping) if l <= 1 <= h][0]
+    low, high = [(lo, h) for lo, h in vibration.insensitivity_intervals(
+        s.amplitudes, s.times, F, 0.05, damping) if lo <= 1 <= h][0]
     grid = np.linspace(low, high, 4001)
     v = vibration.sensitivity_curve(s.amplitudes, s.times, F, grid, damping)
     assert v.max() <= 0.05 + 1e-6
@@ -285,7 +284,7 @@ def test_out_of_reach_bands_are_refused_by_the_bound_with_the_optimisers_reason(
 
 
 def _edge_ratio(vtol, margin):
-    """The band ratio just past the bound's edge at `vtol`."""
+    """Return the band ratio just past the bound's edge at `vtol`."""
     low, high = 1.0, 1000.0
     while high - low > 1e-6:
         mid = 0.5 * (low + high)

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The soak benchmark for 60 s, in CI: nothing lost, the envelope, memory.
+"""
+The soak benchmark for 60 s, in CI: nothing lost, the envelope, memory.
 
 Runs ``test/benchmarks/bench_soak.py --duration 60 --input-rate 250`` (real
 shaper node, relay, sender and retuner processes; moves, a retune every

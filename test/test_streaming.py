@@ -15,12 +15,11 @@
 """Streaming shaper against a brute-force convolution (no ROS)."""
 import math
 
-import numpy as np
-import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
-
+from hypothesis import given, HealthCheck, settings, strategies as st
 from input_shaper_ros.shapers import design_shaper
 from input_shaper_ros.streaming import StreamingShaper
+import numpy as np
+import pytest
 
 
 # ---------------------------------------------------------------------------
@@ -201,7 +200,8 @@ def test_switch_without_changes_does_not_pile_up_generations():
 
 
 def test_retune_travel_follows_the_centroid_law():
-    """Travel changes by H (c_new - c_old) for a level H held at the switch.
+    """
+    Travel changes by H (c_new - c_old) for a level H held at the switch.
 
     Each change keeps its own shaper's delay (its centroid sum A_i t_i), so
     the travel is kept exactly when the centroids agree (ZVD and EI at one

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Retuning mid-move keeps the travel and the envelope: CommandStream's TravelKeeper.
+"""
+Retuning mid-move keeps the travel and the envelope: CommandStream's TravelKeeper.
 
 The output is integrated exactly: between the times where it may jump or
 kink (every impulse of every input change, of every delayed change, of every
@@ -23,11 +24,10 @@ import heapq
 import math
 
 from hypothesis import given, settings, strategies as st
-import numpy as np
-import pytest
-
 from input_shaper_ros.command_stream import CommandStream, JointCommandStream, TravelKeeper
 from input_shaper_ros.shapers import design_shaper
+import numpy as np
+import pytest
 
 F = 0.74
 ZERO_VIBRATION = ['zv', 'zvd', 'um_zv', 'um_zvd', 'sna_zv']
@@ -72,7 +72,7 @@ class RecordingKeeper(TravelKeeper):
 
 
 def ramp(start, v_from, v_to, steps=10, length=0.5):
-    """A ramp as `steps` input steps over `length` seconds."""
+    """Return a ramp as `steps` input steps over `length` seconds."""
     return [(start + length * k / steps, v_from + (v_to - v_from) * (k + 1) / steps)
             for k in range(steps)]
 
@@ -191,10 +191,14 @@ def test_without_keep_travel_the_retune_costs_the_lag():
 
 @pytest.mark.parametrize('stop', [2.5, 3.3, 6.0])
 def test_the_reported_case_no_longer_reverses(stop):
-    """UM-ZV -> UM-ZVD at 0.4 m/s on a plateau, then a stop: the raised-cosine
+    """
+    Retune UM-ZV -> UM-ZVD on a plateau, then stop: the envelope and travel hold.
+
+    UM-ZV -> UM-ZVD at 0.4 m/s on a plateau, then a stop: the raised-cosine
     pulse this replaced drove the output to -0.068 m/s for a stop during it.
     A stop during the dip (2.5 s: flat, 3.3 s: rising) keeps the envelope; what
-    it leaves unpaid is owed; a late stop keeps the travel in the move."""
+    it leaves unpaid is owed; a late stop keeps the travel in the move.
+    """
     inputs = [(0.1, 0.4), (stop, 0.0)]
     run = Run('um_zv', inputs, [(2.0, 'um_zvd')])
     check_envelope(run, inputs)
@@ -204,8 +208,12 @@ def test_the_reported_case_no_longer_reverses(stop):
 
 
 def test_a_slow_down_during_a_dip_holds_the_new_speed_and_keeps_the_travel():
-    """The dip follows the input down to 0.2 m/s, ends once it has taken off
-    what is owed, and the output holds 0.2 m/s exactly again."""
+    """
+    Follow the input down with the dip, which ends once what is owed is paid.
+
+    The dip follows the input down to 0.2 m/s, ends once it has taken off
+    what is owed, and the output holds 0.2 m/s exactly again.
+    """
     inputs = [(0.1, 0.4), (2.5, 0.2), (9.0, 0.0)]
     run = Run('um_zv', inputs, [(2.0, 'um_zvd')])
     check_envelope(run, inputs)
@@ -220,7 +228,7 @@ def test_a_slow_down_during_a_dip_holds_the_new_speed_and_keeps_the_travel():
 
 
 def test_position_channels_are_never_corrected():
-    """JointState positions are shaped alike with and without keep_travel."""
+    """Shape JointState positions alike with and without keep_travel."""
     outputs = {}
     for keep in (True, False):
         joints = JointCommandStream(design_shaper('zv', F))

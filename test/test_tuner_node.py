@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The shaper_tuner node on topics: real tuner and shaper nodes in their own processes.
+"""
+The shaper_tuner node on topics: real tuner and shaper nodes in their own processes.
 
 The test plays the crane and the tracker: it publishes ``joint_states`` and
 ``payload/position`` of moves made by the real crane dynamics, camera
@@ -26,14 +27,12 @@ import subprocess
 import sys
 import time
 
-import numpy as np
-import pytest
-
 from crane_sim.dynamics import natural_frequency_hz
 from input_shaper_ros.shapers import design_shaper
-from node_harness import ROOT, node_env, private_ns, stop_node
-
-from swing_records import RATE_HZ, VELOCITY, SimulatedCrane
+from node_harness import node_env, private_ns, ROOT, stop_node
+import numpy as np
+import pytest
+from swing_records import RATE_HZ, SimulatedCrane, VELOCITY
 
 pytestmark = pytest.mark.ros
 

@@ -12,22 +12,21 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The self-tuner's logic in a closed loop without ROS: crane, camera, tracker, shaper, tuner.
+"""
+The self-tuner's logic in a closed loop without ROS: crane, camera, tracker, shaper, tuner.
 
 The loop of the experiment, in one process: the tuner's retune requests
 redesign the shaper that shapes the next move.
 """
 import math
 
-import numpy as np
-import pytest
-
 from crane_sim.dynamics import natural_frequency_hz
 from input_shaper_ros.shapers import design_shaper
-from input_shaper_ros.tuning import (RecordOutcome, RetuneRequest, SelfTuner, TunerSettings,
-                                     settings_from_values)
-
-from swing_records import RATE_HZ, VELOCITY, SimulatedCrane
+from input_shaper_ros.tuning import (RecordOutcome, RetuneRequest, SelfTuner, settings_from_values,
+                                     TunerSettings)
+import numpy as np
+import pytest
+from swing_records import RATE_HZ, SimulatedCrane, VELOCITY
 
 
 class Loop:
@@ -69,7 +68,7 @@ class Loop:
                 self.tuner.retune_done(self.accept, '' if self.accept else 'refused in test')
 
     def move(self, settle=None):
-        """A start or a stop of the bridge, shaped by the current shaper, then wait."""
+        """Return a start or a stop of the bridge, shaped by the current shaper, then wait."""
         new = 0.0 if self.sim.level else VELOCITY
         self.sim.step_velocity(self.sim.t + 1.0 / RATE_HZ, new, self.shaper)
         n = len(self.records)

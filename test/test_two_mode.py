@@ -13,16 +13,14 @@
 # limitations under the License.
 
 """The second mode without ROS: two-blob tracking, modal fit, SPEC*SPEC."""
-import numpy as np
-import pytest
-
 from crane_sim.analysis import ExperimentError, parse_spec, planned_shaper, result_row
 from crane_sim.camera import PayloadRenderer, PinholeCamera
 from crane_sim.modes import measure_modes, mode_frequencies_hz
 from crane_sim.tracker import PayloadTracker
 from input_shaper_ros.shapers import design_shaper
 from input_shaper_ros.vibration import residual_vibration
-
+import numpy as np
+import pytest
 from two_mode_loop import two_mode_move
 
 CAM = PinholeCamera()

@@ -13,10 +13,9 @@
 # limitations under the License.
 
 """Vibration measures (eqs. 1-3, Sections II, V, VI) without ROS."""
+from input_shaper_ros import vibration
 import numpy as np
 import pytest
-
-from input_shaper_ros import vibration
 from shaper_checks import residual
 
 
@@ -70,7 +69,7 @@ def test_total_insensitivity_adds_separate_intervals():
     intervals = vibration.insensitivity_intervals(amps, times, 1.0, 0.05)
     total = vibration.insensitivity(amps, times, 1.0, 0.05, total=True)
     assert len(intervals) >= 2
-    assert total == pytest.approx(sum(h - l for l, h in intervals))
+    assert total == pytest.approx(sum(h - lo for lo, h in intervals))
 
 
 def test_damping_sensitivity_zero_at_design_damping():

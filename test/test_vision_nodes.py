@@ -12,23 +12,23 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""payload_camera + payload_tracker as real processes, driven by joint_states.
+"""
+payload_camera + payload_tracker as real processes, driven by joint_states.
 
 The test plays the crane: it publishes joint_states (and /clock under sim
 time) with known swings, and checks the tracker's published positions
 against the rendered ground truth, by stamp.
 """
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
+from crane_sim.camera import payload_in_camera, PinholeCamera, swing_from_payload
 import numpy as np
 import pytest
-
-from crane_sim.camera import PinholeCamera, payload_in_camera, swing_from_payload
 
 pytestmark = pytest.mark.ros
 
@@ -49,7 +49,8 @@ def start(module, *params):
 
 
 def stop(procs, sig=signal.SIGINT):
-    """SIGINT or SIGTERM to each node; [(status, output)]. Each must stop within 10 s.
+    """
+    SIGINT or SIGTERM to each node; [(status, output)]. Each must stop within 10 s.
 
     All are signalled first and all are reaped (killed if need be) before a
     failure is reported, so no node outlives the test to disturb the next one.
@@ -132,7 +133,8 @@ class Harness:
                 and all(p.poll() is None for p in procs))
 
     def warm_up(self, procs, clock=False, offset=0.0):
-        """Wait until camera -> tracker -> test delivers; returns the next free stamp.
+        """
+        Wait until camera -> tracker -> test delivers; returns the next free stamp.
 
         The graph shows endpoints before the DDS readers and writers have
         matched, and reliable delivery only reaches matched readers, so feed
@@ -252,7 +254,8 @@ def test_tracker_matches_ground_truth_and_skips_lost_frames(harness):
 
 @pytest.mark.parametrize('harness', ['sensor_data', 'reliable'], indirect=True)
 def test_default_tracker_follows_a_best_effort_or_a_reliable_camera(harness):
-    """The tracker's default (best-effort) reader matches either camera profile.
+    """
+    The tracker's default (best-effort) reader matches either camera profile.
 
     A best-effort link may drop a sample (that is its contract): a frame not
     tracked within 2 s is sent once more, and the test counts those resends.
@@ -401,8 +404,8 @@ def test_tracker_node_callbacks_in_process():
         # Malformed input is counted and dropped; no callback raises.
         node._on_info(CameraInfo(width=160, height=120))        # K all zero: ignored
         node._on_state(JointState(name=['hoist'], position=[]))
-        for bad in (dict(step=100), dict(data=array.array('B', bytes(10))),
-                    dict(encoding='rgb8')):
+        for bad in ({'step': 100}, {'data': array.array('B', bytes(10))},
+                    {'encoding': 'rgb8'}):
             m = frame(2_600_000_000, 1.3)
             for key, value in bad.items():
                 setattr(m, key, value)

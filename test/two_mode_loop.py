@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""A shaped move of the double-pendulum crane seen by the camera, without ROS.
+"""
+A shaped move of the double-pendulum crane seen by the camera, without ROS.
 
 The crane model, the renderer and the tracker of the rig, in one process:
 the shaped command is applied at the impulse times exactly (as the rig's
@@ -20,18 +21,18 @@ event ticks do), frames are rendered at the camera rate over the fit
 window and tracked with the hook; the true hook and payload positions of
 the same instants come along, so tests can check the camera's measurement.
 """
-import numpy as np
-
 from crane_sim.analysis import MOVE_VELOCITY, plan_move
 from crane_sim.camera import PayloadRenderer, PinholeCamera
 from crane_sim.dynamics import Crane, CraneParams
 from crane_sim.modes import measure_modes, mode_frequencies_hz
 from crane_sim.tracker import PayloadTracker
+import numpy as np
 
 
 def two_mode_move(shaper, length, rigging, hook_mass=0.5, payload_mass=1.0, seed=1,
                   rate_hz=30.0, periods=1.5):
-    """(camera ModalFit, true ModalFit, camera samples, true samples) of one move from rest.
+    """
+    (camera ModalFit, true ModalFit, camera samples, true samples) of one move from rest.
 
     Samples are rows (t, hook x, hook y, payload x, payload y) in the camera
     frame, metres.

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Design benchmark: time per design (cold caches) and what each design achieves.
+"""
+Design benchmark: time per design (cold caches) and what each design achieves.
 
     .venv/bin/python test/benchmarks/bench_design.py [--repeats 20] [--restarts 40]
 
@@ -28,14 +29,13 @@ then again).
 import argparse
 import time
 
-import numpy as np
-
 from input_shaper_ros import vibration
 from input_shaper_ros.amplitude_families import family_for
 from input_shaper_ros.band_optimiser import Spec
 from input_shaper_ros.robust_designs import clear_caches, optimise_band
+from input_shaper_ros.shapers import design_shaper, ShaperDesignError
 from input_shaper_ros.table_builder import random_restart_design
-from input_shaper_ros.shapers import ShaperDesignError, design_shaper
+import numpy as np
 
 FIXED = ['zv', 'zvd', 'zvdd', 'ei', '2hump_ei', '3hump_ei', 'um_zv', 'um_zvd', 'um_ei',
          'um_2hump_ei', 'um_3hump_ei', 'sna_zv', 'sna_zvd']
@@ -109,7 +109,7 @@ def refusals(repeats):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--repeats', type=int, default=20)
     parser.add_argument('--restarts', type=int, default=40)
     parser.add_argument('--refusals-only', action='store_true',

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Benchmark: the paper's full crane sweep in simulation, timed, with its figures.
+"""
+Benchmark: the paper's full crane sweep in simulation, timed, with its figures.
 
     .venv/bin/python test/benchmarks/bench_experiment.py [OUT_DIR] [--trials N]
 
@@ -37,13 +38,13 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, ROOT)
 
-from crane_sim.analysis import PAPER_LENGTHS, PAPER_SHAPERS, max_deviation, parse_spec  # noqa: E402,E501
+from crane_sim.analysis import max_deviation, PAPER_LENGTHS, PAPER_SHAPERS, parse_spec  # noqa: E402,E501
 from crane_sim.experiment import plot_results, run_experiment  # noqa: E402
 from crane_sim.rig import Rig  # noqa: E402
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('out', nargs='?', default='crane_figures')
     ap.add_argument('--trials', type=int, default=3)
     ap.add_argument('--lengths', type=int, default=len(PAPER_LENGTHS),

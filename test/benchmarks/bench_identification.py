@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Identification benchmark: time per move and accuracy, against a residual-sinusoid fit.
+"""
+Identification benchmark: time per move and accuracy, against a residual-sinusoid fit.
 
     PYTHONPATH=. .venv/bin/python test/benchmarks/bench_identification.py [--seeds 3]
 
@@ -32,14 +33,13 @@ import os
 import sys
 import time
 
-import numpy as np
-
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # test/
 
 from crane_sim.dynamics import natural_frequency_hz  # noqa: E402
 from crane_sim.tracker import residual_amplitude  # noqa: E402
 from input_shaper_ros.identification import IdentificationError, identify_swing  # noqa: E402
 from input_shaper_ros.shapers import design_shaper  # noqa: E402
+import numpy as np  # noqa: E402
 from swing_records import simulate_move  # noqa: E402
 
 LENGTHS = (0.38, 0.6, 1.0, 1.57)
@@ -59,7 +59,7 @@ def timed(fn, repeats):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('--seeds', type=int, default=3)
     ap.add_argument('--repeats', type=int, default=3, help='timings per record')
     args = ap.parse_args(argv)

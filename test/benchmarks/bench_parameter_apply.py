@@ -13,7 +13,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Benchmark the shaper node's parameter apply path against rclpy's own, in one run.
+"""
+Benchmark the shaper node's parameter apply path against rclpy's own, in one run.
 
     PYTHONPATH=. .venv/bin/python test/benchmarks/bench_parameter_apply.py [--requests 400]
 
@@ -37,14 +38,13 @@ import sys
 import tempfile
 import time
 
-import numpy as np
-
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / 'test'))
 
 from node_harness import Client, node_env, private_ns, start_node, stop_node  # noqa: E402
+import numpy as np  # noqa: E402
 
-PLAIN = '''
+PLAIN = """
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
 rclpy.init()
@@ -55,7 +55,7 @@ try:
     rclpy.spin(node)
 except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
     pass
-'''
+"""
 
 
 def cpu_s(pid):
@@ -81,7 +81,7 @@ def measure(client, pid, requests, values_of):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--requests', type=int, default=400)
     args = parser.parse_args()
     rows = []

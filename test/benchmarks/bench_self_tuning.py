@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Self-tuning on the simulated crane: the tuned ZV beside the paper's fixed shapers, one run.
+"""
+Self-tuning on the simulated crane: the tuned ZV beside the paper's fixed shapers, one run.
 
     PYTHONPATH=. .venv/bin/python test/benchmarks/bench_self_tuning.py [OUT_DIR] [--moves 3]
 
@@ -40,15 +41,13 @@ import os
 import sys
 import time
 
-import numpy as np
-
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 
-from crane_sim.dynamics import natural_frequency_hz  # noqa: E402
 from crane_sim.analysis import PAPER_LENGTHS, parse_spec  # noqa: E402
+from crane_sim.dynamics import natural_frequency_hz  # noqa: E402
 from crane_sim.rig import Rig  # noqa: E402
-from crane_sim.tuning_session import (TunerLink, measure_references, plot_session,  # noqa: E402
-                                      run_session)
+from crane_sim.tuning_session import (measure_references, plot_session,  # noqa: E402
+                                      run_session, TunerLink)
 
 FIXED = ('zv', 'um_si:insensitivity=0.5', 'sna_si:negative_amplitude=0.25,insensitivity=0.5')
 DAMPING = 0.05
@@ -56,7 +55,8 @@ DAMPED_LENGTHS = (0.6, 1.2)
 
 
 class DampedRig(Rig):
-    """The rig with a damped crane: ``swing_damping_ratio`` is a start-up parameter.
+    """
+    The rig with a damped crane: ``swing_damping_ratio`` is a start-up parameter.
 
     Every node of the rig gets the override; only the crane declares it (the
     others ignore an override they do not declare).
@@ -93,7 +93,7 @@ def plot_hoist(rows, path):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('out', nargs='?', default='.')
     ap.add_argument('--moves', type=int, default=3)
     ap.add_argument('--lengths', type=float, nargs='+', default=list(PAPER_LENGTHS))

@@ -13,7 +13,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Benchmark the shaper node against a plain rclpy relay, in one run.
+"""
+Benchmark the shaper node against a plain rclpy relay, in one run.
 
     .venv/bin/python test/benchmarks/bench_shaper_node.py [--seconds 6] [--redesign um_si]
         [--min-inputs 1200] [--at-work-seconds 10] [--phases latency,jitter,at_work]
@@ -70,10 +71,10 @@ import time
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FREQ = 0.001
 REDESIGNS = {
-    'um_si': [dict(method='um_si', insensitivity=0.5), dict(method='sna_si', insensitivity=0.5,
-              negative_amplitude=0.5), dict(method='um_si', insensitivity=0.45),
-              dict(method='sna_si', insensitivity=0.5, negative_amplitude=0.25)],
-    'ei': [dict(method='ei'), dict(method='zvd'), dict(method='um_zv'), dict(method='um_ei')],
+    'um_si': [{'method': 'um_si', 'insensitivity': 0.5}, {'method': 'sna_si', 'insensitivity': 0.5,
+              'negative_amplitude': 0.5}, {'method': 'um_si', 'insensitivity': 0.45},
+              {'method': 'sna_si', 'insensitivity': 0.5, 'negative_amplitude': 0.25}],
+    'ei': [{'method': 'ei'}, {'method': 'zvd'}, {'method': 'um_zv'}, {'method': 'um_ei'}],
 }
 CHANNELS = ['linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z']
 
@@ -102,7 +103,8 @@ def role_baseline(args):
 
 
 def role_sender(args):
-    """One process for every phase: reads a phase per stdin line, answers on stdout.
+    """
+    One process for every phase: reads a phase per stdin line, answers on stdout.
 
     A phase publishes (u, u^2) for u = first.. on one channel pair at a rate;
     the answer is the send times. One long-lived sender keeps process
@@ -155,7 +157,8 @@ def role_sender(args):
 
 
 def role_redesigner(args, designs=None, period=1.0, atomic=False):
-    """Ask the shaper node for a new design every `period` s; log each answer.
+    """
+    Ask the shaper node for a new design every `period` s; log each answer.
 
     `designs` (default: the --redesign family) are taken in turn. Each
     request waits for its answer; the next goes out `period` after the last
@@ -270,12 +273,12 @@ class Receiver:
 
 
 def pair(p):
-    """The two Twist channels of pair `p` (0, 1 or 2)."""
+    """Return the two Twist channels of pair `p` (0, 1 or 2)."""
     return 2 * p, 2 * p + 1
 
 
 def make_input(p, k):
-    """The Twist input number `k` on pair `p`: (k, k^2), other channels 0."""
+    """Return the Twist input number `k` on pair `p`: (k, k^2), other channels 0."""
     from geometry_msgs.msg import Twist
     msg = Twist()
     for ch, v in zip(pair(p), (k, k * k)):
@@ -343,15 +346,16 @@ def describe_runs(indices):
     return ', '.join(runs)
 
 
-AT_WORK = [('UM-SI I=0.5', dict(method='um_si', insensitivity=0.5)),
-           ('SNA-SI I=0.5 A=0.5', dict(method='sna_si', insensitivity=0.5,
-                                       negative_amplitude=0.5))]
+AT_WORK = [('UM-SI I=0.5', {'method': 'um_si', 'insensitivity': 0.5}),
+           ('SNA-SI I=0.5 A=0.5', {'method': 'sna_si', 'insensitivity': 0.5,
+                                       'negative_amplitude': 0.5})]
 AT_WORK_FREQ = 0.74          # the paper's crane
 SLACK_S = 1e-3               # node clock read -> DDS source timestamp, both ends
 
 
 def step_hold(times, rate, lo=0.03, hi=0.06):
-    """Inputs per step so that no two impulses of different steps fall due together.
+    """
+    Inputs per step so that no two impulses of different steps fall due together.
 
     Impulse i of step j falls due at j H + t_i: pick the H (in input periods)
     whose closest pair of such times, over steps, is furthest apart.
@@ -367,7 +371,8 @@ def step_hold(times, rate, lo=0.03, hi=0.06):
 
 
 def decode_at_work(received, src, sent, p, hold, steps, amps, times):
-    """Name every event (step j, impulse i) in the outputs; lateness and exactness.
+    """
+    Name every event (step j, impulse i) in the outputs; lateness and exactness.
 
     Step j (1..steps) moves pair `p` from (j-1, (j-1)^2) to (j, j^2), so its
     impulse i adds A_i (1, 2j - 1): the ratio names the step. An event is
@@ -382,6 +387,7 @@ def decode_at_work(received, src, sent, p, hold, steps, amps, times):
     latency (ms), 'mismatch' (outputs no set of due events explains),
     'ambiguous', 'missing' (events never seen), 'restamped' (outputs whose
     source timestamp was more than SLACK_S late).
+
     """
     import itertools
     import numpy as np
@@ -436,8 +442,8 @@ def decode_at_work(received, src, sent, p, hold, steps, amps, times):
                 pending.remove(e)
                 later.append((rns - t_sent) * 1e-6 - times[i] * 1e3)
     missing = len(pending) + (steps - nxt + 1)
-    return dict(later=later, first=first, mismatch=mismatch, ambiguous=ambiguous,
-                missing=missing, outputs=len(received), restamped=restamped)
+    return {'later': later, 'first': first, 'mismatch': mismatch, 'ambiguous': ambiguous,
+                'missing': missing, 'outputs': len(received), 'restamped': restamped}
 
 
 def run_at_work(rx, p, label, design, seconds, tmp):
@@ -501,7 +507,7 @@ def jitter(received, rate, p=None):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     ap.add_argument('role', nargs='?', default='main',
                     choices=['main', 'baseline', 'sender', 'redesigner'])
     ap.add_argument('--seconds', type=float, default=6.0, help='per latency phase')
@@ -539,7 +545,7 @@ def main():
     redesign_logs = []
 
     def start_shaper(redesign=True):
-        """A fresh shaper node and a redesigner asking it for a design every second."""
+        """Return a fresh shaper node and a redesigner asking it for a design every second."""
         node = subprocess.Popen(cmd, env=env, cwd=ROOT)
         rx.set(**{'shaper.frequency_hz': FREQ})       # the service answers: the node is up
         if not redesign:

@@ -13,7 +13,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Soak the shaper node: 1 kHz moves, a retune every 0.5 s, keep_travel on.
+"""
+Soak the shaper node: 1 kHz moves, a retune every 0.5 s, keep_travel on.
 
     .venv/bin/python test/benchmarks/bench_soak.py [--duration 600] [--input-rate 1000]
         [--travel-rtol 1e-4] [--rss-limit-mb 5] [--json FILE]
@@ -92,12 +93,12 @@ RAMP_S, HOLD_S, REST_S = 1.0, 2.5, 6.0
 # Longest shaper below is 1.7 s: the hold covers it; a correction ends
 # 3 shaper durations after its retune, within the rest.
 DESIGNS = [
-    dict(method='zv'), dict(method='zvd'), dict(method='ei'), dict(method='um_zv'),
-    dict(method='um_zvd'), dict(method='um_ei'), dict(method='si', insensitivity=0.3),
-    dict(method='um_si', insensitivity=0.3), dict(method='sna_si', insensitivity=0.4,
-                                                  negative_amplitude=0.25),
-    dict(method='si', insensitivity=0.5), dict(method='um_si', insensitivity=0.5),
-    dict(method='sna_si', insensitivity=0.5, negative_amplitude=0.5),
+    {'method': 'zv'}, {'method': 'zvd'}, {'method': 'ei'}, {'method': 'um_zv'},
+    {'method': 'um_zvd'}, {'method': 'um_ei'}, {'method': 'si', 'insensitivity': 0.3},
+    {'method': 'um_si', 'insensitivity': 0.3}, {'method': 'sna_si', 'insensitivity': 0.4,
+                                                  'negative_amplitude': 0.25},
+    {'method': 'si', 'insensitivity': 0.5}, {'method': 'um_si', 'insensitivity': 0.5},
+    {'method': 'sna_si', 'insensitivity': 0.5, 'negative_amplitude': 0.5},
 ]
 TIMER_HZ = 1.0
 INPUT_TIMEOUT_S = 0.0            # never: a stalled sender must not stop a move
@@ -171,7 +172,7 @@ def role_sender(args):
 
 def role_retuner(args):
     """set_parameters_atomically every 0.5 s, round DESIGNS (bench_shaper_node's redesigner)."""
-    full = [dict(dict(insensitivity=0.0, negative_amplitude=0.5, frequency_hz=0.74), **d)
+    full = [dict({'insensitivity': 0.0, 'negative_amplitude': 0.5, 'frequency_hz': 0.74}, **d)
             for d in DESIGNS]
     role_redesigner(args, designs=full, period=0.5, atomic=True)
 
@@ -208,7 +209,7 @@ def cpu_s(pid):
 
 
 def analyse(rec, outputs, relay_out, args):
-    """The figures and pass/fail of one soak, from the recorded streams."""
+    """Return the figures and pass/fail of one soak, from the recorded streams."""
     import numpy as np
     sent = np.array(rec['sent'], dtype=np.int64)
     n_in = len(sent)
@@ -277,27 +278,27 @@ def analyse(rec, outputs, relay_out, args):
     excess = [max(0.0, abs(o - i) - r) / abs(i) for _, _, i, o, r in travel if i != 0.0]
     rel = [abs(o - i) / abs(i) for _, _, i, o, _ in travel if i != 0.0]
     env_tol = 1e-9
-    return dict(
-        inputs=n_in, outputs=len(outputs), published=published, sequence_gaps=gaps,
-        first_sequence_is_1=starts_at_one, timer_outputs=ticks, lost=lost,
-        unanswered=unanswered, sender_stalls=rec['stalls'],
-        envelope_worst_excess=worst_env, envelope_ok=worst_env <= env_tol,
-        travel=travel, travel_worst_rel=max(rel) if rel else float('nan'),
-        travel_worst_excess_rel=max(excess) if excess else float('nan'),
-        travel_ok=bool(excess) and max(excess) <= args.travel_rtol,
-        answers_valid=answers_valid,
-        shaper_latency_ms=dict(zip(('p50', 'p99'), percentiles(list(lat) if answers_valid
+    return {
+        'inputs': n_in, 'outputs': len(outputs), 'published': published, 'sequence_gaps': gaps,
+        'first_sequence_is_1': starts_at_one, 'timer_outputs': ticks, 'lost': lost,
+        'unanswered': unanswered, 'sender_stalls': rec['stalls'],
+        'envelope_worst_excess': worst_env, 'envelope_ok': worst_env <= env_tol,
+        'travel': travel, 'travel_worst_rel': max(rel) if rel else float('nan'),
+        'travel_worst_excess_rel': max(excess) if excess else float('nan'),
+        'travel_ok': bool(excess) and max(excess) <= args.travel_rtol,
+        'answers_valid': answers_valid,
+        'shaper_latency_ms': dict(zip(('p50', 'p99'), percentiles(list(lat) if answers_valid
                                                              else []))),
-        shaper_latency_max_ms=float(np.max(lat)) if answers_valid else float('nan'),
-        relay_latency_ms=dict(zip(('p50', 'p99'), percentiles(r_lat))),
-        relay_latency_max_ms=max(r_lat) if r_lat else float('nan'), relay_lost=r_lost,
-        syncs=rec['syncs'], travel_rtol=args.travel_rtol, rss_limit_mb=args.rss_limit_mb,
-        lost_ok=(lost == 0 and gaps == 0 and starts_at_one and unanswered == 0),
-    )
+        'shaper_latency_max_ms': float(np.max(lat)) if answers_valid else float('nan'),
+        'relay_latency_ms': dict(zip(('p50', 'p99'), percentiles(r_lat))),
+        'relay_latency_max_ms': max(r_lat) if r_lat else float('nan'), 'relay_lost': r_lost,
+        'syncs': rec['syncs'], 'travel_rtol': args.travel_rtol, 'rss_limit_mb': args.rss_limit_mb,
+        'lost_ok': (lost == 0 and gaps == 0 and starts_at_one and unanswered == 0),
+    }
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     ap.add_argument('role', nargs='?', default='main',
                     choices=['main', 'baseline', 'sender', 'retuner'])
     ap.add_argument('--duration', type=float, default=600.0, help='input seconds')
@@ -406,10 +407,10 @@ def main():
                node_cpu_percent=None if rss0 is None else
                100.0 * (cpu1 - cpu0) / (t_cpu1 - t_cpu0))
     res['rss_ok'] = res['rss_growth_mb'] is not None and res['rss_growth_mb'] < args.rss_limit_mb
-    res['retunes'] = dict(answered=len(retunes), accepted=sum(1 for r in retunes if r[1]),
-                          round_trip_p50_s=percentiles([r[0] for r in retunes])[0],
-                          round_trip_max_s=max((r[0] for r in retunes), default=float('nan')),
-                          refusals=sorted({r[2] for r in retunes if not r[1]}))
+    res['retunes'] = {'answered': len(retunes), 'accepted': sum(1 for r in retunes if r[1]),
+                          'round_trip_p50_s': percentiles([r[0] for r in retunes])[0],
+                          'round_trip_max_s': max((r[0] for r in retunes), default=float('nan')),
+                          'refusals': sorted({r[2] for r in retunes if not r[1]})}
     # The per-move travel is printed, not judged: a move may leave a debt that a
     # later one pays (the keeper's rule), which the stream does not show.
     res['ok'] = res['lost_ok'] and res['envelope_ok'] and res['rss_ok']

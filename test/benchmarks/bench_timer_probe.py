@@ -13,7 +13,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""What delays the shaper node's output timer: its ticks, timed inside the node.
+"""
+What delays the shaper node's output timer: its ticks, timed inside the node.
 
     .venv/bin/python test/benchmarks/bench_timer_probe.py [--rate 500] [--seconds 20]
         [--switch-interval 5e-4] [--no-redesign]
@@ -61,8 +62,11 @@ def timed(name, method):
 
 
 def instrumented_node_module():
-    """input_shaper_ros.shaper_node with TIMED's methods timed (here only, not in
-    the design worker, which imports this file afresh)."""
+    """
+    Return input_shaper_ros.shaper_node with TIMED's methods timed.
+
+    Timed here only, not in the design worker, which imports this file afresh.
+    """
     sys.path.insert(0, str(ROOT))
     from input_shaper_ros import shaper_node
     for name in TIMED:
@@ -136,7 +140,7 @@ def report(args):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     ap.add_argument('--rate', type=float, default=500.0, help='publish_rate_hz')
     ap.add_argument('--seconds', type=float, default=20.0)
     ap.add_argument('--switch-interval', type=float, default=5e-4,

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Benchmark: the paper's Fig. 10 as a measurement, on a double-pendulum crane.
+"""
+Benchmark: the paper's Fig. 10 as a measurement, on a double-pendulum crane.
 
     .venv/bin/python test/benchmarks/bench_two_mode.py [OUT_DIR] [--trials N]
 
@@ -41,9 +42,6 @@ import os
 import sys
 import time
 
-import numpy as np
-from scipy.optimize import brentq
-
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, ROOT)
 sys.path.insert(0, os.path.join(ROOT, 'test'))
@@ -54,6 +52,8 @@ from crane_sim.experiment import run_experiment  # noqa: E402
 from crane_sim.rig import Rig  # noqa: E402
 from input_shaper_ros.shapers import design_shaper  # noqa: E402
 from input_shaper_ros.vibration import high_mode_excitation  # noqa: E402
+import numpy as np  # noqa: E402
+from scipy.optimize import brentq  # noqa: E402
 from two_mode_loop import two_mode_move  # noqa: E402
 
 SHAPERS = ('zv', 'um_zv', 'um_zvd', 'um_si:insensitivity=0.5',
@@ -73,7 +73,7 @@ def configurations():
 
 
 def two_mode_rows(spec, cable, rigging, trials, rig):
-    """The two-mode shaper's rows through the node, or (None, reason) if it refuses it."""
+    """Return the two-mode shaper's rows through the node, or (None, reason) if it refuses it."""
     try:
         return run_experiment([spec], [cable], trials, rig, progress=False), None
     except ExperimentError as exc:
@@ -81,7 +81,7 @@ def two_mode_rows(spec, cable, rigging, trials, rig):
 
 
 def offline_rows(spec, cable, rigging, trials):
-    """The two-mode shaper's rows from the node-less loop (camera, tracker, modal fit)."""
+    """Return the two-mode shaper's rows from the node-less loop (camera, tracker, modal fit)."""
     unshaped = design_shaper('zv', frequency_hz=50.0)
     refs = [two_mode_move(unshaped, cable, rigging, HOOK_MASS, PAYLOAD_MASS, seed=k)[0]
             for k in range(trials)]
@@ -145,7 +145,7 @@ def plot(rows_by_config, path):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('out', nargs='?', default='crane_figures')
     ap.add_argument('--trials', type=int, default=2)
     args = ap.parse_args()

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Camera + tracker throughput: frames per second, and the sim-time speed factor.
+"""
+Camera + tracker throughput: frames per second, and the sim-time speed factor.
 
 Not collected by pytest. Run from the repository root::
 
@@ -31,20 +32,19 @@ time the vision keeps up with a 30 fps camera. Medians over repeats.
 """
 import argparse
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
-
-import numpy as np
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
-from crane_sim.camera import PayloadRenderer, PinholeCamera, payload_in_camera  # noqa: E402
+from crane_sim.camera import payload_in_camera, PayloadRenderer, PinholeCamera  # noqa: E402
 from crane_sim.tracker import PayloadTracker  # noqa: E402
+import numpy as np  # noqa: E402
 
 FPS = 30.0
 
@@ -79,7 +79,7 @@ def bench_in_process(frames, repeats):
 
 
 def bench_hook(frames, repeats):
-    """The tracker node's path, locate_with_hook, against locate, without and with a hook."""
+    """Return the tracker node's path, locate_with_hook, against locate, without and with a hook."""
     cam = PinholeCamera()
     renderer, tracker = PayloadRenderer(cam, seed=1), PayloadTracker(cam)
     t = np.arange(frames) / FPS
@@ -207,7 +207,7 @@ def bench_ros(frames, repeats, window):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('--frames', type=int, default=300)
     ap.add_argument('--repeats', type=int, default=5)
     ap.add_argument('--window', type=int, default=20, help='frames in flight (ROS)')
