@@ -12,10 +12,9 @@ import math
 
 import numpy as np
 
-from input_shaper_ros.shaper_params import request_from_values
-from input_shaper_ros.shapers import (DEFAULT_DAMPING_RATIO, DEFAULT_FREQUENCY_HZ,
-                                      DEFAULT_NEGATIVE_AMPLITUDE, DEFAULT_VTOL,
-                                      ShaperDesignError, design, design_shaper)
+from input_shaper_ros.spec import MODE2_PREFIX, ShaperSpec, SpecError, planned_shaper
+from input_shaper_ros.spec import parse_spec as _parse_spec
+from input_shaper_ros.shapers import DEFAULT_FREQUENCY_HZ
 from input_shaper_ros.vibration import residual_vibration
 
 from .dynamics import GRAVITY, natural_frequency_hz
@@ -45,8 +44,6 @@ PAPER_LENGTHS = tuple(float(x) for x in np.round(np.linspace(0.38, 1.57, 10), 3)
 #: Bridge velocity of every move, m/s: a 3-5 deg unshaped swing, linear range.
 MOVE_VELOCITY = 0.15
 
-_SPEC_KEYS = {'frequency_hz': float, 'damping_ratio': float, 'vtol': float,
-              'insensitivity': float, 'negative_amplitude': float, 'band': None}
 
 # Near-identity design for the unshaped references: a ZV shaper at 50 Hz has
 # its two half impulses 10 ms apart, which changes a 0.4-0.8 Hz swing by
@@ -75,8 +72,6 @@ def check_length(length):
     return float(length)
 
 
-#: Prefix of the shaper node's parameters for the second factor of a two-mode shaper.
-MODE2_PREFIX = 'shaper.mode2.'
 
 
 def check_rigging(rigging_length, hook_mass, payload_mass):
@@ -88,114 +83,12 @@ def check_rigging(rigging_length, hook_mass, payload_mass):
             raise ExperimentError(f'{name} mass {mass:g} kg is outside 0.01-1000 kg')
 
 
-@dataclass(frozen=True)
-class ShaperSpec:
-    """A shaper as given on the command line, and its design.
-
-    A convolution ``SPEC*SPEC`` (a two-mode shaper) has its two single
-    specs in `factors`; `method` is then ``'first*second'``, `params` the
-    first factor's and `shaper` the product (:meth:`Shaper.convolve`).
-    """
-
-    text: str
-    method: str
-    params: dict
-    shaper: object
-    factors: tuple = ()
-
-    def node_parameters(self):
-        """``shaper.*`` parameters for the shaper node (defaults for the rest).
-
-        A two-mode shaper's second factor goes in the same names under
-        :data:`MODE2_PREFIX` (``shaper.mode2.method``, ``shaper.mode2.frequency_hz``, ...).
-        """
-        if self.factors:
-            first, second = self.factors
-            p = first.node_parameters()
-            p.update({MODE2_PREFIX + k[len('shaper.'):]: v
-                      for k, v in second.node_parameters().items()})
-            return p
-        # Every design parameter is sent, so nothing is left over from the last spec
-        # (insensitivity 0 = the method's own, as in the node).
-        p = {'shaper.method': self.method,
-             'shaper.frequency_hz': float(self.params.get('frequency_hz', DESIGN_FREQUENCY_HZ)),
-             'shaper.damping_ratio': float(self.params.get('damping_ratio',
-                                                           DEFAULT_DAMPING_RATIO)),
-             'shaper.vtol': float(self.params.get('vtol', DEFAULT_VTOL)),
-             'shaper.negative_amplitude': float(self.params.get('negative_amplitude',
-                                                                DEFAULT_NEGATIVE_AMPLITUDE))}
-        p['shaper.insensitivity'] = float(self.params.get('insensitivity', 0.0))
-        # An empty band means none (insensitivity applies).
-        p['shaper.band'] = [float(b) for b in self.params.get('band', ())]
-        return p
-
-
 def parse_spec(text):
-    """Parse ``method[:key=value,...]`` or ``SPEC*SPEC`` and design it.
-
-    Each factor is designed at 0.74 Hz with zero damping unless it says
-    otherwise; ``band`` takes two values separated by ``/``:
-    ``si:band=0.7/1.4``. ``SPEC*SPEC`` is the two factors' convolution, a
-    shaper for two modes: ``sna_si:negative_amplitude=0.25*zv:frequency_hz=2.1``.
-    Raises :class:`ExperimentError` with a one-line reason.
-    """
-    if not isinstance(text, str) or not text.strip():
-        raise ExperimentError('empty shaper spec')
-    parts = text.strip().split('*')
-    if len(parts) == 1:
-        return _parse_single(parts[0], text)
-    if len(parts) > 2:
-        raise ExperimentError(f"shaper spec '{text}' has {len(parts)} factors; "
-                              f'a convolution takes two (SPEC*SPEC)')
-    factors = tuple(_parse_single(part, text) for part in parts)
-    return ShaperSpec(text.strip(), f'{factors[0].method}*{factors[1].method}',
-                      factors[0].params, factors[0].shaper.convolve(factors[1].shaper),
-                      factors)
-
-
-def planned_shaper(node_parameters):
-    """The shaper the node designs from `node_parameters` (both factors if two-mode).
-
-    Raises :class:`ShaperDesignError` as the node's design would.
-    """
-    first = {k: v for k, v in node_parameters.items() if not k.startswith(MODE2_PREFIX)}
-    shaper = design(request_from_values(first))
-    second = {'shaper.' + k[len(MODE2_PREFIX):]: v for k, v in node_parameters.items()
-              if k.startswith(MODE2_PREFIX)}
-    if second.get('shaper.method'):
-        shaper = shaper.convolve(design(request_from_values(second)))
-    return shaper
-
-
-def _parse_single(part, text):
-    """One factor ``method[:key=value,...]`` of the spec `text`, designed."""
-    if not part.strip():
-        raise ExperimentError(f"empty factor in shaper spec '{text}'")
-    method, _, rest = part.strip().partition(':')
-    params = {}
-    for item in filter(None, (s.strip() for s in rest.split(','))):
-        key, eq, value = item.partition('=')
-        key = key.strip().replace('-', '_')
-        if not eq or key not in _SPEC_KEYS:
-            raise ExperimentError(f"bad item '{item}' in shaper spec '{text}'; use key=value "
-                                  f"with key one of {', '.join(_SPEC_KEYS)}")
-        try:
-            if key == 'band':
-                params[key] = tuple(float(v) for v in value.split('/'))
-            else:
-                params[key] = float(value)
-        except ValueError:
-            raise ExperimentError(f"bad value '{value}' for {key} in shaper spec '{text}'") \
-                from None
-    design = dict(params)
-    design.setdefault('frequency_hz', DESIGN_FREQUENCY_HZ)
+    """:func:`input_shaper_ros.spec.parse_spec`, its errors as :class:`ExperimentError`."""
     try:
-        shaper = design_shaper(method, **design)
-    except ShaperDesignError as exc:
-        raise ExperimentError(f"shaper spec '{text}': {exc}") from None
-    except TypeError as exc:
-        raise ExperimentError(f"shaper spec '{text}': {exc}") from None
-    return ShaperSpec(part.strip(), shaper.method, params, shaper)
+        return _parse_spec(text)
+    except SpecError as exc:
+        raise ExperimentError(str(exc)) from None
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ from .shapers import (DAMPING_RATIO_MAX, DEFAULT_DAMPING_RATIO, DEFAULT_FREQUENC
                       DEFAULT_INSENSITIVITY, DEFAULT_NEGATIVE_AMPLITUDE, DEFAULT_VTOL, METHODS,
                       ShaperDesignError, design_shaper)
 from . import vibration
+from .spec import is_spec, parse_spec
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -29,7 +30,13 @@ def build_parser():
         prog='shaper-design',
         description='Design an input shaper (Vaughan, Yano & Singhose) and report its '
                     'duration, insensitivity, efficiency and high-mode excitation.')
-    parser.add_argument('method', help='one of: ' + ', '.join(METHODS))
+    parser.add_argument('method', metavar='METHOD',
+                        help='one of: ' + ', '.join(METHODS) + '; or a SPEC '
+                             'method:key=value,... or SPEC*SPEC (a two-mode shaper, the '
+                             'convolution, e.g. sna_si:negative_amplitude=0.25*zv:frequency_hz=2.1), '
+                             'which carries its own parameters (0.74 Hz unless it says otherwise; '
+                             'the design options below are for a plain METHOD) and is reported at '
+                             'the first factor\'s mode')
     parser.add_argument('--frequency-hz', type=float, default=DEFAULT_FREQUENCY_HZ,
                         help=f'modeled natural frequency, Hz (default {DEFAULT_FREQUENCY_HZ:g})')
     parser.add_argument('--damping-ratio', type=float, default=DEFAULT_DAMPING_RATIO,
@@ -113,8 +120,16 @@ def main(argv=None):
     request = {'insensitivity': args.insensitivity, 'band': args.band,
                'negative_amplitude': args.negative_amplitude}
     try:
-        shaper = design_shaper(args.method, args.frequency_hz, args.damping_ratio, args.vtol,
-                               args.insensitivity, args.band, args.negative_amplitude)
+        if is_spec(args.method):
+            spec = parse_spec(args.method)
+            shaper = spec.shaper
+            first = spec.factors[0] if spec.factors else spec
+            args.vtol = first.params.get('vtol', DEFAULT_VTOL)
+            request = {'spec': spec.text}
+        else:
+            shaper = design_shaper(args.method, args.frequency_hz, args.damping_ratio,
+                                   args.vtol, args.insensitivity, args.band,
+                                   args.negative_amplitude)
     except ShaperDesignError as error:
         print(f'shaper-design: error: {error}', file=sys.stderr)
         return 2

@@ -3,6 +3,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 
@@ -58,3 +59,26 @@ def test_plot_writes_a_png(tmp_path):
     out = run('zvd', '--plot', str(path))
     assert out.returncode == 0, out.stderr
     assert path.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+def test_a_spec_product_prints_the_convolution_and_its_metrics_at_the_first_mode():
+    from input_shaper_ros.shapers import design_shaper
+    res = run('sna_si:negative_amplitude=0.25,insensitivity=0.5*zv:frequency_hz=2.1', '--json')
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    product = design_shaper('sna_si', 0.74, negative_amplitude=0.25, insensitivity=0.5) \
+        .convolve(design_shaper('zv', 2.1))
+    np.testing.assert_allclose(out['amplitudes'], product.amplitudes, atol=1e-12)
+    np.testing.assert_allclose(out['times'], product.times, atol=1e-12)
+    assert out['method'] == 'sna_si*zv' and out['frequency_hz'] == 0.74
+    # The second factor costs duration, and the metrics are the first mode's.
+    assert out['duration_periods'] > 1.134 and out['insensitivity'] >= 0.5 - 1e-6
+
+
+@pytest.mark.parametrize('spec, words', [('zv*', 'empty factor'), ('zv*zv*zv', 'two'),
+                                         ('zv*nope', 'unknown method'),
+                                         ('zv:frequency_hz=-1*zv', 'frequency')])
+def test_a_bad_spec_is_one_line_and_exit_2(spec, words):
+    res = run(spec)
+    assert res.returncode == 2 and res.stdout == ''
+    assert res.stderr.count('\n') == 1 and words in res.stderr, res.stderr
