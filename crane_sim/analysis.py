@@ -1,4 +1,19 @@
-"""The crane experiment's pure analysis: no ROS, testable on its own.
+# Copyright 2026 The input_shaper_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The crane experiment's pure analysis: no ROS, testable on its own.
 
 Shaper specs as given on the command line and their designs, the timeline of
 a move, the theoretical vibration (the paper's eq. (1) at the pendulum's
@@ -10,16 +25,15 @@ the JSON rows with their aggregation. The rig that runs the moves is
 from dataclasses import dataclass
 import math
 
+from input_shaper_ros.shapers import DEFAULT_FREQUENCY_HZ
+from input_shaper_ros.spec import MODE2_PREFIX, planned_shaper, ShaperSpec, SpecError
+from input_shaper_ros.spec import parse_spec as _parse_spec
+from input_shaper_ros.vibration import residual_vibration
 import numpy as np
 
-from input_shaper_ros.spec import MODE2_PREFIX, ShaperSpec, SpecError, planned_shaper
-from input_shaper_ros.spec import parse_spec as _parse_spec
-from input_shaper_ros.shapers import DEFAULT_FREQUENCY_HZ
-from input_shaper_ros.vibration import residual_vibration
-
 from .dynamics import GRAVITY, natural_frequency_hz
-from .simclock import COMMAND_TOLERANCE, NOW_TOLERANCE_S
 from .modes import residual_amplitude
+from .simclock import COMMAND_TOLERANCE, NOW_TOLERANCE_S
 
 __all__ = ['DESIGN_FREQUENCY_HZ', 'PAPER_SHAPERS', 'PAPER_LENGTHS', 'MOVE_VELOCITY',
            'UNSHAPED_PARAMETERS', 'LENGTH_RANGE_M', 'ExperimentError', 'MoveRefused',
@@ -72,10 +86,8 @@ def check_length(length):
     return float(length)
 
 
-
-
 def check_rigging(rigging_length, hook_mass, payload_mass):
-    """ExperimentError unless the rigging (m, 0 = none) and the masses (kg) are in range."""
+    """Raise ExperimentError unless the rigging (m, 0 = none) and the masses (kg) are in range."""
     if not (math.isfinite(rigging_length) and 0.0 <= rigging_length <= 1.0):
         raise ExperimentError(f'rigging length {rigging_length:g} m is outside 0-1 m')
     for name, mass in (('hook', hook_mass), ('payload', payload_mass)):
@@ -109,7 +121,8 @@ class MovePlan:
 
 
 def plan_move(shaper_duration, length, periods=1.5, settle=0.4, g=GRAVITY, frequency_hz=None):
-    """The move's timeline: shaped command, servo settling, `periods` swing periods.
+    """
+    Return the move's timeline: shaped command, servo settling, `periods` swing periods.
 
     The period is the pendulum's of `length`, or 1 / `frequency_hz` (a double
     pendulum's first mode).
@@ -120,7 +133,8 @@ def plan_move(shaper_duration, length, periods=1.5, settle=0.4, g=GRAVITY, frequ
 
 def theoretical_vibration(shaper, length, design_frequency_hz=DESIGN_FREQUENCY_HZ, g=GRAVITY,
                           frequency_hz=None):
-    """(normalized frequency, V in percent) of `shaper` on a pendulum of `length`.
+    """
+    Return (normalized frequency, V in percent) of `shaper` on a pendulum of `length`.
 
     At `frequency_hz` instead if given (a double pendulum's mode): eq. (1).
     """
@@ -131,7 +145,8 @@ def theoretical_vibration(shaper, length, design_frequency_hz=DESIGN_FREQUENCY_H
 
 
 def measure_residual(times, x, y, start, end):
-    """Residual swing amplitude (m) from tracker samples in [start, end].
+    """
+    Residual swing amplitude (m) from tracker samples in [start, end].
 
     A sinusoid (frequency fitted too: camera data only) with an offset, per
     axis, by :func:`crane_sim.tracker.residual_amplitude`; returns the peak
@@ -143,7 +158,8 @@ def measure_residual(times, x, y, start, end):
 
 
 def planned_commands(t0, amplitudes, times, old, new):
-    """The shaped command of a step `old` -> `new` at `t0`: [(time s, level)] per change.
+    """
+    Return the shaped command of a step `old` -> `new` at `t0`: [(time s, level)] per change.
 
     The shaper's output after impulse i is ``old + (A_0 + ... + A_i) (new - old)``
     from ``t0 + t_i`` on (eq. (1)'s impulse train applied to a step); an
@@ -161,7 +177,8 @@ def planned_commands(t0, amplitudes, times, old, new):
 
 def check_executed(planned, applied, events, ticked, late=(), time_tol=NOW_TOLERANCE_S,
                    value_tol=COMMAND_TOLERANCE):
-    """'' if the crane ran the move as planned, else a one-line reason.
+    """
+    '' if the crane ran the move as planned, else a one-line reason.
 
     Parameters
     ----------
@@ -174,6 +191,9 @@ def check_executed(planned, applied, events, ticked, late=(), time_tol=NOW_TOLER
         Event ticks planned (those after the move's start) and those the crane ticked.
     late : list of float
         Event ticks at which the crane's wait for a new command timed out.
+    time_tol, value_tol : float
+        How far an applied change's sim time (s) and command may be from the plan.
+
     """
     def show(rows):
         return '[' + ', '.join(f'({r[0]:.6f}, {r[1]:.6g})' for r in rows[:12]) + \
@@ -201,11 +221,13 @@ def check_executed(planned, applied, events, ticked, late=(), time_tol=NOW_TOLER
 
 def result_row(spec, length, trial, amplitude, reference, frequencies_hz=None,
                second=None):
-    """The JSON row of one shaped move: measured next to theoretical vibration.
+    """
+    Return the JSON row of one shaped move: measured next to theoretical vibration.
 
     Parameters
     ----------
     spec : ShaperSpec
+        The shaper of the move.
     length : float
         Cable length, m.
     trial : int
@@ -220,6 +242,7 @@ def result_row(spec, length, trial, amplitude, reference, frequencies_hz=None,
         A double pendulum's second-mode residual of this move and of the
         unshaped moves, m: adds ``second_mode_frequency_hz``,
         ``measured_second_mode_vibration`` and ``theoretical_second_mode_vibration``.
+
     """
     f1 = frequencies_hz[0] if frequencies_hz else None
     nf, v_theory = theoretical_vibration(spec.shaper, length, frequency_hz=f1)
@@ -242,7 +265,8 @@ def result_row(spec, length, trial, amplitude, reference, frequencies_hz=None,
 
 
 def aggregate(rows):
-    """Group rows by (shaper, length): mean, min, max of measured vibration.
+    """
+    Group rows by (shaper, length): mean, min, max of measured vibration.
 
     Rows of a double pendulum also give ``second_mean``, ``second_min``,
     ``second_max``, ``second_mode_frequency_hz`` and ``theoretical_second_mode_vibration``.

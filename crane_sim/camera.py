@@ -153,7 +153,7 @@ class PinholeCamera:
                          self.fy * p[:, 1] / z + self.cy], axis=-1)
 
     def ray(self, u, v):
-        """Return the un-normalised viewing ray (x/z, y/z, 1) through pixel (u, v)."""
+        """Return the un-normalised viewing ray through pixel (u, v): (x/z, y/z, 1)."""
         u, v = np.broadcast_arrays(np.asarray(u, dtype=float), np.asarray(v, dtype=float))
         return np.stack([(u - self.cx) / self.fx, (v - self.cy) / self.fy,
                          np.ones_like(u)], axis=-1)
@@ -272,7 +272,7 @@ class PayloadRenderer:
         return img.astype(np.uint8)
 
     def scene(self, payload_in_camera, hook_in_camera=None):
-        """Return the frame before noise and quantisation (float32 grey levels), as :meth:`render`."""
+        """Return the noise-free, unquantised frame (float32 grey levels), as :meth:`render`."""
         cam = self.camera
         img = np.full((cam.height, cam.width), self.background, dtype=np.float32)
         self._draw_sphere(img, payload_in_camera, self.payload_radius_m,

@@ -410,7 +410,7 @@ class CraneNode(Node):
         return True
 
     def run(self, executor):
-        """Main loop: callbacks between ticks, integration between them."""
+        """Run the main loop: callbacks between ticks, integration between them."""
         self._ticks = []
         self._barrier = False
         mark = 0                       # command changes seen when the last run ended

@@ -37,7 +37,7 @@ DEMO_SHAPERS = ('zv', 'um_zv', 'sna_si:negative_amplitude=0.5,insensitivity=0.5'
 
 def run_demo(length, shapers, log, record=None):
     """
-    Moves on one rig; returns [(label, spec or None, amplitude m, samples, t0)].
+    Run the moves on one rig; return [(label, spec or None, amplitude m, samples, t0)].
 
     With `record` (an ``.mcap`` path) every topic of the loop is recorded.
     """

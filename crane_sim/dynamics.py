@@ -76,8 +76,9 @@ import math
 
 import numpy as np
 
-__all__ = ['GRAVITY', 'DESIGN_LENGTH', 'CraneParams', 'CraneState', 'Crane', 'natural_frequency_hz',
-           'length_for_frequency', 'double_pendulum_modes', 'double_pendulum_frequencies_hz']
+__all__ = ['GRAVITY', 'DESIGN_LENGTH', 'CraneParams', 'CraneState', 'Crane',
+           'natural_frequency_hz', 'length_for_frequency', 'double_pendulum_modes',
+           'double_pendulum_frequencies_hz']
 
 #: Standard gravity, m/s^2.
 GRAVITY = 9.80665
@@ -223,7 +224,7 @@ class CraneState:
 
 
 def _n_and_derivatives(sx, sy):
-    """Unit vector n(sx, sy), its Jacobian J (3x2) and the second derivatives."""
+    """Return the unit vector n(sx, sy), its Jacobian J (3x2) and the second derivatives."""
     cx, snx, cy, sny = math.cos(sx), math.sin(sx), math.cos(sy), math.sin(sy)
     n = np.array([snx * cy, sny, cx * cy])
     jac = np.array([[cx * cy, -snx * sny], [0.0, cy], [-snx * cy, -cx * sny]])

@@ -95,7 +95,7 @@ def plot_results(rows, specs, path, design_frequency_hz=DESIGN_FREQUENCY_HZ):
 
 
 def _plot_second_mode(ax, spec, points, design_frequency_hz):
-    """Return the second mode's measured points (mean, min/max) over eq. (1) around their frequencies."""
+    """Plot the second mode's measured points (mean, min/max) over eq. (1) near its frequencies."""
     f2 = np.array([a['second_mode_frequency_hz'] for a in points]) / design_frequency_hz
     nf = np.linspace(0.7 * f2.min(), 1.3 * f2.max(), 400)
     v = 100.0 * sensitivity_curve(spec.shaper.amplitudes, spec.shaper.times,

@@ -93,9 +93,11 @@ def measure_modes(times, channels, frequencies_hz, start, end):
     Parameters
     ----------
     times : array_like, shape (N,)
+        Sample times, s.
     channels : array_like, shape (C, N)
         Positions; samples where a channel is not finite are dropped.
     frequencies_hz : sequence of float
+        The mode frequencies to fit, Hz.
     start, end : float
         Window, s (`times` units).
 

@@ -82,8 +82,10 @@ class TopicRecorder:
             self._bag.add_topic(resolved, type_name, reliable=reliable, transient_local=latched)
             qos = QoSProfile(
                 depth=100,
-                reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+                reliability=(ReliabilityPolicy.RELIABLE if reliable
+                             else ReliabilityPolicy.BEST_EFFORT),
+                durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                            else DurabilityPolicy.VOLATILE))
             self._subscriptions.append(node.create_subscription(
                 message_class(type_name), topic, self._writer_for(resolved), qos, raw=True))
 

@@ -206,6 +206,7 @@ class PayloadTracker:
         Parameters
         ----------
         image : ndarray, uint8
+            The camera frame.
         range_m, hook_range_m : float, optional
             Distances of the payload and of the hook from the camera centre
             (as `range_m` of :meth:`locate`).

@@ -317,7 +317,7 @@ def measure_references(rig, tuner, lengths, trials=1, hoist_to=None):
 def run_session(rig, entries, lengths, moves=1, trials=1, hoist_to=None, tuner=None, log=None,
                 references=None, on_move=None):
     """
-    Moves in a row per (entry, length, trial); returns the JSON rows.
+    Run the moves in a row per (entry, length, trial); return the JSON rows.
 
     Parameters
     ----------
@@ -333,6 +333,8 @@ def run_session(rig, entries, lengths, moves=1, trials=1, hoist_to=None, tuner=N
         Hoisting moves to this length (see the module docstring).
     tuner : TunerLink or None
         Started here if None.
+    log : callable, optional
+        Called with each progress line (default: print to stderr).
     references : dict or None
         {length: unshaped residual, m} from :func:`measure_references` (the
         same rig, so that several sessions share them); measured if None.
@@ -474,7 +476,8 @@ def plot_tuning_demo(rows, results, length, path):
         if len(res.samples):
             est = row['estimated_frequency_hz']
             ax.plot(res.samples[:, 0] - res.t0, 1000.0 * res.direction * res.samples[:, 1],
-                    lw=1.2, label=f"move {row['move']}: ZV at {row['shaper_frequency_hz']:.4f} Hz, "
+                    lw=1.2, label=f"move {row['move']}: "
+                                  f"ZV at {row['shaper_frequency_hz']:.4f} Hz, "
                                   f"residual {row['measured_vibration']:.2f} %; estimate "
                                   + ('refused' if est is None else f'{est:.4f} Hz'))
     ax.set_xlabel('time since the move command (s)')
@@ -489,7 +492,7 @@ def plot_tuning_demo(rows, results, length, path):
 
 
 def main_tuning_demo(args, log):
-    """Return the ``crane-demo --auto-tune`` command: prints the moves, writes the figure."""
+    """Run the ``crane-demo --auto-tune`` command: print the moves, write the figure."""
     length = 1.2 if args.length is None else args.length
     try:
         check_length(length)

@@ -82,7 +82,7 @@ class _Family:
         return n >= 3 and n % 2 == 1
 
     def amplitudes_hold(self, amplitudes):
-        """Return the family's own amplitude rules, checked apart from the optimiser."""
+        """Check the family's own amplitude rules, apart from the optimiser."""
         return True
 
     def free_part(self, full):
@@ -197,7 +197,7 @@ class SnaFamily(_Family):
         return [(self.a_max, 1.0)] * ((n + 1) // 2)  # eq. (4)
 
     def _running_sum_constraints(self, n, running, running_offset):
-        """Running sums <= 1 after each odd impulse but the last, eq. (6)."""
+        """Constrain the running sums to <= 1 after each odd impulse but the last, eq. (6)."""
         rows = np.arange(0, n - 1, 2)
         if not rows.size:
             return []

@@ -177,7 +177,7 @@ def _excess(spec, a, t, dense):
 
 
 def _feasible(spec, amps, x, n, dense=None):
-    """Checked independently of the optimiser's own report."""
+    """Check feasibility independently of the optimiser's own report."""
     if x is None:
         return False
     a, t = _split(x, n, amps)

@@ -17,8 +17,9 @@ Closed-form shapers, Klipper style: each a short function of the modeled mode.
 
 ZV, MZV, ZVD, ZVDD, undamped EI / UM-ZV / SNA-ZV. Every function takes the
 modeled frequency (Hz) and damping ratio (and vtol where the method has one)
-and returns ``(amplitudes, times)``, times in seconds from 0. K = exp(-z pi / sqrt(1 - z^2)) is the decay over half a
-damped period; Td is the damped period. Nothing of the package is imported.
+and returns ``(amplitudes, times)``, times in seconds from 0.
+K = exp(-z pi / sqrt(1 - z^2)) is the decay over half a damped period; Td is
+the damped period. Nothing of the package is imported.
 """
 import math
 
@@ -49,7 +50,7 @@ def zv(frequency_hz, damping_ratio):
 
 def mzv(frequency_hz, damping_ratio):
     """
-    Modified ZV (Klipper's MZV): three impulses at 0, 3/8 and 3/4 of the damped period.
+    Design the modified ZV (Klipper's MZV): three impulses at 0, 3/8 and 3/4 of the damped period.
 
     The impulses sit at damped phases 0, 3 pi / 4 and 3 pi / 2. With
     c = (1 - 1/sqrt2, sqrt2 - 1, 1 - 1/sqrt2) the vectors c_i exp(j phi_i)

@@ -118,7 +118,7 @@ class CommandStream:
         self.last_output = self.shaper.held    # output level before any input
         self.timeouts = 0
 
-    def input(self, t, values):
+    def input(self, t, values):  # noqa: A003 (a method, reached as obj.input: shadows nothing)
         """Take an input at `t`; return the output at `t` (first impulse applied)."""
         self._push(t, values)            # validates: ValueError, state unchanged
         self.last_input, self.live, self.active = t, True, True
@@ -239,7 +239,7 @@ class TravelKeeper:
         self.debt += np.asarray(area, float)
 
     def change(self, t, before, after, amplitudes, times):
-        """Return an input change from `before` to `after` at `t`, shaped by (amplitudes, times)."""
+        """Take an input change from `before` to `after` at `t`, shaped by (amplitudes, times)."""
         du = np.asarray(after, float) - np.asarray(before, float)
         d = np.zeros(self.channels)
         for k in np.flatnonzero(du):
@@ -360,7 +360,7 @@ class _Dip:
 
     def follow(self, t, u, toward_zero, owed):
         """
-        Return the input changed to `u` at `t`: freeze or lower q; return the area change (signed).
+        Follow the input changed to `u` at `t`: freeze or lower q; return the area change (signed).
 
         Toward zero, |q| <= the input's magnitude against the dip; away from
         zero (or across it) q ends. A held level ends by itself once it has
@@ -466,7 +466,7 @@ class JointCommandStream:
             check_values(values, f'joint_command {field}')
         check_stamp(stamp, self.last_stamp, now, stale_after, 'joint_command')
 
-    def input(self, t, names, position, velocity, stamp=None):
+    def input(self, t, names, position, velocity, stamp=None):  # noqa: A003 (as above)
         """Shape a validated command; return (names, positions, velocities) at `t`."""
         names = list(names)
         layout = (tuple(names), bool(len(position)), bool(len(velocity)))

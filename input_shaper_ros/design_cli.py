@@ -1,4 +1,19 @@
-"""``shaper-design``: design one shaper, print it, optionally plot it.
+# Copyright 2026 The input_shaper_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``shaper-design``: design one shaper, print it, optionally plot it.
 
     shaper-design sna_si --insensitivity 0.5 --negative-amplitude 0.25 --json
 
@@ -11,10 +26,10 @@ import sys
 
 import numpy as np
 
-from .shapers import (DAMPING_RATIO_MAX, DEFAULT_DAMPING_RATIO, DEFAULT_FREQUENCY_HZ,
-                      DEFAULT_INSENSITIVITY, DEFAULT_NEGATIVE_AMPLITUDE, DEFAULT_VTOL, METHODS,
-                      ShaperDesignError, design_shaper)
 from . import vibration
+from .shapers import (DAMPING_RATIO_MAX, DEFAULT_DAMPING_RATIO, DEFAULT_FREQUENCY_HZ,
+                      DEFAULT_INSENSITIVITY, DEFAULT_NEGATIVE_AMPLITUDE, DEFAULT_VTOL,
+                      design_shaper, METHODS, ShaperDesignError)
 from .spec import is_spec, parse_spec
 
 
@@ -33,10 +48,11 @@ def build_parser():
     parser.add_argument('method', metavar='METHOD',
                         help='one of: ' + ', '.join(METHODS) + '; or a SPEC '
                              'method:key=value,... or SPEC*SPEC (a two-mode shaper, the '
-                             'convolution, e.g. sna_si:negative_amplitude=0.25*zv:frequency_hz=2.1), '
+                             'convolution, e.g. '
+                             'sna_si:negative_amplitude=0.25*zv:frequency_hz=2.1), '
                              'which carries its own parameters (0.74 Hz unless it says otherwise; '
                              'the design options below are for a plain METHOD) and is reported at '
-                             'the first factor\'s mode')
+                             "the first factor's mode")
     parser.add_argument('--frequency-hz', type=float, default=DEFAULT_FREQUENCY_HZ,
                         help=f'modeled natural frequency, Hz (default {DEFAULT_FREQUENCY_HZ:g})')
     parser.add_argument('--damping-ratio', type=float, default=DEFAULT_DAMPING_RATIO,
@@ -60,7 +76,7 @@ def build_parser():
 
 
 def report(shaper, vtol, request):
-    """The DESIGN.md JSON object for a designed shaper."""
+    """Return the JSON object shaper-design prints for a designed shaper."""
     out = {
         'method': shaper.method,
         'frequency_hz': shaper.frequency_hz,
@@ -83,7 +99,8 @@ def format_table(info):
         lines.append(f'{k:>8} {t:12.6f} {a:12.6f}')
     lines += [
         f"duration            {info['duration_s']:.6f} s = {info['duration_periods']:.4f} periods",
-        f"insensitivity I     {info['insensitivity']:.4f} (all humps {info['insensitivity_total']:.4f})",
+        f"insensitivity I     {info['insensitivity']:.4f} "
+        f"(all humps {info['insensitivity_total']:.4f})",
         f"efficiency          {info['efficiency']:.4f}",
         f"high-mode excitation {info['high_mode_excitation']:.1f} % (mean V, 2-10 w_m)",
     ]

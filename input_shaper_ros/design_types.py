@@ -81,7 +81,8 @@ def canonical_method(name):
     key = name.strip().lower().replace('-', '_')
     key = _ALIASES.get(key, key)
     if key not in METHODS:
-        raise ShaperDesignError(f"unknown method {shown(name)}; choose one of: {', '.join(METHODS)}")
+        raise ShaperDesignError(f'unknown method {shown(name)}; '
+                                f"choose one of: {', '.join(METHODS)}")
     return key
 
 
@@ -127,7 +128,7 @@ def merge_coincident(amplitudes, times, time_tol=1e-9, amplitude_tol=1e-12,
 
 def check_impulses(amplitudes, times, error=ShaperDesignError, unit_sum=False):
     """
-    Validated float arrays (amplitudes, times) of one impulse sequence.
+    Return validated float arrays (amplitudes, times) of one impulse sequence.
 
     Raises `error` with a one-line reason: empty, mismatched, non-finite,
     times not starting at 0 or decreasing, or (``unit_sum``) amplitudes not
@@ -234,7 +235,7 @@ class DesignRequest:
 
     @property
     def design_band(self):
-        """Normalized [low, high] the SI methods must hold V <= vtol over."""
+        """Return the normalized [low, high] the SI methods must hold V <= vtol over."""
         if self.band is not None:
             return self.band
         width = DEFAULT_INSENSITIVITY if self.insensitivity is None else self.insensitivity

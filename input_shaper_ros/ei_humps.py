@@ -139,7 +139,7 @@ def _um_ei_multistart(humps, vtol, starts=60, seed=3):
 
 
 def _ei_shape_ok(amps, times, humps, vtol, zeta):
-    """Return the V <= vtol band round w_m holds `humps` humps touching vtol."""
+    """Check the V <= vtol band round w_m holds `humps` humps touching vtol."""
     grid = np.linspace(0.3, 1.9, 3201)
     v = vibration.residual_vibration(amps, times, TWO_PI * grid, zeta)
     inside = v <= vtol + 1e-7

@@ -171,7 +171,8 @@ def make_all(out, widths=np.round(np.arange(0.04, 1.0001, 0.02), 3)):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog='shaper-figures', description=__doc__.strip().splitlines()[0])
+    parser = argparse.ArgumentParser(prog='shaper-figures',
+                                     description=__doc__.strip().splitlines()[0])
     parser.add_argument('--out', default='figures', help='output folder (default ./figures)')
     args = parser.parse_args(argv)
     try:

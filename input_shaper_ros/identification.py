@@ -180,7 +180,7 @@ class SwingEstimate:
 
 def _discrete_response(omega, zeta, h):
     """
-    Return lfilter coefficients (b, a) of X/V = -s / (s^2 + 2 z w s + w^2), first-order hold, step h.
+    Return lfilter (b, a) of X/V = -s / (s^2 + 2 z w s + w^2), first-order hold, step h.
 
     State s = (y, y') with y'' + 2 z w y' + w^2 y = -v and x = y', so
     ``s' = A s + B v`` with ``A = [[0, 1], [-w^2, -2 z w]]``, ``B = (0, -1)``.
@@ -337,6 +337,7 @@ def identify_swing(frame_times, displacement, axis_times, axis_positions, cable_
         Cable lengths seen over the record, m: checked for a hoist, and their
         mean is reported.
     limits : IdentificationLimits
+        What a record must hold before its estimate is believed.
     frequency_guess_hz : float, optional
         A prior guess (e.g. the length model's): the coarse search starts
         within a factor 1.5 of it, and widens to the whole range if its best

@@ -83,7 +83,7 @@ def _normalized_band_design(kind, a_max, zeta, vtol, band):
 
 def optimise_band(amps, spec):
     """
-    Return the optimiser alone, no feasibility bound: (amplitudes, times) or None.
+    Run the optimiser alone, no feasibility bound: return (amplitudes, times) or None.
 
     Table starts first; outside the table's reach, the slower generic starts.
     """
@@ -141,7 +141,7 @@ def _band_of(req):
 
 
 def si(req):
-    """Specified Insensitivity: positive, minimum duration over the band."""
+    """Design Specified Insensitivity: positive, minimum duration over the band."""
     return _scaled(_normalized_band_design('positive', 0.0, req.damping_ratio, req.vtol,
                                            _band_of(req)), req)
 

@@ -230,7 +230,7 @@ class ParameterHost:
 
 
 def _answering(handler, logger):
-    """`handler` (plain or coroutine) that never raises: an exception becomes a refusal."""
+    """Wrap `handler` (plain or coroutine) to never raise: an exception becomes a refusal."""
     def refuse(request, response, exc):
         reason = f'internal error: {type(exc).__name__}: {one_line(exc)}'
         log_line(logger, LoggingSeverity.ERROR, f'{reason} (request answered as refused)')

@@ -316,6 +316,7 @@ def check_parameter(name, value, current=None, at_start=False):
     Parameters
     ----------
     name : str
+        The parameter's name.
     value : object
         As rclpy gives it (None for NOT_SET, bool, int, float, str, or a
         sequence).
@@ -422,7 +423,7 @@ class RequestPlan:
     atomic: bool = False
 
     def refuse_design(self, reason):
-        """Return the design cannot be done: refuse its parameters (atomic: all)."""
+        """Handle a design that cannot be done: refuse its parameters (atomic: all)."""
         self.request = None
         for k, name in enumerate(self.names):
             if self.reasons[k] is None and (self.atomic or name in DESIGN_KEYS):
@@ -498,7 +499,7 @@ def format_value(value):
 
 def is_cheap(request):
     """
-    Return True if `request` (a DesignRequest, or every factor of a ShaperRequest) has a closed form.
+    Return True if `request` (a DesignRequest, or each factor of a ShaperRequest) is closed-form.
 
     Closed forms are designed in microseconds; the registry says which.
     """

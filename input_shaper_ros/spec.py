@@ -1,4 +1,19 @@
-"""Shaper specs as users type them: ``method[:key=value,...]`` and ``SPEC*SPEC``.
+# Copyright 2026 The input_shaper_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Shaper specs as users type them: ``method[:key=value,...]`` and ``SPEC*SPEC``.
 
 One grammar for every command that names a shaper (``shaper-design``,
 ``crane-experiment``, ``crane-demo``) and the shaper node's parameters that a
@@ -8,9 +23,9 @@ takes as ``shaper.*`` and ``shaper.mode2.*``.
 """
 from dataclasses import dataclass
 
-from .shaper_params import MODE2, is_mode2_off, request_from_values
+from .shaper_params import is_mode2_off, MODE2, request_from_values
 from .shapers import (DEFAULT_DAMPING_RATIO, DEFAULT_FREQUENCY_HZ, DEFAULT_NEGATIVE_AMPLITUDE,
-                      DEFAULT_VTOL, ShaperDesignError, design, design_shaper)
+                      DEFAULT_VTOL, design, design_shaper, ShaperDesignError)
 
 __all__ = ['SpecError', 'ShaperSpec', 'is_spec', 'parse_spec', 'planned_shaper', 'MODE2_PREFIX']
 
@@ -26,13 +41,14 @@ class SpecError(ShaperDesignError):
 
 
 def is_spec(text):
-    """True if `text` is more than a method name: ``method:...`` or ``SPEC*SPEC``."""
+    """Return True if `text` is more than a method name: ``method:...`` or ``SPEC*SPEC``."""
     return isinstance(text, str) and (':' in text or '*' in text)
 
 
 @dataclass(frozen=True)
 class ShaperSpec:
-    """A shaper as given on the command line, and its design.
+    """
+    A shaper as given on the command line, and its design.
 
     A convolution ``SPEC*SPEC`` (a two-mode shaper) has its two single
     specs in `factors`; `method` is then ``'first*second'``, `params` the
@@ -46,7 +62,8 @@ class ShaperSpec:
     factors: tuple = ()
 
     def node_parameters(self):
-        """``shaper.*`` parameters for the shaper node (defaults for the rest).
+        """
+        ``shaper.*`` parameters for the shaper node (defaults for the rest).
 
         A two-mode shaper's second factor goes in the same names under
         :data:`MODE2_PREFIX` (``shaper.mode2.method``, ``shaper.mode2.frequency_hz``, ...).
@@ -73,7 +90,8 @@ class ShaperSpec:
 
 
 def parse_spec(text):
-    """Parse ``method[:key=value,...]`` or ``SPEC*SPEC`` and design it.
+    """
+    Parse ``method[:key=value,...]`` or ``SPEC*SPEC`` and design it.
 
     Each factor is designed at 0.74 Hz with zero damping unless it says
     otherwise; ``band`` takes two values separated by ``/``:
@@ -88,7 +106,7 @@ def parse_spec(text):
         return _parse_single(parts[0], text)
     if len(parts) > 2:
         raise SpecError(f"shaper spec '{text}' has {len(parts)} factors; "
-                              f'a convolution takes two (SPEC*SPEC)')
+                        f'a convolution takes two (SPEC*SPEC)')
     factors = tuple(_parse_single(part, text) for part in parts)
     return ShaperSpec(text.strip(), f'{factors[0].method}*{factors[1].method}',
                       factors[0].params, factors[0].shaper.convolve(factors[1].shaper),
@@ -96,7 +114,8 @@ def parse_spec(text):
 
 
 def planned_shaper(node_parameters):
-    """The shaper the node designs from `node_parameters` (both factors if two-mode).
+    """
+    Return the shaper the node designs from `node_parameters` (both factors if two-mode).
 
     Raises :class:`ShaperDesignError` as the node's design would.
     """
@@ -120,7 +139,7 @@ def _parse_single(part, text):
         key = key.strip().replace('-', '_')
         if not eq or key not in _SPEC_KEYS:
             raise SpecError(f"bad item '{item}' in shaper spec '{text}'; use key=value "
-                                  f"with key one of {', '.join(_SPEC_KEYS)}")
+                            f"with key one of {', '.join(_SPEC_KEYS)}")
         try:
             if key == 'band':
                 params[key] = tuple(float(v) for v in value.split('/'))

@@ -67,7 +67,7 @@ __all__ = ['StreamingShaper']
 
 
 def _as_shaper(amplitudes, times):
-    """Validated float arrays (amplitudes, times) of one impulse sequence (ValueError)."""
+    """Return validated float arrays (amplitudes, times) of one impulse sequence (ValueError)."""
     if times is None:
         # A Shaper-like object (input_shaper_ros.shapers.Shaper).
         amplitudes, times = amplitudes.amplitudes, amplitudes.times
@@ -207,12 +207,12 @@ class StreamingShaper:
 
     @property
     def generations(self):
-        """Number of shapers still in use (active plus those finishing)."""
+        """Return the number of shapers still in use (active plus those finishing)."""
         return len(self._gens)
 
     @property
     def history_len(self):
-        """Number of input samples stored, over all generations."""
+        """Return the number of input samples stored, over all generations."""
         return sum(g.hi - g.lo for g in self._gens)
 
     def settled(self):

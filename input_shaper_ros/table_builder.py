@@ -94,7 +94,7 @@ def polish_table(table, tolerance=1e-5):
 
 
 def _insert_impulses(amps, full, times):
-    """Return the same design with one more impulse (pair) in its longest gap: (amplitudes, times)."""
+    """Return the design with one more impulse (pair) in its longest gap: (amplitudes, times)."""
     k = int(np.argmax(np.diff(times)))
     count = amps.step
     new_times = np.insert(times, k + 1, times[k] + np.diff(times)[k] * (np.arange(count) + 1)

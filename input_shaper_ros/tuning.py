@@ -129,7 +129,7 @@ class TunerSettings:
 
 def settings_from_values(values, base=TunerSettings()):
     """
-    `base` with `values` ({parameter name: value}) applied; ValueError with a reason.
+    Return `base` with `values` ({parameter name: value}) applied; ValueError with a reason.
 
     Names that are not settings (read-only ones, ``use_sim_time``) are ignored;
     ranges are checked here too, so the rules hold without ROS descriptors.
@@ -226,7 +226,7 @@ class SelfTuner:
         self.settings = new
 
     def set_shaper(self, frequency_hz=None, damping_ratio=None):
-        """Return the target shaper's frequency and/or damping ratio as it now is."""
+        """Set the target shaper's frequency and/or damping ratio as it now is."""
         f, z = self.shaper if self.shaper is not None else (None, 0.0)
         if frequency_hz is not None:
             f = float(frequency_hz)
@@ -235,7 +235,7 @@ class SelfTuner:
         self.shaper = None if f is None else (f, z)
 
     def add_frame(self, t, x, y):
-        """Return a tracked camera frame (stamp s, payload x, y from the trolley, m); NaN is kept."""
+        """Take a tracked camera frame (stamp s, payload x, y from the trolley, m); NaN is kept."""
         self.frames.append((float(t), float(x), float(y)))
 
     def add_axes(self, t, bridge, trolley, length, v_bridge=math.nan, v_trolley=math.nan):
@@ -261,7 +261,7 @@ class SelfTuner:
             self._prev = (t, v[0], v[1])
 
     def retune_done(self, ok, reason=''):
-        """Return the retune in flight has ended (accepted, or refused with `reason`)."""
+        """Mark the retune in flight as ended (accepted, or refused with `reason`)."""
         req, self.pending = self.pending, None
         if req is None:
             return
@@ -357,7 +357,7 @@ class SelfTuner:
         return RecordOutcome(start, end, est, '')
 
     def _decide(self, est):
-        """Return a RetuneRequest for an accepted estimate, or None if the shaper is close enough."""
+        """Return a RetuneRequest for an accepted estimate, None if the shaper is close enough."""
         s = self.settings
         zeta = est.damping_ratio if (est.damping_ratio >= s.damping_threshold
                                      and est.damping_ratio > 3.0 * est.damping_std) else 0.0

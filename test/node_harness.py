@@ -211,7 +211,7 @@ class Client:
             self.executor.spin_once(timeout_sec=0.05)
 
     def wait_ready(self, proc, sim_time=True):
-        """Return the node is up, has published its shaper and sees our topics."""
+        """Wait until the node is up, has published its shaper and sees our topics."""
         def ready():
             if proc.poll() is not None:
                 raise AssertionError(f'node exited with {proc.returncode}')
@@ -287,7 +287,7 @@ class Client:
 
 
 def active(client):
-    """(times, amplitudes) of the latched ~/active_shaper."""
+    """Return (times, amplitudes) of the latched ~/active_shaper."""
     m = client.active[-1]
     n = m.layout.dim[1].size
     return list(m.data[:n]), list(m.data[n:])
@@ -297,7 +297,7 @@ def design_events(client):
     """Return the node's parameter events that carry design parameters."""
     return [e for e in client.events if e.node == client.fqn
             and any(p.name.startswith('shaper.') and p.name not in ('shaper.times',
-                                                                     'shaper.amplitudes')
+                                                                    'shaper.amplitudes')
                     for p in e.changed_parameters)]
 
 

@@ -56,7 +56,7 @@ def install(tmp_path_factory):
 
 
 def setup_env(install):
-    """What `source install/setup.bash` sets, read from a real bash."""
+    """Return what `source install/setup.bash` sets, read from a real bash."""
     out = subprocess.run(['bash', '-c', f'source {install}/setup.bash && env -0'],
                          capture_output=True, timeout=60, check=True).stdout
     env = dict(kv.split('=', 1) for kv in out.decode().split('\0') if '=' in kv)

@@ -68,7 +68,8 @@ def test_tracker_agrees_with_ground_truth_in_mm_and_degrees(rig):
     swing_mm = 1000.0 * np.max(np.abs(truth[:, 0]))
     print(f'tracker vs truth over {len(samples)} frames at 1.2 m, swing {swing_mm:.0f} mm: '
           f'position error rms {np.sqrt(np.mean(err_mm ** 2)):.2f} mm, max {err_mm.max():.2f} mm;'
-          f' angle error rms {np.sqrt(np.mean(err_deg ** 2)):.3f} deg, max {err_deg.max():.3f} deg')
+          f' angle error rms {np.sqrt(np.mean(err_deg ** 2)):.3f} deg,'
+          f' max {err_deg.max():.3f} deg')
     assert len(samples) >= 50 and swing_mm > 20.0
     # One pixel is ~16 mm at 1.2 m: the centroid is good to a small fraction of it.
     assert err_mm.max() < 2.0

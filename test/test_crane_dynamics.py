@@ -29,7 +29,7 @@ V = 0.15   # the experiment's move velocity, m/s
 
 
 def shaped_move(length, amplitudes, times, v=V, tail=1.5, **params):
-    """Return a velocity step of `v` shaped by the impulses; returns the crane after `tail` s."""
+    """Run a velocity step of `v` shaped by the impulses; return the crane after `tail` s."""
     crane = Crane(CraneParams(length=length, **params))
     level, t0 = 0.0, 0.1
     for a, ti in zip(amplitudes, times):

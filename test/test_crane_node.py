@@ -83,7 +83,7 @@ def test_crane_demo_prints_the_table_and_writes_the_figure(tmp_path):
 
 
 def _random_value(rng, name):
-    """Return a parameter value a fuzzer would send: valid, out of range, non-finite or mistyped."""
+    """Return a value a fuzzer would send: valid, out of range, non-finite or mistyped."""
     from crane_sim.crane_node import _PARAMS
     default, desc = _PARAMS.get(name, (1.0, None))
     kind = rng.integers(8)

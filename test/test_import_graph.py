@@ -70,7 +70,7 @@ def _imports(path, name):
 
 @lru_cache(maxsize=1)
 def import_graph():
-    """{module: set of package modules it imports} and {module: every import}."""
+    """Return {module: set of package modules it imports} and {module: every import}."""
     files = {_module_name(p): p for package in PACKAGES for p in (ROOT / package).rglob('*.py')}
     everything = {name: _imports(path, name) for name, path in files.items()}
     graph = {name: {m for m in imports if m in files and m != name}

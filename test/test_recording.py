@@ -40,7 +40,7 @@ def test_unknown_type_is_a_one_line_error(tmp_path):
 
 
 def _fill(msg, k):
-    """Return a message with a per-message value in it, so decoding is checked, not just parsing."""
+    """Return a message with a per-message value in it: decoding is checked, not just parsing."""
     if hasattr(msg, 'linear'):
         msg.linear.x = float(k)
     elif hasattr(msg, 'point'):
@@ -147,7 +147,7 @@ def test_crane_demo_records_every_topic_of_the_loop(tmp_path):
         for _, channel, _, msg in reader.iter_decoded_messages():
             name = channel.topic.rsplit('/', 2)
             key = '/'.join(name[-2:]) if name[-2] in ('camera', 'payload', 'input_shaper',
-                                                       'hook') else name[-1]
+                                                      'hook') else name[-1]
             by_topic[key] = by_topic.get(key, 0) + 1
             if key in ('camera/image_raw', 'payload/position'):
                 stamps.setdefault(key, set()).add(msg.header.stamp.sec * 10 ** 9

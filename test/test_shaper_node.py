@@ -40,7 +40,7 @@ EI = design_shaper('ei', 0.74)
 @contextlib.contextmanager
 def sim_node_at(log, *args):
     """
-    Return a shaper node on the test's clock (`args` after --ros-args); yields (client, process).
+    Start a shaper node on the test's clock (`args` after --ros-args); yield (client, process).
 
     The client follows the node's ``enable_stamped_cmd_vel`` and ``__node``
     remap in `args`.
@@ -63,7 +63,7 @@ def sim_node_at(log, *args):
 
 @pytest.fixture
 def sim_node(tmp_path, request):
-    """Return a shaper node on the test's clock; yields (client, process)."""
+    """Start a shaper node on the test's clock; yield (client, process)."""
     with sim_node_at(tmp_path / 'node.log', *getattr(request, 'param', ())) as node:
         yield node
 
@@ -410,7 +410,7 @@ def test_bad_inputs_never_reach_the_output_and_are_reported(sim_node):
 
 # --------------------------------------------------------------------------
 def _stamped_timeline():
-    """Return a step, a ramp on two axes and a stop, off the timer grid; ends before ZVD settles."""
+    """Return a step, a two-axis ramp and a stop, off the timer grid, over before ZVD settles."""
     t = T0_NS + 23 * MS + 417
     events = [(t, 'in', [1.0, 0.0, 0.0, 0.0, 0.0, -0.5])]
     for k in range(1, 5):
@@ -642,7 +642,7 @@ def test_on_the_wall_clock_the_node_streams_retunes_and_changes_rate(tmp_path):
     client = Client(ns)
 
     def outputs_in(seconds):
-        """Outputs received over `seconds` of wall time."""
+        """Return the outputs received over `seconds` of wall time."""
         n0, end = len(client.twists), time.monotonic() + seconds
         client.spin_until(lambda: time.monotonic() > end, 'the window')
         return len(client.twists) - n0

@@ -121,14 +121,14 @@ def test_fuzz_parameter_services_1000_requests(tmp_path):
                 assert r.successful or (r.reason and '\n' not in r.reason), (k, r)
                 refused += not r.successful
             ok = [results[0].successful] * len(items) if atomic else [r.successful
-                                                                     for r in results]
+                                                                      for r in results]
             for (m, value), good in zip(items, ok):
                 # Rules that hold whatever the implementation: no NaN/Inf, no
                 # unknown name, nothing read-only, no undefined type is ever set.
                 if good:
                     assert not _nonfinite(value), (k, m)
                     assert m.name in KNOWN and m.name not in ('shaper.times',
-                                                               'shaper.amplitudes'), (k, m)
+                                                              'shaper.amplitudes'), (k, m)
                     assert m.value.type != 42, (k, m)
             new = _snapshot(client)
             set_names = {m.name for (m, _), good in zip(items, ok) if good}

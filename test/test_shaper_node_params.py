@@ -36,7 +36,7 @@ NAN, INF = float('nan'), float('inf')
 
 @pytest.fixture
 def wall_node(tmp_path, request):
-    """Return a shaper node on the wall clock (as a crane runs it); yields (client, process, log)."""
+    """Start a shaper node on the wall clock (as a crane runs it); yield (client, process, log)."""
     args = list(getattr(request, 'param', ()))
     ns, remaps = private_ns()
     log = tmp_path / 'node.log'
@@ -55,7 +55,7 @@ def wall_node(tmp_path, request):
 
 
 def msg(name, value=None, type_=None):
-    """Return a Parameter message; `type_` forces the type (a raw request, as any client may send)."""
+    """Return a Parameter message; `type_` forces the type (a raw request, as any client sends)."""
     if type_ is None:
         return Parameter(name, value=value).to_parameter_msg()
     return ParameterMsg(name=name, value=ParameterValue(type=type_))

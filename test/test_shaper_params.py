@@ -241,7 +241,7 @@ def test_command_stream_without_timeout_keeps_publishing():
 def test_joint_checks():
     j = JointCommandStream(ZV)
     ok = {'names': ['a', 'b'], 'position': [1.0, 2.0], 'velocity': [], 'stamp': 10.0, 'now': 10.0,
-              'stale_after': 0.5}
+          'stale_after': 0.5}
     j.check(**ok)
     for change, reason in [({'names': []}, 'no joint names'), ({'names': ['a', 'a']}, 'repeated'),
                            ({'position': [1.0]}, '2 names but 1 position'),

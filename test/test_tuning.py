@@ -68,7 +68,7 @@ class Loop:
                 self.tuner.retune_done(self.accept, '' if self.accept else 'refused in test')
 
     def move(self, settle=None):
-        """Return a start or a stop of the bridge, shaped by the current shaper, then wait."""
+        """Run a start or a stop of the bridge, shaped by the current shaper, then wait."""
         new = 0.0 if self.sim.level else VELOCITY
         self.sim.step_velocity(self.sim.t + 1.0 / RATE_HZ, new, self.shaper)
         n = len(self.records)

@@ -143,6 +143,7 @@ class Harness:
         assert self.spin_until(lambda: self.connected(procs), 20.0), [p.poll() for p in procs]
         t = 0
         end = time.monotonic() + 20.0
+
         # Through, and with the hoist length: joint_states reach the tracker too.
         def through():
             return any(abs(m.vector.z - 0.6 - offset) < 1e-9 for m in self.swings.values())
@@ -292,7 +293,8 @@ def test_camera_draws_the_hook_and_the_tracker_reports_both(harness):
     rigging = 0.2
     procs = [start('crane_sim.camera_node', 'trigger:=state', 'seed:=5',
                    f'payload_offset_m:={rigging}', 'image_qos:=reliable'),
-             start('crane_sim.tracker_node', f'payload_offset_m:={rigging}', 'image_qos:=reliable')]
+             start('crane_sim.tracker_node', f'payload_offset_m:={rigging}',
+                   'image_qos:=reliable')]
     try:
         t0 = harness.warm_up(procs, offset=rigging)
         truth = {}
@@ -318,7 +320,8 @@ def test_camera_draws_the_hook_and_the_tracker_reports_both(harness):
 
 
 def test_timer_trigger_runs_on_sim_time(harness):
-    procs = [start('crane_sim.camera_node', 'use_sim_time:=true', 'seed:=4', 'image_qos:=reliable'),
+    procs = [start('crane_sim.camera_node', 'use_sim_time:=true', 'seed:=4',
+                   'image_qos:=reliable'),
              start('crane_sim.tracker_node', 'use_sim_time:=true', 'image_qos:=reliable')]
     try:
         t0 = harness.warm_up(procs, clock=True)

@@ -65,7 +65,8 @@ def timed(method, repeats, **kw):
 def row(label, shaper, median, p95):
     m = vibration.measures(shaper.amplitudes, shaper.times, 0.74)
     print(f'{label:26s} {median:9.3f} {p95:9.3f} {len(shaper.times):4d} '
-          f"{m['duration_periods']:9.4f} {m['insensitivity']:7.3f} {m['high_mode_excitation']:8.1f}")
+          f"{m['duration_periods']:9.4f} {m['insensitivity']:7.3f} "
+          f"{m['high_mode_excitation']:8.1f}")
 
 
 def refusal_ms(repeats, cold=True, **kw):

@@ -43,12 +43,13 @@ import numpy as np  # noqa: E402
 from swing_records import simulate_move  # noqa: E402
 
 LENGTHS = (0.38, 0.6, 1.0, 1.57)
-SHAPERS = {'unshaped': None, 'zv': design_shaper('zv', 0.74), 'um_zv': design_shaper('um_zv', 0.74),
+SHAPERS = {'unshaped': None, 'zv': design_shaper('zv', 0.74),
+           'um_zv': design_shaper('um_zv', 0.74),
            'um_zv_tuned': 'tuned'}     # UM-ZV at the crane's own frequency: ~no residual
 
 
 def timed(fn, repeats):
-    """Result and (wall s, CPU s) of each of `repeats` calls."""
+    """Return the result and (wall s, CPU s) of each of `repeats` calls."""
     spent = []
     out = None
     for _ in range(repeats):
@@ -106,7 +107,8 @@ def main(argv=None):
                                  est_g.frequency_hz / f - 1,
                                  'err_grey': None if est is None else est.frequency_hz / f - 1,
                                  'err_sin': fit.frequency_hz / f - 1,
-                                 'zerr_grey': None if est is None else est.damping_ratio - damping})
+                                 'zerr_grey': (None if est is None
+                                               else est.damping_ratio - damping)})
     print(f'{len(rows)} records, {args.repeats} timings each\n')
     print(f"{'method':<34} {'wall median':>11} {'p95':>6} {'CPU median':>10} {'p95':>6} "
           f"{'max |df/f| %':>13} {'refused':>8}")

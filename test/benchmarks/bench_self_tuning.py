@@ -48,6 +48,7 @@ from crane_sim.dynamics import natural_frequency_hz  # noqa: E402
 from crane_sim.rig import Rig  # noqa: E402
 from crane_sim.tuning_session import (measure_references, plot_session,  # noqa: E402
                                       run_session, TunerLink)
+import numpy as np  # noqa: E402
 
 FIXED = ('zv', 'um_si:insensitivity=0.5', 'sna_si:negative_amplitude=0.25,insensitivity=0.5')
 DAMPING = 0.05

@@ -254,7 +254,7 @@ class Receiver:
                 if self.sender.poll() is not None:
                     raise RuntimeError('the sender exited') from None
 
-    def set(self, **values):
+    def set_parameters(self, **values):
         from rclpy.parameter import Parameter
         from rcl_interfaces.srv import SetParameters
         req = SetParameters.Request()
@@ -348,14 +348,14 @@ def describe_runs(indices):
 
 AT_WORK = [('UM-SI I=0.5', {'method': 'um_si', 'insensitivity': 0.5}),
            ('SNA-SI I=0.5 A=0.5', {'method': 'sna_si', 'insensitivity': 0.5,
-                                       'negative_amplitude': 0.5})]
+                                   'negative_amplitude': 0.5})]
 AT_WORK_FREQ = 0.74          # the paper's crane
 SLACK_S = 1e-3               # node clock read -> DDS source timestamp, both ends
 
 
 def step_hold(times, rate, lo=0.03, hi=0.06):
     """
-    Inputs per step so that no two impulses of different steps fall due together.
+    Return inputs per step so that no two impulses of different steps fall due together.
 
     Impulse i of step j falls due at j H + t_i: pick the H (in input periods)
     whose closest pair of such times, over steps, is furthest apart.
@@ -398,6 +398,7 @@ def decode_at_work(received, src, sent, p, hold, steps, amps, times):
     nxt = 1                    # the next step whose first impulse is awaited
     total = np.zeros(2)        # the pair's output as decoded so far
     later, first, mismatch, ambiguous = [], [], 0, 0
+
     def explain(out, sns, slack):
         # The sets of events (due ones, plus any within `slack`) that give `out`.
         must = [e for e in pending if e[0] < sns - slack]
@@ -443,7 +444,7 @@ def decode_at_work(received, src, sent, p, hold, steps, amps, times):
                 later.append((rns - t_sent) * 1e-6 - times[i] * 1e3)
     missing = len(pending) + (steps - nxt + 1)
     return {'later': later, 'first': first, 'mismatch': mismatch, 'ambiguous': ambiguous,
-                'missing': missing, 'outputs': len(received), 'restamped': restamped}
+            'missing': missing, 'outputs': len(received), 'restamped': restamped}
 
 
 def run_at_work(rx, p, label, design, seconds, tmp):
@@ -452,7 +453,7 @@ def run_at_work(rx, p, label, design, seconds, tmp):
     # Frequency first: each parameter is set (and designed) on its own, in order.
     values = {'shaper.frequency_hz': AT_WORK_FREQ}
     values.update({f'shaper.{k}': v for k, v in design.items()})
-    rx.set(**values)
+    rx.set_parameters(**values)
     deadline = time.monotonic() + 10.0
     sys.path.insert(0, str(ROOT))
     from input_shaper_ros import shapers
@@ -545,9 +546,9 @@ def main():
     redesign_logs = []
 
     def start_shaper(redesign=True):
-        """Return a fresh shaper node and a redesigner asking it for a design every second."""
+        """Start a fresh shaper node and a redesigner asking it for a design every second."""
         node = subprocess.Popen(cmd, env=env, cwd=ROOT)
-        rx.set(**{'shaper.frequency_hz': FREQ})       # the service answers: the node is up
+        rx.set_parameters(**{'shaper.frequency_hz': FREQ})  # the service answers: the node is up
         if not redesign:
             procs.append(node)
             return [node]
@@ -576,11 +577,11 @@ def main():
                     # At least --min-inputs per node and rate: a p99 of 600 would be the 6th worst.
                     sub = max(args.seconds, args.min_inputs / rate) / args.rounds
                     lat, lost, _, _ = run_phase(rx, 'relay_in', 'relay_out', p, rate, sub,
-                                             first, tmp)
+                                                first, tmp)
                     r_lat += lat
                     r_lost += lost
                     lat, lost, _, _ = run_phase(rx, 'shaped_in', 'shaped_out', p, rate,
-                                             sub, first, tmp)
+                                                sub, first, tmp)
                     s_lat += lat
                     s_lost.append(lost)
                     first += int(rate * sub)
@@ -595,7 +596,7 @@ def main():
             shaper = start_shaper()
             time.sleep(3.0)             # its design worker's start-up (importing scipy) is done
             for p, rate in enumerate((100, 500)):
-                rx.set(publish_rate_hz=float(rate))
+                rx.set_parameters(publish_rate_hz=float(rate))
                 base = subprocess.Popen([sys.executable, __file__, 'baseline', '--rate',
                                          str(rate)], env=env)
                 procs.append(base)
@@ -614,7 +615,7 @@ def main():
             # At work: the paper's 0.74 Hz shapers, no redesign meanwhile (each
             # step's impulses must all be the latched shaper's).
             shaper = start_shaper(redesign=False)
-            rx.set(publish_rate_hz=100.0)
+            rx.set_parameters(publish_rate_hz=100.0)
             at_work = [run_at_work(rx, p, label, design, args.at_work_seconds, tmp)
                        for p, (label, design) in enumerate(AT_WORK)]
     finally:

@@ -96,7 +96,7 @@ DESIGNS = [
     {'method': 'zv'}, {'method': 'zvd'}, {'method': 'ei'}, {'method': 'um_zv'},
     {'method': 'um_zvd'}, {'method': 'um_ei'}, {'method': 'si', 'insensitivity': 0.3},
     {'method': 'um_si', 'insensitivity': 0.3}, {'method': 'sna_si', 'insensitivity': 0.4,
-                                                  'negative_amplitude': 0.25},
+                                                'negative_amplitude': 0.25},
     {'method': 'si', 'insensitivity': 0.5}, {'method': 'um_si', 'insensitivity': 0.5},
     {'method': 'sna_si', 'insensitivity': 0.5, 'negative_amplitude': 0.5},
 ]
@@ -288,7 +288,7 @@ def analyse(rec, outputs, relay_out, args):
         'travel_ok': bool(excess) and max(excess) <= args.travel_rtol,
         'answers_valid': answers_valid,
         'shaper_latency_ms': dict(zip(('p50', 'p99'), percentiles(list(lat) if answers_valid
-                                                             else []))),
+                                                                  else []))),
         'shaper_latency_max_ms': float(np.max(lat)) if answers_valid else float('nan'),
         'relay_latency_ms': dict(zip(('p50', 'p99'), percentiles(r_lat))),
         'relay_latency_max_ms': max(r_lat) if r_lat else float('nan'), 'relay_lost': r_lost,
@@ -355,8 +355,9 @@ def main():
     rx.create_subscription(Twist, 'relay_out', lambda m, i: relay_out.append(
         (i['received_timestamp'], m.linear.x)), args.sender_depth)
     # Each shaper the node made active, stamped when it was (just after its set_shaper).
-    rx.create_subscription(Float64MultiArray, '/input_shaper/active_shaper', lambda m, i: active.append(
-        (i['source_timestamp'], list(m.data))), QoSProfile(
+    rx.create_subscription(
+        Float64MultiArray, '/input_shaper/active_shaper',
+        lambda m, i: active.append((i['source_timestamp'], list(m.data))), QoSProfile(
             depth=args.sender_depth, reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL))
     procs = []
@@ -408,9 +409,9 @@ def main():
                100.0 * (cpu1 - cpu0) / (t_cpu1 - t_cpu0))
     res['rss_ok'] = res['rss_growth_mb'] is not None and res['rss_growth_mb'] < args.rss_limit_mb
     res['retunes'] = {'answered': len(retunes), 'accepted': sum(1 for r in retunes if r[1]),
-                          'round_trip_p50_s': percentiles([r[0] for r in retunes])[0],
-                          'round_trip_max_s': max((r[0] for r in retunes), default=float('nan')),
-                          'refusals': sorted({r[2] for r in retunes if not r[1]})}
+                      'round_trip_p50_s': percentiles([r[0] for r in retunes])[0],
+                      'round_trip_max_s': max((r[0] for r in retunes), default=float('nan')),
+                      'refusals': sorted({r[2] for r in retunes if not r[1]})}
     # The per-move travel is printed, not judged: a move may leave a debt that a
     # later one pays (the keeper's rule), which the stream does not show.
     res['ok'] = res['lost_ok'] and res['envelope_ok'] and res['rss_ok']
@@ -437,7 +438,8 @@ def report(r, load, tmp):
          f'resolution {r["travel_worst_excess_rel"]:.3g} ({len(r["travel"])} moves; limit '
          f'{r["travel_rtol"]:g})', r['travel_ok']),
         ('node RSS growth', f'{r["rss_growth_mb"]:.2f} MB ({r["rss_start_kb"]} -> '
-         f'{r["rss_end_kb"]} kB after {r["warmup_s"]:g} s warm-up; limit {r["rss_limit_mb"]:g} MB)',
+         f'{r["rss_end_kb"]} kB after {r["warmup_s"]:g} s warm-up; '
+         f'limit {r["rss_limit_mb"]:g} MB)',
          r['rss_ok']),
     ]
     for name, text, ok in rows:

@@ -79,7 +79,7 @@ def bench_in_process(frames, repeats):
 
 
 def bench_hook(frames, repeats):
-    """Return the tracker node's path, locate_with_hook, against locate, without and with a hook."""
+    """Time the tracker node's path, locate_with_hook, against locate, without and with a hook."""
     cam = PinholeCamera()
     renderer, tracker = PayloadRenderer(cam, seed=1), PayloadTracker(cam)
     t = np.arange(frames) / FPS
