@@ -46,6 +46,9 @@ is the shaper used at the crane's frequency at the move, undamped.
 The tuner runs in mode ``identify`` for moves at a fixed length (so that
 every length starts from the SPEC's design, not from the length model) and
 ``off`` for the unshaped references and the fixed shapers.
+
+Why over ~400 lines: the session's move sequences (fixed, self-tuned,
+hoisting) share one loop, its rows and its figures.
 """
 from dataclasses import dataclass
 import math

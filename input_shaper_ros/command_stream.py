@@ -22,6 +22,11 @@ through the shaper (a shaped stop) while position channels hold their last
 value; once the shaped output has settled after that, the stream goes quiet
 until the next input. :class:`JointCommandStream` adds the JointState rules
 (names, positions and/or velocities, header stamps).
+
+Why over ~400 lines: the travel keeper's correction (a delayed change or a
+shaped dip) is one piece of state whose envelope guarantee is argued in its
+docstring; splitting it from the streams it corrects would spread one
+invariant over two modules.
 """
 import math
 

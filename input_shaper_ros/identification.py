@@ -65,6 +65,9 @@ model does not hold; :func:`identify_swing` refuses such a record
 
 with the offset l0 (hook, rigging, payload centre below the measured
 cable) fitted from the estimates made at the lengths seen so far.
+
+Why over ~400 lines: mostly explanation; the model, its discretisation and
+each refusal are described where they are coded.
 """
 from dataclasses import dataclass, field
 import math

@@ -36,6 +36,11 @@ designed once and latched once, each invalid parameter refused with its
 reason. Design sets are taken in order; one still waiting when a newer one
 arrives is refused as superseded. The streams are guarded by one lock, held
 for microseconds.
+
+Why over ~400 lines: it is the node's whole ROS surface in one place
+(declarations, the request handling of both parameter services, the Twist /
+TwistStamped and JointState input paths, the output timer, diagnostics);
+every rule it applies lives in the pure modules.
 """
 import math
 import sys

@@ -21,6 +21,10 @@ into declared ROS parameters with descriptors, and hands every
 :func:`plan_request`, which checks each parameter (:func:`check_parameter`)
 and merges the valid ones into at most one design request. Every rule lives
 here and is tested without ROS.
+
+Why over ~400 lines: every parameter rule of the node is here, tested
+without ROS (the table, one check per kind, start-only values, request
+planning for both modes).
 """
 from dataclasses import dataclass, replace
 import difflib

@@ -42,6 +42,9 @@ What it does
   model's frequency changes by more than ``schedule_threshold`` since the
   last retune, the shaper is retuned to the model's frequency.
 * At most ``max_retune_rate_hz`` retunes per second, one in flight at a time.
+
+Why a little over ~400 lines: the tuner's state machine (records, decisions,
+scheduling) is one piece.
 """
 from collections import deque
 from dataclasses import dataclass
