@@ -47,9 +47,15 @@ def spin_node(node_class, args=None, config_errors=(), name=None, run=None,
         a callable decides from the node, ``events_executor(node) -> bool``.
     """
     stop = []
-    if events_executor:
-        # rclpy 7.1.6's EventsExecutor busy-loops once a signal has shut the
-        # context down under it: take the signals here and leave the loop first.
+    own_signals = run is None
+    if own_signals:
+        # Take the signals here and leave the loop first. rclpy 7.1.6's
+        # EventsExecutor busy-loops once a signal has shut the context down
+        # under it. Its SingleThreadedExecutor.spin() can miss the signal: it
+        # was seen blocked in its untimed wait after rclpy's signal thread had
+        # handled SIGTERM (seemingly woken before the context was shut down, so
+        # it waited again); only another callback wakes it, and a sim-time
+        # timer whose /clock has stopped never fires (hangs > 10 s).
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: stop.append(True))
@@ -62,13 +68,14 @@ def spin_node(node_class, args=None, config_errors=(), name=None, run=None,
         executor = EventsExecutor() if use_events else SingleThreadedExecutor()
         executor.add_node(node)
         if run is not None:
-            run(node, executor)
-        elif events_executor:
+            run(node, executor)     # its loop checks rclpy.ok() at least every tick
+        elif use_events:
             never = Future()
             while not stop:         # back in Python 4 times a second to see a signal
                 executor.spin_until_future_complete(never, timeout_sec=0.25)
         else:
-            executor.spin()
+            while not stop:         # (the signal handler runs between two waits)
+                executor.spin_once(timeout_sec=0.25)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except config_errors as exc:
