@@ -23,6 +23,7 @@ import contextlib
 import math
 import time
 
+from geometry_msgs.msg import Twist
 from input_shaper_ros.shapers import design_shaper
 from node_harness import (active, Client, design_events, diag_counter, make_twist, PERIOD_NS,
                           private_ns, reference, start_node, stop_node, T0_NS, to_time, TwistRig)
@@ -641,11 +642,19 @@ def test_on_the_wall_clock_the_node_streams_retunes_and_changes_rate(tmp_path):
                       '-p', 'input_timeout_s:=0.0', log=tmp_path / 'node.log')
     client = Client(ns)
 
-    def outputs_in(seconds):
-        """Return the outputs received over `seconds` of wall time."""
-        n0, end = len(client.twists), time.monotonic() + seconds
-        client.spin_until(lambda: time.monotonic() > end, 'the window')
-        return len(client.twists) - n0
+    # The rate as the node publishes it: DDS source timestamps (the node's
+    # publish times), so a descheduled test process does not change the count.
+    published_ns = []
+    client.node.create_subscription(Twist, 'cmd_vel_shaped',
+                                    lambda _msg, info: published_ns.append(
+                                        info['source_timestamp']), 1000)
+
+    def published_in(start_ns, seconds):
+        """Return the outputs the node published over `seconds` from `start_ns`."""
+        end_ns = start_ns + int(seconds * 1e9)
+        client.spin_until(lambda: published_ns and published_ns[-1] >= end_ns,
+                          'outputs past the window')
+        return sum(start_ns <= t < end_ns for t in published_ns)
 
     try:
         client.wait_ready(proc, sim_time=False)
@@ -655,10 +664,9 @@ def test_on_the_wall_clock_the_node_streams_retunes_and_changes_rate(tmp_path):
         assert client.twists[0].linear.x == ZVD.amplitudes[0] == 0.25
         client.spin_until(lambda: client.twists[-1].linear.x == pytest.approx(1.0, abs=1e-12),
                           'the end of the shaped step', 10.0)
-        at_50 = outputs_in(1.0)
+        at_50 = published_in(time.time_ns(), 1.0)
         assert client.set_parameters(publish_rate_hz=200.0)[0].successful
-        outputs_in(0.1)
-        at_200 = outputs_in(1.0)
+        at_200 = published_in(time.time_ns() + 100_000_000, 1.0)
         # A timer never runs ahead of its period; the new rate applies at once
         # (not after the old period), with room for a loaded machine.
         assert 25 <= at_50 <= 55 and at_200 >= 100, (at_50, at_200)
@@ -674,7 +682,7 @@ def test_on_the_wall_clock_the_node_streams_retunes_and_changes_rate(tmp_path):
         np.testing.assert_allclose(amps, [(-1.0) ** k for k in range(n)], atol=1e-9)
         refused = client.set_parameters(shaper__vtol=2.0)[0]
         assert not refused.successful and refused.reason
-        assert outputs_in(0.5) >= 40          # streaming on through all of it
+        assert published_in(time.time_ns(), 0.5) >= 40   # streaming on through all of it
         # Retuned while moving: keep_travel's pulse, then the held velocity again.
         client.spin_until(lambda: client.twists[-1].linear.x == pytest.approx(1.0, abs=1e-12),
                           'the held velocity after the retune', 20.0)
