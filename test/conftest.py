@@ -15,7 +15,7 @@
 """
 Test-wide ROS isolation: localhost discovery, a domain per worker, temp logs.
 
-Set before anything imports rclpy (../shared/ROS_NOTES.md).
+Set before anything imports rclpy: discovery stays on this machine.
 """
 import os
 import tempfile

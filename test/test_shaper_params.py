@@ -40,7 +40,7 @@ def test_every_design_parameter_is_declared_with_a_description_and_default():
     assert {'publish_rate_hz', 'input_timeout_s', 'max_velocity'} <= names
     assert all(p.description for p in PARAMETERS)
     defaults = request_from_values({p.name: p.default for p in PARAMETERS})
-    assert defaults == DesignRequest()           # DESIGN.md defaults
+    assert defaults == DesignRequest()           # the library's defaults
     assert 'shaper.amplitudes' not in DESIGN_KEYS
 
 
