@@ -12,19 +12,30 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The ament_python template's flake8 check, with ament's settings."""
-from pathlib import Path
+"""
+The ament_python template's flake8 check, with ament's settings.
 
-from ament_flake8.main import main_with_errors
+flake8 checks files in a pool of forked processes. A process that has run
+ROS tests (rclpy and the DDS threads loaded) must not fork: the child can
+crash or hang. So the check runs in a fresh interpreter of its own.
+"""
+from pathlib import Path
+import subprocess
+import sys
+
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+RUN = ('import sys; from ament_flake8.main import main_with_errors; '
+       'rc, errors = main_with_errors(argv=sys.argv[1:]); '
+       'print(len(errors)); sys.exit(rc)')
 
 
 @pytest.mark.flake8
 @pytest.mark.linter
 def test_flake8():
     paths = [str(ROOT / p) for p in ('input_shaper_ros', 'crane_sim', 'test', 'setup.py')]
-    rc, errors = main_with_errors(argv=paths)
-    assert rc == 0, \
-        'Found %d code style errors / warnings:\n' % len(errors) + '\n'.join(errors)
+    res = subprocess.run([sys.executable, '-c', RUN, *paths], cwd=ROOT, capture_output=True,
+                         text=True, timeout=600)
+    assert res.returncode == 0, \
+        'Found code style errors / warnings:\n' + res.stdout[-20000:] + res.stderr[-5000:]

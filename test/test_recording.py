@@ -149,7 +149,7 @@ def test_crane_demo_records_every_topic_of_the_loop(tmp_path):
             key = '/'.join(name[-2:]) if name[-2] in ('camera', 'payload', 'input_shaper',
                                                       'hook') else name[-1]
             by_topic[key] = by_topic.get(key, 0) + 1
-            if key in ('camera/image_raw', 'payload/position'):
+            if key in ('camera/image_raw', 'payload/position', 'payload/swing'):
                 stamps.setdefault(key, set()).add(msg.header.stamp.sec * 10 ** 9
                                                   + msg.header.stamp.nanosec)
     expected = {'cmd_vel', 'cmd_vel_shaped', 'joint_states', 'camera/image_raw',
@@ -167,7 +167,10 @@ def test_crane_demo_records_every_topic_of_the_loop(tmp_path):
     positions = {t for t in stamps['payload/position'] if t >= first_image}
     assert len(positions) > 0.5 * images
     assert positions <= stamps['camera/image_raw']
-    assert by_topic['payload/swing'] == by_topic['payload/position']
+    # Position and swing of a frame share its stamp (once both are recorded).
+    start = max(min(stamps['payload/position']), min(stamps['payload/swing']))
+    assert {t for t in stamps['payload/swing'] if t >= start} == \
+        {t for t in stamps['payload/position'] if t >= start}
     # The rig runs joint_states at the camera rate, 30 Hz of simulated time.
     assert by_topic['joint_states'] == pytest.approx(images, rel=0.1)
     t = 1e-9 * np.sort(np.array(list(stamps['camera/image_raw'])))
