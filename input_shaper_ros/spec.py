@@ -23,9 +23,10 @@ takes as ``shaper.*`` and ``shaper.mode2.*``.
 """
 from dataclasses import dataclass
 
-from .shaper_params import is_mode2_off, MODE2, request_from_values
+from .design_worker import design_product
+from .shaper_params import MODE2, shaper_request
 from .shapers import (DEFAULT_DAMPING_RATIO, DEFAULT_FREQUENCY_HZ, DEFAULT_NEGATIVE_AMPLITUDE,
-                      DEFAULT_VTOL, design, design_shaper, ShaperDesignError)
+                      DEFAULT_VTOL, design_shaper, ShaperDesignError)
 
 __all__ = ['SpecError', 'ShaperSpec', 'is_spec', 'parse_spec', 'planned_shaper', 'MODE2_PREFIX']
 
@@ -119,13 +120,7 @@ def planned_shaper(node_parameters):
 
     Raises :class:`ShaperDesignError` as the node's design would.
     """
-    first = {k: v for k, v in node_parameters.items() if not k.startswith(MODE2_PREFIX)}
-    shaper = design(request_from_values(first))
-    second = {'shaper.' + k[len(MODE2_PREFIX):]: v for k, v in node_parameters.items()
-              if k.startswith(MODE2_PREFIX)}
-    if second.get('shaper.method') and not is_mode2_off(second['shaper.method']):
-        shaper = shaper.convolve(design(request_from_values(second)))
-    return shaper
+    return design_product(shaper_request(node_parameters))
 
 
 def _parse_single(part, text):
