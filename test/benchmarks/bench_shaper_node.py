@@ -17,7 +17,8 @@
 Benchmark the shaper node against a plain rclpy relay, in one run.
 
     .venv/bin/python test/benchmarks/bench_shaper_node.py [--seconds 6] [--redesign um_si]
-        [--min-inputs 1200] [--at-work-seconds 10] [--phases latency,jitter,at_work]
+        [--min-inputs 1200] [--jitter-seconds 20] [--at-work-seconds 10]
+        [--phases latency,jitter,at_work]
 
 Measures, for the shaper node and for a plain relay node (SingleThreadedExecutor,
 subscribe -> publish in the callback) under the same machine load:
@@ -25,7 +26,10 @@ subscribe -> publish in the callback) under the same machine load:
 * added latency of the first impulse (send -> receive of the output that
   carries the input), p50 / p99, at 100 Hz, 500 Hz and 1 kHz input;
 * output period jitter (|interval - period| between timer outputs, p50 / p99)
-  at publish_rate_hz 100 and 500, against a plain rclpy timer publisher;
+  at publish_rate_hz 100 and 500, against a plain rclpy timer publisher run
+  at the same time: between publish instants (DDS source timestamps, the
+  publisher's clock when it published: the node's own timing) and between
+  receptions (what a subscriber sees, the receiver's scheduling included);
 * messages lost;
 * at work (a fresh node, no redesign meanwhile): the paper's 0.74 Hz UM-SI
   and SNA-SI at 1 kHz input, held in steps of 30-60 ms; for every later
@@ -521,6 +525,8 @@ def main():
     ap.add_argument('--rounds', type=int, default=6, help='relay/shaper alternations per rate')
     ap.add_argument('--phases', default='latency,jitter,at_work',
                     help='comma-separated subset of latency, jitter, at_work')
+    ap.add_argument('--jitter-seconds', type=float, default=20.0,
+                    help='per jitter phase (rate); both rates within the 53 s the matching allows')
     ap.add_argument('--at-work-seconds', type=float, default=10.0,
                     help='seconds of steps per at-work shaper')
     args = ap.parse_args()
@@ -602,14 +608,24 @@ def main():
                 procs.append(base)
                 time.sleep(1.0)
                 rx.got['tick_out'].clear()
-                _, lost, got, (t0, t1) = run_phase(rx, 'shaped_in', 'shaped_out', p, 20,
-                                                   args.seconds, 1, tmp)
-                ticks = list(rx.got['tick_out'])
+                rx.src['tick_out'].clear()
+                start = len(rx.got['shaped_out'])
+                _, lost, _, (t0, t1) = run_phase(rx, 'shaped_in', 'shaped_out', p, 20,
+                                                 args.jitter_seconds, 1, tmp)
                 stop([base])
                 # From the first to the last measured input: the sender's sync
                 # messages before them would pass for extra timer outputs.
-                ticks, got = ([(ns, m) for ns, m in xs if t0 <= ns <= t1] for xs in (ticks, got))
-                jit.append((rate, jitter(ticks, rate), jitter(got, rate, p), len(lost)))
+                # Publish instants (DDS source timestamps) and receptions.
+                views = {}
+                for name, box, first in (('timer', 'tick_out', 0),
+                                         ('shaper', 'shaped_out', start)):
+                    kept = [(rns, sns, m) for (rns, m), sns in
+                            zip(rx.got[box][first:], rx.src[box][first:]) if t0 <= rns <= t1]
+                    views[name] = {'published': [(sns, m) for _, sns, m in kept],
+                                   'received': [(rns, m) for rns, _, m in kept]}
+                jit.append((rate, {view: (jitter(views['timer'][view], rate),
+                                          jitter(views['shaper'][view], rate, p))
+                                   for view in ('published', 'received')}, len(lost)))
             stop(shaper)
         if 'at_work' in phases:
             # At work: the paper's 0.74 Hz shapers, no redesign meanwhile (each
@@ -641,12 +657,16 @@ def main():
                       f'of the phase (0-based)')
     print(f'\n{"":28s} {"timer p50":>10s} {"timer p99":>10s} {"shaper p50":>10s} '
           f'{"shaper p99":>10s} {"p50 ratio":>9s} {"p99 ratio":>9s} {"lost":>9s}')
-    for rate, b, s, lost in jit:
-        b50, b99 = percentiles(b)
-        s50, s99 = percentiles(s)
-        print(f'{f"period jitter @ {rate} Hz (ms)":28s} {b50:10.3f} {b99:10.3f} {s50:10.3f} '
-              f'{s99:10.3f} {s50 / b50 if b50 else float("nan"):9.2f} '
-              f'{s99 / b99 if b99 else float("nan"):9.2f} {lost:9d}')
+    for rate, views, lost in jit:
+        for view, (b, s) in views.items():
+            b50, b99 = percentiles(b)
+            s50, s99 = percentiles(s)
+            print(f'{f"jitter @ {rate} Hz, {view} (ms)":28s} {b50:10.3f} {b99:10.3f} '
+                  f'{s50:10.3f} {s99:10.3f} {s50 / b50 if b50 else float("nan"):9.2f} '
+                  f'{s99 / b99 if b99 else float("nan"):9.2f} {lost:9d}')
+    if jit:
+        print("  published: between DDS source timestamps (the publisher's clock at "
+              'publish); received: between receptions')
     relay_1k = percentiles(rows[-1][1]) if rows else (float('nan'), float('nan'))
     bound50, bound99 = (1.0 + r for r in relay_1k)     # one 1 kHz output period + relay
     print(f'\nat work: {AT_WORK_FREQ} Hz shapers, 1 kHz input in steps (every impulse of '
