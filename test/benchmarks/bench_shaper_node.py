@@ -17,7 +17,7 @@
 Benchmark the shaper node against a plain rclpy relay, in one run.
 
     .venv/bin/python test/benchmarks/bench_shaper_node.py [--seconds 6] [--redesign um_si]
-        [--min-inputs 1200] [--jitter-seconds 20] [--at-work-seconds 10]
+        [--min-inputs 3000] [--jitter-seconds 20] [--at-work-seconds 10]
         [--phases latency,jitter,at_work]
 
 Measures, for the shaper node and for a plain relay node (SingleThreadedExecutor,
@@ -45,8 +45,8 @@ separate process.
 
 How each output is matched to its input: a phase drives a pair of Twist
 channels with (u, u^2) for u = 1, 2, 3, ..., and the shapers are designed
-for 0.001 Hz, so no impulse but the first is due within a phase (UM-SI's
-second impulse comes after 53 s). An input u = k arriving after u = j then
+for 0.0001 Hz, so no impulse but the first is due within a phase (UM-SI's
+second impulse comes after 530 s). An input u = k arriving after u = j then
 changes the pair by A_1 (k - j, k^2 - j^2), whatever A_1 the active shaper
 has, so k = dy / dx - j names the input exactly even when inputs were lost
 on the way; timer outputs repeat the last value. The per-sample cost does
@@ -73,7 +73,7 @@ import tempfile
 import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
-FREQ = 0.001
+FREQ = 0.0001
 REDESIGNS = {
     'um_si': [{'method': 'um_si', 'insensitivity': 0.5}, {'method': 'sna_si', 'insensitivity': 0.5,
               'negative_amplitude': 0.5}, {'method': 'um_si', 'insensitivity': 0.45},
@@ -516,7 +516,7 @@ def main():
     ap.add_argument('role', nargs='?', default='main',
                     choices=['main', 'baseline', 'sender', 'redesigner'])
     ap.add_argument('--seconds', type=float, default=6.0, help='per latency phase')
-    ap.add_argument('--min-inputs', type=int, default=1200,
+    ap.add_argument('--min-inputs', type=int, default=3000,
                     help='inputs per node and rate at least (longer phases at 100 Hz)')
     ap.add_argument('--redesign', default='um_si', choices=sorted(REDESIGNS),
                     help='um_si: UM-SI/SNA-SI designs; ei: closed-form ones')
@@ -526,7 +526,7 @@ def main():
     ap.add_argument('--phases', default='latency,jitter,at_work',
                     help='comma-separated subset of latency, jitter, at_work')
     ap.add_argument('--jitter-seconds', type=float, default=20.0,
-                    help='per jitter phase (rate); both rates within the 53 s the matching allows')
+                    help='per jitter phase (rate); both rates within the 530 s the matching allows')
     ap.add_argument('--at-work-seconds', type=float, default=10.0,
                     help='seconds of steps per at-work shaper')
     args = ap.parse_args()
@@ -592,8 +592,8 @@ def main():
                     s_lost.append(lost)
                     first += int(rate * sub)
                 rows.append((rate, r_lat, s_lat, len(r_lost), s_lost))
-                if time.monotonic() - block_start > 45.0:
-                    print(f'warning: the {rate} Hz phases took over 45 s; past 53 s the second '
+                if time.monotonic() - block_start > 450.0:
+                    print(f'warning: the {rate} Hz phases took over 450 s; past 530 s the second '
                           'UM-SI impulse falls due and outputs can no longer be matched to inputs',
                           file=sys.stderr)
             stop(shaper)
