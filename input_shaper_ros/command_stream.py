@@ -235,7 +235,7 @@ class TravelKeeper:
     def __init__(self, channels):
         self.channels = channels
         self.debt = np.zeros(channels)
-        self.delayed = []                      # (tau, du, d, amplitudes, times)
+        self.delayed = _Delayed(channels)      # (tau, du, d, amplitudes, times)
         self.lands = np.full(channels, -math.inf)   # when the last delayed change lands
         self.dips = {}                         # channel -> _Dip
 
@@ -296,23 +296,95 @@ class TravelKeeper:
             self.debt[k] -= dip.area
 
     def evaluate(self, t):
-        out = np.zeros(self.channels)
-        keep = []
-        for tau, du, d, amps, times in self.delayed:
-            now = (tau + times <= t).astype(float) @ amps
-            late = (tau + d[:, None] + times[None, :] <= t).astype(float) @ amps
-            out += du * (late - now)
-            if t < tau + float(d.max()) + times[-1]:
-                keep.append((tau, du, d, amps, times))
-        self.delayed = keep
+        """Return the correction at `t` and forget the parts that have passed by then."""
+        out = self.value(t)
+        self.delayed.forget(t)
         for k, dip in list(self.dips.items()):
-            out[k] += dip.evaluate(t)
             if t >= dip.passed and (not dip.levels or dip.ended(t)):
                 del self.dips[k]
         return out
 
+    def value(self, t):
+        """
+        Return the correction at `t`, changing nothing.
+
+        What :meth:`evaluate` forgets decides how later changes are taken
+        (a dip still held blocks a delay), so a look between the stream's
+        own evaluations must not forget it.
+        """
+        out = self.delayed.value(t)
+        for k, dip in self.dips.items():
+            out[k] += dip.evaluate(t)
+        return out
+
     def settled(self):
         return not self.delayed and not self.dips
+
+
+class _Delayed:
+    """
+    The delayed changes in flight, as padded arrays: one row each, in the order made.
+
+    Change du at tau, delayed by d (per channel) and shaped by (A, T), adds
+    du (S(t - tau - d) - S(t - tau)), S(s) = sum_{T_i <= s} A_i. A stop
+    delayed over a ramp delays every change of the ramp, so rows pile up
+    by the hundred at 1 kHz: evaluated together, not one by one.
+    """
+
+    def __init__(self, channels):
+        self.tau = np.empty(0)
+        self.du = np.empty((0, channels))
+        self.d = np.empty((0, channels))
+        self.amps = np.empty((0, 1))           # padded with 0
+        self.times = np.empty((0, 1))          # padded with inf: never due
+        self.ends = np.empty(0)                # when each row has passed
+
+    def append(self, change):
+        tau, du, d, amps, times = change
+        width = max(self.amps.shape[1], amps.size)
+        self.amps = np.concatenate([_pad(self.amps, width, 0.0), _pad(amps[None, :], width, 0.0)])
+        self.times = np.concatenate([_pad(self.times, width, math.inf),
+                                     _pad(times[None, :], width, math.inf)])
+        self.tau = np.append(self.tau, tau)
+        self.du = np.concatenate([self.du, du[None, :]])
+        self.d = np.concatenate([self.d, d[None, :]])
+        self.ends = np.append(self.ends, tau + float(d.max()) + times[-1])
+
+    def __len__(self):
+        return self.tau.size
+
+    def __getitem__(self, rows):
+        """Return the rows as (tau, du, d, amplitudes, times) tuples (a slice), unpadded."""
+        out = []
+        for k in range(*rows.indices(len(self))):
+            n = int(np.sum(np.isfinite(self.times[k])))
+            out.append((float(self.tau[k]), self.du[k], self.d[k], self.amps[k, :n],
+                        self.times[k, :n]))
+        return out
+
+    def value(self, t):
+        """Return the sum of the rows' corrections at `t` (per channel)."""
+        if not len(self):
+            return np.zeros(self.du.shape[1])
+        tau = self.tau[:, None]
+        now = np.where(tau + self.times <= t, self.amps, 0.0).sum(axis=1)
+        late = np.where(tau[:, :, None] + self.d[:, :, None] + self.times[:, None, :] <= t,
+                        self.amps[:, None, :], 0.0).sum(axis=2)
+        return (self.du * (late - now[:, None])).sum(axis=0)
+
+    def forget(self, t):
+        """Drop the rows that have passed every impulse by `t`."""
+        keep = t < self.ends
+        if not keep.all():
+            for name in ('tau', 'du', 'd', 'amps', 'times', 'ends'):
+                setattr(self, name, getattr(self, name)[keep])
+
+
+def _pad(rows, width, fill):
+    """`rows` (2-D) widened to `width` columns with `fill`."""
+    if rows.shape[1] == width:
+        return rows
+    return np.concatenate([rows, np.full((rows.shape[0], width - rows.shape[1]), fill)], axis=1)
 
 
 class _Dip:
