@@ -15,16 +15,15 @@
 """
 Retuning mid-move keeps the travel and the envelope: CommandStream's TravelKeeper.
 
-The output is integrated exactly: between the times where it may jump or
-kink (every impulse of every input change, of every delayed change, of every
-dip edge and cut, which the recording keeper below collects as they are
-made) it is smooth, so Gauss-Legendre nodes integrate it to rounding.
+The output is integrated exactly (``exact_travel``): between the times where
+it may jump or kink, which the recording keeper collects as they are made,
+it is smooth, so Gauss-Legendre nodes integrate it to rounding.
 """
-import heapq
 import math
 
+from exact_travel import gauss, Pieces, recording_stream
 from hypothesis import given, settings, strategies as st
-from input_shaper_ros.command_stream import CommandStream, JointCommandStream, TravelKeeper
+from input_shaper_ros.command_stream import CommandStream, JointCommandStream
 from input_shaper_ros.shapers import design_shaper
 import numpy as np
 import pytest
@@ -33,42 +32,11 @@ F = 0.74
 ZERO_VIBRATION = ['zv', 'zvd', 'um_zv', 'um_zvd', 'sna_zv']
 SHAPERS = ZERO_VIBRATION + ['ei', 'um_ei', 'um_2hump_ei', 'sna_si', 'um_si']
 LONGEST = max(design_shaper(m, F).times[-1] for m in SHAPERS)
-NODES, WEIGHTS = np.polynomial.legendre.leggauss(6)
-STEP = 0.05              # no integration interval longer than this
+STEP = 0.05              # the piece length a settling stream is followed by
 
 
 def mean_delay(shaper):
     return float(shaper.amplitudes @ shaper.times)
-
-
-class RecordingKeeper(TravelKeeper):
-    """The real TravelKeeper; it also notes where its output may jump or kink."""
-
-    def __init__(self, channels, marks):
-        super().__init__(channels)
-        self.marks = marks
-
-    def _mark(self, times):
-        for x in np.ravel(times):
-            heapq.heappush(self.marks, float(x))
-
-    def change(self, t, before, after, amplitudes, times):
-        n = len(self.delayed)
-        super().change(t, before, after, amplitudes, times)
-        self._mark(t + np.asarray(times))                  # the change itself
-        for tau, _, d, _, ts in self.delayed[n:]:
-            self._mark(tau + d[:, None] + ts[None, :])
-        for dip in self.dips.values():
-            for since, _ in dip.levels:                    # held levels, planned ends
-                self._mark(since + dip.times)
-
-    def plan(self, t, held, amplitudes, times):
-        known = set(self.dips)
-        super().plan(t, held, amplitudes, times)
-        for k in set(self.dips) - known:
-            dip = self.dips[k]
-            for edge in (0.0, dip.width, dip.width + dip.flat, 2 * dip.width + dip.flat):
-                self._mark(dip.start + edge + dip.times)
 
 
 def ramp(start, v_from, v_to, steps=10, length=0.5):
@@ -87,9 +55,8 @@ class Run:
     """Drive a one-channel CommandStream through inputs and retunes, integrating exactly."""
 
     def __init__(self, first, inputs, retunes, keep_travel=True):
-        self.marks = []
-        self.stream = CommandStream(design_shaper(first, F), 1)
-        self.stream.travel = RecordingKeeper(1, self.marks)
+        self.stream, self.marks = recording_stream(design_shaper(first, F), 1)
+        self.pieces = Pieces(self.marks)
         self.samples, self.jumps = [], []
         self.travel = 0.0
         self.phasor = 0.0j          # integral of y(t) exp(i w t): the residual vibration
@@ -97,7 +64,6 @@ class Run:
         # Inputs before retunes at the same time, retunes in the order given.
         events = sorted([(t, 0, k, ('in', v)) for k, (t, v) in enumerate(inputs)]
                         + [(t, 1, k, ('retune', m)) for k, (t, m) in enumerate(retunes)])
-        self.now = 0.0
         self.out(0.0)
         for t, _, _, (kind, arg) in events:
             self.integrate_to(t)
@@ -108,8 +74,9 @@ class Run:
                 self.stream.set_shaper(design_shaper(arg, F), keep_travel)
                 self.jumps.append(abs(self.out(t) - before))
         while self.marks or not (self.stream.shaper.settled() and self.stream.travel.settled()):
-            self.integrate_to(max(self.marks[0] if self.marks else self.now, self.now) + STEP)
-        self.integrate_to(self.now + STEP)
+            now = self.pieces.now
+            self.integrate_to(max(self.marks[0] if self.marks else now, now) + STEP)
+        self.integrate_to(self.pieces.now + STEP)
 
     def out(self, t):
         y = float(self.stream._out(t)[0])
@@ -117,16 +84,11 @@ class Run:
         return y
 
     def integrate_to(self, end):
-        while self.now < end:
-            while self.marks and self.marks[0] <= self.now:
-                heapq.heappop(self.marks)
-            b = min(end, self.now + STEP, self.marks[0] if self.marks else math.inf)
-            a, half = self.now, 0.5 * (b - self.now)
-            for x, wgt in zip(a + half * (NODES + 1.0), WEIGHTS):
+        for a, b in self.pieces.to(end):
+            for x, wgt in zip(*gauss(a, b)):
                 y = self.out(x)
-                self.travel += half * wgt * y
-                self.phasor += half * wgt * y * np.exp(2j * np.pi * F * x)
-            self.now = b
+                self.travel += wgt * y
+                self.phasor += wgt * y * np.exp(2j * np.pi * F * x)
             self.out(b)         # at each mark itself: the keeper plans there
             self.travel_at[b] = self.travel
 
