@@ -77,8 +77,13 @@ class ShaperNode(Node):
     ``cmd_vel`` is a Twist, or with ``enable_stamped_cmd_vel`` (at start) a
     TwistStamped whose stamps follow the joint_command rules
     (:func:`~input_shaper_ros.command_stream.check_stamp`); ``cmd_vel_shaped``
-    is then a TwistStamped too, stamped with the node's clock at the output
-    and carrying the input's ``frame_id``.
+    is then a TwistStamped too, carrying the input's ``frame_id`` and
+    stamped with the node time at which the output was evaluated (the very
+    clock reading the shaper used; ``joint_command_shaped`` likewise). The
+    shaper status on ``/diagnostics`` gives, beside ``designs_accepted``,
+    ``active_since``: the node time (``sec.nanosec``) at which the active
+    shaper took over, read under the stream lock, so a retune is placed
+    exactly between the two outputs it came between.
     """
 
     def __init__(self, **kwargs):
@@ -94,6 +99,7 @@ class ShaperNode(Node):
         self._design_busy, self._design_queue = False, []
         self._designing = ''
         self._epoch_ns = self._last_ns = None
+        self._active_since_ns = self.get_clock().now().nanoseconds
         self._stats = {'cmd_vel_rejected': 0, 'joint_command_rejected': 0, 'clamped': 0,
                        'designs_accepted': 0, 'designs_refused': 0}
         self._last_fault = self._design_error = ''
@@ -309,11 +315,14 @@ class ShaperNode(Node):
         self._keep_travel = new.get('keep_travel', self._keep_travel)
         if shaper is not None:
             with self._lock:
+                # Between two stream events, in lock order: the clock read
+                # here places the retune among the outputs' stamps.
+                self._active_since_ns = self._now()
                 self._twist.set_shaper(shaper, self._keep_travel)
                 self._joints.set_shaper(shaper, self._keep_travel)
-            self._shaper, self._request = shaper, request
+                self._shaper, self._request = shaper, request
+                self._stats['designs_accepted'] += 1
             self._design_error = ''
-            self._stats['designs_accepted'] += 1
             self._publish_active()
 
     def _publish_active(self):
@@ -342,7 +351,7 @@ class ShaperNode(Node):
 
     # --------------------------------------------------------------- inputs
     def _now(self):
-        """Node time in seconds since the first reading; resets streams on a jump back."""
+        """Node time in ns (the clock's integer); resets streams on a jump back."""
         ns = self.get_clock().now().nanoseconds
         if self._epoch_ns is None:
             self._epoch_ns = ns
@@ -353,10 +362,14 @@ class ShaperNode(Node):
             self._epoch_ns = ns
             self._fault('clock', 'time jumped back; streams reset')
         self._last_ns = ns
+        return ns
+
+    def _seconds(self, ns):
+        """Node time `ns` in the streams' seconds (since the first reading)."""
         return (ns - self._epoch_ns) * 1e-9
 
     def _stamp(self, header):
-        """Return a header stamp in node seconds (as :meth:`_now`), None if unset (0)."""
+        """Return a header stamp in node seconds (as :meth:`_seconds`), None if unset (0)."""
         ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
         return None if ns == 0 else (ns - self._epoch_ns) * 1e-9
 
@@ -365,7 +378,8 @@ class ShaperNode(Node):
         u = (twist.linear.x, twist.linear.y, twist.linear.z,
              twist.angular.x, twist.angular.y, twist.angular.z)
         with self._lock:
-            t = self._now()
+            ns = self._now()
+            t = self._seconds(ns)
             try:
                 values = check_values(u, 'cmd_vel')
                 if self._stamped:
@@ -378,12 +392,13 @@ class ShaperNode(Node):
                 if stamp is not None:
                     self._twist_stamp = stamp
                 self._twist_out.header.frame_id = msg.header.frame_id
-            out = self._twist_msg(y)
+            out = self._twist_msg(y, ns)
         self._pub_twist.publish(out)
 
     def _on_joint_command(self, msg):
         with self._lock:
-            t = self._now()
+            ns = self._now()
+            t = self._seconds(ns)
             stamp = self._stamp(msg.header)
             try:
                 self._joints.check(msg.name, msg.position, msg.velocity, stamp, t,
@@ -391,16 +406,17 @@ class ShaperNode(Node):
                 y = self._joints.input(t, msg.name, msg.position, msg.velocity, stamp)
             except Exception as exc:        # refused (InputFault, ValueError); never raised
                 return self._fault('joint_command', exc)
-            out = self._joint_msg(y)
+            out = self._joint_msg(y, ns)
         self._pub_joints.publish(out)
 
     def _tick(self):
         with self._lock:
-            t = self._now()
+            ns = self._now()
+            t = self._seconds(ns)
             y, stop1 = self._twist.tick(t, self._timeout)
             j, stop2 = self._joints.tick(t, self._timeout)
-            twist = None if y is None else self._twist_msg(y)
-            joints = None if j is None else self._joint_msg(j)
+            twist = None if y is None else self._twist_msg(y, ns)
+            joints = None if j is None else self._joint_msg(j, ns)
         if stop1 or stop2:
             source = 'cmd_vel' if stop1 else 'joint_command'
             self._log(_INFO, f'{source} silent for {self._timeout:g} s: velocity to zero '
@@ -426,20 +442,21 @@ class ShaperNode(Node):
         self._throttled.warn(what, f'{what} clamped to {limit:g}')
         return math.copysign(limit, value)
 
-    def _twist_msg(self, y):
+    def _twist_msg(self, y, ns):
+        """Return the Twist(Stamped) of output `y`, evaluated at node time `ns`."""
         v = [self._clamp(float(y[k]), self._limits[k], AXES[k]) for k in range(6)]
         msg = self._twist_out      # reused: publish() serialises it at once (stream thread)
         twist = msg.twist if self._stamped else msg
         if self._stamped:          # the frame is the last input's (set on input)
-            msg.header.stamp = self.get_clock().now().to_msg()
+            _set_stamp(msg.header.stamp, ns)
         twist.linear.x, twist.linear.y, twist.linear.z = v[:3]
         twist.angular.x, twist.angular.y, twist.angular.z = v[3:]
         return msg
 
-    def _joint_msg(self, y):
+    def _joint_msg(self, y, ns):
         names, pos, vel = y
         msg = JointState()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        _set_stamp(msg.header.stamp, ns)
         msg.name = names
         msg.position = pos
         msg.velocity = [self._clamp(v, self._joint_limit, f'{n} velocity')
@@ -452,8 +469,10 @@ class ShaperNode(Node):
         if not self._diag_dirty and self._diag_count % 10:
             return                  # full report once a second, or at once on news
         self._diag_dirty = False
-        s, req, second = self._shaper, self._request.first, self._request.second
         with self._lock:
+            # One snapshot: the shaper, its count and its start agree.
+            s, req, second = self._shaper, self._request.first, self._request.second
+            since = self._active_since_ns
             stats = dict(self._stats)
             states = [self._state(self._twist), self._state(self._joints.stream)]
             fault, self._last_fault = self._last_fault, ''
@@ -470,6 +489,7 @@ class ShaperNode(Node):
         kv += [('impulses', len(s.times)),
                ('duration_s', s.duration), ('amplitudes', list(s.amplitudes)),
                ('times', list(s.times)), ('designs_accepted', stats['designs_accepted']),
+               ('active_since', _stamp_text(since)),
                ('designs_refused', stats['designs_refused']),
                ('last_design_error', self._design_error), ('designing', self._designing),
                ('design_worker_pid', self._worker.pid),
@@ -512,6 +532,17 @@ class ShaperNode(Node):
     def close(self):
         self._params.close()
         self._worker.close()
+
+
+def _set_stamp(stamp, ns):
+    """Set a builtin_interfaces/Time to `ns` exactly (integers, no float on the way)."""
+    stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
+
+
+def _stamp_text(ns):
+    """`ns` as ``sec.nanosec`` (nine digits), exact."""
+    sec, nanosec = divmod(ns, 1_000_000_000)
+    return f'{sec}.{nanosec:09d}'
 
 
 def _item(msg):

@@ -23,7 +23,8 @@ import contextlib
 import math
 import time
 
-from geometry_msgs.msg import Twist
+from exact_travel import impulses, node_events, replay
+from geometry_msgs.msg import Twist, TwistStamped
 from input_shaper_ros.shapers import design_shaper
 from node_harness import (active, Client, design_events, diag_counter, make_twist, PERIOD_NS,
                           private_ns, reference, start_node, stop_node, T0_NS, to_time, TwistRig)
@@ -691,3 +692,80 @@ def test_on_the_wall_clock_the_node_streams_retunes_and_changes_rate(tmp_path):
         rc = stop_node(proc)
     log = (tmp_path / 'node.log').read_text()
     assert rc == 0 and 'Traceback' not in log, log
+
+
+def test_on_the_wall_clock_outputs_are_stamped_with_the_time_they_were_evaluated_at(tmp_path):
+    """
+    Stamped outputs carry their evaluation time; the shaper status its retune's.
+
+    On the wall clock (the node reads it once per event, under its stream
+    lock): an input's answer is stamped between the input's send and the
+    output's publication (its DDS source timestamp), every output after the
+    one before; ``active_since`` on /diagnostics lies between the retune's
+    request and its reply. Replayed through the library at those times
+    (inputs, timer outputs, the retune between the outputs stamped before
+    and after it; keep_travel's correction in flight), every output is the
+    library's to rounding.
+    """
+    ns, remaps = private_ns()
+    proc = start_node(*remaps, '-p', 'enable_stamped_cmd_vel:=true', '-p', 'shaper.method:=zvd',
+                      '-p', 'publish_rate_hz:=50.0', '-p', 'input_timeout_s:=0.0',
+                      log=tmp_path / 'node.log')
+    client = Client(ns, stamped=True)
+    outs = []               # (sequence, source timestamp, stamp, frame, linear.x)
+    client.node.create_subscription(TwistStamped, 'cmd_vel_shaped', lambda m, info: outs.append(
+        (info['publication_sequence_number'], info['source_timestamp'],
+         m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, m.header.frame_id,
+         m.twist.linear.x)), 1000)
+    plan = [0.4, 0.2, 0.4, 0.0, 0.3, 0.0]
+    sent = []
+
+    def send(j):
+        sent.append(time.time_ns())
+        client.pub_twist.publish(make_twist([plan[j], 0, 0, 0, 0, 0], sent[-1], str(j)))
+        client.spin_until(lambda: any(o[3] == str(j) for o in outs), f'the answer to input {j}')
+        n = len(outs)
+        client.spin_until(lambda: len(outs) >= n + 10, 'timer outputs')
+
+    def status():
+        shown = [{kv.key: kv.value for kv in s.values} for d in client.diags for s in d.status
+                 if s.name == 'input_shaper: shaper']
+        return shown[-1] if shown else None
+
+    try:
+        client.wait_ready(proc, sim_time=False)
+        for j in range(3):
+            send(j)
+        asked = time.time_ns()
+        assert all(r.successful for r in client.set_parameters(shaper__method='um_zv'))
+        answered = time.time_ns()
+        client.spin_until(lambda: status() and status()['designs_accepted'] == '1'
+                          and len(client.active) == 2, 'the retune on /diagnostics')
+        for j in range(3, len(plan)):
+            send(j)
+        n = len(outs)
+        client.spin_until(lambda: len(outs) >= n + 200, 'the outputs settling')
+    finally:
+        client.close()
+        rc = stop_node(proc)
+    assert rc == 0
+    outs.sort()
+    assert [o[0] for o in outs] == list(range(outs[0][0], outs[0][0] + len(outs)))
+    stamps = [o[2] for o in outs]
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))
+    assert all(o[2] <= o[1] for o in outs)          # evaluated, then published
+    frames = [o[3] for o in outs]
+    for j, t_sent in enumerate(sent):
+        answer = outs[frames.index(str(j))]
+        assert t_sent <= answer[2] <= answer[1], (j, t_sent, answer)
+    sec, nanosec = status()['active_since'].split('.')
+    since = int(sec) * 1_000_000_000 + int(nanosec)
+    assert asked <= since <= answered and since not in stamps
+    shapers = [impulses(m.data[m.layout.dim[1].size:], m.data[:m.layout.dim[1].size])
+               for m in client.active]
+    events, kinds, ties = node_events(stamps, frames, lambda f: plan[int(f)],
+                                      [(since, shapers[1])])
+    assert ties == 0 and kinds.count('input') == len(plan) and kinds.count('tick') > 150
+    ys, _ = replay(shapers[0], events)
+    np.testing.assert_allclose(ys, [o[4] for o in outs], rtol=0, atol=1e-12 * max(plan))
+    assert outs[-1][4] == pytest.approx(0.0, abs=1e-12)
