@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-The soak benchmark for 60 s, in CI: nothing lost, the envelope, memory.
+The soak benchmark for 60 s, in CI: nothing lost, the envelope, exact travel, memory.
 
 Runs ``test/benchmarks/bench_soak.py --duration 60 --input-rate 250`` (real
 shaper node, relay, sender and retuner processes; moves, a retune every
@@ -26,14 +26,16 @@ with depth 10 it lost 402 of 15000 inputs at load 14, with 250 one).
 250 Hz keeps the CI's CPU share small.
 Latency is the benchmark's to print, not CI's.
 
-The travel is not asserted here. The keeper promises travel so far + debt
-= unshaped travel, the debt paid in a later move when a move cannot pay it
-(retunes every 0.5 s keep the stream from settling on a 2.5 s plateau), so
-per move the two differ by the debt carried in and out, which the stream
-does not show; and outputs held between their stamps resolve travel only to
-about sum |change| x output interval. The exact check (1e-9) is
-test/test_travel.py, which integrates the shaped output between its
-breakpoints; the benchmark prints the per-move figures.
+The travel is checked exactly, from the node's own stream: its outputs are
+stamped with the node time they were evaluated at and name the input they
+follow, and /diagnostics gives each retune's activation time, so the
+benchmark replays the node's events (inputs, timer outputs, retunes in
+their place) through the library's CommandStream. Every published output
+must be the replay's at its stamp (1e-12 x speed: the node's seconds and
+the replay's differ by the rounding of an unknown epoch), and the replay's
+output, integrated exactly between events, plus the keeper's debt must be
+the input's travel (as the node held it) at every move boundary to 1e-9 of
+the move, and a move that starts and ends without debt must keep its own.
 """
 import json
 import os
@@ -72,10 +74,28 @@ def soak(tmp_path_factory):
 
 def test_soak_loses_nothing(soak):
     assert soak['first_sequence_is_1'] and soak['sequence_gaps'] == 0, soak
-    assert soak['lost'] == 0 and soak['unanswered'] == 0, soak
+    assert soak['lost'] == 0 and soak['answered_in_order'], soak
     # One request every 0.5 s, or on the last one's answer if the design took longer.
     retunes = soak['retunes']
     assert retunes['answered'] >= 60 and retunes['accepted'] == retunes['answered'], retunes
+
+
+def test_soak_every_output_is_the_librarys_at_its_stamp(soak):
+    assert soak['replay_ok'], soak.get('replay_skipped', soak.get('replay_worst_abs'))
+    assert soak['replay_worst_abs'] <= 1e-12 * 0.4, soak['replay_worst_abs']
+    # Every retune the node latched was placed and replayed, none hidden.
+    assert soak['retunes_replayed'] == soak['designs_accepted'] >= soak['retunes']['accepted']
+    assert soak['activation_ties'] == 0
+
+
+def test_soak_keeps_the_travel_exactly(soak):
+    moves = soak['travel']
+    assert len(moves) >= 5, moves                # 60 s of 10.5 s moves: five complete
+    for m, _, travel_in, travel_out, debt, err, debt_free_err in moves:
+        # travel out + debt = travel in at every move end, per move where it owes nothing
+        assert err <= 1e-9, (m, travel_in, travel_out, debt)
+        assert debt_free_err is None or debt_free_err <= 1e-9, (m, travel_in, travel_out)
+    assert soak['travel_ok']
 
 
 def test_soak_output_stays_in_the_envelope(soak):

@@ -156,7 +156,7 @@ def role_sender(args):
     rclpy.try_shutdown()
 
 
-def role_redesigner(args, designs=None, period=1.0, atomic=False):
+def role_redesigner(args, designs=None, period=1.0, atomic=False, settle=None):
     """
     Ask the shaper node for a new design every `period` s; log each answer.
 
@@ -165,7 +165,9 @@ def role_redesigner(args, designs=None, period=1.0, atomic=False):
     one went (at once if the answer took longer). With `atomic` the
     parameters go through ``set_parameters_atomically`` (one design per
     request), else ``set_parameters`` (each parameter on its own). Logs
-    (round trip s, accepted, reason, method) to --out.
+    (round trip s, accepted, reason, method) to --out. `settle(node)`, if
+    given, is called once the node exists and returns a callable
+    ``wait(accepted, stop)`` run after each answer, before the next request.
     """
     import rclpy
     from rclpy.parameter import Parameter
@@ -176,6 +178,7 @@ def role_redesigner(args, designs=None, period=1.0, atomic=False):
     srv = SetParametersAtomically if atomic else SetParameters
     cli = node.create_client(srv, '/input_shaper/set_parameters' + ('_atomically' * atomic))
     cli.wait_for_service(10.0)
+    wait = settle(node) if settle else None
     stop = []
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.append(1))
@@ -194,6 +197,8 @@ def role_redesigner(args, designs=None, period=1.0, atomic=False):
             log.append((time.monotonic() - t0, all(r.successful for r in results),
                         '; '.join(r.reason for r in results if not r.successful),
                         design['method']))
+            if wait:
+                wait(log[-1][1], stop)
         k += 1
         time.sleep(max(0.0, period - (time.monotonic() - t0)))
     json.dump(log, open(args.out, 'w'))

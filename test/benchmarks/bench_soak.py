@@ -17,52 +17,61 @@
 Soak the shaper node: 1 kHz moves, a retune every 0.5 s, keep_travel on.
 
     .venv/bin/python test/benchmarks/bench_soak.py [--duration 600] [--input-rate 1000]
-        [--travel-rtol 1e-4] [--rss-limit-mb 5] [--json FILE]
+        [--travel-rtol 1e-9] [--rss-limit-mb 5] [--json FILE]
 
 The real shaper node runs in its own process (0.74 Hz designs, keep_travel
-on, the default), beside a plain rclpy relay (bench_shaper_node.py's
-baseline). One sender process publishes, 1000 times a second (--input-rate), a same-sign
-velocity profile on ``cmd_vel`` linear.x (moves: accelerate for 1 s, hold,
-stop in 1 s, rest; positive and negative moves alternate) and the input's
-number to the relay. A retuner process asks the node for a new design every
-0.5 s through ``set_parameters_atomically``, round the families (ZV, ZVD,
-EI, UM-ZV, UM-ZVD, UM-EI, SI, SNA-SI and UM-SI at a few I and A_max).
+on, the default; ``enable_stamped_cmd_vel``), beside a plain rclpy relay
+(bench_shaper_node.py's baseline). One sender process publishes, 1000
+times a second (--input-rate), a same-sign velocity profile on ``cmd_vel``
+linear.x (moves: accelerate for 1 s, hold, stop in 1 s, rest; positive and
+negative moves alternate), each TwistStamped stamped at its send and
+numbered in ``header.frame_id``, and the input's number to the relay. A
+retuner process asks the node for a new design every 0.5 s through
+``set_parameters_atomically``, round the families (ZV, ZVD, EI, UM-ZV,
+UM-ZVD, UM-EI, SI, SNA-SI and UM-SI at a few I and A_max), and after each
+accepted one waits (5 s at most) until /diagnostics shows it.
+
+What the node shows makes its stream exact: each output is stamped with
+the node time it was evaluated at and carries the last input's frame_id
+(the first output carrying input j's number is j's answer, a repeat is a
+timer output), and the shaper status on /diagnostics gives each retune's
+activation time (``active_since``, the node's clock read under its stream
+lock) with ``designs_accepted`` and the shaper (exact decimal floats,
+checked against ``~/active_shaper``).
 
 Checked and printed:
 
 * lost: every output the node published reached the receiver (DDS
-  publication sequence numbers 1..N without a gap) and the node answered
-  every input: N = inputs + timer outputs. The node's timer runs at 1 Hz
-  and input_timeout_s is 0 (the input never pauses, so the timer adds
-  nothing but outputs to count, and a stalled sender stops no move); its
-  ticks are counted on their grid, read from the ticks after the last input.
+  publication sequence numbers 1..N without a gap), every input was
+  answered, in order, and N = inputs + sync messages + timer outputs. The
+  node's timer runs at 1 Hz and input_timeout_s is 0 (the input never
+  pauses, so a stalled sender stops no move).
 * envelope: every output of a positive move within [0, v], of a negative
   one within [-v, 0] (v the move's speed; 1e-9 v for rounding). Without a
   retune this holds for any shaper whose partial amplitude sums lie in
   [0, 1] (every one here), since each hold is longer than the longest
   shaper and each rest longer than a correction's tail.
-* travel: each move's travel from the node's own stream, each output held
-  from its DDS source timestamp (the node's clock at publish) to the next,
-  against the input's as the node held it (from each input's answer to the
-  next). Held between outputs, the stream resolves the travel only to
-  sum |change| x interval over its outputs (the shaper's later impulses fall
-  due between outputs, at exact t_i, and are published at the next one):
-  about 1e-3 of a move at 1 kHz, 5e-3 at 250 Hz, more where the sender
-  stalled (a bound: the library's stream with the mean delays kept right
-  differs by 1e-5 to 4e-4 of a move at these rates, one retune too many in
-  the bookkeeping by 1e-1). The check: |difference| <= resolution +
-  --travel-rtol x travel.
+* replay: the node's events (inputs at their answers' stamps, timer
+  outputs, each retune between the outputs stamped before and after its
+  activation) run through the library's CommandStream
+  (``test/exact_travel.py``, one channel): every output the node published
+  must equal the replay's at its stamp, to 1e-12 x speed (the node's
+  seconds and the replay's differ by the rounding of the node's unknown
+  epoch).
+* travel, exactly: the replay's output integrated between events (between
+  the breakpoints its keeper records, Gauss-Legendre where a dip is in
+  play, as test/test_travel.py does) against the input's travel as the node
+  held it (each input from its node time to the next). At every move
+  boundary, output travel + the keeper's debt = input travel, and per move
+  whose debt is zero at both ends, output travel = input travel, each to
+  --travel-rtol (1e-9) of the move's travel. (Retunes every 0.5 s keep a
+  2.5 s plateau from settling, so most moves end owing: the keeper's rule
+  pays that in later moves.)
 * RSS growth of the node process (VmRSS after the warm-up and at the end).
-* first-impulse latency (send -> DDS reception of the output answering the
-  input; for the shaper the first output published after the send, valid
-  when no input was lost) p50 / p99 / max beside the relay's, in the same run.
+* first-impulse latency (send -> DDS reception of the input's answer)
+  p50 / p99 / max beside the relay's, in the same run.
 
-Why not name every input by its value, as bench_shaper_node.py does: with
-0.74 Hz shapers every input's later impulses and (keep_travel) every
-retune's correction change all six Twist channels between any two outputs,
-so no channel pair isolates an input's first impulse.
-
-Exit status 0 if lost, envelope, travel (--travel-rtol) and RSS
+Exit status 0 if lost, envelope, replay, travel (--travel-rtol) and RSS
 (--rss-limit-mb) all pass, else 1. --json writes the figures.
 """
 import argparse
@@ -79,8 +88,10 @@ HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(HERE.parent))      # test/: exact_travel
 from bench_shaper_node import (percentiles, role_baseline, role_redesigner,  # noqa: E402
                                stop)
+from exact_travel import impulses, node_events, output_kinds, replay  # noqa: E402
 from input_shaper_ros.shaper_params import PARAMETERS  # noqa: E402
 
 #: The node's default input_queue_depth: the relay's reader gets the same.
@@ -100,8 +111,11 @@ DESIGNS = [
     {'method': 'si', 'insensitivity': 0.5}, {'method': 'um_si', 'insensitivity': 0.5},
     {'method': 'sna_si', 'insensitivity': 0.5, 'negative_amplitude': 0.5},
 ]
+NODE_NAME = 'input_shaper'
 TIMER_HZ = 1.0
 INPUT_TIMEOUT_S = 0.0            # never: a stalled sender must not stop a move
+REPLAY_ATOL = 1e-12              # x SPEED: the node's and the replay's clocks differ by rounding
+DEBT_FREE = 1e-12                # m: a debt this small is none
 TAIL_S = 0.5                     # after the last send, only the timer publishes
 
 
@@ -127,21 +141,33 @@ def role_sender(args):
     """Publish the profile to the node and the input number to the relay."""
     import rclpy
     from rclpy.duration import Duration
-    from geometry_msgs.msg import Twist
+    from geometry_msgs.msg import Twist, TwistStamped
     rclpy.init()
     node = rclpy.create_node('soak_sender')
     depth = args.sender_depth
-    shaped = node.create_publisher(Twist, 'shaped_in', depth)
+    shaped = node.create_publisher(TwistStamped, 'shaped_in', depth)
     relay = node.create_publisher(Twist, 'relay_in', depth)
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     deadline = time.monotonic() + 20.0
+    stamped = TwistStamped()
     syncs = 0
+
+    def to_node(ns):
+        # Stamped now; its number, syncs first, names it (the node copies it to its outputs).
+        stamped.header.stamp.sec, stamped.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+        stamped.header.frame_id = str(syncs + k)
+        shaped.publish(stamped)
+
+    k = 0
     for pub in (shaped, relay):
         while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
             time.sleep(0.01)
         while time.monotonic() < deadline:      # the reader has matched us
-            pub.publish(Twist())                # zero: held already, changes nothing
-            syncs += pub is shaped
+            if pub is shaped:
+                to_node(time.time_ns())         # zero: held already, changes nothing
+                syncs += 1
+            else:
+                pub.publish(Twist())
             if pub.wait_for_all_acked(Duration(seconds=0.2)):
                 break
     time.sleep(0.1)
@@ -158,9 +184,9 @@ def role_sender(args):
             stalls += 1                         # descheduled: no burst, go on from now
             target = time.monotonic()
         target += period
-        msg.linear.x = profile(k, args.input_rate)[2]
+        stamped.twist.linear.x = profile(k, args.input_rate)[2]
         sent.append(time.time_ns())
-        shaped.publish(msg)
+        to_node(sent[-1])
         msg.linear.x = float(k + 1)             # the relay's input names itself
         relay_sent.append(time.time_ns())
         relay.publish(msg)
@@ -174,7 +200,40 @@ def role_retuner(args):
     """set_parameters_atomically every 0.5 s, round DESIGNS (bench_shaper_node's redesigner)."""
     full = [dict({'insensitivity': 0.0, 'negative_amplitude': 0.5, 'frequency_hz': 0.74}, **d)
             for d in DESIGNS]
-    role_redesigner(args, designs=full, period=0.5, atomic=True)
+    role_redesigner(args, designs=full, period=0.5, atomic=True, settle=shown_on_diagnostics)
+
+
+def shown_on_diagnostics(node):
+    """
+    Return wait(accepted, stop): after an accepted retune, wait until /diagnostics shows it.
+
+    The shaper status is a snapshot (about ten a second): one retune right
+    after another could hide the first's ``active_since``, which the replay
+    needs. Waiting for each (5 s at most) keeps every one in sight.
+    """
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    shown, expected = [-1], [0]
+
+    def on_diagnostics(msg):
+        for values in shaper_status(msg):
+            shown[0] = max(shown[0], int(values['designs_accepted']))
+
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
+
+    def wait(accepted, stop):
+        expected[0] += bool(accepted)
+        deadline = time.monotonic() + 5.0
+        while shown[0] < expected[0] and not stop and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+    return wait
+
+
+def shaper_status(msg):
+    """Yield the key-value dict of each shaper status of the node in a DiagnosticArray."""
+    for status in msg.status:
+        if status.name == f'{NODE_NAME}: shaper':
+            yield {kv.key: kv.value for kv in status.values}
 
 
 # --------------------------------------------------------------- analysis
@@ -185,56 +244,38 @@ def rss_kb(pid):
     raise RuntimeError(f'no VmRSS for pid {pid}')
 
 
-def count_ticks(src, after_ns):
-    import numpy as np
-    """Timer outputs: those published after `after_ns`, and their grid before it.
-
-    Ticks keep a strict period, so the grid is read off the first tick after
-    the input stopped; before the first output the stream was idle (no tick
-    published).
-    """
-    period = int(round(1e9 / TIMER_HZ))
-    tail = src[src > after_ns]
-    if not tail.size:
-        return None
-    # Each tick runs a little after its grid point: the least late one places the grid.
-    grid = int(np.min(tail - period * np.arange(tail.size)))
-    return int((grid - src[0]) // period) + int(tail.size)
-
-
 def cpu_s(pid):
     """User + system CPU seconds of process `pid` so far."""
     fields = open(f'/proc/{pid}/stat').read().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def analyse(rec, outputs, relay_out, args):
+def analyse(rec, outputs, relay_out, diagnostics, active, args):
     """Return the figures and pass/fail of one soak, from the recorded streams."""
     import numpy as np
-    sent = np.array(rec['sent'], dtype=np.int64)
-    n_in = len(sent)
+    outputs = sorted(outputs, key=lambda o: o[2])           # by publication sequence
+    syncs, sent = rec['syncs'], np.array(rec['sent'], dtype=np.int64)
+    n_in, n_msgs = len(sent), rec['syncs'] + len(rec['sent'])
     # --- lost
     seqs = [o[2] for o in outputs]
     gaps = sum(1 for a, b in zip(seqs, seqs[1:]) if b != a + 1)
     starts_at_one = bool(seqs) and seqs[0] == 1
-    # Answers: for each input, the first output published after its send.
-    src = np.array([o[0] for o in outputs], dtype=np.int64)
-    recv = np.array([o[1] for o in outputs], dtype=np.int64)
-    answer = np.empty(n_in, dtype=np.int64)
-    j = 0
-    for k in range(n_in):
-        while j < len(src) and src[j] < sent[k]:
-            j += 1
-        answer[k] = j
-        j += 1
-    unanswered = int(np.sum(answer >= len(src)))
-    ok_idx = answer[answer < len(src)]
-    lat = (recv[ok_idx] - sent[answer < len(src)]) * 1e-6
-    ticks = count_ticks(src, int(sent[-1]) + int(TAIL_S * 1e9)) if len(src) else None
+    # The first output carrying message j's number answers it; a repeat is a tick.
+    kinds = output_kinds([o[5] for o in outputs])
+    answer = {}
+    for i, o in enumerate(outputs):
+        if kinds[i] == 'input':
+            answer.setdefault(int(o[5]), i)
+    frames = [int(outputs[i][5]) for i, kind in enumerate(kinds) if kind == 'input']
+    in_order = frames == list(range(n_msgs))
+    lost = n_msgs - len(set(frames) & set(range(n_msgs)))
+    ticks = kinds.count('tick')
     published = seqs[-1] if seqs else 0
-    answered_by_count = None if ticks is None else published - ticks - rec['syncs']
-    lost = (n_in - answered_by_count) if answered_by_count is not None else None
-    answers_valid = lost == 0 and unanswered == 0
+    stamps = np.array([o[3] for o in outputs], dtype=np.int64)
+    recv = np.array([o[1] for o in outputs], dtype=np.int64)
+    y = np.array([o[4] for o in outputs])
+    lat = [(recv[answer[syncs + k]] - sent[k]) * 1e-6 for k in range(n_in)
+           if syncs + k in answer]
     # --- relay
     r_sent = np.array(rec['relay_sent'], dtype=np.int64)
     r_seen = {}
@@ -242,58 +283,122 @@ def analyse(rec, outputs, relay_out, args):
         r_seen.setdefault(int(round(value)), rns)
     r_lat = [(r_seen[k + 1] - r_sent[k]) * 1e-6 for k in range(n_in) if k + 1 in r_seen]
     r_lost = n_in - len(r_lat)
-    # --- envelope and travel, per move (by the node's publish times)
-    moves = {}
-    for k in range(n_in):
-        m, sign, _ = profile(k, args.input_rate)
-        moves.setdefault(m, [k, k, sign])[1] = k
-    y = np.array([o[3] for o in outputs])
-    worst_env, travel = 0.0, []
-    move_ids = sorted(moves)
-    for idx, m in enumerate(move_ids):
-        k0, k1, sign = moves[m]
-        t0 = src[answer[k0]] if answers_valid else sent[k0]
-        nxt = moves[move_ids[idx + 1]][0] if idx + 1 < len(move_ids) else None
-        t1 = (src[-1] + 1 if nxt is None else src[answer[nxt]] if answers_valid else sent[nxt])
-        sel = (src >= t0) & (src < t1)
-        ys = sign * y[sel]
+    # --- moves, by the node's clock: from a move's first input as the node took it
+    starts = [k for k in range(n_in) if k == 0 or profile(k, args.input_rate)[0]
+              != profile(k - 1, args.input_rate)[0]]
+    start_ns = [stamps[answer[syncs + k]] if syncs + k in answer else sent[k] for k in starts]
+    worst_env = 0.0
+    for m, k0 in enumerate(starts):
+        sign = profile(k0, args.input_rate)[1]
+        end = start_ns[m + 1] if m + 1 < len(starts) else np.iinfo(np.int64).max
+        ys = sign * y[(stamps >= start_ns[m]) & (stamps < end)]
         if ys.size:
             worst_env = max(worst_env, float(np.max(-ys)) / SPEED,
                             float(np.max(ys - SPEED)) / SPEED)
-        complete = idx + 1 < len(move_ids)
-        if not complete:
-            continue              # the last move's stream may still be settling
-        k_next = moves[move_ids[idx + 1]][0]
-        u = np.array([profile(k, args.input_rate)[2] for k in range(k0, k_next)])
-        # The input as the node held it: from each answer's publish time (its
-        # arrival on the node's clock) to the next; the send times if unmatched.
-        t_in = np.append(src[answer[k0:k_next]] if answers_valid else sent[k0:k_next], t1)
-        travel_in = float(np.sum(u * np.diff(t_in)) * 1e-9)
-        ts = np.append(src[sel], t1)
-        travel_out = float(np.sum(y[sel] * np.diff(ts)) * 1e-9)
-        # What the stream cannot resolve: a change published at one output
-        # may have fallen due anywhere since the one before.
-        resolution = float(np.sum(np.abs(np.diff(y[sel])) * np.diff(src[sel])) * 1e-9)
-        travel.append((m, sign, travel_in, travel_out, resolution))
-    excess = [max(0.0, abs(o - i) - r) / abs(i) for _, _, i, o, r in travel if i != 0.0]
-    rel = [abs(o - i) / abs(i) for _, _, i, o, _ in travel if i != 0.0]
-    env_tol = 1e-9
-    return {
+    res = {
         'inputs': n_in, 'outputs': len(outputs), 'published': published, 'sequence_gaps': gaps,
         'first_sequence_is_1': starts_at_one, 'timer_outputs': ticks, 'lost': lost,
-        'unanswered': unanswered, 'sender_stalls': rec['stalls'],
-        'envelope_worst_excess': worst_env, 'envelope_ok': worst_env <= env_tol,
-        'travel': travel, 'travel_worst_rel': max(rel) if rel else float('nan'),
-        'travel_worst_excess_rel': max(excess) if excess else float('nan'),
-        'travel_ok': bool(excess) and max(excess) <= args.travel_rtol,
-        'answers_valid': answers_valid,
-        'shaper_latency_ms': dict(zip(('p50', 'p99'), percentiles(list(lat) if answers_valid
-                                                                  else []))),
-        'shaper_latency_max_ms': float(np.max(lat)) if answers_valid else float('nan'),
+        'answered_in_order': in_order, 'sender_stalls': rec['stalls'], 'syncs': syncs,
+        'envelope_worst_excess': worst_env, 'envelope_ok': worst_env <= 1e-9,
+        'shaper_latency_ms': dict(zip(('p50', 'p99'), percentiles(lat))),
+        'shaper_latency_max_ms': max(lat, default=float('nan')),
         'relay_latency_ms': dict(zip(('p50', 'p99'), percentiles(r_lat))),
-        'relay_latency_max_ms': max(r_lat) if r_lat else float('nan'), 'relay_lost': r_lost,
-        'syncs': rec['syncs'], 'travel_rtol': args.travel_rtol, 'rss_limit_mb': args.rss_limit_mb,
-        'lost_ok': (lost == 0 and gaps == 0 and starts_at_one and unanswered == 0),
+        'relay_latency_max_ms': max(r_lat, default=float('nan')), 'relay_lost': r_lost,
+        'travel_rtol': args.travel_rtol, 'rss_limit_mb': args.rss_limit_mb,
+        'lost_ok': (lost == 0 and gaps == 0 and starts_at_one and in_order
+                    and published == n_msgs + ticks),
+    }
+    res.update(replay_node(outputs, kinds, stamps, diagnostics, active, starts, syncs, args)
+               if res['lost_ok'] else {'replay_ok': False, 'travel_ok': False,
+                                       'replay_skipped': 'messages lost'})
+    return res
+
+
+def activations(diagnostics, active):
+    """
+    Each retune the node made: [(active_since ns, shaper)] in order, and what is missing.
+
+    From the shaper status (designs_accepted, active_since, amplitudes and
+    times as Python prints them: exact), checked against ``~/active_shaper``.
+    """
+    seen = {}
+    for values in diagnostics:
+        n = int(values['designs_accepted'])
+        sec, nanosec = values['active_since'].split('.')
+        seen.setdefault(n, (int(sec) * 1_000_000_000 + int(nanosec),
+                            json.loads(values['amplitudes']), json.loads(values['times'])))
+    count = max(seen, default=0)
+    problems = [f'activation {n} not seen on /diagnostics' for n in range(1, count + 1)
+                if n not in seen]
+    # ~/active_shaper: the start shaper, then each retune's (times, then amplitudes).
+    if not active:
+        return [], None, count, problems + ['no ~/active_shaper message']
+    if len(active) != count + 1 or any(seen[n][2] + seen[n][1] != active[n]
+                                       for n in seen if n <= count and len(active) > n):
+        problems.append(f'{len(active)} ~/active_shaper messages for {count} retunes, or '
+                        'not the shapers /diagnostics shows')
+    times = [seen[n][0] for n in range(1, count + 1) if n in seen]
+    if any(b <= a for a, b in zip(times, times[1:])):
+        problems.append('activation times not increasing')
+    n0 = len(active[0]) // 2
+    start = impulses(active[0][n0:], active[0][:n0])
+    return ([(seen[n][0], impulses(seen[n][1], seen[n][2])) for n in range(1, count + 1)
+             if n in seen], start, count, problems)
+
+
+def replay_node(outputs, kinds, stamps, diagnostics, active, starts, syncs, args):
+    """
+    Replay the node's events through the library's CommandStream; the exact travel.
+
+    Every output the node published must be the replay's output at its
+    stamp; the replay's output, integrated exactly between events
+    (``exact_travel``), plus the keeper's debt must equal the input's
+    travel as the node held it at every move boundary; and per move, where
+    the debt is zero at both ends, the output's travel the input's.
+    """
+    import numpy as np
+    retunes, start, count, problems = activations(diagnostics, [a[1] for a in active])
+    if problems or start is None:
+        return {'replay_ok': False, 'travel_ok': False, 'replay_skipped': '; '.join(problems)}
+    frames = [int(o[5]) for o in outputs]
+
+    def value(j):
+        return 0.0 if j < syncs else profile(j - syncs, args.input_rate)[2]
+
+    events, _, ties = node_events(stamps, frames, value, retunes)
+    t = (stamps - stamps[0]) * 1e-9             # the node's seconds, up to its epoch's rounding
+    answers = [i for i, kind in enumerate(kinds) if kind == 'input']
+    boundary_idx = [answers[syncs + k] for k in starts[1:]]
+    clock = time.monotonic()
+    ys, at_bounds = replay(start, events, timeout=INPUT_TIMEOUT_S, keep_travel=True,
+                           boundaries=[float(t[i]) for i in boundary_idx])
+    replay_s = time.monotonic() - clock
+    diff = float(np.max(np.abs(ys - np.array([o[4] for o in outputs]))))
+    # The input as the node held it: each answer's value from its node time to the next.
+    t_in = t[answers]
+    u_in = np.array([value(frames[i]) for i in answers])
+    cum_in = np.concatenate([[0.0], np.cumsum(u_in[:-1] * np.diff(t_in))])
+    bounds_in = cum_in[[syncs + k for k in starts[1:]]]
+    moves, prev = [], (0.0, 0.0, 0.0)
+    for m, (tin, (tout, debt)) in enumerate(zip(bounds_in, at_bounds)):
+        pin, pout, pdebt = prev
+        scale = abs(tin - pin)
+        per_move = (abs((tout - pout) - (tin - pin)) / scale
+                    if max(abs(debt), abs(pdebt)) < DEBT_FREE else None)
+        moves.append((m, profile(starts[m], args.input_rate)[1], tin - pin, tout - pout, debt,
+                      abs(tout + debt - tin) / scale, per_move))
+        prev = (tin, tout, debt)
+    worst = max((mv[5] for mv in moves), default=float('nan'))
+    free = [mv[6] for mv in moves if mv[6] is not None]
+    worst_free = max(free, default=float('nan'))
+    return {
+        'replay_s': replay_s, 'replay_worst_abs': diff, 'retunes_replayed': len(retunes),
+        'designs_accepted': count, 'activation_ties': ties,
+        'replay_ok': diff <= REPLAY_ATOL * SPEED and ties == 0,
+        'travel': moves, 'travel_worst_rel': worst, 'travel_debt_free_moves': len(free),
+        'travel_debt_free_worst_rel': worst_free,
+        'travel_ok': bool(moves) and worst <= args.travel_rtol
+        and not worst_free > args.travel_rtol,
     }
 
 
@@ -307,7 +412,7 @@ def main():
                     help='seconds before the first RSS reading (default: a tenth, 6-30 s)')
     ap.add_argument('--rss-limit-mb', type=float, default=5.0)
     ap.add_argument('--travel-rtol', type=float, default=1e-9,
-                    help="relative travel error allowed beyond the stream's resolution")
+                    help="relative travel error allowed (exact: the replay's integral)")
     ap.add_argument('--json', help='write the figures to this file')
     ap.add_argument('--sender-depth', type=int, default=DEEP,
                     help="history depth of the sender's publishers (and the receiver's readers)")
@@ -325,7 +430,8 @@ def main():
 
     import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    from geometry_msgs.msg import Twist
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import Twist, TwistStamped
     from std_msgs.msg import Float64MultiArray
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', '62')
@@ -336,7 +442,7 @@ def main():
            '-r', 'cmd_vel:=shaped_in', '-r', 'cmd_vel_shaped:=shaped_out',
            '-p', 'shaper.method:=um_zv', '-p', 'shaper.frequency_hz:=0.74',
            '-p', f'publish_rate_hz:={TIMER_HZ}', '-p', f'input_timeout_s:={INPUT_TIMEOUT_S}',
-           '-p', 'keep_travel:=true']
+           '-p', 'keep_travel:=true', '-p', 'enable_stamped_cmd_vel:=true']
     # On a 2-core machine at a load of 16-20 (two CPU hogs beside CI) the
     # node's share of a core is below the ~20 % it needs for 250 Hz: it
     # falls behind by up to ~1 s of input for seconds and catches up when
@@ -348,10 +454,14 @@ def main():
     me = [sys.executable, __file__]
     rclpy.init()
     rx = rclpy.create_node('soak_receiver')
-    outputs, relay_out, active = [], [], []
-    rx.create_subscription(Twist, 'shaped_out', lambda m, i: outputs.append(
+    outputs, relay_out, active, diagnostics = [], [], [], []
+    # Stamped with the node time the output was evaluated at; the frame names its input.
+    rx.create_subscription(TwistStamped, 'shaped_out', lambda m, i: outputs.append(
         (i['source_timestamp'], i['received_timestamp'], i['publication_sequence_number'],
-         m.linear.x)), args.sender_depth)
+         m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, m.twist.linear.x,
+         m.header.frame_id)), args.sender_depth)
+    rx.create_subscription(DiagnosticArray, '/diagnostics',
+                           lambda m: diagnostics.extend(shaper_status(m)), args.sender_depth)
     rx.create_subscription(Twist, 'relay_out', lambda m, i: relay_out.append(
         (i['received_timestamp'], m.linear.x)), args.sender_depth)
     # Each shaper the node made active, stamped when it was (just after its set_shaper).
@@ -397,11 +507,14 @@ def main():
         stop(procs)
         rx.destroy_node()
         rclpy.try_shutdown()
-    json.dump({'outputs': outputs, 'relay': relay_out, 'active': active},
+    json.dump({'outputs': outputs, 'relay': relay_out, 'active': active,
+               'diagnostics': diagnostics},
               open(tmp / 'received.json', 'w'))
     rec = json.load(open(tmp / 'sent.json'))
     retunes = json.load(open(tmp / 'retunes.json'))
-    res = analyse(rec, outputs, relay_out, args)
+    clock = time.monotonic()
+    res = analyse(rec, outputs, relay_out, diagnostics, active, args)
+    res['analysis_s'] = time.monotonic() - clock
     res.update(rss_start_kb=rss0, rss_end_kb=rss1,
                rss_growth_mb=None if rss0 is None else (rss1 - rss0) / 1024.0,
                duration_s=args.duration, warmup_s=warmup, input_rate=args.input_rate,
@@ -412,9 +525,8 @@ def main():
                       'round_trip_p50_s': percentiles([r[0] for r in retunes])[0],
                       'round_trip_max_s': max((r[0] for r in retunes), default=float('nan')),
                       'refusals': sorted({r[2] for r in retunes if not r[1]})}
-    # The per-move travel is printed, not judged: a move may leave a debt that a
-    # later one pays (the keeper's rule), which the stream does not show.
-    res['ok'] = res['lost_ok'] and res['envelope_ok'] and res['rss_ok']
+    res['ok'] = (res['lost_ok'] and res['envelope_ok'] and res['rss_ok'] and res['replay_ok']
+                 and res['travel_ok'])
     report(res, load, tmp)
     if args.json:
         json.dump(res, open(args.json, 'w'), indent=1)
@@ -427,6 +539,15 @@ def report(r, load, tmp):
     print(f'\nsoak: {r["duration_s"]:g} s of {r["input_rate"]:g} Hz cmd_vel moves at {SPEED} m/s, '
           f'a retune every 0.5 s round {len(DESIGNS)} designs, keep_travel on; load average '
           f'{load[0]:.1f} at start, {os.getloadavg()[0]:.1f} at end ({os.cpu_count()} CPUs)')
+    if 'replay_skipped' in r:
+        replay_text, travel_text = f'not run: {r["replay_skipped"]}', 'not computed'
+    else:
+        replay_text = (f'worst |node - replay| {r["replay_worst_abs"]:.3g} m/s over '
+                       f'{r["outputs"]} outputs, {r["retunes_replayed"]} retunes '
+                       f'(designs_accepted {r["designs_accepted"]}); {r["replay_s"]:.0f} s')
+        travel_text = (f'worst {r["travel_worst_rel"]:.3g} at {len(r["travel"])} move ends; '
+                       f'{r["travel_debt_free_moves"]} debt-free moves, worst '
+                       f'{r["travel_debt_free_worst_rel"]:.3g} (limit {r["travel_rtol"]:g})')
     rows = [
         ('inputs / node outputs', f'{r["inputs"]} / {r["published"]} published, '
          f'{r["outputs"]} received', ''),
@@ -434,9 +555,8 @@ def report(r, load, tmp):
          f'{r["timer_outputs"]} timer; {r["sequence_gaps"]} sequence gaps)', r['lost_ok']),
         ('outside the envelope', f'worst excess {r["envelope_worst_excess"]:.3g} v',
          r['envelope_ok']),
-        ('travel, relative error', f'worst {r["travel_worst_rel"]:.3g}, beyond the stream\'s '
-         f'resolution {r["travel_worst_excess_rel"]:.3g} ({len(r["travel"])} moves; limit '
-         f'{r["travel_rtol"]:g})', r['travel_ok']),
+        ('replay of the node', replay_text, r['replay_ok']),
+        ('travel + debt, rel. error', travel_text, r['travel_ok']),
         ('node RSS growth', f'{r["rss_growth_mb"]:.2f} MB ({r["rss_start_kb"]} -> '
          f'{r["rss_end_kb"]} kB after {r["warmup_s"]:g} s warm-up; '
          f'limit {r["rss_limit_mb"]:g} MB)',
@@ -450,24 +570,21 @@ def report(r, load, tmp):
     print(f'  {"relay":26s} {rl["p50"]:8.3f} {rl["p99"]:8.3f} {r["relay_latency_max_ms"]:8.3f} '
           f'{r["relay_lost"]:6d}')
     print(f'  {"shaper":26s} {s["p50"]:8.3f} {s["p99"]:8.3f} {r["shaper_latency_max_ms"]:8.3f} '
-          f'{r["lost"] if r["lost"] is not None else "?":>6}')
+          f'{r["lost"]:6d}')
     print(f'  {"ratio":26s} {s["p50"] / rl["p50"]:8.2f} {s["p99"] / rl["p99"]:8.2f}')
     t = r['retunes']
     print(f'\n  retunes: {t["answered"]} answered, {t["accepted"]} accepted, round trip p50 '
           f'{t["round_trip_p50_s"] * 1e3:.0f} ms, max {t["round_trip_max_s"] * 1e3:.0f} ms; '
           f'refusals: {t["refusals"] or "none"}')
     print(f'  sender: {r["sender_stalls"]} stalls of more than one input period; node CPU '
-          f'{r["node_cpu_percent"]:.0f} % of a core after the warm-up')
-    if not r['answers_valid']:
-        print('  shaper latency not shown: with inputs lost, outputs cannot be paired with '
-              'inputs (the travel uses send times)')
-    print('  per move: input travel, output travel, |difference|, resolution (m); since the '
-          'start: output - input, resolution (a debt a move leaves is paid in a later one)')
-    since, since_res = 0.0, 0.0
-    for m, sign, ti, to, res in r['travel']:
-        since, since_res = since + to - ti, since_res + res
-        print(f'    move {m:3d} {"+" if sign > 0 else "-"} {ti:+.9f} {to:+.9f} '
-              f'{abs(to - ti):.3g} {res:.3g}   {since:+.3g} {since_res:.3g}')
+          f'{r["node_cpu_percent"]:.0f} % of a core after the warm-up; analysis '
+          f'{r["analysis_s"]:.0f} s')
+    if r.get('travel'):
+        print('  per move (m, the replay integrated exactly): input travel, output travel, '
+              'debt at its end, |out + debt - in| / move, |out - in| / move if debt-free')
+        for m, sign, ti, to, debt, err, free in r['travel']:
+            print(f'    move {m:3d} {"+" if sign > 0 else "-"} {ti:+.9f} {to:+.9f} {debt:+.3e} '
+                  f'{err:.2e} {"" if free is None else f"{free:.2e}"}')
     print(f'  raw: {tmp}')
     print(f'\nsoak {"passed" if r["ok"] else "FAILED"}')
 
