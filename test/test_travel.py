@@ -21,7 +21,7 @@ it is smooth, so Gauss-Legendre nodes integrate it to rounding.
 """
 import math
 
-from exact_travel import gauss, Pieces, recording_stream
+from exact_travel import gauss, node_events, Pieces, recording_stream, replay
 from hypothesis import given, settings, strategies as st
 from input_shaper_ros.command_stream import CommandStream, JointCommandStream
 from input_shaper_ros.shapers import design_shaper
@@ -237,3 +237,62 @@ def test_repeated_retunes_at_random_times_keep_envelope_and_travel(
     assert abs(run.travel + run.debt - unshaped(inputs)) < 1e-9 * abs(unshaped(inputs))
     assert abs(run.debt) < 1e-12
     assert abs(run.travel - unshaped(inputs)) < 1e-9 * abs(unshaped(inputs))
+
+
+def test_a_replayed_node_stream_is_found_exact_and_a_misplaced_retune_is_not():
+    """
+    exact_travel's replay, as the soak runs it, on a stream made by the library.
+
+    A six-channel CommandStream (the node's) takes 250 Hz inputs with jitter,
+    1 Hz timer outputs and a retune every 0.5 s (stamps in ns, frames
+    numbering the inputs); replayed on one channel from its outputs'
+    stamps and frames, every output comes back to rounding and the travel
+    plus the debt is the input's at both move ends. A retune placed one
+    output late is found.
+    """
+    rng = np.random.default_rng(7)
+    node = CommandStream(design_shaper('um_zv', F), 6)
+    shapers = [design_shaper(m, F) for m in SHAPERS]
+    stamps, frames, published, retunes, inputs = [], [], [], [], []
+    epoch, tick, retune = 10**18, 1.0, 0.3
+
+    def level(t):      # two moves: ramp 1 s, hold 2.5 s, ramp down 1 s, rest 6 s
+        sign, s = (1.0, t) if t < 10.5 else (-1.0, t - 10.5)
+        return sign * 0.4 * float(np.clip(min(s, 4.5 - s), 0.0, 1.0))
+
+    t, k = 0.0, 0
+    while t < 21.0:
+        t += 0.004 * (1.0 + 0.5 * rng.random())
+        while retune < t:
+            node.set_shaper(shapers[len(retunes) % len(shapers)])
+            retunes.append((epoch + int(retune * 1e9), shapers[len(retunes) % len(shapers)]))
+            retune += 0.5
+        for when, frame, value in ([(tick, k - 1, None)] if tick < t else []) + [(t, k, level(t))]:
+            ns = epoch + int(round(when * 1e9))
+            x = (ns - epoch) * 1e-9
+            y = node.tick(x, 0.0)[0] if value is None else node.input(x, [value] + [0.0] * 5)
+            if value is None:
+                tick += 1.0
+            else:
+                inputs.append((x, value))
+                k += 1
+            stamps.append(ns)
+            frames.append(frame)
+            published.append(float(y[0]))
+    second = next(i for i, (x, _) in enumerate(inputs) if x >= 10.5)
+    bounds = [inputs[second][0], inputs[-1][0]]
+    events, kinds, ties = node_events(stamps, frames, lambda f: inputs[f][1], retunes)
+    assert ties == 0 and kinds.count('tick') == tick - 1 and kinds.count('input') == len(inputs)
+    # The replay's clock starts at the first output: times differ from the node's by rounding.
+    ys, at = replay(design_shaper('um_zv', F), events,
+                    boundaries=[b - inputs[0][0] for b in bounds])
+    assert np.max(np.abs(ys - published)) < 1e-12 * 0.4
+    for b, (travel, debt) in zip(bounds, at):
+        travel_in = unshaped(inputs, b)
+        assert abs(travel + debt - travel_in) < 1e-9 * abs(travel_in), (b, travel, debt)
+    # The retune during the first ramp (at 0.3 s), taken one output late: found.
+    late = list(retunes)
+    late[0] = (stamps[int(np.searchsorted(stamps, late[0][0]))] + 1, late[0][1])
+    events, _, _ = node_events(stamps, frames, lambda f: inputs[f][1], late)
+    ys, _ = replay(design_shaper('um_zv', F), events)
+    assert np.max(np.abs(ys - published)) > 1e-6
