@@ -212,7 +212,9 @@ def replay(shaper, events, timeout=0.0, keep_travel=True, boundaries=()):
     def look(x):
         # The output at x without the stream's bookkeeping (its evaluate
         # forgets passed corrections, which decides how later inputs go).
-        return float(stream.shaper.evaluate(x)[0] + stream.travel.value(x)[0])
+        y = float(stream.shaper.evaluate(x)[0])
+        keeper = stream.travel
+        return y + float(keeper.value(x)[0]) if keeper.delayed or keeper.dips else y
 
     for kind, t, arg in events:
         if kind == 'retune':

@@ -284,12 +284,12 @@ def analyse(rec, outputs, relay_out, diagnostics, active, args):
     r_lat = [(r_seen[k + 1] - r_sent[k]) * 1e-6 for k in range(n_in) if k + 1 in r_seen]
     r_lost = n_in - len(r_lat)
     # --- moves, by the node's clock: from a move's first input as the node took it
-    starts = [k for k in range(n_in) if k == 0 or profile(k, args.input_rate)[0]
-              != profile(k - 1, args.input_rate)[0]]
+    plan = [profile(k, args.input_rate) for k in range(n_in)]      # (move, sign, value)
+    starts = [k for k in range(n_in) if k == 0 or plan[k][0] != plan[k - 1][0]]
     start_ns = [stamps[answer[syncs + k]] if syncs + k in answer else sent[k] for k in starts]
     worst_env = 0.0
     for m, k0 in enumerate(starts):
-        sign = profile(k0, args.input_rate)[1]
+        sign = plan[k0][1]
         end = start_ns[m + 1] if m + 1 < len(starts) else np.iinfo(np.int64).max
         ys = sign * y[(stamps >= start_ns[m]) & (stamps < end)]
         if ys.size:
@@ -308,7 +308,7 @@ def analyse(rec, outputs, relay_out, diagnostics, active, args):
         'lost_ok': (lost == 0 and gaps == 0 and starts_at_one and in_order
                     and published == n_msgs + ticks),
     }
-    res.update(replay_node(outputs, kinds, stamps, diagnostics, active, starts, syncs, args)
+    res.update(replay_node(outputs, kinds, stamps, diagnostics, active, plan, starts, syncs, args)
                if res['lost_ok'] else {'replay_ok': False, 'travel_ok': False,
                                        'replay_skipped': 'messages lost'})
     return res
@@ -346,7 +346,7 @@ def activations(diagnostics, active):
              if n in seen], start, count, problems)
 
 
-def replay_node(outputs, kinds, stamps, diagnostics, active, starts, syncs, args):
+def replay_node(outputs, kinds, stamps, diagnostics, active, plan, starts, syncs, args):
     """
     Replay the node's events through the library's CommandStream; the exact travel.
 
@@ -363,7 +363,7 @@ def replay_node(outputs, kinds, stamps, diagnostics, active, starts, syncs, args
     frames = [int(o[5]) for o in outputs]
 
     def value(j):
-        return 0.0 if j < syncs else profile(j - syncs, args.input_rate)[2]
+        return 0.0 if j < syncs else plan[j - syncs][2]
 
     events, _, ties = node_events(stamps, frames, value, retunes)
     t = (stamps - stamps[0]) * 1e-9             # the node's seconds, up to its epoch's rounding
@@ -385,7 +385,7 @@ def replay_node(outputs, kinds, stamps, diagnostics, active, starts, syncs, args
         scale = abs(tin - pin)
         per_move = (abs((tout - pout) - (tin - pin)) / scale
                     if max(abs(debt), abs(pdebt)) < DEBT_FREE else None)
-        moves.append((m, profile(starts[m], args.input_rate)[1], tin - pin, tout - pout, debt,
+        moves.append((m, plan[starts[m]][1], tin - pin, tout - pout, debt,
                       abs(tout + debt - tin) / scale, per_move))
         prev = (tin, tout, debt)
     worst = max((mv[5] for mv in moves), default=float('nan'))
