@@ -531,7 +531,7 @@ def main():
     ap.add_argument('--phases', default='latency,jitter,at_work',
                     help='comma-separated subset of latency, jitter, at_work')
     ap.add_argument('--jitter-seconds', type=float, default=20.0,
-                    help='per jitter phase (rate); both rates within the 530 s the matching allows')
+                    help='per jitter phase (rate); both within the 530 s the matching allows')
     ap.add_argument('--at-work-seconds', type=float, default=10.0,
                     help='seconds of steps per at-work shaper')
     args = ap.parse_args()
