@@ -13,11 +13,12 @@
 # limitations under the License.
 
 """
-The soak benchmark for 60 s, in CI: nothing lost, the envelope, exact travel, memory.
+The soak benchmark in CI: nothing lost, the envelope, exact travel, the debt paid, memory.
 
-Runs ``test/benchmarks/bench_soak.py --duration 60 --input-rate 250`` (real
-shaper node, relay, sender and retuner processes; moves, a retune every
-0.5 s, keep_travel on) and asserts its figures. Every reader and writer on
+Runs ``test/benchmarks/bench_soak.py --duration 40 --input-rate 250`` (real
+shaper node, relay, sender and retuner processes; four 10.5 s moves with a
+retune every 0.5 s, keep_travel on, then a settle tail of four moves
+without retunes) and asserts its figures. Every reader and writer on
 the way is deep enough that a descheduled process loses nothing: the
 sender's writers and the receiver's readers hold 10000 messages, the node
 (input_queue_depth) and the relay ten seconds of input (at a load of
@@ -36,6 +37,10 @@ the replay's differ by the rounding of an unknown epoch), and the replay's
 output, integrated exactly between events, plus the keeper's debt must be
 the input's travel (as the node held it) at every move boundary to 1e-9 of
 the move, and a move that starts and ends without debt must keep its own.
+The settle tail gives the keeper the moves it needs to pay what the
+retunes left owing (each move pays up to 0.4 m): at the node's last output
+the total travel out must be the total travel in, to 1e-9 of a move, with
+no debt left (1e-12 m).
 """
 import json
 import os
@@ -54,7 +59,7 @@ BENCH = pathlib.Path(__file__).resolve().parent / 'benchmarks' / 'bench_soak.py'
 def soak(tmp_path_factory):
     out = tmp_path_factory.mktemp('soak') / 'soak.json'
     # Its own process group: on a timeout its node, relay and sender go too.
-    proc = subprocess.Popen([sys.executable, str(BENCH), '--duration', '60', '--warmup', '15',
+    proc = subprocess.Popen([sys.executable, str(BENCH), '--duration', '40', '--warmup', '15',
                              '--input-rate', '250', '--json', str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
@@ -75,9 +80,10 @@ def soak(tmp_path_factory):
 def test_soak_loses_nothing(soak):
     assert soak['first_sequence_is_1'] and soak['sequence_gaps'] == 0, soak
     assert soak['lost'] == 0 and soak['answered_in_order'], soak
-    # One request every 0.5 s, or on the last one's answer if the design took longer.
+    # One request every 0.5 s, or on the last one's answer if the design took longer,
+    # for the 42 s of retuned moves less the 2 s the retuner stops before the tail.
     retunes = soak['retunes']
-    assert retunes['answered'] >= 60 and retunes['accepted'] == retunes['answered'], retunes
+    assert retunes['answered'] >= 40 and retunes['accepted'] == retunes['answered'], retunes
 
 
 def test_soak_every_output_is_the_librarys_at_its_stamp(soak):
@@ -90,12 +96,23 @@ def test_soak_every_output_is_the_librarys_at_its_stamp(soak):
 
 def test_soak_keeps_the_travel_exactly(soak):
     moves = soak['travel']
-    assert len(moves) >= 5, moves                # 60 s of 10.5 s moves: five complete
+    assert len(moves) == 8, moves                # four retuned, four in the tail
     for m, _, travel_in, travel_out, debt, err, debt_free_err in moves:
         # travel out + debt = travel in at every move end, per move where it owes nothing
         assert err <= 1e-9, (m, travel_in, travel_out, debt)
         assert debt_free_err is None or debt_free_err <= 1e-9, (m, travel_in, travel_out)
     assert soak['travel_ok']
+
+
+def test_soak_pays_its_debt_in_the_tail_and_ends_where_commanded(soak):
+    assert soak['retunes_in_tail'] == 0, soak['retunes_in_tail']
+    # travel out = travel in over the whole soak, and nothing owed at the end
+    assert soak['end_travel_rel'] <= 1e-9, (soak['total_travel_out'], soak['total_travel_in'])
+    assert abs(soak['final_debt']) <= 1e-12, soak['final_debt']
+    assert soak['tail_moves_taken'] is not None and soak['tail_moves_taken'] <= 4, soak['travel']
+    print(f"debt paid in {soak['tail_moves_taken']} tail moves; largest debt carried "
+          f"{soak['max_debt']:.3f} m")
+    assert soak['tail_ok']
 
 
 def test_soak_output_stays_in_the_envelope(soak):

@@ -14,10 +14,10 @@
 # limitations under the License.
 
 """
-Soak the shaper node: 1 kHz moves, a retune every 0.5 s, keep_travel on.
+Soak the shaper node: 1 kHz moves, a retune every 0.5 s, keep_travel on, a settle tail.
 
-    .venv/bin/python test/benchmarks/bench_soak.py [--duration 600] [--input-rate 1000]
-        [--travel-rtol 1e-9] [--rss-limit-mb 5] [--json FILE]
+    .venv/bin/python test/benchmarks/bench_soak.py [--duration 600] [--tail-moves 4]
+        [--input-rate 1000] [--travel-rtol 1e-9] [--rss-limit-mb 5] [--json FILE]
 
 The real shaper node runs in its own process (0.74 Hz designs, keep_travel
 on, the default; ``enable_stamped_cmd_vel``), beside a plain rclpy relay
@@ -29,7 +29,14 @@ numbered in ``header.frame_id``, and the input's number to the relay. A
 retuner process asks the node for a new design every 0.5 s through
 ``set_parameters_atomically``, round the families (ZV, ZVD, EI, UM-ZV,
 UM-ZVD, UM-EI, SI, SNA-SI and UM-SI at a few I and A_max), and after each
-accepted one waits (5 s at most) until /diagnostics shows it.
+accepted one waits (5 s at most) until /diagnostics shows it. That is the
+retune phase: --duration seconds, rounded up to whole 10.5 s moves. The
+sender stops the retuner STOP_LEAD_S (2 s) before its end (a request in
+flight still lands in the phase) and goes on with the same moves for
+--tail-moves (4) more, the settle tail: a fixed count, from the profile,
+so the sender knows when to end (each move pays up to max_delay_s x
+speed = 0.4 m of debt, by its stop or its start; the phase leaves ~1.1 m
+at most).
 
 What the node shows makes its stream exact: each output is stamped with
 the node time it was evaluated at and carries the last input's frame_id
@@ -67,15 +74,23 @@ Checked and printed:
   --travel-rtol (1e-9) of the move's travel. (Retunes every 0.5 s keep a
   2.5 s plateau from settling, so most moves end owing: the keeper's rule
   pays that in later moves.)
+* settle tail: no retune activated in the tail (by the node's
+  active_since against the tail's first input), and at the node's last
+  output (the last move's rest over, the timer's last ticks) the total
+  travel out equals the total travel in, to --travel-rtol of a move, with
+  the keeper's debt zero (within 1e-12 m). Printed: how many tail moves the
+  debt took to be paid (0 if the retune phase ended owing nothing) and the
+  largest debt carried from a move into the next.
 * RSS growth of the node process (VmRSS after the warm-up and at the end).
 * first-impulse latency (send -> DDS reception of the input's answer)
   p50 / p99 / max beside the relay's, in the same run.
 
-Exit status 0 if lost, envelope, replay, travel (--travel-rtol) and RSS
-(--rss-limit-mb) all pass, else 1. --json writes the figures.
+Exit status 0 if lost, envelope, replay, travel (--travel-rtol), the
+settle tail and RSS (--rss-limit-mb) all pass, else 1. --json writes the figures.
 """
 import argparse
 import json
+import math
 import os
 import pathlib
 import signal
@@ -117,6 +132,13 @@ INPUT_TIMEOUT_S = 0.0            # never: a stalled sender must not stop a move
 REPLAY_ATOL = 1e-12              # x SPEED: the node's and the replay's clocks differ by rounding
 DEBT_FREE = 1e-12                # m: a debt this small is none
 TAIL_S = 0.5                     # after the last send, only the timer publishes
+MOVE_S = 2 * RAMP_S + HOLD_S + REST_S
+#: Settle tail: moves after the retunes stop. Each move pays up to
+#: max_delay_s x SPEED = 0.4 m of debt (its stop delayed along the debt, or
+#: its start against it), and the retune phase has left at most ~1.1 m (in
+#: 20 library runs of this profile): three moves, and one to spare.
+TAIL_MOVES = 4
+STOP_LEAD_S = 2.0                # the retuner stops this long before the tail: its last lands
 
 
 def profile(k, rate):
@@ -138,7 +160,12 @@ def profile(k, rate):
 
 # ------------------------------------------------------------------ roles
 def role_sender(args):
-    """Publish the profile to the node and the input number to the relay."""
+    """
+    Publish the profile to the node and the input number to the relay.
+
+    --retune-moves moves with the retuner running, then --tail-moves without:
+    the retuner (--retuner-pid) gets SIGINT STOP_LEAD_S before the tail.
+    """
     import rclpy
     from rclpy.duration import Duration
     from geometry_msgs.msg import Twist, TwistStamped
@@ -171,12 +198,16 @@ def role_sender(args):
             if pub.wait_for_all_acked(Duration(seconds=0.2)):
                 break
     time.sleep(0.1)
-    count = int(args.duration * args.input_rate)
+    per_move = int(round(MOVE_S * args.input_rate))
+    count = (args.retune_moves + args.tail_moves) * per_move
+    stop_retuner_at = max(0, args.retune_moves * per_move - int(STOP_LEAD_S * args.input_rate))
     sent, relay_sent, stalls = [], [], 0
     period = 1.0 / args.input_rate
     msg = Twist()
     target = time.monotonic() + 0.05
     for k in range(count):
+        if k == stop_retuner_at and args.retuner_pid:
+            os.kill(args.retuner_pid, signal.SIGINT)
         delay = target - time.monotonic()
         if delay > 0:
             time.sleep(delay)
@@ -353,8 +384,10 @@ def replay_node(outputs, kinds, stamps, diagnostics, active, plan, starts, syncs
     Every output the node published must be the replay's output at its
     stamp; the replay's output, integrated exactly between events
     (``exact_travel``), plus the keeper's debt must equal the input's
-    travel as the node held it at every move boundary; and per move, where
-    the debt is zero at both ends, the output's travel the input's.
+    travel as the node held it at every move boundary; per move, where
+    the debt is zero at both ends, the output's travel the input's; and at
+    the node's last output, after the settle tail (no retune in it), the
+    total travel out the total travel in, with no debt left.
     """
     import numpy as np
     retunes, start, count, problems = activations(diagnostics, [a[1] for a in active])
@@ -369,16 +402,18 @@ def replay_node(outputs, kinds, stamps, diagnostics, active, plan, starts, syncs
     t = (stamps - stamps[0]) * 1e-9             # the node's seconds, up to its epoch's rounding
     answers = [i for i, kind in enumerate(kinds) if kind == 'input']
     boundary_idx = [answers[syncs + k] for k in starts[1:]]
+    t_end = float(t[-1])                        # the node's last output: the last move's end
     clock = time.monotonic()
     ys, at_bounds = replay(start, events, timeout=INPUT_TIMEOUT_S, keep_travel=True,
-                           boundaries=[float(t[i]) for i in boundary_idx])
+                           boundaries=[float(t[i]) for i in boundary_idx] + [t_end])
     replay_s = time.monotonic() - clock
     diff = float(np.max(np.abs(ys - np.array([o[4] for o in outputs]))))
     # The input as the node held it: each answer's value from its node time to the next.
     t_in = t[answers]
     u_in = np.array([value(frames[i]) for i in answers])
     cum_in = np.concatenate([[0.0], np.cumsum(u_in[:-1] * np.diff(t_in))])
-    bounds_in = cum_in[[syncs + k for k in starts[1:]]]
+    bounds_in = list(cum_in[[syncs + k for k in starts[1:]]])
+    bounds_in.append(cum_in[-1] + u_in[-1] * (t_end - t_in[-1]))
     moves, prev = [], (0.0, 0.0, 0.0)
     for m, (tin, (tout, debt)) in enumerate(zip(bounds_in, at_bounds)):
         pin, pout, pdebt = prev
@@ -391,7 +426,9 @@ def replay_node(outputs, kinds, stamps, diagnostics, active, plan, starts, syncs
     worst = max((mv[5] for mv in moves), default=float('nan'))
     free = [mv[6] for mv in moves if mv[6] is not None]
     worst_free = max(free, default=float('nan'))
-    return {
+    tail = settle_tail(moves, bounds_in[-1], at_bounds[-1], retunes,
+                       stamps[answers[syncs + starts[args.retune_moves]]], args)
+    return dict(tail, **{
         'replay_s': replay_s, 'replay_worst_abs': diff, 'retunes_replayed': len(retunes),
         'designs_accepted': count, 'activation_ties': ties,
         'replay_ok': diff <= REPLAY_ATOL * SPEED and ties == 0,
@@ -399,6 +436,35 @@ def replay_node(outputs, kinds, stamps, diagnostics, active, plan, starts, syncs
         'travel_debt_free_worst_rel': worst_free,
         'travel_ok': bool(moves) and worst <= args.travel_rtol
         and not worst_free > args.travel_rtol,
+    })
+
+
+def settle_tail(moves, total_in, at_end, retunes, tail_start_ns, args):
+    """
+    Return the settle tail's figures: the moves after the retunes pay the debt, the travel is kept.
+
+    `moves` as replay_node makes them (the last one ends at the node's last
+    output), `total_in` the input's travel there, `at_end` the replay's
+    (travel out, debt) there, `tail_start_ns` the node time the first tail
+    move's first input was taken. The tail took as many moves as it took
+    until the debt at every later move end is zero (within DEBT_FREE).
+    """
+    total_out, final_debt, total_in = float(at_end[0]), float(at_end[1]), float(total_in)
+    scale = max(abs(mv[2]) for mv in moves)         # one move's travel
+    owing = [mv[0] for mv in moves if abs(mv[4]) > DEBT_FREE]
+    last_owing = owing[-1] if owing else -1
+    taken = max(0, last_owing + 2 - args.retune_moves)
+    in_tail = sum(1 for ns, _ in retunes if ns >= int(tail_start_ns))
+    worst = max(moves, key=lambda mv: abs(mv[4]))
+    end_err = abs(total_out - total_in) / scale
+    return {
+        'tail_moves': args.tail_moves, 'retune_moves': args.retune_moves,
+        'tail_moves_taken': taken if last_owing < len(moves) - 1 else None,
+        'retunes_in_tail': in_tail, 'max_debt': abs(worst[4]), 'max_debt_move': worst[0],
+        'total_travel_in': total_in, 'total_travel_out': total_out, 'final_debt': final_debt,
+        'end_travel_rel': float(end_err),
+        'tail_ok': bool(in_tail == 0 and abs(final_debt) <= DEBT_FREE
+                        and end_err <= args.travel_rtol),
     }
 
 
@@ -406,7 +472,10 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     ap.add_argument('role', nargs='?', default='main',
                     choices=['main', 'baseline', 'sender', 'retuner'])
-    ap.add_argument('--duration', type=float, default=600.0, help='input seconds')
+    ap.add_argument('--duration', type=float, default=600.0,
+                    help=f'input seconds with retunes, rounded up to whole moves of {MOVE_S:g} s')
+    ap.add_argument('--tail-moves', type=int, default=TAIL_MOVES,
+                    help='moves after the retunes stop, for the keeper to pay its debt')
     ap.add_argument('--input-rate', type=float, default=1000.0, help='inputs a second')
     ap.add_argument('--warmup', type=float, default=None,
                     help='seconds before the first RSS reading (default: a tenth, 6-30 s)')
@@ -422,7 +491,11 @@ def main():
     ap.add_argument('--rate', type=float, default=0.0, help=argparse.SUPPRESS)
     ap.add_argument('--relay-depth', type=int, default=NODE_INPUT_DEPTH, help=argparse.SUPPRESS)
     ap.add_argument('--out', help=argparse.SUPPRESS)
+    ap.add_argument('--retune-moves', type=int, default=None, help=argparse.SUPPRESS)
+    ap.add_argument('--retuner-pid', type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.retune_moves is None:
+        args.retune_moves = max(1, math.ceil(args.duration / MOVE_S - 1e-9))
     if args.role != 'main':
         return {'baseline': role_baseline, 'sender': role_sender,
                 'retuner': role_retuner}[args.role](args)
@@ -484,7 +557,9 @@ def main():
                 raise RuntimeError('the shaper node or the relay did not come up')
         retuner = subprocess.Popen(me + ['retuner', '--out', str(tmp / 'retunes.json')], env=env)
         procs.append(retuner)
-        sender = subprocess.Popen(me + ['sender', '--duration', str(args.duration),
+        sender = subprocess.Popen(me + ['sender', '--retune-moves', str(args.retune_moves),
+                                        '--tail-moves', str(args.tail_moves),
+                                        '--retuner-pid', str(retuner.pid),
                                         '--input-rate', str(args.input_rate),
                                         '--sender-depth', str(args.sender_depth),
                                         '--out', str(tmp / 'sent.json')], env=env)
@@ -497,7 +572,7 @@ def main():
                 rss0, cpu0, t_cpu0 = rss_kb(node.pid), cpu_s(node.pid), time.monotonic()
         if sender.returncode != 0:
             raise RuntimeError('the sender failed')
-        stop([retuner])
+        stop([retuner])                         # stopped by the sender before the tail
         # The node's last outputs, a tick after the input stops (the tick grid).
         end = time.monotonic() + TAIL_S + 1.5 / TIMER_HZ + 0.5
         while time.monotonic() < end:
@@ -517,7 +592,8 @@ def main():
     res['analysis_s'] = time.monotonic() - clock
     res.update(rss_start_kb=rss0, rss_end_kb=rss1,
                rss_growth_mb=None if rss0 is None else (rss1 - rss0) / 1024.0,
-               duration_s=args.duration, warmup_s=warmup, input_rate=args.input_rate,
+               duration_s=args.duration, retune_moves=args.retune_moves,
+               tail_moves=args.tail_moves, warmup_s=warmup, input_rate=args.input_rate,
                node_cpu_percent=None if rss0 is None else
                100.0 * (cpu1 - cpu0) / (t_cpu1 - t_cpu0))
     res['rss_ok'] = res['rss_growth_mb'] is not None and res['rss_growth_mb'] < args.rss_limit_mb
@@ -526,7 +602,7 @@ def main():
                       'round_trip_max_s': max((r[0] for r in retunes), default=float('nan')),
                       'refusals': sorted({r[2] for r in retunes if not r[1]})}
     res['ok'] = (res['lost_ok'] and res['envelope_ok'] and res['rss_ok'] and res['replay_ok']
-                 and res['travel_ok'])
+                 and res['travel_ok'] and res.get('tail_ok', False))
     report(res, load, tmp)
     if args.json:
         json.dump(res, open(args.json, 'w'), indent=1)
@@ -536,11 +612,13 @@ def main():
 def report(r, load, tmp):
     def verdict(ok):
         return 'ok' if ok else 'FAIL'
-    print(f'\nsoak: {r["duration_s"]:g} s of {r["input_rate"]:g} Hz cmd_vel moves at {SPEED} m/s, '
-          f'a retune every 0.5 s round {len(DESIGNS)} designs, keep_travel on; load average '
+    print(f'\nsoak: {r["input_rate"]:g} Hz cmd_vel moves at {SPEED} m/s, {MOVE_S:g} s each: '
+          f'{r["retune_moves"]} with a retune every 0.5 s round {len(DESIGNS)} designs, then '
+          f'{r["tail_moves"]} without (the settle tail), keep_travel on; load average '
           f'{load[0]:.1f} at start, {os.getloadavg()[0]:.1f} at end ({os.cpu_count()} CPUs)')
     if 'replay_skipped' in r:
         replay_text, travel_text = f'not run: {r["replay_skipped"]}', 'not computed'
+        tail_text = 'not computed'
     else:
         replay_text = (f'worst |node - replay| {r["replay_worst_abs"]:.3g} m/s over '
                        f'{r["outputs"]} outputs, {r["retunes_replayed"]} retunes '
@@ -548,6 +626,13 @@ def report(r, load, tmp):
         travel_text = (f'worst {r["travel_worst_rel"]:.3g} at {len(r["travel"])} move ends; '
                        f'{r["travel_debt_free_moves"]} debt-free moves, worst '
                        f'{r["travel_debt_free_worst_rel"]:.3g} (limit {r["travel_rtol"]:g})')
+        taken = r['tail_moves_taken']
+        tail_text = (f'debt paid in {"NOT" if taken is None else taken} of {r["tail_moves"]} '
+                     f'tail moves ({r["retunes_in_tail"]} retunes in them), largest debt carried '
+                     f'{r["max_debt"]:.3f} m (end of move {r["max_debt_move"]}); at the end: out '
+                     f'{r["total_travel_out"]:+.9f} m, in {r["total_travel_in"]:+.9f} m, '
+                     f'|out - in| {r["end_travel_rel"]:.2g} of a move, debt '
+                     f'{r["final_debt"]:.3g} m')
     rows = [
         ('inputs / node outputs', f'{r["inputs"]} / {r["published"]} published, '
          f'{r["outputs"]} received', ''),
@@ -557,6 +642,7 @@ def report(r, load, tmp):
          r['envelope_ok']),
         ('replay of the node', replay_text, r['replay_ok']),
         ('travel + debt, rel. error', travel_text, r['travel_ok']),
+        ('settle tail', tail_text, r.get('tail_ok', False)),
         ('node RSS growth', f'{r["rss_growth_mb"]:.2f} MB ({r["rss_start_kb"]} -> '
          f'{r["rss_end_kb"]} kB after {r["warmup_s"]:g} s warm-up; '
          f'limit {r["rss_limit_mb"]:g} MB)',
