@@ -33,6 +33,7 @@ ZERO_VIBRATION = ['zv', 'zvd', 'um_zv', 'um_zvd', 'sna_zv']
 SHAPERS = ZERO_VIBRATION + ['ei', 'um_ei', 'um_2hump_ei', 'sna_si', 'um_si']
 LONGEST = max(design_shaper(m, F).times[-1] for m in SHAPERS)
 STEP = 0.05              # the piece length a settling stream is followed by
+MOVE_S = 10.5            # the soak's moves (test/benchmarks/bench_soak.py)
 
 
 def mean_delay(shaper):
@@ -95,6 +96,12 @@ class Run:
     @property
     def debt(self):
         return float(self.stream.travel.debt[0])
+
+
+def soak_level(t):
+    """Return the soak's input at `t`: 1 s up to 0.4 m/s, 2.5 s there, 1 s down, 6 s at rest."""
+    move, s = divmod(t, MOVE_S)
+    return (-1.0) ** move * 0.4 * float(np.clip(min(s, 4.5 - s), 0.0, 1.0))
 
 
 def unshaped(inputs, until=math.inf):
@@ -256,10 +263,6 @@ def test_a_replayed_node_stream_is_found_exact_and_a_misplaced_retune_is_not():
     stamps, frames, published, retunes, inputs = [], [], [], [], []
     epoch, tick, retune = 10**18, 1.0, 0.3
 
-    def level(t):      # two moves: ramp 1 s, hold 2.5 s, ramp down 1 s, rest 6 s
-        sign, s = (1.0, t) if t < 10.5 else (-1.0, t - 10.5)
-        return sign * 0.4 * float(np.clip(min(s, 4.5 - s), 0.0, 1.0))
-
     t, k = 0.0, 0
     while t < 21.0:
         t += 0.004 * (1.0 + 0.5 * rng.random())
@@ -267,7 +270,8 @@ def test_a_replayed_node_stream_is_found_exact_and_a_misplaced_retune_is_not():
             node.set_shaper(shapers[len(retunes) % len(shapers)])
             retunes.append((epoch + int(retune * 1e9), shapers[len(retunes) % len(shapers)]))
             retune += 0.5
-        for when, frame, value in ([(tick, k - 1, None)] if tick < t else []) + [(t, k, level(t))]:
+        due = [(tick, k - 1, None)] if tick < t else []
+        for when, frame, value in due + [(t, k, soak_level(t))]:
             ns = epoch + int(round(when * 1e9))
             x = (ns - epoch) * 1e-9
             y = node.tick(x, 0.0)[0] if value is None else node.input(x, [value] + [0.0] * 5)
@@ -296,3 +300,39 @@ def test_a_replayed_node_stream_is_found_exact_and_a_misplaced_retune_is_not():
     events, _, _ = node_events(stamps, frames, lambda f: inputs[f][1], late)
     ys, _ = replay(design_shaper('um_zv', F), events)
     assert np.max(np.abs(ys - published)) > 1e-6
+
+
+@pytest.mark.parametrize('seed', [0, 3])
+def test_the_soaks_debt_is_paid_within_its_settle_tail(seed):
+    """
+    The soak's moves at 250 Hz, six with a retune every ~0.5 s, then four without.
+
+    As bench_soak.py runs them (the families in turn, the retunes stopped
+    2 s before the tail; seeds where the tail starts owing more than one
+    move can pay: a delayed stop or start pays at most max_delay_s x
+    0.4 m/s): by the tail's end the debt is zero and the travel out is the
+    travel in.
+    """
+    rng = np.random.default_rng(seed)
+    shapers = [design_shaper(m, F) for m in SHAPERS]
+    retuned, tail = 6, 4
+    end = (retuned + tail) * MOVE_S
+    events, inputs, retune, t, n = [], [], 0.5 * rng.random(), 0.0, 0
+    while True:
+        t += 0.004 * (1.0 + 0.5 * rng.random())
+        if t >= end:
+            break
+        while retune < min(t, retuned * MOVE_S - 2.0):
+            events.append(('retune', None, shapers[n % len(shapers)]))
+            retune += 0.5 + 0.05 * rng.random()
+            n += 1
+        inputs.append((t, soak_level(t)))
+        events.append(('input', t, inputs[-1][1]))
+    events.append(('tick', end + 1.0, None))
+    _, at = replay(design_shaper('um_zv', F), events,
+                   boundaries=[retuned * MOVE_S, end + 1.0])
+    (_, owed), (travel, debt) = at
+    assert abs(owed) > 0.4, owed
+    assert abs(debt) < 1e-12, debt
+    travel_in = unshaped(inputs, end + 1.0)
+    assert abs(travel - travel_in) < 1e-9 * 1.4, (travel, travel_in)
