@@ -40,7 +40,8 @@ from scipy.optimize import minimize
 from . import vibration
 from .design_types import merge_coincident
 
-__all__ = ['Spec', 'optimise', 'optimise_screened', 'band_reachable', 'tidy', 'MAX_IMPULSES']
+__all__ = ['Spec', 'optimise', 'optimise_screened', 'band_reachable', 'holds', 'tidy',
+           'MAX_IMPULSES', 'WARM_FTOL']
 
 TWO_PI = 2.0 * math.pi
 #: V may exceed Vtol by at most this much on the dense check of the band.
@@ -190,6 +191,16 @@ def _feasible(spec, amps, x, n, dense=None):
         return bool(np.max(excess) <= BAND_SLACK)
     v = vibration.residual_vibration(a, t, TWO_PI, spec.zeta)
     return bool(v < 1e-9)
+
+
+def holds(spec, amps, amplitudes, times):
+    """Check impulses (amplitudes, times) against a band spec and family `amps`, as a design is."""
+    amplitudes, times = np.asarray(amplitudes, dtype=float), np.asarray(times, dtype=float)
+    if np.any(np.diff(times) < -1e-12) or abs(amplitudes.sum() - 1.0) > 1e-9:
+        return False
+    if not amps.amplitudes_hold(amplitudes):
+        return False
+    return bool(np.max(_excess(spec, amplitudes, times, _check_grid(spec.band))[0]) <= BAND_SLACK)
 
 
 def _tidy_checked(spec, amps, x, n, dense):

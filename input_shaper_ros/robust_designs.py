@@ -28,10 +28,12 @@ import numpy as np
 
 from . import closed_forms
 from .amplitude_families import family_for, NEGLIGIBLE_AMPLITUDE
-from .band_optimiser import band_reachable, MAX_IMPULSES, optimise, optimise_screened, Spec
+from .band_optimiser import (band_reachable, holds, MAX_IMPULSES, optimise, optimise_screened,
+                             Spec, tidy, WARM_FTOL)
 from .design_types import ShaperDesignError
-from .ei_humps import ei_damped, um_ei_undamped
-from .starting_guesses import band_guesses, sna_zvd_seed, table_guesses
+from .ei_humps import ei_damped, ei_refusal, um_ei_undamped
+from .reach import band_reach, ei_damping_limit, EI_LIMIT_MARGIN
+from .starting_guesses import band_guesses, sna_zvd_seed, table_guesses, witness_guesses
 
 __all__ = ['si', 'um_si', 'sna_si', 'um_zv', 'um_zvd', 'sna_zv', 'sna_zvd', 'ei_family',
            'optimise_band', 'clear_caches']
@@ -64,10 +66,15 @@ def _cached(maxsize):
     return decorate
 
 
-def _band_refusal(amps, vtol, band):
-    return ShaperDesignError(
-        f'no {amps.name} shaper with at most {MAX_IMPULSES} impulses holds V <= '
-        f'{vtol:g} over normalized band [{band[0]:g}, {band[1]:g}]')
+def _band_refusal(amps, vtol, band, reach=None):
+    """Return the reason; past the reach table, it names the widest ratio reached."""
+    reason = (f'no {amps.name} shaper with at most {MAX_IMPULSES} impulses holds V <= '
+              f'{vtol:g} over normalized band [{band[0]:g}, {band[1]:g}]')
+    if reach is not None:
+        sna = f' and A_max {reach.a_max_node:g}' if amps.kind == 'sna' else ''
+        reason += (f' (ratio {band[1] / band[0]:.4g}): the widest band this library reaches '
+                   f'at Vtol {reach.vtol_node:g}{sna} is ratio {reach.measured:.4g}')
+    return ShaperDesignError(reason)
 
 
 @_cached(maxsize=512)
@@ -75,9 +82,30 @@ def _normalized_band_design(kind, a_max, zeta, vtol, band):
     amps = family_for(kind, a_max)
     if not band_reachable(zeta, vtol, band):
         raise _band_refusal(amps, vtol, band)
-    found = optimise_band(amps, Spec('band', zeta, vtol, band))
+    reach = band_reach(amps, zeta, vtol)
+    if reach is not None and band[1] / band[0] > reach.bound:
+        raise _band_refusal(amps, vtol, band, reach)
+    spec = Spec('band', zeta, vtol, band)
+    found = optimise_band(amps, spec)
+    if found is None and reach is not None:
+        found = _from_witnesses(amps, spec, reach.witnesses)
     if found is None:
         raise _band_refusal(amps, vtol, band)
+    return found
+
+
+def _from_witnesses(amps, spec, witnesses):
+    """
+    Design from the reach table's widest designs, when the usual starts found nothing.
+
+    Inside the table's reach a design exists (the witness, stretched onto
+    the band); the optimiser shortens it, and if that fails the stretched
+    witness itself is the design.
+    """
+    guesses = witness_guesses(amps, spec.band, witnesses)
+    found = optimise(spec, amps, guesses, ftol=WARM_FTOL) if guesses else None
+    if found is None:
+        found = next((tidy(a, t) for a, t in guesses if holds(spec, amps, *tidy(a, t))), None)
     return found
 
 
@@ -124,6 +152,9 @@ def _normalized_zero_design(kind, a_max, zeta, order):
 @_cached(maxsize=128)
 def _normalized_ei(humps, positive, vtol, zeta):
     if zeta > 0.0:
+        limit = ei_damping_limit(humps, positive, vtol)
+        if limit is not None and limit >= 0.0 and zeta > limit + EI_LIMIT_MARGIN:
+            raise ei_refusal(humps, positive, vtol, zeta, limit)  # past the tabulated fold
         amps0, times0 = _normalized_ei(humps, positive, vtol, 0.0)
         return ei_damped(amps0, times0, humps, positive, vtol, zeta)
     if positive:

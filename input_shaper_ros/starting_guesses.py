@@ -32,8 +32,8 @@ import numpy as np
 
 from .band_optimiser import MAX_IMPULSES, tidy
 
-__all__ = ['band_guesses', 'random_guesses', 'table_guesses', 'sna_zvd_seed', 'TABLE_PATH',
-           'TABLE_A_MAX', 'TABLE_WIDTHS']
+__all__ = ['band_guesses', 'random_guesses', 'table_guesses', 'witness_guesses', 'sna_zvd_seed',
+           'TABLE_PATH', 'TABLE_A_MAX', 'TABLE_WIDTHS']
 
 
 def _even_guesses(amps, n_values, durations):
@@ -130,6 +130,21 @@ def table_guesses(amps, band):
             counts.add(n)
             full = full if len(full) == n else amps.guess_amplitudes(n)
             out.append((amps.conform(full), times / centre))
+    return out
+
+
+def witness_guesses(amps, band, witnesses):
+    """
+    Return the reach table's designs (band, amplitudes, times) stretched onto `band`.
+
+    Undamped, V depends on w t only: a design holding [low0, high0] with
+    times divided by c = low / low0 holds [low, low * high0 / low0], which
+    covers `band` when its ratio is no larger.
+    """
+    out = []
+    for (low0, high0), amplitudes, times in witnesses:
+        if high0 / low0 >= band[1] / band[0]:
+            out.append((amps.conform(amplitudes), np.asarray(times) * low0 / band[0]))
     return out
 
 

@@ -13,27 +13,46 @@
 # limitations under the License.
 
 """
-Offline builder of the warm-start table, and the random-restart yardstick.
+Offline builder of the warm-start and reach tables, and the random-restart yardstick.
 
-Not on the runtime path: the table (:data:`~input_shaper_ros.starting_guesses.TABLE_PATH`)
-is rebuilt by hand, by continuation over the widths plus random restarts::
+Not on the runtime path: the warm-start table
+(:data:`~input_shaper_ros.starting_guesses.TABLE_PATH`) is rebuilt by hand,
+by continuation over the widths plus random restarts; the reach table
+(:data:`~input_shaper_ros.reach.REACH_PATH`) by continuation of the band
+ratio to the widest the optimiser holds, and of the damped EI equations to
+their fold::
 
     python -m input_shaper_ros.table_builder --build-table
+    python -m input_shaper_ros.table_builder --build-reach band --a-max 0 1
+    python -m input_shaper_ros.table_builder --build-reach ei
 
 :func:`random_restart_design` is the same optimiser from random starts and
 no table: the benchmarks and tests measure the table's designs against it.
 """
 import argparse
 import json
+import math
 import sys
 
 import numpy as np
 
+from . import closed_forms
 from .amplitude_families import family_for
-from .band_optimiser import optimise, Spec, tidy
+from .band_optimiser import MAX_IMPULSES, optimise, Spec, tidy, WARM_FTOL
+from .design_types import ShaperDesignError
+from .ei_humps import ei_damping_limit, um_ei_undamped
+from .reach import load_reach, REACH_PATH
+from .robust_designs import optimise_band
 from .starting_guesses import band_guesses, random_guesses, TABLE_A_MAX, TABLE_PATH, TABLE_WIDTHS
 
-__all__ = ['build_table', 'polish_table', 'random_restart_design', 'main']
+__all__ = ['build_table', 'polish_table', 'random_restart_design', 'band_reach_row',
+           'ei_limit_row', 'REACH_VTOLS', 'EI_VTOLS', 'main']
+
+#: Vtol nodes of the band reach (a request takes the node at or below its Vtol).
+REACH_VTOLS = (1e-4, 1e-3, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5)
+#: Vtol nodes of the damped-EI folds (a request takes the larger of its two neighbours).
+EI_VTOLS = (1e-4, 3e-4, 1e-3, 3e-3, 0.01, 0.02, 0.03, 0.05, 0.07, 0.1, 0.15, 0.2, 0.3, 0.4,
+            0.5, 0.6, 0.7, 0.8, 0.9, 0.99)
 
 
 def build_table(restarts=12, seed=1, progress=None, a_max_values=TABLE_A_MAX):
@@ -113,16 +132,129 @@ def random_restart_design(kind, a_max, band, vtol=0.05, zeta=0.0, restarts=40, s
                     list(random_guesses(amps, band, restarts, rng)))
 
 
+def _geometric_band(ratio):
+    """Return the band of this ratio centred (geometrically) on the modeled frequency."""
+    return (1.0 / math.sqrt(ratio), math.sqrt(ratio))
+
+
+def band_reach_row(amps, vtol, start_ratio=1.15, growth=1.1, resolution=1.02):
+    """
+    Widest band ratio the optimiser holds for family `amps` at `vtol`, undamped: a table row.
+
+    Continuation: from a design at `start_ratio`, the band is widened by a
+    factor (grown after a success, its square root after a failure, down to
+    `resolution`), each time from the last design stretched to the new band,
+    as it is and with one more impulse (pair), up to
+    :data:`~input_shaper_ros.band_optimiser.MAX_IMPULSES`, and before a
+    step is given up from the library's own starts too (so the reach is at
+    least what a request designs). The row keeps the
+    widest design: it holds V <= vtol over its band (checked by the optimiser).
+    """
+    ratio = start_ratio
+    found = optimise_band(amps, Spec('band', 0.0, vtol, _geometric_band(ratio)))
+    while found is None and ratio > 1.0005:
+        ratio = 1.0 + (ratio - 1.0) / 3.0
+        found = optimise_band(amps, Spec('band', 0.0, vtol, _geometric_band(ratio)))
+    if found is None:
+        return {'vtol': vtol, 'ratio': 1.0, 'band': [1.0, 1.0], 'amplitudes': [1.0],
+                'times': [0.0]}
+    step = growth
+    while step > resolution:
+        wider = ratio * step
+        amplitudes, times = found
+        times = times * math.sqrt(wider / ratio)  # the band's low edge moves down by this
+        guesses = [(amplitudes, times)]
+        if len(times) + amps.step <= MAX_IMPULSES:
+            guesses.append(_insert_impulses(amps, amplitudes, times))
+        spec = Spec('band', 0.0, vtol, _geometric_band(wider))
+        widened = optimise(spec, amps, guesses, ftol=WARM_FTOL)
+        if widened is None:
+            widened = optimise_band(amps, spec)  # the library's own starts: another structure
+        if widened is None:
+            step = math.sqrt(step)
+        else:
+            ratio, found, step = wider, widened, min(step ** 1.5, 1.5)
+    return {'vtol': vtol, 'ratio': ratio, 'band': list(_geometric_band(ratio)),
+            'amplitudes': found[0].tolist(), 'times': found[1].tolist()}
+
+
+def ei_limit_row(humps, positive, vtol):
+    """Damping ratio at the fold of the damped EI equations at `vtol`: a table row (-1: none)."""
+    try:
+        if positive:
+            amplitudes, times = closed_forms.ei_undamped(humps, 1.0, vtol)
+        else:
+            amplitudes, times = um_ei_undamped(humps, vtol)
+    except ShaperDesignError:
+        return {'vtol': vtol, 'limit': -1.0}
+    amplitudes, times = np.asarray(amplitudes, dtype=float), np.asarray(times, dtype=float)
+    return {'vtol': vtol, 'limit': ei_damping_limit(amplitudes, times, humps, positive, vtol)}
+
+
+def build_reach(part, a_max_values=TABLE_A_MAX, vtols=REACH_VTOLS, progress=None):
+    """Rebuild `part` ('band' for these A_max and Vtol, or 'ei') of the reach table; write it."""
+    table = json.loads(json.dumps(load_reach()))
+    if part == 'band':
+        for a_max in a_max_values:
+            amps = family_for('sna', a_max)
+            for vtol in vtols:
+                row = band_reach_row(amps, vtol)
+                if progress:
+                    progress(f'{amps!r} Vtol {vtol:g}: ratio {row["ratio"]:.3f}, '
+                             f'{len(row["times"])} impulses')
+                _write_band_row(f'{a_max:g}', row)  # row by row: a long build keeps its rows
+    else:
+        for humps in (1, 2, 3):
+            for positive in (True, False):
+                key = f"{humps}-{'positive' if positive else 'um'}"
+                table['ei'][key] = [ei_limit_row(humps, positive, vtol) for vtol in EI_VTOLS]
+                if progress:
+                    progress(f'{key}: ' + ' '.join(f'{row["limit"]:.3f}'
+                                                   for row in table['ei'][key]))
+        _write_reach(table, 'ei')
+
+
+def _read_reach():
+    if REACH_PATH.exists():
+        return json.loads(REACH_PATH.read_text())
+    return {'band': {}, 'ei': {}}
+
+
+def _write_reach(table, part):
+    """Write one part of the table over what is on disk (two builders may run at once)."""
+    on_disk = _read_reach()
+    on_disk[part] = table[part]
+    REACH_PATH.parent.mkdir(exist_ok=True)
+    REACH_PATH.write_text(json.dumps(on_disk, indent=1))
+
+
+def _write_band_row(key, row):
+    """Add or replace one band row (family `key`, its Vtol) in the table on disk."""
+    on_disk = _read_reach()
+    rows = [r for r in on_disk['band'].get(key, []) if r['vtol'] != row['vtol']] + [row]
+    on_disk['band'][key] = sorted(rows, key=lambda r: r['vtol'])
+    on_disk['band'] = dict(sorted(on_disk['band'].items(), key=lambda kv: float(kv[0])))
+    REACH_PATH.parent.mkdir(exist_ok=True)
+    REACH_PATH.write_text(json.dumps(on_disk, indent=1))
+
+
 def main(argv=None):
-    """Rebuild the warm-start table: python -m input_shaper_ros.table_builder --build-table."""
+    """Rebuild the warm-start table (--build-table) or a part of the reach table (--build-reach)."""
     parser = argparse.ArgumentParser(description=main.__doc__)
-    parser.add_argument('--build-table', action='store_true', required=True)
+    build = parser.add_mutually_exclusive_group(required=True)
+    build.add_argument('--build-table', action='store_true')
+    build.add_argument('--build-reach', choices=('band', 'ei'))
     parser.add_argument('--restarts', type=int, default=12)
     parser.add_argument('--a-max', type=float, nargs='+', default=list(TABLE_A_MAX),
                         help='rebuild only these families, keeping the others')
+    parser.add_argument('--vtol', type=float, nargs='+', default=list(REACH_VTOLS),
+                        help='band reach: only these Vtol nodes, in this order')
     args = parser.parse_args(argv)
-    table = build_table(args.restarts, progress=lambda line: print(line, file=sys.stderr),
-                        a_max_values=args.a_max)
+    progress = lambda line: print(line, file=sys.stderr, flush=True)  # noqa: E731
+    if args.build_reach:
+        build_reach(args.build_reach, args.a_max, args.vtol, progress)
+        return
+    table = build_table(args.restarts, progress=progress, a_max_values=args.a_max)
     if TABLE_PATH.exists():
         kept = json.loads(TABLE_PATH.read_text())
         kept['families'].update(table['families'])

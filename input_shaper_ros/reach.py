@@ -1,0 +1,146 @@
+# Copyright 2026 The input_shaper_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The library's measured reach: the widest SI band and the damped-EI limits.
+
+Measured once offline (:mod:`input_shaper_ros.table_builder`,
+``--build-reach``) and checked before any optimiser runs, so that a request
+past the edge is refused in microseconds instead of seconds:
+
+* band designs, undamped: per amplitude family (A_max 0, 0.25, 0.5, 0.75,
+  1) and Vtol node, the widest band ratio high / low a continuation of the
+  optimiser reaches with at most 15 impulses, and the design that holds it
+  (the witness). Undamped, V depends on w t only, so the witness rescaled in
+  time holds every band of that ratio or less; a larger Vtol is easier, so a
+  node's witness holds at every larger Vtol, and a node's reach (with a
+  margin) bounds every smaller Vtol.
+* damped EI and UM-EI: per Vtol node, the damping ratio at which the hump
+  equations stop solving when continued from the undamped design (the
+  fold), found in finer steps than a request's continuation.
+"""
+from dataclasses import dataclass
+from functools import lru_cache
+import json
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ['REACH_PATH', 'BandReach', 'band_reach', 'ei_damping_limit', 'load_reach',
+           'EI_LIMIT_MARGIN', 'REACH_MARGIN']
+
+REACH_PATH = Path(__file__).with_name('data') / 'reach_table.json'
+#: A band this much wider than the widest measured at the Vtol node at or
+#: above a request's is refused: the optimiser's own starts sometimes get a
+#: little further than the measured continuation (0.2 % for UM-SI at Vtol 5 %).
+REACH_MARGIN = 1.05
+#: Damping above the tabulated fold a request's continuation is still tried
+#: (the fold between two Vtol nodes is taken as the larger of the two).
+EI_LIMIT_MARGIN = 0.01
+
+
+@dataclass(frozen=True)
+class BandReach:
+    """
+    How wide a band the library designs: the bound it refuses past, and the designs it has.
+
+    ``bound`` is :data:`REACH_MARGIN` times the widest ratio measured at the
+    Vtol node at or above the request's (at A_max between two tabulated
+    ones, the wider of the two): a larger Vtol reaches at least as far, so
+    no request past the bound is designed. ``measured``, ``vtol_node`` and
+    ``a_max_node`` name that node. ``witnesses`` are (band, amplitudes, times), normalized,
+    each holding V <= the request's Vtol over its band: the widest designs
+    at the nodes at or below the request's Vtol (for an A_max between two
+    tabulated ones, those of its neighbours with negative impulses).
+    """
+
+    bound: float
+    measured: float
+    vtol_node: float
+    a_max_node: float
+    witnesses: tuple
+
+
+@lru_cache(maxsize=1)
+def load_reach():
+    """Return the reach table as stored: {'band': {...}, 'ei': {...}}; empty without the file."""
+    if not REACH_PATH.exists():
+        return {'band': {}, 'ei': {}}
+    return json.loads(REACH_PATH.read_text())
+
+
+def _node_below(vtols, vtol):
+    """Index of the largest tabulated Vtol <= vtol, or None below the first."""
+    k = int(np.searchsorted(vtols, vtol * (1.0 + 1e-12), side='right')) - 1
+    return None if k < 0 else k
+
+
+def _widest(rows):
+    return max(rows, key=lambda row: row['ratio']) if rows else None
+
+
+def band_reach(amps, zeta, vtol):
+    """
+    Return the :class:`BandReach` of family `amps` at (zeta, vtol), or None if not tabulated.
+
+    Only undamped requests are tabulated (damped ones go to the optimiser),
+    and only up to the largest Vtol node (above it nothing bounds the
+    reach); an A_max outside the tabulated ones is not tabulated either.
+    """
+    families = {float(k): rows for k, rows in load_reach()['band'].items()}
+    if zeta > 0.0 or not families:
+        return None
+    key = amps.table_key
+    if key in families:
+        keys = [key]
+    else:
+        lower = [k for k in families if k < key]
+        upper = [k for k in families if k > key]
+        if not lower or not upper:
+            return None
+        keys = [max(lower), min(upper)]
+    above, witnesses = [], []
+    for k in keys:
+        rows = families[k]
+        node = min((row for row in rows if row['vtol'] >= vtol * (1.0 - 1e-12)),
+                   key=lambda row: row['vtol'], default=None)
+        if node is None:
+            return None
+        above.append((_widest([row for row in rows if row['vtol'] <= node['vtol']]), k))
+        below = _widest([row for row in rows if row['vtol'] <= vtol * (1.0 + 1e-12)])
+        if below is not None and (k == 0.0) == (key == 0.0):
+            witnesses.append((tuple(below['band']), np.array(below['amplitudes']),
+                              np.array(below['times'])))
+    widest, a_max = max(above, key=lambda pair: pair[0]['ratio'])
+    return BandReach(REACH_MARGIN * widest['ratio'], widest['ratio'], widest['vtol'], a_max,
+                     tuple(witnesses))
+
+
+def ei_damping_limit(humps, positive, vtol):
+    """
+    Return the damping ratio past which a damped EI request cannot solve, or None.
+
+    The larger tabulated fold of the two Vtol nodes round `vtol`: the
+    fold moves smoothly with Vtol, so a request's continuation never gets
+    further than this plus :data:`EI_LIMIT_MARGIN`.
+    """
+    rows = load_reach()['ei'].get(f"{humps}-{'positive' if positive else 'um'}")
+    if not rows:
+        return None
+    vtols = [row['vtol'] for row in rows]
+    index = _node_below(vtols, vtol)
+    if index is None:
+        return None
+    near = rows[index:index + 2] if vtols[index] < vtol else rows[index:index + 1]
+    return max(row['limit'] for row in near)
