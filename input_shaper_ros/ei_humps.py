@@ -30,7 +30,7 @@ from scipy.optimize import least_squares
 from . import vibration
 from .design_types import ShaperDesignError
 
-__all__ = ['um_ei_undamped', 'ei_damped', 'ei_damping_limit', 'ei_refusal', 'UM_EI_SEEDS']
+__all__ = ['um_ei_undamped', 'ei_damped', 'UM_EI_SEEDS']
 
 TWO_PI = 2.0 * math.pi
 
@@ -169,14 +169,8 @@ def _hump_structure(amps, times, zeta, vtol):
     return grid[minima], grid[maxima]
 
 
-def _damped_system(amplitudes, times, humps, positive, vtol):
-    """
-    Return the damped hump equations round an undamped EI design: (z0, solve, unpack).
-
-    z0 is the undamped solution; ``solve(z, zeta)`` is z solved at damping
-    zeta from z (None when least squares does not converge);
-    ``unpack(z)`` is (amplitudes, times, zero frequencies, hump frequencies).
-    """
+def ei_damped(amplitudes, times, humps, positive, vtol, zeta_target):
+    """Continue an undamped EI design to damping zeta_target (normalized): (amplitudes, times)."""
     zeros, peaks = _hump_structure(amplitudes, times, 0.0, vtol)
     fixed_zero = humps % 2 == 0
     fixed_peak = humps % 2 == 1
@@ -218,43 +212,20 @@ def _damped_system(amplitudes, times, humps, positive, vtol):
         fit = least_squares(residual, z, args=(zeta,), xtol=1e-15, ftol=1e-15, gtol=1e-15)
         return fit.x if fit.cost <= 1e-20 else None
 
-    z0 = np.concatenate([times[1:], amplitudes[:-1] if positive else [], zeros, peaks])
-    return z0, solve, unpack
-
-
-def _continue(z, solve, zeta_target, step):
-    """
-    Continue z in damping steps of at most `step` to zeta_target.
-
-    Returns (z, last damping solved, first damping that did not solve or None).
-    """
+    name = _ei_name(humps, positive)
+    z = np.concatenate([times[1:], amplitudes[:-1] if positive else [], zeros, peaks])
     solved = 0.0
-    for zeta in np.linspace(0.0, zeta_target, int(math.ceil(zeta_target / step)) + 1)[1:]:
+    for zeta in np.linspace(0.0, zeta_target, int(math.ceil(zeta_target / 0.02)) + 1)[1:]:
         found = solve(z, zeta)
         if found is None:
-            return z, solved, zeta
+            # bisect from the last solved step: the reason names how far they hold
+            low, high = solved, zeta
+            while high - low > 5e-3:  # the reason gives two decimals
+                mid = 0.5 * (low + high)
+                found = solve(z, mid)
+                low, high, z = (mid, high, found) if found is not None else (low, mid, z)
+            raise _ei_refusal(humps, positive, vtol, zeta_target, low)
         z, solved = found, zeta
-    return z, solved, None
-
-
-def _bisect_fold(z, solve, low, high, resolution):
-    """Damping ratio within `resolution` of where the equations stop solving, from z at low."""
-    while high - low > resolution:
-        mid = 0.5 * (low + high)
-        found = solve(z, mid)
-        low, high, z = (mid, high, found) if found is not None else (low, mid, z)
-    return low
-
-
-def ei_damped(amplitudes, times, humps, positive, vtol, zeta_target):
-    """Continue an undamped EI design to damping zeta_target (normalized): (amplitudes, times)."""
-    z, solve, unpack = _damped_system(amplitudes, times, humps, positive, vtol)
-    name = _ei_name(humps, positive)
-    z, solved, failed = _continue(z, solve, zeta_target, 0.02)
-    if failed is not None:
-        # bisect from the last solved step: the reason names how far they hold
-        low = _bisect_fold(z, solve, solved, failed, 5e-3)  # the reason gives two decimals
-        raise ei_refusal(humps, positive, vtol, zeta_target, low)
     a, t, _, _ = unpack(z)
     if np.any(np.diff(t) < 0.0) or (positive and np.any(a < 0.0)):
         raise ShaperDesignError(f'{name} design breaks down at damping ratio {zeta_target:g} '
@@ -262,24 +233,11 @@ def ei_damped(amplitudes, times, humps, positive, vtol, zeta_target):
     return a, t
 
 
-def ei_damping_limit(amplitudes, times, humps, positive, vtol, step=0.005, resolution=1e-4):
-    """
-    Damping ratio up to which the hump equations solve from this undamped design (the fold).
-
-    The offline measure of :func:`ei_damped`'s reach: finer steps than a
-    request's continuation, so it is at or above where a request's stops.
-    """
-    z, solve, _ = _damped_system(amplitudes, times, humps, positive, vtol)
-    target = 0.999
-    z, solved, failed = _continue(z, solve, target, step)
-    return target if failed is None else _bisect_fold(z, solve, solved, failed, resolution)
-
-
 def _ei_name(humps, positive):
     return f"{humps}-hump {'' if positive else 'UM-'}EI"
 
 
-def ei_refusal(humps, positive, vtol, zeta, limit):
+def _ei_refusal(humps, positive, vtol, zeta, limit):
     """
     Return the reason naming the request and the damping ratio the continuation reached.
 

@@ -13,22 +13,19 @@
 # limitations under the License.
 
 """
-The library's measured reach: the widest SI band and the damped-EI limits.
+The library's measured reach: the widest SI band per family and Vtol.
 
 Measured once offline (:mod:`input_shaper_ros.table_builder`,
 ``--build-reach``) and checked before any optimiser runs, so that a request
-past the edge is refused in microseconds instead of seconds:
-
-* band designs, undamped: per amplitude family (A_max 0, 0.25, 0.5, 0.75,
-  1) and Vtol node, the widest band ratio high / low a continuation of the
-  optimiser reaches with at most 15 impulses, and the design that holds it
-  (the witness). Undamped, V depends on w t only, so the witness rescaled in
-  time holds every band of that ratio or less; a larger Vtol is easier, so a
-  node's witness holds at every larger Vtol, and a node's reach (with a
-  margin) bounds every smaller Vtol.
-* damped EI and UM-EI: per Vtol node, the damping ratio at which the hump
-  equations stop solving when continued from the undamped design (the
-  fold), found in finer steps than a request's continuation.
+past the edge is refused in microseconds instead of seconds. Band designs,
+undamped: per amplitude family (A_max 0, 0.25, 0.5, 0.75, 1) and Vtol node,
+the widest band ratio high / low a continuation of the optimiser reaches
+with at most 15 impulses, and the design that holds it (the witness).
+Undamped, V depends on w t only, so the witness rescaled in time holds every
+band of that ratio or less; a larger Vtol is easier, so a node's witness
+holds at every larger Vtol, and a node's reach (with a margin) bounds every
+smaller Vtol. Families and nodes not in the table are decided by the
+optimiser, as without it.
 """
 from dataclasses import dataclass
 from functools import lru_cache
@@ -37,17 +34,13 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ['REACH_PATH', 'BandReach', 'band_reach', 'ei_damping_limit', 'load_reach',
-           'EI_LIMIT_MARGIN', 'REACH_MARGIN']
+__all__ = ['REACH_PATH', 'BandReach', 'band_reach', 'load_reach', 'REACH_MARGIN']
 
 REACH_PATH = Path(__file__).with_name('data') / 'reach_table.json'
 #: A band this much wider than the widest measured at the Vtol node at or
 #: above a request's is refused: the optimiser's own starts sometimes get a
 #: little further than the measured continuation (0.2 % for UM-SI at Vtol 5 %).
 REACH_MARGIN = 1.05
-#: Damping above the tabulated fold a request's continuation is still tried
-#: (the fold between two Vtol nodes is taken as the larger of the two).
-EI_LIMIT_MARGIN = 0.01
 
 
 @dataclass(frozen=True)
@@ -74,16 +67,10 @@ class BandReach:
 
 @lru_cache(maxsize=1)
 def load_reach():
-    """Return the reach table as stored: {'band': {...}, 'ei': {...}}; empty without the file."""
+    """Return the reach table as stored: {'band': {A_max: [rows by Vtol]}}; empty without it."""
     if not REACH_PATH.exists():
-        return {'band': {}, 'ei': {}}
+        return {'band': {}}
     return json.loads(REACH_PATH.read_text())
-
-
-def _node_below(vtols, vtol):
-    """Index of the largest tabulated Vtol <= vtol, or None below the first."""
-    k = int(np.searchsorted(vtols, vtol * (1.0 + 1e-12), side='right')) - 1
-    return None if k < 0 else k
 
 
 def _widest(rows):
@@ -125,22 +112,3 @@ def band_reach(amps, zeta, vtol):
     widest, a_max = max(above, key=lambda pair: pair[0]['ratio'])
     return BandReach(REACH_MARGIN * widest['ratio'], widest['ratio'], widest['vtol'], a_max,
                      tuple(witnesses))
-
-
-def ei_damping_limit(humps, positive, vtol):
-    """
-    Return the damping ratio past which a damped EI request cannot solve, or None.
-
-    The larger tabulated fold of the two Vtol nodes round `vtol`: the
-    fold moves smoothly with Vtol, so a request's continuation never gets
-    further than this plus :data:`EI_LIMIT_MARGIN`.
-    """
-    rows = load_reach()['ei'].get(f"{humps}-{'positive' if positive else 'um'}")
-    if not rows:
-        return None
-    vtols = [row['vtol'] for row in rows]
-    index = _node_below(vtols, vtol)
-    if index is None:
-        return None
-    near = rows[index:index + 2] if vtols[index] < vtol else rows[index:index + 1]
-    return max(row['limit'] for row in near)

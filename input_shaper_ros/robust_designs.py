@@ -31,8 +31,8 @@ from .amplitude_families import family_for, NEGLIGIBLE_AMPLITUDE
 from .band_optimiser import (band_reachable, holds, MAX_IMPULSES, optimise, optimise_screened,
                              Spec, tidy, WARM_FTOL)
 from .design_types import ShaperDesignError
-from .ei_humps import ei_damped, ei_refusal, um_ei_undamped
-from .reach import band_reach, ei_damping_limit, EI_LIMIT_MARGIN
+from .ei_humps import ei_damped, um_ei_undamped
+from .reach import band_reach
 from .starting_guesses import band_guesses, sna_zvd_seed, table_guesses, witness_guesses
 
 __all__ = ['si', 'um_si', 'sna_si', 'um_zv', 'um_zvd', 'sna_zv', 'sna_zvd', 'ei_family',
@@ -152,9 +152,6 @@ def _normalized_zero_design(kind, a_max, zeta, order):
 @_cached(maxsize=128)
 def _normalized_ei(humps, positive, vtol, zeta):
     if zeta > 0.0:
-        limit = ei_damping_limit(humps, positive, vtol)
-        if limit is not None and limit >= 0.0 and zeta > limit + EI_LIMIT_MARGIN:
-            raise ei_refusal(humps, positive, vtol, zeta, limit)  # past the tabulated fold
         amps0, times0 = _normalized_ei(humps, positive, vtol, 0.0)
         return ei_damped(amps0, times0, humps, positive, vtol, zeta)
     if positive:

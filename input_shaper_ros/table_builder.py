@@ -19,12 +19,10 @@ Not on the runtime path: the warm-start table
 (:data:`~input_shaper_ros.starting_guesses.TABLE_PATH`) is rebuilt by hand,
 by continuation over the widths plus random restarts; the reach table
 (:data:`~input_shaper_ros.reach.REACH_PATH`) by continuation of the band
-ratio to the widest the optimiser holds, and of the damped EI equations to
-their fold::
+ratio to the widest the optimiser holds (CPU minutes per node)::
 
     python -m input_shaper_ros.table_builder --build-table
-    python -m input_shaper_ros.table_builder --build-reach band --a-max 0 1
-    python -m input_shaper_ros.table_builder --build-reach ei
+    python -m input_shaper_ros.table_builder --build-reach --a-max 1 --vtol 0.05 0.01
 
 :func:`random_restart_design` is the same optimiser from random starts and
 no table: the benchmarks and tests measure the table's designs against it.
@@ -36,23 +34,17 @@ import sys
 
 import numpy as np
 
-from . import closed_forms
 from .amplitude_families import family_for
 from .band_optimiser import MAX_IMPULSES, optimise, Spec, tidy, WARM_FTOL
-from .design_types import ShaperDesignError
-from .ei_humps import ei_damping_limit, um_ei_undamped
-from .reach import load_reach, REACH_PATH
+from .reach import REACH_PATH
 from .robust_designs import optimise_band
 from .starting_guesses import band_guesses, random_guesses, TABLE_A_MAX, TABLE_PATH, TABLE_WIDTHS
 
 __all__ = ['build_table', 'polish_table', 'random_restart_design', 'band_reach_row',
-           'ei_limit_row', 'REACH_VTOLS', 'EI_VTOLS', 'main']
+           'REACH_VTOLS', 'main']
 
 #: Vtol nodes of the band reach (a request takes the node at or below its Vtol).
 REACH_VTOLS = (1e-4, 1e-3, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5)
-#: Vtol nodes of the damped-EI folds (a request takes the larger of its two neighbours).
-EI_VTOLS = (1e-4, 3e-4, 1e-3, 3e-3, 0.01, 0.02, 0.03, 0.05, 0.07, 0.1, 0.15, 0.2, 0.3, 0.4,
-            0.5, 0.6, 0.7, 0.8, 0.9, 0.99)
 
 
 def build_table(restarts=12, seed=1, progress=None, a_max_values=TABLE_A_MAX):
@@ -178,59 +170,21 @@ def band_reach_row(amps, vtol, start_ratio=1.15, growth=1.1, resolution=1.02):
             'amplitudes': found[0].tolist(), 'times': found[1].tolist()}
 
 
-def ei_limit_row(humps, positive, vtol):
-    """Damping ratio at the fold of the damped EI equations at `vtol`: a table row (-1: none)."""
-    try:
-        if positive:
-            amplitudes, times = closed_forms.ei_undamped(humps, 1.0, vtol)
-        else:
-            amplitudes, times = um_ei_undamped(humps, vtol)
-    except ShaperDesignError:
-        return {'vtol': vtol, 'limit': -1.0}
-    amplitudes, times = np.asarray(amplitudes, dtype=float), np.asarray(times, dtype=float)
-    return {'vtol': vtol, 'limit': ei_damping_limit(amplitudes, times, humps, positive, vtol)}
-
-
-def build_reach(part, a_max_values=TABLE_A_MAX, vtols=REACH_VTOLS, progress=None):
-    """Rebuild `part` ('band' for these A_max and Vtol, or 'ei') of the reach table; write it."""
-    table = json.loads(json.dumps(load_reach()))
-    if part == 'band':
-        for a_max in a_max_values:
-            amps = family_for('sna', a_max)
-            for vtol in vtols:
-                row = band_reach_row(amps, vtol)
-                if progress:
-                    progress(f'{amps!r} Vtol {vtol:g}: ratio {row["ratio"]:.3f}, '
-                             f'{len(row["times"])} impulses')
-                _write_band_row(f'{a_max:g}', row)  # row by row: a long build keeps its rows
-    else:
-        for humps in (1, 2, 3):
-            for positive in (True, False):
-                key = f"{humps}-{'positive' if positive else 'um'}"
-                table['ei'][key] = [ei_limit_row(humps, positive, vtol) for vtol in EI_VTOLS]
-                if progress:
-                    progress(f'{key}: ' + ' '.join(f'{row["limit"]:.3f}'
-                                                   for row in table['ei'][key]))
-        _write_reach(table, 'ei')
-
-
-def _read_reach():
-    if REACH_PATH.exists():
-        return json.loads(REACH_PATH.read_text())
-    return {'band': {}, 'ei': {}}
-
-
-def _write_reach(table, part):
-    """Write one part of the table over what is on disk (two builders may run at once)."""
-    on_disk = _read_reach()
-    on_disk[part] = table[part]
-    REACH_PATH.parent.mkdir(exist_ok=True)
-    REACH_PATH.write_text(json.dumps(on_disk, indent=1))
+def build_reach(a_max_values=TABLE_A_MAX, vtols=REACH_VTOLS, progress=None):
+    """Measure the band reach of these A_max at these Vtol nodes; write each row as it comes."""
+    for a_max in a_max_values:
+        amps = family_for('sna', a_max)
+        for vtol in vtols:
+            row = band_reach_row(amps, vtol)
+            if progress:
+                progress(f'{amps!r} Vtol {vtol:g}: ratio {row["ratio"]:.3f}, '
+                         f'{len(row["times"])} impulses')
+            _write_band_row(f'{a_max:g}', row)  # row by row: a long build keeps its rows
 
 
 def _write_band_row(key, row):
     """Add or replace one band row (family `key`, its Vtol) in the table on disk."""
-    on_disk = _read_reach()
+    on_disk = json.loads(REACH_PATH.read_text()) if REACH_PATH.exists() else {'band': {}}
     rows = [r for r in on_disk['band'].get(key, []) if r['vtol'] != row['vtol']] + [row]
     on_disk['band'][key] = sorted(rows, key=lambda r: r['vtol'])
     on_disk['band'] = dict(sorted(on_disk['band'].items(), key=lambda kv: float(kv[0])))
@@ -239,11 +193,11 @@ def _write_band_row(key, row):
 
 
 def main(argv=None):
-    """Rebuild the warm-start table (--build-table) or a part of the reach table (--build-reach)."""
+    """Rebuild the warm-start table (--build-table) or rows of the reach table (--build-reach)."""
     parser = argparse.ArgumentParser(description=main.__doc__)
     build = parser.add_mutually_exclusive_group(required=True)
     build.add_argument('--build-table', action='store_true')
-    build.add_argument('--build-reach', choices=('band', 'ei'))
+    build.add_argument('--build-reach', action='store_true')
     parser.add_argument('--restarts', type=int, default=12)
     parser.add_argument('--a-max', type=float, nargs='+', default=list(TABLE_A_MAX),
                         help='rebuild only these families, keeping the others')
@@ -252,7 +206,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     progress = lambda line: print(line, file=sys.stderr, flush=True)  # noqa: E731
     if args.build_reach:
-        build_reach(args.build_reach, args.a_max, args.vtol, progress)
+        build_reach(args.a_max, args.vtol, progress)
         return
     table = build_table(args.restarts, progress=progress, a_max_values=args.a_max)
     if TABLE_PATH.exists():
