@@ -13,27 +13,38 @@
 # limitations under the License.
 
 """
-Offline builder of the warm-start table, and the random-restart yardstick.
+Offline builder of the warm-start and reach tables, and the random-restart yardstick.
 
-Not on the runtime path: the table (:data:`~input_shaper_ros.starting_guesses.TABLE_PATH`)
-is rebuilt by hand, by continuation over the widths plus random restarts::
+Not on the runtime path: the warm-start table
+(:data:`~input_shaper_ros.starting_guesses.TABLE_PATH`) is rebuilt by hand,
+by continuation over the widths plus random restarts; the reach table
+(:data:`~input_shaper_ros.reach.REACH_PATH`) by continuation of the band
+ratio to the widest the optimiser holds (CPU minutes per node)::
 
     python -m input_shaper_ros.table_builder --build-table
+    python -m input_shaper_ros.table_builder --build-reach --a-max 1 --vtol 0.05 0.01
 
 :func:`random_restart_design` is the same optimiser from random starts and
 no table: the benchmarks and tests measure the table's designs against it.
 """
 import argparse
 import json
+import math
 import sys
 
 import numpy as np
 
 from .amplitude_families import family_for
-from .band_optimiser import optimise, Spec, tidy
+from .band_optimiser import MAX_IMPULSES, optimise, Spec, tidy, WARM_FTOL
+from .reach import REACH_PATH
+from .robust_designs import optimise_band
 from .starting_guesses import band_guesses, random_guesses, TABLE_A_MAX, TABLE_PATH, TABLE_WIDTHS
 
-__all__ = ['build_table', 'polish_table', 'random_restart_design', 'main']
+__all__ = ['build_table', 'polish_table', 'random_restart_design', 'band_reach_row',
+           'REACH_VTOLS', 'main']
+
+#: Vtol nodes of the band reach (a request takes the node at or below its Vtol).
+REACH_VTOLS = (1e-4, 1e-3, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5)
 
 
 def build_table(restarts=12, seed=1, progress=None, a_max_values=TABLE_A_MAX):
@@ -113,16 +124,91 @@ def random_restart_design(kind, a_max, band, vtol=0.05, zeta=0.0, restarts=40, s
                     list(random_guesses(amps, band, restarts, rng)))
 
 
+def _geometric_band(ratio):
+    """Return the band of this ratio centred (geometrically) on the modeled frequency."""
+    return (1.0 / math.sqrt(ratio), math.sqrt(ratio))
+
+
+def band_reach_row(amps, vtol, start_ratio=1.15, growth=1.1, resolution=1.02):
+    """
+    Widest band ratio the optimiser holds for family `amps` at `vtol`, undamped: a table row.
+
+    Continuation: from a design at `start_ratio`, the band is widened by a
+    factor (grown after a success, its square root after a failure, down to
+    `resolution`), each time from the last design stretched to the new band,
+    as it is and with one more impulse (pair), up to
+    :data:`~input_shaper_ros.band_optimiser.MAX_IMPULSES`, and before a
+    step is given up from the library's own starts too (so the reach is at
+    least what a request designs). The row keeps the
+    widest design: it holds V <= vtol over its band (checked by the optimiser).
+    """
+    ratio = start_ratio
+    found = optimise_band(amps, Spec('band', 0.0, vtol, _geometric_band(ratio)))
+    while found is None and ratio > 1.0005:
+        ratio = 1.0 + (ratio - 1.0) / 3.0
+        found = optimise_band(amps, Spec('band', 0.0, vtol, _geometric_band(ratio)))
+    if found is None:
+        return {'vtol': vtol, 'ratio': 1.0, 'band': [1.0, 1.0], 'amplitudes': [1.0],
+                'times': [0.0]}
+    step = growth
+    while step > resolution:
+        wider = ratio * step
+        amplitudes, times = found
+        times = times * math.sqrt(wider / ratio)  # the band's low edge moves down by this
+        guesses = [(amplitudes, times)]
+        if len(times) + amps.step <= MAX_IMPULSES:
+            guesses.append(_insert_impulses(amps, amplitudes, times))
+        spec = Spec('band', 0.0, vtol, _geometric_band(wider))
+        widened = optimise(spec, amps, guesses, ftol=WARM_FTOL)
+        if widened is None:
+            widened = optimise_band(amps, spec)  # the library's own starts: another structure
+        if widened is None:
+            step = math.sqrt(step)
+        else:
+            ratio, found, step = wider, widened, min(step ** 1.5, 1.5)
+    return {'vtol': vtol, 'ratio': ratio, 'band': list(_geometric_band(ratio)),
+            'amplitudes': found[0].tolist(), 'times': found[1].tolist()}
+
+
+def build_reach(a_max_values=TABLE_A_MAX, vtols=REACH_VTOLS, progress=None):
+    """Measure the band reach of these A_max at these Vtol nodes; write each row as it comes."""
+    for a_max in a_max_values:
+        amps = family_for('sna', a_max)
+        for vtol in vtols:
+            row = band_reach_row(amps, vtol)
+            if progress:
+                progress(f'{amps!r} Vtol {vtol:g}: ratio {row["ratio"]:.3f}, '
+                         f'{len(row["times"])} impulses')
+            _write_band_row(f'{a_max:g}', row)  # row by row: a long build keeps its rows
+
+
+def _write_band_row(key, row):
+    """Add or replace one band row (family `key`, its Vtol) in the table on disk."""
+    on_disk = json.loads(REACH_PATH.read_text()) if REACH_PATH.exists() else {'band': {}}
+    rows = [r for r in on_disk['band'].get(key, []) if r['vtol'] != row['vtol']] + [row]
+    on_disk['band'][key] = sorted(rows, key=lambda r: r['vtol'])
+    on_disk['band'] = dict(sorted(on_disk['band'].items(), key=lambda kv: float(kv[0])))
+    REACH_PATH.parent.mkdir(exist_ok=True)
+    REACH_PATH.write_text(json.dumps(on_disk, indent=1))
+
+
 def main(argv=None):
-    """Rebuild the warm-start table: python -m input_shaper_ros.table_builder --build-table."""
+    """Rebuild the warm-start table (--build-table) or rows of the reach table (--build-reach)."""
     parser = argparse.ArgumentParser(description=main.__doc__)
-    parser.add_argument('--build-table', action='store_true', required=True)
+    build = parser.add_mutually_exclusive_group(required=True)
+    build.add_argument('--build-table', action='store_true')
+    build.add_argument('--build-reach', action='store_true')
     parser.add_argument('--restarts', type=int, default=12)
     parser.add_argument('--a-max', type=float, nargs='+', default=list(TABLE_A_MAX),
                         help='rebuild only these families, keeping the others')
+    parser.add_argument('--vtol', type=float, nargs='+', default=list(REACH_VTOLS),
+                        help='band reach: only these Vtol nodes, in this order')
     args = parser.parse_args(argv)
-    table = build_table(args.restarts, progress=lambda line: print(line, file=sys.stderr),
-                        a_max_values=args.a_max)
+    progress = lambda line: print(line, file=sys.stderr, flush=True)  # noqa: E731
+    if args.build_reach:
+        build_reach(args.a_max, args.vtol, progress)
+        return
+    table = build_table(args.restarts, progress=progress, a_max_values=args.a_max)
     if TABLE_PATH.exists():
         kept = json.loads(TABLE_PATH.read_text())
         kept['families'].update(table['families'])
