@@ -28,6 +28,8 @@ shaped dip) is one piece of state whose envelope guarantee is argued in its
 docstring; splitting it from the streams it corrects would spread one
 invariant over two modules.
 """
+import heapq
+import itertools
 import math
 
 import numpy as np
@@ -323,68 +325,77 @@ class TravelKeeper:
 
 class _Delayed:
     """
-    The delayed changes in flight, as padded arrays: one row each, in the order made.
+    The delayed changes in flight, their correction kept as a running sum.
 
     Change du at tau, delayed by d (per channel) and shaped by (A, T), adds
-    du (S(t - tau - d) - S(t - tau)), S(s) = sum_{T_i <= s} A_i. A stop
-    delayed over a ramp delays every change of the ramp, so rows pile up
-    by the hundred at 1 kHz: evaluated together, not one by one.
+    du (S(t - tau - d) - S(t - tau)), S(s) = sum_{T_i <= s} A_i: a step
+    -du A_i at tau + T_i and +du A_i at tau + d + T_i. A stop delayed over a
+    ramp delays every change of the ramp (about a thousand in flight at
+    1 kHz), so the steps wait in a heap by due time and each is added to the
+    sum once, when it falls due: the cost per evaluation does not grow with
+    what is in flight. Evaluations go forward in time, as a stream's do.
     """
 
     def __init__(self, channels):
-        self.tau = np.empty(0)
-        self.du = np.empty((0, channels))
-        self.d = np.empty((0, channels))
-        self.amps = np.empty((0, 1))           # padded with 0
-        self.times = np.empty((0, 1))          # padded with inf: never due
-        self.ends = np.empty(0)                # when each row has passed
+        self.channels = channels
+        self.made = 0                 # changes taken so far (row numbers)
+        self._rows = {}               # row number -> (tau, du, d, amplitudes, times)
+        self._ends = []               # heap: (when the row has passed every impulse, row)
+        self._steps = []              # heap: (due time, step number, channel, step)
+        self._numbers = itertools.count()
+        self._sum = np.zeros(channels)
+        self._now = -math.inf         # the steps due by here are in the sum
 
     def append(self, change):
+        """Take a delayed change (tau, du, d, amplitudes, times)."""
         tau, du, d, amps, times = change
-        width = max(self.amps.shape[1], amps.size)
-        self.amps = np.concatenate([_pad(self.amps, width, 0.0), _pad(amps[None, :], width, 0.0)])
-        self.times = np.concatenate([_pad(self.times, width, math.inf),
-                                     _pad(times[None, :], width, math.inf)])
-        self.tau = np.append(self.tau, tau)
-        self.du = np.concatenate([self.du, du[None, :]])
-        self.d = np.concatenate([self.d, d[None, :]])
-        self.ends = np.append(self.ends, tau + float(d.max()) + times[-1])
+        row, self.made = self.made, self.made + 1
+        self._rows[row] = change
+        heapq.heappush(self._ends, (tau + float(d.max()) + float(times[-1]), row))
+        self._schedule(tau, du, d, amps, times)
+
+    def _schedule(self, tau, du, d, amps, times):
+        for k in np.flatnonzero(du):
+            for a, ti in zip(amps, times):
+                heapq.heappush(self._steps, (tau + ti, next(self._numbers), k, -du[k] * a))
+                heapq.heappush(self._steps, (tau + d[k] + ti, next(self._numbers), k, du[k] * a))
 
     def __len__(self):
-        return self.tau.size
+        return len(self._rows)
 
-    def __getitem__(self, rows):
-        """Return the rows as (tau, du, d, amplitudes, times) tuples (a slice), unpadded."""
-        out = []
-        for k in range(*rows.indices(len(self))):
-            n = int(np.sum(np.isfinite(self.times[k])))
-            out.append((float(self.tau[k]), self.du[k], self.d[k], self.amps[k, :n],
-                        self.times[k, :n]))
-        return out
+    def in_flight(self):
+        """Return the rows not yet passed, (tau, du, d, amplitudes, times), in the order made."""
+        return [self._rows[r] for r in sorted(self._rows)]
+
+    def since(self, made):
+        """Return the rows taken after the first `made` that are still in flight."""
+        return [self._rows[r] for r in range(made, self.made) if r in self._rows]
 
     def value(self, t):
         """Return the sum of the rows' corrections at `t` (per channel)."""
-        if not len(self):
-            return np.zeros(self.du.shape[1])
-        tau = self.tau[:, None]
-        now = np.where(tau + self.times <= t, self.amps, 0.0).sum(axis=1)
-        late = np.where(tau[:, :, None] + self.d[:, :, None] + self.times[:, None, :] <= t,
-                        self.amps[:, None, :], 0.0).sum(axis=2)
-        return (self.du * (late - now[:, None])).sum(axis=0)
+        if t < self._now:             # a look back (never from a stream): from the rows
+            return self._from_rows(t)
+        steps = self._steps
+        while steps and steps[0][0] <= t:
+            _, _, k, step = heapq.heappop(steps)
+            self._sum[k] += step
+        self._now = t
+        if not steps:
+            self._sum[:] = 0.0        # every row has passed: exactly nothing, no rounding left
+        return self._sum.copy()
+
+    def _from_rows(self, t):
+        out = np.zeros(self.channels)
+        for tau, du, d, amps, times in self._rows.values():
+            now = (tau + times <= t).astype(float) @ amps
+            late = (tau + d[:, None] + times[None, :] <= t).astype(float) @ amps
+            out += du * (late - now)
+        return out
 
     def forget(self, t):
         """Drop the rows that have passed every impulse by `t`."""
-        keep = t < self.ends
-        if not keep.all():
-            for name in ('tau', 'du', 'd', 'amps', 'times', 'ends'):
-                setattr(self, name, getattr(self, name)[keep])
-
-
-def _pad(rows, width, fill):
-    """`rows` (2-D) widened to `width` columns with `fill`."""
-    if rows.shape[1] == width:
-        return rows
-    return np.concatenate([rows, np.full((rows.shape[0], width - rows.shape[1]), fill)], axis=1)
+        while self._ends and self._ends[0][0] <= t:
+            del self._rows[heapq.heappop(self._ends)[1]]
 
 
 class _Dip:

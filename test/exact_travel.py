@@ -49,12 +49,12 @@ class RecordingKeeper(TravelKeeper):
             heapq.heappush(self.marks, float(x))
 
     def change(self, t, before, after, amplitudes, times):
-        n = len(self.delayed)
+        n = self.delayed.made
         super().change(t, before, after, amplitudes, times)
         if np.array_equal(before, after):
             return                                         # nothing changed: no mark
         self._mark(t + np.asarray(times))                  # the change itself
-        for tau, _, d, _, ts in self.delayed[n:]:
+        for tau, _, d, _, ts in self.delayed.since(n):
             self._mark(tau + d[:, None] + ts[None, :])
         for dip in self.dips.values():
             # A change adds at most two levels (a held level, its planned end), last.

@@ -14,7 +14,7 @@
 # limitations under the License.
 
 """
-The travel keeper's cost per input, on the soak's input: rows together against one by one.
+The travel keeper's cost per input on the soak's input: a heap of steps, row by row.
 
     .venv/bin/python test/benchmarks/bench_travel_keeper.py [--duration 30] [--input-rate 1000]
 
@@ -23,11 +23,12 @@ soak's moves (bench_soak.py's profile, 0.4 m/s) at --input-rate, with a
 retune every 0.5 s round the soak's designs. A stop delayed over a ramp
 delays every change of the ramp, so at 1 kHz about a thousand delayed
 changes are in flight at once. Three runs on the same input: keep_travel
-on (the delayed changes evaluated together, as padded arrays), keep_travel
-on with them evaluated one by one (the keeper before; the baseline), and
-keep_travel off. Prints the time per input (p50 / p99 / max, us), the
-total, the most delayed changes in flight, and the largest difference
-between the two keep_travel outputs (the same stream, to rounding).
+on (each delayed change's steps in a heap, added to a running sum as they
+fall due), keep_travel on with every row evaluated at every input (the
+keeper at first; the baseline), and keep_travel off. Prints the time per
+input (p50 / p99 / max, us), the total, the most delayed changes in flight,
+and the largest difference between the two keep_travel outputs (the same
+stream, to rounding).
 """
 import argparse
 import pathlib
@@ -44,15 +45,13 @@ import numpy as np  # noqa: E402
 
 
 class OneByOne(command_stream._Delayed):
-    """The delayed changes evaluated row by row (the keeper before the arrays)."""
+    """The delayed changes evaluated row by row at every evaluation (the keeper at first)."""
+
+    def _schedule(self, *change):
+        pass                       # no heap of steps
 
     def value(self, t):
-        out = np.zeros(self.du.shape[1])
-        for tau, du, d, amps, times in self[0:len(self)]:
-            now = (tau + times <= t).astype(float) @ amps
-            late = (tau + d[:, None] + times[None, :] <= t).astype(float) @ amps
-            out += du * (late - now)
-        return out
+        return self._from_rows(t)
 
 
 def run(args, keep_travel, delayed=None):
@@ -81,8 +80,8 @@ def main():
     ap.add_argument('--duration', type=float, default=30.0, help='input seconds')
     ap.add_argument('--input-rate', type=float, default=1000.0, help='inputs a second')
     args = ap.parse_args()
-    runs = {'keep_travel, rows together': run(args, True),
-            'keep_travel, one by one': run(args, True, OneByOne),
+    runs = {'keep_travel, heap of steps': run(args, True),
+            'keep_travel, row by row': run(args, True, OneByOne),
             'keep_travel off': run(args, False)}
     print(f"\n{args.duration:g} s of the soak's moves at {args.input_rate:g} Hz, a retune "
           f'every 0.5 s round {len(DESIGNS)} designs (us per input)')
@@ -90,7 +89,7 @@ def main():
     for name, (costs, _, most) in runs.items():
         print(f'  {name:28s} {np.percentile(costs, 50):8.1f} {np.percentile(costs, 99):8.1f} '
               f'{costs.max():9.1f} {costs.sum() * 1e-6:8.2f} {most:9d}')
-    a, b = runs['keep_travel, rows together'][1], runs['keep_travel, one by one'][1]
+    a, b = runs['keep_travel, heap of steps'][1], runs['keep_travel, row by row'][1]
     print(f'  largest difference of the two keep_travel outputs: {np.max(np.abs(a - b)):.3g} m/s')
 
 
