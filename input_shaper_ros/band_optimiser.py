@@ -181,26 +181,25 @@ def _feasible(spec, amps, x, n, dense=None):
     """Check feasibility independently of the optimiser's own report."""
     if x is None:
         return False
-    a, t = _split(x, n, amps)
-    if np.any(x[:n - 1] < -1e-12) or abs(a.sum() - 1.0) > 1e-9:
-        return False
-    if not amps.amplitudes_hold(a):
-        return False
-    if spec.kind == 'band':
-        excess, _ = _band_excess(spec, amps, x, n, dense)
-        return bool(np.max(excess) <= BAND_SLACK)
-    v = vibration.residual_vibration(a, t, TWO_PI, spec.zeta)
-    return bool(v < 1e-9)
+    return _impulses_hold(spec, amps, *_split(x, n, amps), dense)
 
 
 def holds(spec, amps, amplitudes, times):
     """Check impulses (amplitudes, times) against a band spec and family `amps`, as a design is."""
-    amplitudes, times = np.asarray(amplitudes, dtype=float), np.asarray(times, dtype=float)
-    if np.any(np.diff(times) < -1e-12) or abs(amplitudes.sum() - 1.0) > 1e-9:
+    return _impulses_hold(spec, amps, np.asarray(amplitudes, dtype=float),
+                          np.asarray(times, dtype=float), _check_grid(spec.band))
+
+
+def _impulses_hold(spec, amps, a, t, dense):
+    """Check times in order, unit sum, the family's rules and the spec's V (band: on `dense`)."""
+    if np.any(np.diff(t) < -1e-12) or abs(a.sum() - 1.0) > 1e-9:
         return False
-    if not amps.amplitudes_hold(amplitudes):
+    if not amps.amplitudes_hold(a):
         return False
-    return bool(np.max(_excess(spec, amplitudes, times, _check_grid(spec.band))[0]) <= BAND_SLACK)
+    if spec.kind == 'band':
+        return bool(np.max(_excess(spec, a, t, dense)[0]) <= BAND_SLACK)
+    v = vibration.residual_vibration(a, t, TWO_PI, spec.zeta)
+    return bool(v < 1e-9)
 
 
 def _tidy_checked(spec, amps, x, n, dense):

@@ -105,7 +105,7 @@ def _from_witnesses(amps, spec, witnesses):
     guesses = witness_guesses(amps, spec.band, witnesses)
     found = optimise(spec, amps, guesses, ftol=WARM_FTOL) if guesses else None
     if found is None:
-        found = next((tidy(a, t) for a, t in guesses if holds(spec, amps, *tidy(a, t))), None)
+        found = next((d for d in (tidy(a, t) for a, t in guesses) if holds(spec, amps, *d)), None)
     return found
 
 
