@@ -363,10 +363,6 @@ class _Delayed:
     def __len__(self):
         return len(self._rows)
 
-    def in_flight(self):
-        """Return the rows not yet passed, (tau, du, d, amplitudes, times), in the order made."""
-        return [self._rows[r] for r in sorted(self._rows)]
-
     def since(self, made):
         """Return the rows taken after the first `made` that are still in flight."""
         return [self._rows[r] for r in range(made, self.made) if r in self._rows]
