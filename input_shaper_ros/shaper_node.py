@@ -371,7 +371,7 @@ class ShaperNode(Node):
     def _stamp(self, header):
         """Return a header stamp in node seconds (as :meth:`_seconds`), None if unset (0)."""
         ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
-        return None if ns == 0 else (ns - self._epoch_ns) * 1e-9
+        return None if ns == 0 else self._seconds(ns)
 
     def _on_cmd_vel(self, msg):
         twist = msg.twist if self._stamped else msg
