@@ -28,6 +28,7 @@ shaped dip) is one piece of state whose envelope guarantee is argued in its
 docstring; splitting it from the streams it corrects would spread one
 invariant over two modules.
 """
+import bisect
 import heapq
 import itertools
 import math
@@ -499,10 +500,14 @@ class _Dip:
 
     def evaluate(self, t):
         # Impulse i reads q at t - t_i; a level is due as the input's own
-        # changes are (since + t_i <= t, the same rounding), so both land together.
+        # changes are (since + t_i <= t, the same rounding), so both land
+        # together. The levels are in time order (a stop toward zero adds one
+        # per input: ~1000 at 1 kHz), so the one due is found by bisection.
         q = self.sign * self.height * self.profile(t - self.times - self.start)
-        for since, level in self.levels:
-            q = np.where(since + self.times <= t, level, q)
+        for i, ti in enumerate(self.times):
+            due = bisect.bisect_right(self.levels, t, key=lambda level: level[0] + ti)
+            if due:
+                q[i] = self.levels[due - 1][1]
         return float(self.amps @ q)
 
 
