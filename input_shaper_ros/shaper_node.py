@@ -66,6 +66,8 @@ from .shaper_params import (AXES, check_parameter, DESIGN_KEYS, format_value, PA
                             plan_request, shaper_request, START_ONLY, UnreadableValue,
                             USE_SIM_TIME, velocity_limits)
 
+DIAG_HZ = 10.0                  # /diagnostics reports a second
+DIAG_PERIOD_NS = 95_000_000     # a tick's report: at 10 Hz and up, within the ticks' rounding
 _OK, _WARN = DiagnosticStatus.OK, DiagnosticStatus.WARN
 _INFO, _WARN_LOG = LoggingSeverity.INFO, LoggingSeverity.WARN
 
@@ -95,6 +97,7 @@ class ShaperNode(Node):
         self._shaper = design_product(self._request)     # a parameter file: one design
         self._worker = DesignWorker(start_now=True)
         self._lock = threading.Lock()                    # streams and counters
+        self._ticked = threading.Condition()             # notified after each output tick
         self._internal = threading.local()               # the plan a service set carries
         self._design_busy, self._design_queue = False, []
         self._designing = ''
@@ -126,8 +129,8 @@ class ShaperNode(Node):
         self.create_subscription(twist_type, 'cmd_vel', self._on_cmd_vel, inputs)
         self.create_subscription(JointState, 'joint_command', self._on_joint_command, inputs)
         self._timer = self.create_timer(1.0 / self._rate, self._tick)
-        self._diag_count = 0
-        self.create_timer(0.1, self._diag_tick)
+        self._diag_count, self._diag_last_ns = 0, -math.inf
+        self.create_timer(1.0 / DIAG_HZ, self._diag_timer)
         self._publish_active()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._params = ParameterHost(self, self._srv_set_parameters,
@@ -191,6 +194,7 @@ class ShaperNode(Node):
 
     async def _set(self, msgs, atomic):
         """Plan the request (shaper_params.plan_request), design once off this thread, set."""
+        self._after_tick()
         items = [_item(m) for m in msgs]
         plan = plan_request(self._values(), items, atomic)
         shaper = None
@@ -224,6 +228,7 @@ class ShaperNode(Node):
     def _commit(self, plan, shaper):
         """Set the plan's changes in one rclpy set (descriptors, callback, one event)."""
         if plan.changes:
+            self._after_tick()
             params = [_parameter(k, v) for k, v in plan.changes.items()]
             self._internal.plan = (plan, shaper, params)
             try:
@@ -269,6 +274,20 @@ class ShaperNode(Node):
             newest.set_result(True)                             # stays busy: handed on
         else:
             self._design_busy = False
+
+    def _after_tick(self):
+        """
+        Wait (on the services' thread) until just after the next output tick.
+
+        The services' work holds Python's GIL while it runs, the stream's
+        thread waits for it; begun right after a tick it is done before the
+        next (a request's work is ~1 ms), so a retune delays no output. Only
+        at output periods of 20 ms or less: the wait is at most one period.
+        """
+        period = 1.0 / self._rate
+        if period <= 0.02:
+            with self._ticked:
+                self._ticked.wait(period + 0.005)
 
     def _on_set_parameters(self, params):
         # Every set ends here, after rclpy's descriptor checks: from the
@@ -426,6 +445,11 @@ class ShaperNode(Node):
             self._pub_twist.publish(twist)
         if joints is not None:
             self._pub_joints.publish(joints)
+        with self._ticked:
+            self._ticked.notify_all()
+        if self._rate >= DIAG_HZ and ns - self._diag_last_ns >= DIAG_PERIOD_NS:
+            self._diag_last_ns = ns
+            self._diag_tick()
 
     def _fault(self, source, exc):
         self._stats[f'{source}_rejected'] = self._stats.get(f'{source}_rejected', 0) + 1
@@ -464,6 +488,13 @@ class ShaperNode(Node):
         return msg
 
     # ---------------------------------------------------------- diagnostics
+    def _diag_timer(self):
+        # From 10 Hz output up, an output tick reports, right after its
+        # publish: a timer of its own would fall due with every tenth tick
+        # (both start together) and delay it by the report's ~0.5 ms.
+        if self._rate < DIAG_HZ:
+            self._diag_tick()
+
     def _diag_tick(self):
         self._diag_count += 1
         if not self._diag_dirty and self._diag_count % 10:

@@ -73,6 +73,15 @@ import tempfile
 import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+from input_shaper_ros.shaper_params import PARAMETERS  # noqa: E402
+
+#: The node's default input_queue_depth: the relay's reader gets the same.
+NODE_INPUT_DEPTH = next(p.default for p in PARAMETERS if p.name == 'input_queue_depth')
+#: The sender's writers and the receiver's readers: no stall of the bench's
+#: own loses a message (a KEEP_LAST writer drops what its reader has not
+#: acknowledged; a reader, what its process has not taken).
+DEEP = 10000
 FREQ = 0.0001
 REDESIGNS = {
     'um_si': [{'method': 'um_si', 'insensitivity': 0.5}, {'method': 'sna_si', 'insensitivity': 0.5,
@@ -91,7 +100,7 @@ def role_baseline(args):
     from geometry_msgs.msg import Twist
     rclpy.init()
     node = rclpy.create_node('bench_baseline')
-    depth = getattr(args, 'relay_depth', 10)        # the soak's relay: the node's input depth
+    depth = getattr(args, 'relay_depth', NODE_INPUT_DEPTH)    # the node's input depth
     pub = node.create_publisher(Twist, 'relay_out', 10)
     node.create_subscription(Twist, 'relay_in', pub.publish, depth)
     tick = node.create_publisher(Twist, 'tick_out', 10)
@@ -119,7 +128,8 @@ def role_sender(args):
     from geometry_msgs.msg import Twist
     rclpy.init()
     node = rclpy.create_node('bench_sender')
-    pubs = {topic: node.create_publisher(Twist, topic, 10) for topic in ('relay_in', 'shaped_in')}
+    pubs = {topic: node.create_publisher(Twist, topic, DEEP)
+            for topic in ('relay_in', 'shaped_in')}
     signal.signal(signal.SIGINT, signal.SIG_DFL)     # stopped between phases: no traceback
     for line in sys.stdin:
         phase = json.loads(line)
@@ -145,7 +155,7 @@ def role_sender(args):
                 time.sleep(delay)
             elif delay < -period:
                 # This process was descheduled: go on from now rather than send
-                # the backlog in a burst no real source makes (and depth 10 drops).
+                # the backlog in a burst no real source makes.
                 stalls += 1
                 target = time.monotonic()
             target += period
@@ -188,7 +198,7 @@ def role_redesigner(args, designs=None, period=1.0, atomic=False, settle=None):
         signal.signal(sig, lambda *_: stop.append(1))
     log, k = [], 0
     while not stop:
-        t0 = time.monotonic()
+        t0, sent_ns = time.monotonic(), time.time_ns()
         req = srv.Request()
         design = dict(designs[k % len(designs)])
         req.parameters = [Parameter(f'shaper.{key}', value=v).to_parameter_msg()
@@ -200,7 +210,7 @@ def role_redesigner(args, designs=None, period=1.0, atomic=False, settle=None):
             results = [fut.result().result] if atomic else fut.result().results
             log.append((time.monotonic() - t0, all(r.successful for r in results),
                         '; '.join(r.reason for r in results if not r.successful),
-                        design['method']))
+                        design['method'], sent_ns, time.time_ns()))
             if wait:
                 wait(log[-1][1], stop)
         k += 1
@@ -221,13 +231,15 @@ class Receiver:
         self.node = rclpy.create_node('bench_receiver')
         self.got = {'relay_out': [], 'shaped_out': [], 'tick_out': []}
         self.src = {topic: [] for topic in self.got}     # DDS source timestamps, beside
+        self.seq = {topic: [] for topic in self.got}     # publication sequence numbers
         for topic, box in self.got.items():
             # DDS's reception time, so the receiver's own queueing is not counted.
             self.node.create_subscription(
                 Twist, topic,
-                lambda m, info, box=box, src=self.src[topic]: (
+                lambda m, info, box=box, src=self.src[topic], seq=self.seq[topic]: (
                     box.append((info['received_timestamp'], m)),
-                    src.append(info['source_timestamp'])), 100)
+                    src.append(info['source_timestamp']),
+                    seq.append(info['publication_sequence_number'])), DEEP)
         from std_msgs.msg import Float64MultiArray
         from rclpy.qos import DurabilityPolicy, QoSProfile
         self.active = []            # the node's ~/active_shaper messages: (times, amplitudes)
@@ -628,6 +640,9 @@ def main():
                             zip(rx.got[box][first:], rx.src[box][first:]) if t0 <= rns <= t1]
                     views[name] = {'published': [(sns, m) for _, sns, m in kept],
                                    'received': [(rns, m) for rns, _, m in kept]}
+                json.dump({name: {view: [(ns, value(m, pair(p)[0])) for ns, m in v]
+                                  for view, v in views[name].items()}
+                           for name in views}, open(tmp / f'jitter_{rate}.json', 'w'))
                 jit.append((rate, {view: (jitter(views['timer'][view], rate),
                                           jitter(views['shaper'][view], rate, p))
                                    for view in ('published', 'received')}, len(lost)))
@@ -695,7 +710,11 @@ def main():
     print(f'\nraw latencies: {tmp}/latency_*.json')
     print(f'sender: {rx.sender_stalls} stalls of more than one input period '
           '(the schedule then went on from the late send)')
-    ok = [d for d, good, _, _ in redesigns if good]
+    skipped = {topic: sum(b - a - 1 for a, b in zip(seq, seq[1:]) if b > a + 1)
+               for topic, seq in rx.seq.items()}
+    print('receiver: outputs missed by publication sequence number (lost on the way out, '
+          'not by the node): ' + ', '.join(f'{t} {n}' for t, n in skipped.items()))
+    ok = [d for d, good, *_ in redesigns if good]
     if redesigns:
         print(f'\nredesigns: {len(redesigns)} requested, {len(ok)} accepted, '
               f'set_parameters round trip p50 {percentiles(ok)[0] * 1e3:.0f} ms, '

@@ -104,15 +104,9 @@ ROOT = HERE.parents[1]
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(HERE.parent))      # test/: exact_travel
-from bench_shaper_node import (percentiles, role_baseline, role_redesigner,  # noqa: E402
-                               stop)
+from bench_shaper_node import (DEEP, NODE_INPUT_DEPTH, percentiles,  # noqa: E402
+                               role_baseline, role_redesigner, stop)
 from exact_travel import impulses, node_events, output_kinds, replay  # noqa: E402
-from input_shaper_ros.shaper_params import PARAMETERS  # noqa: E402
-
-#: The node's default input_queue_depth: the relay's reader gets the same.
-NODE_INPUT_DEPTH = next(p.default for p in PARAMETERS if p.name == 'input_queue_depth')
-#: The sender's writers and the receiver's readers: no stall of ours loses a message.
-DEEP = 10000
 
 SPEED = 0.4                    # m/s, the moves' plateau
 RAMP_S, HOLD_S, REST_S = 1.0, 2.5, 6.0
