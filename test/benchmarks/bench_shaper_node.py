@@ -130,44 +130,51 @@ def role_sender(args):
     node = rclpy.create_node('bench_sender')
     pubs = {topic: node.create_publisher(Twist, topic, DEEP)
             for topic in ('relay_in', 'shaped_in')}
-    signal.signal(signal.SIGINT, signal.SIG_DFL)     # stopped between phases: no traceback
-    for line in sys.stdin:
-        phase = json.loads(line)
-        pub = pubs[phase['topic']]
-        deadline = time.monotonic() + 10.0
-        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-            time.sleep(0.01)            # the node under test (a restarted one too)
-        # Until the node's reader has matched us (acknowledged a sample), inputs
-        # would be dropped or repaired late; the held value changes no output.
-        held = make_input(phase['pair'], phase['first'] - 1)
-        while time.monotonic() < deadline:
-            pub.publish(held)
-            if pub.wait_for_all_acked(Duration(seconds=0.2)):
-                break
-        time.sleep(0.1)
-        sent, stalls = [], 0
-        period = 1.0 / phase['rate']
-        hold = phase.get('hold', 1)
-        target = time.monotonic() + 0.05
-        for k in range(phase['first'], phase['first'] + phase['count']):
-            delay = target - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            elif delay < -period:
-                # This process was descheduled: go on from now rather than send
-                # the backlog in a burst no real source makes.
-                stalls += 1
-                target = time.monotonic()
-            target += period
-            # A hold > 1 repeats each value `hold` times (steps), the last one to the end.
-            step = min((k - phase['first']) // hold, phase.get('steps', math.inf) - 1)
-            msg = make_input(phase['pair'], phase['first'] + step)
-            sent.append(time.time_ns())     # the clock DDS stamps receptions with
-            pub.publish(msg)
-        time.sleep(0.3)                     # the last outputs reach the receiver
-        print(json.dumps({'sent': sent, 'stalls': stalls}), flush=True)
-    node.destroy_node()
-    rclpy.try_shutdown()
+    # SIGINT (stopped between phases) ends the loop and the node is destroyed
+    # as usual: a process that just dies leaves its Fast DDS shared-memory
+    # port files behind, and a later participant given the same port then
+    # stalls about 0.33 s on the stale one (seen in both nodes measured).
+    try:
+        for line in sys.stdin:
+            phase = json.loads(line)
+            pub = pubs[phase['topic']]
+            deadline = time.monotonic() + 10.0
+            while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+                time.sleep(0.01)            # the node under test (a restarted one too)
+            # Until the node's reader has matched us (acknowledged a sample), inputs
+            # would be dropped or repaired late; the held value changes no output.
+            held = make_input(phase['pair'], phase['first'] - 1)
+            while time.monotonic() < deadline:
+                pub.publish(held)
+                if pub.wait_for_all_acked(Duration(seconds=0.2)):
+                    break
+            time.sleep(0.1)
+            sent, stalls = [], 0
+            period = 1.0 / phase['rate']
+            hold = phase.get('hold', 1)
+            target = time.monotonic() + 0.05
+            for k in range(phase['first'], phase['first'] + phase['count']):
+                delay = target - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+                elif delay < -period:
+                    # This process was descheduled: go on from now rather than send
+                    # the backlog in a burst no real source makes.
+                    stalls += 1
+                    target = time.monotonic()
+                target += period
+                # A hold > 1 repeats each value `hold` times (steps), the last one to the end.
+                step = min((k - phase['first']) // hold, phase.get('steps', math.inf) - 1)
+                msg = make_input(phase['pair'], phase['first'] + step)
+                sent.append(time.time_ns())     # the clock DDS stamps receptions with
+                pub.publish(msg)
+            time.sleep(0.3)                     # the last outputs reach the receiver
+            print(json.dumps({'sent': sent, 'stalls': stalls}), flush=True)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
 
 
 def role_redesigner(args, designs=None, period=1.0, atomic=False, settle=None):
@@ -495,6 +502,10 @@ def run_at_work(rx, p, label, design, seconds, tmp):
     rx.sender_stalls += record['stalls']
     got = rx.got['shaped_out'][start:]
     src = rx.src['shaped_out'][start:]
+    cx, cy = pair(p)
+    json.dump({'outputs': [(rns, sns, value(m, cx), value(m, cy)) for (rns, m), sns in zip(got, src)],
+               'sent': record['sent'], 'hold': hold, 'steps': steps, 'amplitudes': amps,
+               'times': times}, open(tmp / f'at_work_raw_{p}.json', 'w'))
     res = decode_at_work(got, src, record['sent'], p, hold, steps, amps, times)
     res.update(label=label, steps=steps, hold_ms=hold * 1e3 / rate, impulses=len(times))
     json.dump(res, open(tmp / f'at_work_{p}.json', 'w'))
