@@ -503,7 +503,8 @@ def run_at_work(rx, p, label, design, seconds, tmp):
     got = rx.got['shaped_out'][start:]
     src = rx.src['shaped_out'][start:]
     cx, cy = pair(p)
-    json.dump({'outputs': [(rns, sns, value(m, cx), value(m, cy)) for (rns, m), sns in zip(got, src)],
+    json.dump({'outputs': [(rns, sns, value(m, cx), value(m, cy))
+                           for (rns, m), sns in zip(got, src)],
                'sent': record['sent'], 'hold': hold, 'steps': steps, 'amplitudes': amps,
                'times': times}, open(tmp / f'at_work_raw_{p}.json', 'w'))
     res = decode_at_work(got, src, record['sent'], p, hold, steps, amps, times)
