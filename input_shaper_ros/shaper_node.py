@@ -130,6 +130,10 @@ class ShaperNode(Node):
         self.create_subscription(JointState, 'joint_command', self._on_joint_command, inputs)
         self._timer = self.create_timer(1.0 / self._rate, self._tick)
         self._diag_count, self._diag_last_ns = 0, -math.inf
+        # On the wall clock, the tick paces the services and the reports
+        # (_after_tick, _diag_timer); on /clock the node time stands still
+        # between the crane's steps, so neither waits for a tick there.
+        self._paced = self.on_wall_clock()
         self.create_timer(1.0 / DIAG_HZ, self._diag_timer)
         self._publish_active()
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -282,10 +286,11 @@ class ShaperNode(Node):
         The services' work holds Python's GIL while it runs, the stream's
         thread waits for it; begun right after a tick it is done before the
         next (a request's work is ~1 ms), so a retune delays no output. Only
-        at output periods of 20 ms or less: the wait is at most one period.
+        on the wall clock at output periods of 20 ms or less: the wait is at
+        most one period.
         """
         period = 1.0 / self._rate
-        if period <= 0.02:
+        if self._paced and period <= 0.02:
             with self._ticked:
                 self._ticked.wait(period + 0.005)
 
@@ -447,7 +452,7 @@ class ShaperNode(Node):
             self._pub_joints.publish(joints)
         with self._ticked:
             self._ticked.notify_all()
-        if self._rate >= DIAG_HZ and ns - self._diag_last_ns >= DIAG_PERIOD_NS:
+        if self._paced and self._rate >= DIAG_HZ and ns - self._diag_last_ns >= DIAG_PERIOD_NS:
             self._diag_last_ns = ns
             self._diag_tick()
 
@@ -489,10 +494,10 @@ class ShaperNode(Node):
 
     # ---------------------------------------------------------- diagnostics
     def _diag_timer(self):
-        # From 10 Hz output up, an output tick reports, right after its
-        # publish: a timer of its own would fall due with every tenth tick
-        # (both start together) and delay it by the report's ~0.5 ms.
-        if self._rate < DIAG_HZ:
+        # On the wall clock from 10 Hz output up, an output tick reports,
+        # right after its publish: a timer of its own would fall due with
+        # every tenth tick (both start together) and delay it by ~0.5 ms.
+        if not self._paced or self._rate < DIAG_HZ:
             self._diag_tick()
 
     def _diag_tick(self):
