@@ -339,9 +339,11 @@ def test_refused_sets_leave_the_active_shaper_and_designing_never_stalls_the_str
     assert len(client.active) == n_active and zv_times == list(client.active[-1].data)
     (ok,) = rig.retune(shaper__damping_ratio=0.0)
     assert ok.successful
-    # Vtol 1 % over I = 0.8 is beyond the library's warm-start table: its
-    # generic multistart takes a second or more.
-    for values in ({'shaper__vtol': 0.01}, {'shaper__insensitivity': 0.8}):
+    # Vtol 1 % over I = 0.7 is beyond the library's warm-start table: its
+    # generic multistart takes seconds (2.6 s of CPU here; I = 0.8 takes
+    # 6.6 s, which at the worker's nice 5 beside a loaded CI ran past the
+    # 30 s design timeout).
+    for values in ({'shaper__vtol': 0.01}, {'shaper__insensitivity': 0.7}):
         (ok,) = rig.retune(**values)
         assert ok.successful
     n_active = len(client.active)
@@ -354,7 +356,7 @@ def test_refused_sets_leave_the_active_shaper_and_designing_never_stalls_the_str
     # (the design takes a second or more here; a tick round trip a few ms.)
     assert ticks_during_design >= 3, ticks_during_design
     client.spin_until(lambda: len(client.active) > n_active, 'the um_si shaper')
-    expected = design_shaper('um_si', 0.74, vtol=0.01, insensitivity=0.8)
+    expected = design_shaper('um_si', 0.74, vtol=0.01, insensitivity=0.7)
     k = len(expected.times)
     np.testing.assert_allclose(client.active[-1].data[:k], expected.times, atol=1e-9)
     assert len(client.active) == n_active + 1
