@@ -98,6 +98,7 @@ class ShaperNode(Node):
         self._worker = DesignWorker(start_now=True)
         self._lock = threading.Lock()                    # streams and counters
         self._ticked = threading.Condition()             # notified after each output tick
+        self._ticks = self._aligned_at = 0               # ticks so far; at the last _after_tick
         self._internal = threading.local()               # the plan a service set carries
         self._design_busy, self._design_queue = False, []
         self._designing = ''
@@ -285,14 +286,17 @@ class ShaperNode(Node):
 
         The services' work holds Python's GIL while it runs, the stream's
         thread waits for it; begun right after a tick it is done before the
-        next (a request's work is ~1 ms), so a retune delays no output. Only
-        on the wall clock at output periods of 20 ms or less: the wait is at
-        most one period.
+        next (a request's work is ~1 ms), so a retune delays no output. No
+        wait if no tick has passed since the last one (the work goes on in
+        the same gap). Only on the wall clock at output periods of 20 ms or
+        less: the wait is at most one period.
         """
         period = 1.0 / self._rate
         if self._paced and period <= 0.02:
             with self._ticked:
-                self._ticked.wait(period + 0.005)
+                if self._ticks != self._aligned_at:
+                    self._ticked.wait(period + 0.005)
+                self._aligned_at = self._ticks
 
     def _on_set_parameters(self, params):
         # Every set ends here, after rclpy's descriptor checks: from the
@@ -450,8 +454,10 @@ class ShaperNode(Node):
             self._pub_twist.publish(twist)
         if joints is not None:
             self._pub_joints.publish(joints)
-        with self._ticked:
-            self._ticked.notify_all()
+        if self._paced:
+            with self._ticked:
+                self._ticks += 1
+                self._ticked.notify_all()
         if self._paced and self._rate >= DIAG_HZ and ns - self._diag_last_ns >= DIAG_PERIOD_NS:
             self._diag_last_ns = ns
             self._diag_tick()
