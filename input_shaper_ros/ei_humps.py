@@ -25,7 +25,7 @@ units (modeled frequency 1 Hz); every result is ``(amplitudes, times)``.
 import math
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import least_squares, root
 
 from . import vibration
 from .design_types import ShaperDesignError
@@ -169,64 +169,161 @@ def _hump_structure(amps, times, zeta, vtol):
     return grid[minima], grid[maxima]
 
 
+class _DampedHumps:
+    """
+    The damped hump equations of an EI design and their Jacobian, vectorized.
+
+    Unknowns z: the times t_1..t_{n-1} (t_0 = 0), the free amplitudes
+    (positive EI: all but the last, which makes the sum 1; UM: none) and the
+    normalized frequencies of the free zeros and humps. Residuals: C and S of
+    eqs. (2)-(3) at each zero; at each hump |C + jS| - vtol and the slope of
+    |C + jS|^2 / 2 in w. For an even hump count a zero stays at the modeled
+    frequency, for an odd one a hump does.
+    """
+
+    def __init__(self, amplitudes, n_zeros, n_peaks, humps, positive, vtol):
+        self.amplitudes = np.asarray(amplitudes, dtype=float)
+        self.n = len(self.amplitudes)
+        self.n_amp = self.n - 1 if positive else 0
+        self.n_zeros, self.n_peaks = n_zeros, n_peaks
+        self.fixed_zero, self.fixed_peak = humps % 2 == 0, humps % 2 == 1
+        self.vtol = vtol
+
+    def unpack(self, z):
+        """Return (amplitudes, times, free zero and hump frequencies) of z."""
+        n, n_amp = self.n, self.n_amp
+        t = np.concatenate([[0.0], z[:n - 1]])
+        if n_amp:
+            a = np.append(z[n - 1:n - 1 + n_amp], 1.0 - z[n - 1:n - 1 + n_amp].sum())
+        else:
+            a = self.amplitudes
+        return a, t, z[n - 1 + n_amp:]
+
+    def _terms(self, z, zeta):
+        a, t, free = self.unpack(z)
+        zeros, peaks = free[:self.n_zeros], free[self.n_zeros:]
+        r = np.concatenate([zeros, [1.0] if self.fixed_zero else [],
+                            peaks, [1.0] if self.fixed_peak else []])
+        w = TWO_PI * r
+        phasors = vibration.impulse_phasors(t, w, zeta)               # p_i(w), eqs. (2)-(3)
+        c = zeta * (t - t[-1]) + 1j * math.sqrt(1.0 - zeta * zeta) * t  # dp_i/dw = c_i p_i
+        weighted = phasors * a
+        g = weighted.sum(axis=1)                                     # C + jS
+        dg = weighted @ c                                            # d(C + jS)/dw
+        return a, t, w, c, phasors, weighted, g, dg
+
+    def _is_zero_row(self):
+        return np.arange(self.n_zeros + self.fixed_zero + self.n_peaks + self.fixed_peak) < (
+            self.n_zeros + self.fixed_zero)
+
+    def residual(self, z, zeta):
+        """Return the hump equations' residuals at z."""
+        *_, g, dg = self._terms(z, zeta)
+        at_zero = self._is_zero_row()
+        zeros, peaks, slopes = g[at_zero], g[~at_zero], dg[~at_zero]
+        return np.concatenate([np.column_stack([zeros.real, zeros.imag]).ravel(),
+                               np.column_stack([np.abs(peaks) - self.vtol,
+                                                (np.conj(peaks) * slopes).real]).ravel()])
+
+    def jacobian(self, z, zeta):
+        """Return d residual / dz, analytic: a solver step then costs one evaluation, not n."""
+        a, t, w, c, phasors, weighted, g, dg = self._terms(z, zeta)
+        n_amp = self.n_amp
+        s = zeta + 1j * math.sqrt(1.0 - zeta * zeta)
+        lever = weighted * (w[:, None] * c + 1.0)
+        # d/dt_k, k = 1..n-1: t_k moves its own term; the last time also moves every decay
+        dg_dt = w[:, None] * s * weighted[:, 1:]
+        ddg_dt = s * lever[:, 1:]
+        dg_dt[:, -1] -= zeta * w * g
+        ddg_dt[:, -1] -= zeta * lever.sum(axis=1)
+        columns_g, columns_dg = [dg_dt], [ddg_dt]
+        if n_amp:  # the last amplitude is 1 - sum of the others
+            columns_g.append(phasors[:, :-1] - phasors[:, -1:])
+            columns_dg.append(phasors[:, :-1] * c[:-1] - (phasors[:, -1] * c[-1])[:, None])
+        n_free = self.n_zeros + self.n_peaks
+        rows = len(w)
+        free_row = np.concatenate([np.arange(self.n_zeros),
+                                   self.n_zeros + self.fixed_zero + np.arange(self.n_peaks)])
+        dg_dr = np.zeros((rows, n_free), dtype=complex)
+        ddg_dr = np.zeros((rows, n_free), dtype=complex)
+        dg_dr[free_row, np.arange(n_free)] = TWO_PI * dg[free_row]
+        ddg_dr[free_row, np.arange(n_free)] = TWO_PI * (weighted[free_row] @ (c * c))
+        dgz = np.hstack(columns_g + [dg_dr])
+        ddgz = np.hstack(columns_dg + [ddg_dr])
+        at_zero = self._is_zero_row()
+        zero_rows = np.stack([dgz[at_zero].real, dgz[at_zero].imag], axis=1)
+        peaks, slopes = g[~at_zero, None], dg[~at_zero, None]
+        peak_rows = np.stack([(np.conj(peaks) * dgz[~at_zero]).real / np.abs(peaks),
+                              (np.conj(dgz[~at_zero]) * slopes
+                               + np.conj(peaks) * ddgz[~at_zero]).real], axis=1)
+        return np.concatenate([zero_rows.reshape(-1, dgz.shape[1]),
+                               peak_rows.reshape(-1, dgz.shape[1])])
+
+
+#: The continuation in damping: its step, and how finely it finds where it stops.
+DAMPING_STEP = 0.02
+DAMPING_RESOLUTION = 0.005
+
+#: Evaluations Levenberg-Marquardt may take on a step: near the fold, where
+#: the equations stop having a solution, it would otherwise run its default
+#: 100 per unknown before giving up (seconds for a refusal).
+STEP_MAX_NFEV = 200
+
+
 def ei_damped(amplitudes, times, humps, positive, vtol, zeta_target):
     """Continue an undamped EI design to damping zeta_target (normalized): (amplitudes, times)."""
     zeros, peaks = _hump_structure(amplitudes, times, 0.0, vtol)
-    fixed_zero = humps % 2 == 0
-    fixed_peak = humps % 2 == 1
-    zeros = [w for w in zeros if not (fixed_zero and abs(w - 1.0) < 1e-3)]
-    peaks = [w for w in peaks if not (fixed_peak and abs(w - 1.0) < 1e-3)]
-    n = len(times)
-    n_amp = n - 1 if positive else 0
+    if humps % 2 == 0:
+        zeros = [w for w in zeros if abs(w - 1.0) >= 1e-3]
+    else:
+        peaks = [w for w in peaks if abs(w - 1.0) >= 1e-3]
+    equations = _DampedHumps(amplitudes, len(zeros), len(peaks), humps, positive, vtol)
 
-    def unpack(z):
-        t = np.concatenate([[0.0], z[:n - 1]])
-        if positive:
-            a = np.concatenate([z[n - 1:n - 1 + n_amp], [0.0]])
-            a[-1] = 1.0 - a[:-1].sum()
-        else:
-            a = np.asarray(amplitudes, dtype=float)
-        rest = z[n - 1 + n_amp:]
-        return a, t, rest[:len(zeros)], rest[len(zeros):]
+    def exact(x, zeta):
+        return x if 0.5 * np.sum(equations.residual(x, zeta) ** 2) <= 1e-20 else None
 
-    def terms(a, t, w, zeta):
-        """C + jS of eqs. (2)-(3) at w, and its derivative w.r.t. w."""
-        root = math.sqrt(1.0 - zeta * zeta)
-        p = a * vibration.impulse_phasors(t, w, zeta)
-        return p.sum(), (p * (zeta * (t - t[-1]) + 1j * root * t)).sum()
-
-    def residual(z, zeta):
-        a, t, w_zeros, w_peaks = unpack(z)
-        out = []
-        zero_freqs = list(w_zeros) + ([1.0] if fixed_zero else [])
-        peak_freqs = list(w_peaks) + ([1.0] if fixed_peak else [])
-        for r in zero_freqs:
-            g, _ = terms(a, t, TWO_PI * r, zeta)
-            out += [g.real, g.imag]
-        for r in peak_freqs:
-            g, dg = terms(a, t, TWO_PI * r, zeta)
-            out += [abs(g) - vtol, (np.conj(g) * dg).real]
-        return np.array(out)
-
-    def solve(z, zeta):
-        fit = least_squares(residual, z, args=(zeta,), xtol=1e-15, ftol=1e-15, gtol=1e-15)
-        return fit.x if fit.cost <= 1e-20 else None
+    @np.errstate(over='ignore', invalid='ignore')
+    def solve(starts, zeta):
+        # Powell's hybrid method converges in a few dozen evaluations away from
+        # the fold; nearer it, where the Jacobian grows singular,
+        # Levenberg-Marquardt still gets through from the last start
+        for start in starts:  # far steps overflow exp(z w t): inf residuals, steps refused
+            fit = root(equations.residual, start, jac=equations.jacobian, args=(zeta,),
+                       method='hybr', options={'xtol': 1e-14})
+            if exact(fit.x, zeta) is not None:
+                return fit.x
+        fit = least_squares(equations.residual, starts[-1], jac=equations.jacobian,
+                            args=(zeta,), method='lm', xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                            max_nfev=STEP_MAX_NFEV)
+        return exact(fit.x, zeta)
 
     name = _ei_name(humps, positive)
     z = np.concatenate([times[1:], amplitudes[:-1] if positive else [], zeros, peaks])
-    solved = 0.0
-    for zeta in np.linspace(0.0, zeta_target, int(math.ceil(zeta_target / 0.02)) + 1)[1:]:
-        found = solve(z, zeta)
+    solved, slope = 0.0, np.zeros_like(z)
+
+    def step(zeta):
+        # from the last solution moved along the path's secant, else (the path
+        # turns near the fold) from the last solution itself
+        return solve([z + slope * (zeta - solved), z] if slope.any() else [z], zeta)
+
+    # Steps on one grid whatever the target, so that every request walks the
+    # same path: a request below a refusal's limit is solved as the refusal was
+    grid = DAMPING_STEP * np.arange(1, math.ceil(zeta_target / DAMPING_STEP - 1e-9))
+    for zeta in [*grid, zeta_target]:
+        found = step(zeta)
         if found is None:
             # bisect from the last solved step: the reason names how far they hold
-            low, high = solved, zeta
-            while high - low > 5e-3:  # the reason gives two decimals
-                mid = 0.5 * (low + high)
-                found = solve(z, mid)
-                low, high, z = (mid, high, found) if found is not None else (low, mid, z)
-            raise _ei_refusal(humps, positive, vtol, zeta_target, low)
-        z, solved = found, zeta
-    a, t, _, _ = unpack(z)
+            high = zeta
+            while high - solved > DAMPING_RESOLUTION:
+                mid = 0.5 * (solved + high)
+                found = step(mid)
+                if found is None:
+                    high = mid
+                else:
+                    z, solved, slope = found, mid, (found - z) / (mid - solved)
+            raise _ei_refusal(humps, positive, vtol, zeta_target, solved)
+        z, solved, slope = found, zeta, (found - z) / (zeta - solved)
+    a, t, _ = equations.unpack(z)
     if np.any(np.diff(t) < 0.0) or (positive and np.any(a < 0.0)):
         raise ShaperDesignError(f'{name} design breaks down at damping ratio {zeta_target:g} '
                                 f'(vtol {vtol:g}): impulses out of order or negative')
@@ -239,11 +336,12 @@ def _ei_name(humps, positive):
 
 def _ei_refusal(humps, positive, vtol, zeta, limit):
     """
-    Return the reason naming the request and the damping ratio the continuation reached.
+    Return the reason naming the request and how far the continuation got, rounded down.
 
-    That limit depends a little on the path (the step size follows the
-    requested damping), hence "about": within ~0.015 of the fold.
+    "About": the solvers stop converging a little before the fold, where the
+    Jacobian grows singular.
     """
     return ShaperDesignError(
         f'{_ei_name(humps, positive)} equations have no solution at damping ratio {zeta:g} '
-        f'(vtol {vtol:g}): they are solved up to damping ratio about {limit:.2f} only')
+        f'(vtol {vtol:g}): they are solved up to damping ratio about '
+        f'{math.floor(100.0 * limit + 1e-9) / 100.0:.2f} only')  # rounded down: solved there

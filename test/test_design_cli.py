@@ -52,7 +52,7 @@ def test_readable_table_by_default():
     (['nope'], "unknown method 'nope'"),
     (['zv', '--frequency-hz', '-2'], 'frequency_hz must be > 0'),
     (['zv', '--damping-ratio', '1'], 'damping_ratio must be in [0, 1)'),
-    (['ei', '--damping-ratio', '0.9'], 'solved up to damping ratio about 0.66 only'),
+    (['ei', '--damping-ratio', '0.9'], 'no solution at damping ratio 0.9 (vtol 0.05)'),
     (['ei', '--vtol', '0'], 'vtol must be in (0, 1)'),
     (['sna_si', '--negative-amplitude', '-0.5'], 'negative_amplitude must be in [0, 1]'),
     (['um_si', '--band', '1.2', '1.3'], 'band must be'),

@@ -13,7 +13,9 @@
 # limitations under the License.
 
 """The paper's numbers and statements, and every family's constraints."""
-from input_shaper_ros import vibration
+import re
+
+from input_shaper_ros import ei_humps, robust_designs, vibration
 from input_shaper_ros.amplitude_families import family_for
 from input_shaper_ros.band_optimiser import band_reachable, Spec
 from input_shaper_ros.robust_designs import optimise_band
@@ -215,23 +217,55 @@ def test_numpy_numbers_are_numbers():
     assert s.frequency_hz == pytest.approx(0.74) and s.damping_ratio == 0.1
 
 
-@pytest.mark.parametrize('method,limit', [('ei', '0.66'), ('um_ei', '0.86')])
-def test_damped_ei_refusal_names_what_was_asked_and_the_real_limit(method, limit):
+@pytest.mark.parametrize('method', ['ei', 'um_ei', 'um_2hump_ei'])
+def test_damped_ei_refusal_names_what_was_asked_and_the_real_limit(method):
     with pytest.raises(ShaperDesignError) as error:
         design_shaper(method, F, damping_ratio=0.9)
     message = str(error.value)
     assert 'no solution at damping ratio 0.9 (vtol 0.05)' in message
-    assert f'solved up to damping ratio about {limit} only' in message
+    limit = float(re.search(r'solved up to damping ratio about (0\.\d\d) only', message)[1])
+    # the limit is real: just below it the equations are solved, and the design holds
+    s = design_shaper(method, F, damping_ratio=limit - 0.01)
+    assert violations(s, method, F, limit - 0.01) == []
     # beyond what the library designs at all, the range says so
     with pytest.raises(ShaperDesignError, match=r'at most 0\.99 .*got 0\.999'):
         design_shaper(method, F, damping_ratio=0.999)
 
 
-def test_damped_ei_just_below_its_stated_limit_designs():
-    with pytest.raises(ShaperDesignError, match=r'up to damping ratio about 0\.6[67] only'):
-        design_shaper('ei', F, damping_ratio=0.7)
-    s = design_shaper('ei', F, damping_ratio=0.65)
-    assert violations(s, 'ei', F, 0.65) == []
+@pytest.mark.parametrize('humps', [1, 2, 3])
+@pytest.mark.parametrize('positive', [True, False])
+def test_damped_hump_jacobian_is_the_derivative_of_the_equations(humps, positive):
+    amplitudes, times = robust_designs._normalized_ei(humps, positive, 0.05, 0.0)
+    zeros, peaks = ei_humps._hump_structure(amplitudes, times, 0.0, 0.05)
+    equations = ei_humps._DampedHumps(amplitudes, len(zeros) - (humps % 2 == 0),
+                                      len(peaks) - (humps % 2 == 1), humps, positive, 0.05)
+    free = [w for w in zeros if humps % 2 == 1 or abs(w - 1.0) >= 1e-3] + [
+        w for w in peaks if humps % 2 == 0 or abs(w - 1.0) >= 1e-3]
+    z = np.concatenate([times[1:], amplitudes[:-1] if positive else [], free])
+    z = z + 1e-3 * np.random.default_rng(humps).standard_normal(len(z))
+    for zeta in (0.0, 0.3):
+        jacobian = equations.jacobian(z, zeta)
+        assert jacobian.shape == (len(z), len(z))  # as many equations as unknowns
+        h = 1e-6
+        numeric = np.column_stack([
+            (equations.residual(z + h * e, zeta) - equations.residual(z - h * e, zeta)) / (2 * h)
+            for e in np.eye(len(z))])
+        assert np.abs(jacobian - numeric).max() < 1e-6 * np.abs(numeric).max()
+
+
+def stated_limit(method, damping_ratio):
+    with pytest.raises(ShaperDesignError) as error:
+        design_shaper(method, F, damping_ratio=damping_ratio)
+    return float(re.search(r'up to damping ratio about (0\.\d\d) only', str(error.value))[1])
+
+
+@pytest.mark.parametrize('method', ['ei', 'um_ei'])
+def test_damped_ei_limit_is_the_same_whatever_is_asked_and_designs_there(method):
+    # every request walks the same damping grid, so the limit does not move with it
+    limit = stated_limit(method, 0.9)
+    assert stated_limit(method, limit + 0.02) == limit
+    s = design_shaper(method, F, damping_ratio=limit)
+    assert violations(s, method, F, limit) == []
 
 
 def test_a_design_that_tidying_would_break_is_refused_not_returned():

@@ -29,9 +29,17 @@ Every request is timed in this process with every cache cleared first
   1.02 times the bound, centred, Vtol 0.05 and 0.2) -- what each refusal
   cost before the table;
 * feasible requests just inside the edge (ratio 0.98 of the widest
-  measured, at the nodes): they must still be designed, and their time.
+  measured, at the nodes): they must still be designed, and their time;
+* damped EI past its fold: every EI family at Vtol 0.01, 0.05 and 0.2 and
+  damping 0.9, a first request each (the continuation runs to where it
+  stops), with ``--ei-baseline OLD_CHECKOUT`` the same requests through an
+  older checkout of the library in a subprocess, same run.
 """
 import argparse
+import json
+import os
+import subprocess
+import sys
 import time
 
 from input_shaper_ros import reach, robust_designs, starting_guesses
@@ -104,11 +112,66 @@ def band_requests():
                 yield method, a_max, vtol, placed(edge * factor, where)
 
 
+EI_METHODS = ['ei', 'um_ei', '2hump_ei', 'um_2hump_ei', '3hump_ei', 'um_3hump_ei']
+EI_VTOLS = [0.01, 0.05, 0.2]
+
+
+def ei_refusals():
+    """Return {method: [(vtol, seconds, limit named)]}: damping 0.9, each request cold."""
+    out = {}
+    for method in EI_METHODS:
+        for vtol in EI_VTOLS:
+            design_shaper(method, 0.74, 0.0, vtol)  # the undamped design is not what is timed
+            robust_designs.clear_caches()
+            design_shaper(method, 0.74, 0.0, vtol)
+            start = time.process_time()
+            try:
+                design_shaper(method, 0.74, 0.9, vtol)
+                limit = 'designed'
+            except ShaperDesignError as error:
+                limit = str(error).rsplit('about ', 1)[-1].split()[0]
+            out.setdefault(method, []).append((vtol, time.process_time() - start, limit))
+    return out
+
+
+def print_ei_refusals(old_checkout):
+    print(f'\ndamped EI at damping 0.9, first request (CPU s; Vtol {EI_VTOLS}), '
+          'the limit each names' + (f'; before: {old_checkout}' if old_checkout else ''))
+    now = ei_refusals()
+    before = None
+    if old_checkout:
+        env = dict(os.environ, PYTHONPATH=os.path.abspath(old_checkout))
+        before = json.loads(subprocess.run([sys.executable, __file__, '--ei-json'], env=env,
+                                           capture_output=True, text=True, check=True).stdout)
+    for method, rows in now.items():
+        line = f'{method:<12} ' + '  '.join(f'{s:5.2f} ({limit})' for _, s, limit in rows)
+        if before:
+            line += '   | ' + '  '.join(f'{s:5.2f} ({limit})' for _, s, limit in before[method])
+        print(line, flush=True)
+    seconds = np.array([s for rows in now.values() for _, s, _ in rows])
+    summary = f'all {len(seconds)}: median {np.median(seconds):.2f} s, max {seconds.max():.2f} s'
+    if before:
+        old = np.array([s for rows in before.values() for _, s, _ in rows])
+        summary += (f'; before: median {np.median(old):.2f} s, max {old.max():.2f} s '
+                    f'(median ratio {np.median(old / seconds):.1f}x)')
+    print(summary)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--no-baseline', action='store_true',
                         help='skip the optimiser-alone baseline (seconds per request)')
+    parser.add_argument('--ei-baseline', metavar='OLD_CHECKOUT',
+                        help='time the damped-EI refusals in this older checkout too')
+    parser.add_argument('--ei-only', action='store_true', help='only the damped-EI refusals')
+    parser.add_argument('--ei-json', action='store_true', help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.ei_json:  # the baseline's subprocess
+        print(json.dumps(ei_refusals()))
+        return
+    if args.ei_only:
+        print_ei_refusals(args.ei_baseline)
+        return
     print(f'{"refused cold (ms)":<38} {"n":>5}  {"median":>9}  {"p99":>9}  {"max":>9}   '
           f'| before: optimiser alone (ms): n, median, max')
     band = list(band_requests())
@@ -151,6 +214,7 @@ def main():
             print(f'{method} A_max {a_max:g} Vtol {vtol:g} ratio {rng[1] / rng[0]:.3f}'
                   f'{"":<4} {elapsed:9.1f}  {len(shaper.times)}', flush=True)
     print(f'\n{len(band)} band refusals, each a one-line ShaperDesignError')
+    print_ei_refusals(args.ei_baseline)
 
 
 if __name__ == '__main__':
