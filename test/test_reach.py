@@ -110,7 +110,8 @@ def test_the_reach_never_falls_as_vtol_grows(a_max):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('method, a_max, vtol', [('um_si', 1.0, 0.05)])
+@pytest.mark.parametrize('method, a_max, vtol',
+                         [('um_si', 1.0, 0.05), ('si', 0.0, 0.05), ('sna_si', 0.5, 0.05)])
 def test_just_inside_the_reach_is_designed_and_holds(method, a_max, vtol):
     """At the widest measured ratio, where the optimiser's own starts may fail, a design."""
     band = placed(edge(a_max, vtol).measured * 0.999, 0.5)
@@ -121,7 +122,7 @@ def test_just_inside_the_reach_is_designed_and_holds(method, a_max, vtol):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('a_max, vtol', [(1.0, 0.05)])
+@pytest.mark.parametrize('a_max, vtol', [(1.0, 0.05), (0.0, 0.05), (0.5, 0.05)])
 def test_the_optimiser_alone_finds_nothing_past_the_reach(a_max, vtol):
     """What the table refuses, the optimiser's own starts do not design either."""
     amps = family_for('sna', a_max)

@@ -359,7 +359,7 @@ def run_phase(rx, topic_in, box, p, rate, seconds, first, tmp):
             lat.append((firsts[k] - t_sent) * 1e-6)
         else:
             lost.append(i)
-    json.dump({'lat_ms': lat, 'lost': lost},
+    json.dump({'lat_ms': lat, 'lost': lost, 'sent_ns': sent},
               open(tmp / f'latency_{topic_in}_{rate}_{first}.json', 'w'))
     return lat, lost, got, (sent[0], sent[-1])
 

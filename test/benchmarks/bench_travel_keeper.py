@@ -117,7 +117,8 @@ def main():
         print(f'  {name:30s} {np.percentile(costs, 50):8.1f} {np.percentile(costs, 99):8.1f} '
               f'{costs.max():9.1f} {costs.sum() * 1e-6:8.2f} {most:8d} {levels:7d}')
     a = runs['keep_travel'][1]
-    diff = max(np.max(np.abs(a - runs[name][1])) for name in list(runs)[1:3])
+    diff = max(np.max(np.abs(a - runs[name][1])) for name in runs
+               if name.startswith('keep_travel,'))  # the baselines: same outputs, slower
     print(f'  largest difference of the keep_travel outputs: {diff:.3g} m/s')
 
 
