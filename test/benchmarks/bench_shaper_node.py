@@ -496,12 +496,15 @@ def run_at_work(rx, p, label, design, seconds, tmp):
     hold = step_hold(times, rate)
     steps = int(seconds * rate / hold)
     tail = int((times[-1] + 0.5) * rate)       # held on at 1 kHz until every impulse is out
-    start = len(rx.got['shaped_out'])
+    start, since = len(rx.got['shaped_out']), time.time_ns()
     record = rx.run_sender(topic='shaped_in', pair=p, rate=rate, count=steps * hold + tail,
                            first=1, hold=hold, steps=steps)
     rx.sender_stalls += record['stalls']
-    got = rx.got['shaped_out'][start:]
-    src = rx.src['shaped_out'][start:]
+    # Only what arrived from now on: outputs of the node before (the jitter
+    # phases') can still wait in the receiver's reader, taken only now.
+    kept = [k for k, (rns, _) in enumerate(rx.got['shaped_out'][start:], start) if rns >= since]
+    got = [rx.got['shaped_out'][k] for k in kept]
+    src = [rx.src['shaped_out'][k] for k in kept]
     cx, cy = pair(p)
     json.dump({'outputs': [(rns, sns, value(m, cx), value(m, cy))
                            for (rns, m), sns in zip(got, src)],
