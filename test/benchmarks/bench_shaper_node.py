@@ -18,7 +18,7 @@ Benchmark the shaper node against a plain rclpy relay, in one run.
 
     .venv/bin/python test/benchmarks/bench_shaper_node.py [--seconds 6] [--redesign um_si]
         [--min-inputs 3000] [--jitter-seconds 20] [--at-work-seconds 10]
-        [--phases latency,jitter,at_work]
+        [--phases latency,jitter,at_work] [--no-redesign]
 
 Measures, for the shaper node and for a plain relay node (SingleThreadedExecutor,
 subscribe -> publish in the callback) under the same machine load:
@@ -550,6 +550,8 @@ def main():
     ap.add_argument('--seconds', type=float, default=6.0, help='per latency phase')
     ap.add_argument('--min-inputs', type=int, default=3000,
                     help='inputs per node and rate at least (longer phases at 100 Hz)')
+    ap.add_argument('--no-redesign', action='store_true',
+                    help='diagnostic: no redesigning client, to tell what the redesigns cost')
     ap.add_argument('--redesign', default='um_si', choices=sorted(REDESIGNS),
                     help='um_si: UM-SI/SNA-SI designs; ei: closed-form ones')
     ap.add_argument('--rate', type=float, default=0.0, help='(baseline) timer rate')
@@ -587,7 +589,7 @@ def main():
         """Start a fresh shaper node and a redesigner asking it for a design every second."""
         node = subprocess.Popen(cmd, env=env, cwd=ROOT)
         rx.set_parameters(**{'shaper.frequency_hz': FREQ})  # the service answers: the node is up
-        if not redesign:
+        if not redesign or args.no_redesign:
             procs.append(node)
             return [node]
         log = tmp / f'redesign_{len(redesign_logs)}.json'
@@ -675,7 +677,8 @@ def main():
 
     print(f'\nshaper node vs plain rclpy relay, at least {args.seconds:g} s and '
           f'{args.min_inputs} inputs per node and rate, '
-          f'redesign every 1 s: {args.redesign} family at {FREQ} Hz; load average '
+          + ('no redesigns (--no-redesign)' if args.no_redesign else
+             f'redesign every 1 s: {args.redesign} family') + f' at {FREQ} Hz; load average '
           f'{load[0]:.1f} at start, {os.getloadavg()[0]:.1f} at end ({os.cpu_count()} CPUs)')
     print(f'{"":28s} {"relay p50":>10s} {"relay p99":>10s} {"shaper p50":>10s} '
           f'{"shaper p99":>10s} {"p50 ratio":>9s} {"p99 ratio":>9s} {"lost r/s":>9s}')
