@@ -188,6 +188,21 @@ class _DampedHumps:
         self.n_zeros, self.n_peaks = n_zeros, n_peaks
         self.fixed_zero, self.fixed_peak = humps % 2 == 0, humps % 2 == 1
         self.vtol = vtol
+        zero_rows = n_zeros + self.fixed_zero
+        self._at_zero = np.arange(zero_rows + n_peaks + self.fixed_peak) < zero_rows
+        # the rows of the free frequencies, in z's order: the zeros', then the humps'
+        self._free_row = np.concatenate([np.arange(n_zeros), zero_rows + np.arange(n_peaks)])
+
+    @classmethod
+    def from_undamped(cls, amplitudes, times, humps, positive, vtol):
+        """Return the equations of an undamped EI design and their unknowns z there."""
+        zeros, peaks = _hump_structure(amplitudes, times, 0.0, vtol)
+        if humps % 2 == 0:
+            zeros = [w for w in zeros if abs(w - 1.0) >= 1e-3]
+        else:
+            peaks = [w for w in peaks if abs(w - 1.0) >= 1e-3]
+        z = np.concatenate([times[1:], amplitudes[:-1] if positive else [], zeros, peaks])
+        return cls(amplitudes, len(zeros), len(peaks), humps, positive, vtol), z
 
     def unpack(self, z):
         """Return (amplitudes, times, free zero and hump frequencies) of z."""
@@ -212,14 +227,10 @@ class _DampedHumps:
         dg = weighted @ c                                            # d(C + jS)/dw
         return a, t, w, c, phasors, weighted, g, dg
 
-    def _is_zero_row(self):
-        return np.arange(self.n_zeros + self.fixed_zero + self.n_peaks + self.fixed_peak) < (
-            self.n_zeros + self.fixed_zero)
-
     def residual(self, z, zeta):
         """Return the hump equations' residuals at z."""
         *_, g, dg = self._terms(z, zeta)
-        at_zero = self._is_zero_row()
+        at_zero = self._at_zero
         zeros, peaks, slopes = g[at_zero], g[~at_zero], dg[~at_zero]
         return np.concatenate([np.column_stack([zeros.real, zeros.imag]).ravel(),
                                np.column_stack([np.abs(peaks) - self.vtol,
@@ -242,15 +253,14 @@ class _DampedHumps:
             columns_dg.append(phasors[:, :-1] * c[:-1] - (phasors[:, -1] * c[-1])[:, None])
         n_free = self.n_zeros + self.n_peaks
         rows = len(w)
-        free_row = np.concatenate([np.arange(self.n_zeros),
-                                   self.n_zeros + self.fixed_zero + np.arange(self.n_peaks)])
+        free_row = self._free_row
         dg_dr = np.zeros((rows, n_free), dtype=complex)
         ddg_dr = np.zeros((rows, n_free), dtype=complex)
         dg_dr[free_row, np.arange(n_free)] = TWO_PI * dg[free_row]
         ddg_dr[free_row, np.arange(n_free)] = TWO_PI * (weighted[free_row] @ (c * c))
         dgz = np.hstack(columns_g + [dg_dr])
         ddgz = np.hstack(columns_dg + [ddg_dr])
-        at_zero = self._is_zero_row()
+        at_zero = self._at_zero
         zero_rows = np.stack([dgz[at_zero].real, dgz[at_zero].imag], axis=1)
         peaks, slopes = g[~at_zero, None], dg[~at_zero, None]
         peak_rows = np.stack([(np.conj(peaks) * dgz[~at_zero]).real / np.abs(peaks),
@@ -272,12 +282,7 @@ STEP_MAX_NFEV = 200
 
 def ei_damped(amplitudes, times, humps, positive, vtol, zeta_target):
     """Continue an undamped EI design to damping zeta_target (normalized): (amplitudes, times)."""
-    zeros, peaks = _hump_structure(amplitudes, times, 0.0, vtol)
-    if humps % 2 == 0:
-        zeros = [w for w in zeros if abs(w - 1.0) >= 1e-3]
-    else:
-        peaks = [w for w in peaks if abs(w - 1.0) >= 1e-3]
-    equations = _DampedHumps(amplitudes, len(zeros), len(peaks), humps, positive, vtol)
+    equations, z = _DampedHumps.from_undamped(amplitudes, times, humps, positive, vtol)
 
     def exact(x, zeta):
         return x if 0.5 * np.sum(equations.residual(x, zeta) ** 2) <= 1e-20 else None
@@ -298,7 +303,6 @@ def ei_damped(amplitudes, times, humps, positive, vtol, zeta_target):
         return exact(fit.x, zeta)
 
     name = _ei_name(humps, positive)
-    z = np.concatenate([times[1:], amplitudes[:-1] if positive else [], zeros, peaks])
     solved, slope = 0.0, np.zeros_like(z)
 
     def step(zeta):

@@ -217,13 +217,18 @@ def test_numpy_numbers_are_numbers():
     assert s.frequency_hz == pytest.approx(0.74) and s.damping_ratio == 0.1
 
 
+def named_limit(reason):
+    """Return the damping ratio a damped-EI refusal says the equations are solved up to."""
+    return float(re.search(r'solved up to damping ratio about (0\.\d\d) only', reason)[1])
+
+
 @pytest.mark.parametrize('method', ['ei', 'um_ei', 'um_2hump_ei'])
 def test_damped_ei_refusal_names_what_was_asked_and_the_real_limit(method):
     with pytest.raises(ShaperDesignError) as error:
         design_shaper(method, F, damping_ratio=0.9)
     message = str(error.value)
     assert 'no solution at damping ratio 0.9 (vtol 0.05)' in message
-    limit = float(re.search(r'solved up to damping ratio about (0\.\d\d) only', message)[1])
+    limit = named_limit(message)
     # the limit is real: just below it the equations are solved, and the design holds
     s = design_shaper(method, F, damping_ratio=limit - 0.01)
     assert violations(s, method, F, limit - 0.01) == []
@@ -236,12 +241,7 @@ def test_damped_ei_refusal_names_what_was_asked_and_the_real_limit(method):
 @pytest.mark.parametrize('positive', [True, False])
 def test_damped_hump_jacobian_is_the_derivative_of_the_equations(humps, positive):
     amplitudes, times = robust_designs._normalized_ei(humps, positive, 0.05, 0.0)
-    zeros, peaks = ei_humps._hump_structure(amplitudes, times, 0.0, 0.05)
-    equations = ei_humps._DampedHumps(amplitudes, len(zeros) - (humps % 2 == 0),
-                                      len(peaks) - (humps % 2 == 1), humps, positive, 0.05)
-    free = [w for w in zeros if humps % 2 == 1 or abs(w - 1.0) >= 1e-3] + [
-        w for w in peaks if humps % 2 == 0 or abs(w - 1.0) >= 1e-3]
-    z = np.concatenate([times[1:], amplitudes[:-1] if positive else [], free])
+    equations, z = ei_humps._DampedHumps.from_undamped(amplitudes, times, humps, positive, 0.05)
     z = z + 1e-3 * np.random.default_rng(humps).standard_normal(len(z))
     for zeta in (0.0, 0.3):
         jacobian = equations.jacobian(z, zeta)
@@ -256,7 +256,7 @@ def test_damped_hump_jacobian_is_the_derivative_of_the_equations(humps, positive
 def stated_limit(method, damping_ratio):
     with pytest.raises(ShaperDesignError) as error:
         design_shaper(method, F, damping_ratio=damping_ratio)
-    return float(re.search(r'up to damping ratio about (0\.\d\d) only', str(error.value))[1])
+    return named_limit(str(error.value))
 
 
 @pytest.mark.parametrize('method', ['ei', 'um_ei'])

@@ -121,9 +121,8 @@ def ei_refusals():
     out = {}
     for method in EI_METHODS:
         for vtol in EI_VTOLS:
-            design_shaper(method, 0.74, 0.0, vtol)  # the undamped design is not what is timed
             robust_designs.clear_caches()
-            design_shaper(method, 0.74, 0.0, vtol)
+            design_shaper(method, 0.74, 0.0, vtol)  # the undamped design is not what is timed
             start = time.process_time()
             try:
                 design_shaper(method, 0.74, 0.9, vtol)

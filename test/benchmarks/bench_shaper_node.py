@@ -502,9 +502,9 @@ def run_at_work(rx, p, label, design, seconds, tmp):
     rx.sender_stalls += record['stalls']
     # Only what arrived from now on: outputs of the node before (the jitter
     # phases') can still wait in the receiver's reader, taken only now.
-    kept = [k for k, (rns, _) in enumerate(rx.got['shaped_out'][start:], start) if rns >= since]
-    got = [rx.got['shaped_out'][k] for k in kept]
-    src = [rx.src['shaped_out'][k] for k in kept]
+    arrived = zip(rx.got['shaped_out'][start:], rx.src['shaped_out'][start:])
+    kept = [(out, sns) for out, sns in arrived if out[0] >= since]
+    got, src = [out for out, _ in kept], [sns for _, sns in kept]
     cx, cy = pair(p)
     json.dump({'outputs': [(rns, sns, value(m, cx), value(m, cy))
                            for (rns, m), sns in zip(got, src)],
