@@ -56,12 +56,14 @@ class InputFault(ValueError):
 
 def check_values(values, what):
     """`values` as a float array; :class:`InputFault` unless finite and within ±MAX_COMMAND."""
-    u = np.asarray(values, dtype=float)
-    if not np.all(np.isfinite(u)):
-        raise InputFault(f'{what} is not finite: {_show(u)}')
-    if u.size and np.max(np.abs(u)) > MAX_COMMAND:
-        raise InputFault(f'{what} exceeds |{MAX_COMMAND:g}|: {_show(u)}')
-    return u
+    # Checked as Python floats: a Twist's six values in microseconds, where
+    # numpy's reductions cost tens (this runs on every input).
+    u = [float(v) for v in values]
+    if not all(map(math.isfinite, u)):
+        raise InputFault(f'{what} is not finite: {_show(np.array(u))}')
+    if u and max(map(abs, u)) > MAX_COMMAND:
+        raise InputFault(f'{what} exceeds |{MAX_COMMAND:g}|: {_show(np.array(u))}')
+    return np.array(u)
 
 
 def check_stamp(stamp, last_stamp, now, stale_after, what):
@@ -169,7 +171,9 @@ class CommandStream:
         self.travel.change(t, before, self.shaper.held, self.shaper.amplitudes, self.shaper.times)
 
     def _out(self, t):
-        self.last_output = self.shaper.evaluate(t) + self.travel.evaluate(t)
+        self.last_output = self.shaper.evaluate(t)
+        if not self.travel.settled():
+            self.last_output += self.travel.evaluate(t)
         if self.shaper.settled():
             # A dip starts from 0 at t: planned after this output, it changes nothing now.
             self.travel.plan(t, self.shaper.held, self.shaper.amplitudes, self.shaper.times)
@@ -240,6 +244,7 @@ class TravelKeeper:
         self.debt = np.zeros(channels)
         self.delayed = _Delayed(channels)      # (tau, du, d, amplitudes, times)
         self.lands = np.full(channels, -math.inf)   # when the last delayed change lands
+        self.latest_landing = -math.inf             # max(lands)
         self.dips = {}                         # channel -> _Dip
 
     def owe(self, area):
@@ -248,6 +253,8 @@ class TravelKeeper:
 
     def change(self, t, before, after, amplitudes, times):
         """Take an input change from `before` to `after` at `t`, shaped by (amplitudes, times)."""
+        if not self.dips and not self.debt.any() and self.latest_landing <= t:
+            return      # nothing owed, nothing in flight: no change is delayed (every input)
         du = np.asarray(after, float) - np.asarray(before, float)
         d = np.zeros(self.channels)
         for k in np.flatnonzero(du):
@@ -282,6 +289,7 @@ class TravelKeeper:
             d[k] = floor
             if floor > 0.0:
                 self.lands[k] = t + floor
+                self.latest_landing = max(self.latest_landing, t + floor)
         if np.any(d > 0.0):
             self.debt += du * d                # the area -du d, exactly
             self.delayed.append((t, np.where(d > 0.0, du, 0.0), d,
@@ -289,7 +297,7 @@ class TravelKeeper:
 
     def plan(self, t, held, amplitudes, times):
         """Start a dip for each debt that only a dip can pay (the stream is settled at `held`)."""
-        if self.delayed:
+        if self.delayed or not self.debt.any():
             return
         for k in np.flatnonzero(self.debt * held < 0.0):
             if k in self.dips:

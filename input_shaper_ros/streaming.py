@@ -265,7 +265,7 @@ class StreamingShaper:
                              f'{self.last_time!r}')
         u = self._vector(values, 'input')
         self._last_push = t
-        if np.array_equal(u, self._held):
+        if (u == self._held).all():
             return                     # a repeated value changes nothing: store nothing
         active = self._gens[-1]
         active.append(t, u - active.ref)
@@ -319,7 +319,7 @@ class StreamingShaper:
             u = u.reshape(1)
         if u.shape != (self.channels,):
             raise ValueError(f'{what} has shape {u.shape}, expected ({self.channels},)')
-        if not np.all(np.isfinite(u)):
+        if not np.isfinite(u).all():
             raise ValueError(f'{what} is not finite: {u.tolist()}')
         return u.copy()
 
