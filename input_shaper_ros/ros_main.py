@@ -18,6 +18,7 @@ How this project's nodes run: spin until SIGINT/SIGTERM, exit 0.
 Also :class:`ParameterHost`, which serves a node's parameter services on a
 thread of their own, so the node itself can run under the EventsExecutor.
 """
+import gc
 import inspect
 import math
 import signal
@@ -84,6 +85,12 @@ def spin_node(node_class, args=None, config_errors=(), name=None, run=None,
         use_events = events_executor(node) if callable(events_executor) else events_executor
         executor = EventsExecutor() if use_events else SingleThreadedExecutor()
         executor.add_node(node)
+        # What exists now (modules, the node) lives as long as the process.
+        # Frozen, it is out of the collector's sight: a full collection walks
+        # only what came since, and no longer stops the stream for the ~50 ms
+        # it takes over the ~64k objects of a shaper node.
+        gc.collect()
+        gc.freeze()
         if run is not None:
             run(node, executor)     # its loop checks rclpy.ok() at least every tick
         elif use_events:

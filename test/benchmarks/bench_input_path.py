@@ -14,7 +14,7 @@
 # limitations under the License.
 
 """
-CPU per input on the shaper node's stream path, warm, against an older checkout.
+The shaper node's CPU per input and its full garbage collections, against an older checkout.
 
     PYTHONPATH=. .venv/bin/python test/benchmarks/bench_input_path.py [--baseline OLD_CHECKOUT]
         [--inputs 3000] [--repeats 7]
@@ -27,7 +27,10 @@ other, so both see the same machine):
   first impulse is ever due, a retune every 1000 inputs;
 * the node's ``cmd_vel`` callback called directly (``_on_cmd_vel``: the
   check, the library, the clamp and message, the publish, nobody
-  subscribed), a real rclpy node, not spun.
+  subscribed), a real rclpy node, not spun;
+* a full garbage collection (``gc.collect()``) in that process, with the
+node made, before and after ``gc.freeze()`` (what the nodes do before they
+spin: :func:`input_shaper_ros.ros_main.spin_node`).
 
 Prints the median over the repeats (µs per input) and, with --baseline,
 the baseline's and the ratio. Every input changes two channels, as the
@@ -35,6 +38,7 @@ latency benchmark's do (to k and k mod 1000: well inside the node's
 command limit, so none is refused).
 """
 import argparse
+import gc
 import json
 import os
 import pathlib
@@ -80,10 +84,20 @@ def measure(inputs, repeats):
             msg.linear.x, msg.linear.y = float(k), float(k % 1000)
             node._on_cmd_vel(msg)
         out['callback'].append(1e6 * (time.perf_counter() - t0) / inputs)
+    out['full collection'] = [_collect_ms() for _ in range(repeats)]
+    gc.freeze()         # as ros_main.spin_node does before spinning
+    out['full collection, frozen'] = [_collect_ms() for _ in range(repeats)]
     refused = node._stats['cmd_vel_rejected']
     if refused:
         raise SystemExit(f'{refused} inputs refused: the figures would not be of the path')
     return out
+
+
+def _collect_ms():
+    """Milliseconds of one full garbage collection in this process."""
+    t0 = time.perf_counter()
+    gc.collect()
+    return 1e3 * (time.perf_counter() - t0)
 
 
 def main():
@@ -106,12 +120,13 @@ def main():
 
     now = run(ROOT)
     old = run(pathlib.Path(args.baseline).resolve()) if args.baseline else None
-    print(f'CPU per input, warm, median of {args.repeats} x {args.inputs} inputs (µs)')
-    for name in ('library', 'callback'):
-        line = f'  {name:9s} now {statistics.median(now[name]):7.1f}'
+    print(f'CPU per input, warm, median of {args.repeats} x {args.inputs} inputs (µs); '
+          f'a full garbage collection in that process, median of {args.repeats} (ms)')
+    for name in now:
+        line = f'  {name:23s} now {statistics.median(now[name]):7.2f}'
         if old:
             a, b = statistics.median(old[name]), statistics.median(now[name])
-            line += f'   baseline {a:7.1f}   ratio now/baseline {b / a:.2f}'
+            line += f'   baseline {a:7.2f}   ratio now/baseline {b / a:.2f}'
         print(line)
 
 
