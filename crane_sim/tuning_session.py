@@ -183,6 +183,23 @@ class TunerLink:
         return active is not None and len(active[0]) == len(expected) \
             and np.allclose(active[0], expected, rtol=0.0, atol=1e-9)
 
+    def wait_seeing(self, max_sim_s=10.0):
+        """
+        Run the sim until the tuner has taken joint_states and tracked frames.
+
+        Its coming up (service, diagnostics) says nothing of its own
+        subscriptions: on a loaded machine they can match the crane's and the
+        tracker's publishers after a first move, which it would then never see.
+        """
+        rig = self.rig
+        t_end = rig.t_clock + max_sim_s
+        while not (self.count('joint_states_received') and
+                   self.count('payload_positions_received')):
+            if rig.t_clock > t_end:
+                raise ExperimentError(f'the tuner took no joint_states or no payload position in '
+                                      f'{max_sim_s:g} s')
+            run_chunk(rig)
+
     def run_until_record(self, records_before, max_sim_s=30.0):
         """Run the sim, camera on, until the tuner closes a record: (estimate or None, reason)."""
         rig = self.rig
@@ -274,6 +291,8 @@ def _one_move(rig, length, hoist_to, tuner, mode='off'):
     has closed the move's record and its retune has landed.
     """
     tuned = mode != 'off'
+    if tuned:
+        tuner.wait_seeing()
     if hoist_to is not None:
         if rig.level == 0.0:
             # A hoisting move ends in a stop: start coasting first, out of the tuner's sight.

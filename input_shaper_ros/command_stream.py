@@ -58,7 +58,10 @@ def check_values(values, what):
     """`values` as a float array; :class:`InputFault` unless finite and within ±MAX_COMMAND."""
     # Checked as Python floats: a Twist's six values in microseconds, where
     # numpy's reductions cost tens (this runs on every input).
-    u = [float(v) for v in values]
+    try:
+        u = [float(v) for v in values]
+    except (TypeError, ValueError):
+        raise InputFault(f'{what} is not a sequence of numbers') from None
     if not all(map(math.isfinite, u)):
         raise InputFault(f'{what} is not finite: {_show(np.array(u))}')
     if u and max(map(abs, u)) > MAX_COMMAND:

@@ -96,6 +96,8 @@ class ShaperTunerNode(Node):
         self.target = target
         self.joints = (values['bridge_joint'], values['trolley_joint'], values['hoist_joint'])
         self.faults = {'bad_joint_states': 0, 'callback_errors': 0}
+        # Taken so far, on /diagnostics: a caller can see the subscriptions matched.
+        self.received = {'joint_states': 0, 'payload_positions': 0}
         self._last_fault = ''
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -186,6 +188,7 @@ class ShaperTunerNode(Node):
 
     def _position(self, msg):
         # NaN is kept: the record it falls in is then refused (never retunes).
+        self.received['payload_positions'] += 1
         self.tuner.add_frame(_stamp_s(msg.header.stamp), msg.point.x, msg.point.y)
         self._handle(self.tuner.step())
 
@@ -200,6 +203,7 @@ class ShaperTunerNode(Node):
             self._last_fault = (f'joint_states without {", ".join(self.joints)} or with '
                                 f'mismatched arrays')
             return
+        self.received['joint_states'] += 1
         idx = [names.index(j) for j in self.joints]
         pos = [msg.position[i] for i in idx]
         vel = [msg.velocity[i] for i in idx[:2]] if msg.velocity else [math.nan, math.nan]
@@ -258,6 +262,7 @@ class ShaperTunerNode(Node):
     def _diagnostics(self):
         status = self.tuner.status()
         status.update({k: str(v) for k, v in self.faults.items()})
+        status.update({f'{k}_received': str(v) for k, v in self.received.items()})
         status['last_fault'] = self._last_fault
         status['target_node'] = self.target
         problem = status['last_retune_error'] or self._last_fault

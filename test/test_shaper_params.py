@@ -262,6 +262,18 @@ def test_joint_checks():
     j.check(**dict(ok, stamp=10.9, position=[1e9, -1e9]))    # the largest command, 0.9 s ahead
 
 
+def test_check_values_refuses_what_is_not_finite_numbers_in_one_line_and_passes_the_rest():
+    for bad, reason in (([0.0, None], 'not a sequence of numbers'), (['x'], 'not a sequence'),
+                        ([[1.0]], 'not a sequence'), (3.0, 'not a sequence'),
+                        ([math.nan, 1.0], 'not finite'), ([-math.inf], 'not finite')):
+        with pytest.raises(InputFault, match=reason) as err:
+            check_values(bad, 'cmd_vel')
+        assert '\n' not in str(err.value) and str(err.value).startswith('cmd_vel ')
+    u = check_values((1, -2.5, 0.0, MAX_COMMAND, -MAX_COMMAND, 1e-300), 'cmd_vel')
+    assert u.dtype == float and u.tolist() == [1.0, -2.5, 0.0, MAX_COMMAND, -MAX_COMMAND, 1e-300]
+    assert check_values([], 'joint_command position').shape == (0,)
+
+
 def test_inputs_beyond_max_command_are_refused_and_the_largest_keep_the_output_finite():
     um = design_shaper('um_zv', 0.74)
     with pytest.raises(InputFault, match='exceeds'):

@@ -196,8 +196,11 @@ def test_bad_moves_never_retune_and_a_move_at_a_new_length_does(rig):
     assert status['refused'] == '4', status
     assert status['retunes_requested'] == '0' and crane.estimates == []
     assert crane.shaper_frequency() == [0.74, 0.0]
+    before = status
     status = play_move(crane, sim, zv)
     assert status['identified'] == '1' and status['refused'] == '4'
+    for key in ('joint_states_received', 'payload_positions_received'):   # what it took
+        assert int(status[key]) > int(before[key]) > 0, (key, before, status)
     assert len(crane.estimates) == 1
     est = crane.estimates[0].vector
     assert abs(est.x / f - 1) < 0.01 and 0 < est.z < 0.005 * est.x
