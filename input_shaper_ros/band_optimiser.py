@@ -28,7 +28,6 @@ damping ratio.
 * Zero vibration (kinds 'zv', 'zvd'): the same optimiser with V(w_m) = 0 (and
   dV/dw = 0) as equalities.
 
-:func:`band_reachable` is the feasibility bound checked before the optimiser.
 Every result is checked independently of the optimiser's own report.
 """
 from dataclasses import dataclass
@@ -40,7 +39,7 @@ from scipy.optimize import minimize
 from . import vibration
 from .design_types import merge_coincident
 
-__all__ = ['Spec', 'optimise', 'optimise_screened', 'band_reachable', 'holds', 'tidy',
+__all__ = ['Spec', 'optimise', 'optimise_screened', 'holds', 'tidy',
            'MAX_IMPULSES', 'WARM_FTOL']
 
 TWO_PI = 2.0 * math.pi
@@ -323,32 +322,3 @@ def tidy(amplitudes, times, time_tol=1e-9, amplitude_tol=1e-9):
     Returns (amplitudes, times).
     """
     return merge_coincident(amplitudes, times, time_tol, amplitude_tol, keep_opposite=True)
-
-
-#: Polynomial degree of the reach bound: twice the optimiser's largest impulse
-#: count. Measured, n impulses at free times reach what a degree ~1.3 n
-#: polynomial reaches (7-impulse SI: ratio 4.33 at Vtol 5 %, 19 at 50 %).
-REACH_DEGREE = 2 * MAX_IMPULSES
-
-
-def band_reachable(zeta, vtol, band):
-    """
-    Return False if no shaper the optimiser can build holds V <= vtol over `band`.
-
-    A feasibility bound, checked before the optimiser so that a hopeless
-    request is refused in microseconds instead of seconds. Undamped, V
-    depends on w t only, so what matters is the band's ratio r = high / low.
-    Put on a time grid tau, an impulse sequence is a polynomial P(z),
-    z = exp(j w tau), with P(1) = 1 (eq. 1 at w = 0); the band is an arc of
-    the unit circle that, at best, leaves an angle 2 pi / (r + 1) either side
-    of z = 1. Of degree D, max |P| over that arc is at least
-    1 / T_D(1 / cos(pi / (r + 1))) (Chebyshev). With D = :data:`REACH_DEGREE`,
-    above what any 15-impulse design has reached, a request below that floor
-    is out of reach. Damping lets V decay after the last impulse, so damped
-    requests always go to the optimiser.
-    """
-    if zeta > 0.0:
-        return True
-    ratio = band[1] / band[0]
-    floor = 1.0 / math.cosh(REACH_DEGREE * math.acosh(1.0 / math.cos(math.pi / (ratio + 1.0))))
-    return vtol >= floor

@@ -28,7 +28,7 @@ import numpy as np
 
 from . import closed_forms
 from .amplitude_families import family_for, NEGLIGIBLE_AMPLITUDE
-from .band_optimiser import (band_reachable, holds, MAX_IMPULSES, optimise, optimise_screened,
+from .band_optimiser import (holds, MAX_IMPULSES, optimise, optimise_screened,
                              Spec, tidy, WARM_FTOL)
 from .design_types import ShaperDesignError
 from .ei_humps import ei_damped, um_ei_undamped
@@ -80,8 +80,6 @@ def _band_refusal(amps, vtol, band, reach=None):
 @_cached(maxsize=512)
 def _normalized_band_design(kind, a_max, zeta, vtol, band):
     amps = family_for(kind, a_max)
-    if not band_reachable(zeta, vtol, band):
-        raise _band_refusal(amps, vtol, band)
     reach = band_reach(amps, zeta, vtol)
     if reach is not None and band[1] / band[0] > reach.bound:
         raise _band_refusal(amps, vtol, band, reach)

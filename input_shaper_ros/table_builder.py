@@ -19,10 +19,12 @@ Not on the runtime path: the warm-start table
 (:data:`~input_shaper_ros.starting_guesses.TABLE_PATH`) is rebuilt by hand,
 by continuation over the widths plus random restarts; the reach table
 (:data:`~input_shaper_ros.reach.REACH_PATH`) by continuation of the band
-ratio to the widest the optimiser holds (CPU minutes per node)::
+ratio to the widest the optimiser holds (CPU seconds to minutes per node;
+at a damping ratio above zero the row is printed, not stored)::
 
     python -m input_shaper_ros.table_builder --build-table
     python -m input_shaper_ros.table_builder --build-reach --a-max 1 --vtol 0.05 0.01
+    python -m input_shaper_ros.table_builder --build-reach --a-max 1 --vtol 0.05 --damping 0.1
 
 :func:`random_restart_design` is the same optimiser from random starts and
 no table: the benchmarks and tests measure the table's designs against it.
@@ -43,8 +45,9 @@ from .starting_guesses import band_guesses, random_guesses, TABLE_A_MAX, TABLE_P
 __all__ = ['build_table', 'polish_table', 'random_restart_design', 'band_reach_row',
            'REACH_VTOLS', 'main']
 
-#: Vtol nodes of the band reach (a request takes the node at or below its Vtol).
-REACH_VTOLS = (1e-4, 1e-3, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5)
+#: Vtol nodes of the reach table: a request is bounded by the node at or above
+#: its Vtol, and designed from the witnesses at or below it.
+REACH_VTOLS = (0.01, 0.05, 0.1, 0.2, 0.5, 0.8, 0.95)
 
 
 def build_table(restarts=12, seed=1, progress=None, a_max_values=TABLE_A_MAX):
@@ -129,9 +132,9 @@ def _geometric_band(ratio):
     return (1.0 / math.sqrt(ratio), math.sqrt(ratio))
 
 
-def band_reach_row(amps, vtol, start_ratio=1.15, growth=1.1, resolution=1.02):
+def band_reach_row(amps, vtol, start_ratio=1.15, growth=1.1, resolution=1.02, zeta=0.0):
     """
-    Widest band ratio the optimiser holds for family `amps` at `vtol`, undamped: a table row.
+    Widest band ratio the optimiser holds for family `amps` at `vtol` and `zeta`: a table row.
 
     Continuation: from a design at `start_ratio`, the band is widened by a
     factor (grown after a success, its square root after a failure, down to
@@ -141,12 +144,13 @@ def band_reach_row(amps, vtol, start_ratio=1.15, growth=1.1, resolution=1.02):
     step is given up from the library's own starts too (so the reach is at
     least what a request designs). The row keeps the
     widest design: it holds V <= vtol over its band (checked by the optimiser).
+    The table holds undamped rows only; a damped row is a measurement.
     """
     ratio = start_ratio
-    found = optimise_band(amps, Spec('band', 0.0, vtol, _geometric_band(ratio)))
+    found = optimise_band(amps, Spec('band', zeta, vtol, _geometric_band(ratio)))
     while found is None and ratio > 1.0005:
         ratio = 1.0 + (ratio - 1.0) / 3.0
-        found = optimise_band(amps, Spec('band', 0.0, vtol, _geometric_band(ratio)))
+        found = optimise_band(amps, Spec('band', zeta, vtol, _geometric_band(ratio)))
     if found is None:
         return {'vtol': vtol, 'ratio': 1.0, 'band': [1.0, 1.0], 'amplitudes': [1.0],
                 'times': [0.0]}
@@ -158,7 +162,7 @@ def band_reach_row(amps, vtol, start_ratio=1.15, growth=1.1, resolution=1.02):
         guesses = [(amplitudes, times)]
         if len(times) + amps.step <= MAX_IMPULSES:
             guesses.append(_insert_impulses(amps, amplitudes, times))
-        spec = Spec('band', 0.0, vtol, _geometric_band(wider))
+        spec = Spec('band', zeta, vtol, _geometric_band(wider))
         widened = optimise(spec, amps, guesses, ftol=WARM_FTOL)
         if widened is None:
             widened = optimise_band(amps, spec)  # the library's own starts: another structure
@@ -170,16 +174,22 @@ def band_reach_row(amps, vtol, start_ratio=1.15, growth=1.1, resolution=1.02):
             'amplitudes': found[0].tolist(), 'times': found[1].tolist()}
 
 
-def build_reach(a_max_values=TABLE_A_MAX, vtols=REACH_VTOLS, progress=None):
-    """Measure the band reach of these A_max at these Vtol nodes; write each row as it comes."""
+def build_reach(a_max_values=TABLE_A_MAX, vtols=REACH_VTOLS, progress=None, dampings=(0.0,)):
+    """
+    Measure the band reach of these A_max at these Vtol nodes; write each row as it comes.
+
+    Rows at a damping ratio above zero are reported through `progress` only.
+    """
     for a_max in a_max_values:
         amps = family_for('sna', a_max)
         for vtol in vtols:
-            row = band_reach_row(amps, vtol)
-            if progress:
-                progress(f'{amps!r} Vtol {vtol:g}: ratio {row["ratio"]:.3f}, '
-                         f'{len(row["times"])} impulses')
-            _write_band_row(f'{a_max:g}', row)  # row by row: a long build keeps its rows
+            for zeta in dampings:
+                row = band_reach_row(amps, vtol, zeta=zeta)
+                if progress:
+                    progress(f'{amps!r} Vtol {vtol:g} damping {zeta:g}: ratio '
+                             f'{row["ratio"]:.3f}, {len(row["times"])} impulses')
+                if zeta == 0.0:
+                    _write_band_row(f'{a_max:g}', row)  # row by row: a long build keeps its rows
 
 
 def _write_band_row(key, row):
@@ -203,10 +213,13 @@ def main(argv=None):
                         help='rebuild only these families, keeping the others')
     parser.add_argument('--vtol', type=float, nargs='+', default=list(REACH_VTOLS),
                         help='band reach: only these Vtol nodes, in this order')
+    parser.add_argument('--damping', type=float, nargs='+', default=[0.0],
+                        help='band reach at these damping ratios; damped rows are printed, '
+                             'not stored')
     args = parser.parse_args(argv)
     progress = lambda line: print(line, file=sys.stderr, flush=True)  # noqa: E731
     if args.build_reach:
-        build_reach(args.a_max, args.vtol, progress)
+        build_reach(args.a_max, args.vtol, progress, args.damping)
         return
     table = build_table(args.restarts, progress=progress, a_max_values=args.a_max)
     if TABLE_PATH.exists():

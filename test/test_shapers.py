@@ -17,11 +17,10 @@ import re
 
 from input_shaper_ros import ei_humps, robust_designs, vibration
 from input_shaper_ros.amplitude_families import family_for
-from input_shaper_ros.band_optimiser import band_reachable, Spec
-from input_shaper_ros.robust_designs import optimise_band
+from input_shaper_ros.reach import band_reach
 from input_shaper_ros.shapers import (canonical_method, design_shaper, METHODS, Shaper,
                                       ShaperDesignError)
-from input_shaper_ros.starting_guesses import TABLE_WIDTHS
+from input_shaper_ros.starting_guesses import TABLE_A_MAX, TABLE_WIDTHS
 from input_shaper_ros.table_builder import random_restart_design
 import numpy as np
 import pytest
@@ -282,7 +281,7 @@ def test_a_design_that_tidying_would_break_is_refused_not_returned():
         assert violations(s, method, F, kw['damping_ratio'], 0.05, band, 0.5) == []
 
 
-# --- the feasibility bound before the optimiser ---------------------------
+# --- the reach bound before the optimiser ----------------------------------
 #: Requests the optimiser designs, at the edge of its reach (ratio high / low):
 #: the bound must let every one through.
 REACHED = [('si', 0.0, 0.05, (0.375, 1.625)),
@@ -290,51 +289,37 @@ REACHED = [('si', 0.0, 0.05, (0.375, 1.625)),
            ('si', 0.0, 0.5, (0.1, 1.9)), ('sna_si', 0.5, 0.05, (0.4, 1.6))]
 
 
+def reach_bound(a_max, vtol):
+    return band_reach(family_for('sna', a_max), 0.0, vtol).bound
+
+
 @pytest.mark.parametrize('method,a_max,vtol,band', REACHED)
 def test_the_bound_passes_what_the_optimiser_reaches(method, a_max, vtol, band):
-    assert band_reachable(0.0, vtol, band)
+    assert band[1] / band[0] <= reach_bound(a_max, vtol)
     s = design_shaper(method, 1.0, vtol=vtol, band=band, negative_amplitude=a_max)
     assert violations(s, method, 1.0, 0.0, vtol, band, a_max) == []
 
 
 def test_the_bound_passes_every_table_width_and_the_property_tests_ranges():
-    for width in TABLE_WIDTHS:
-        for vtol in (0.02, 0.05, 0.1):
-            assert band_reachable(0.0, vtol, (1 - width / 2, 1 + width / 2))
-    for low, high in [(0.6, 1.5), (0.6, 1.05), (0.95, 1.5)]:  # test_unsymmetric_bands' box
-        assert band_reachable(0.0, 0.02, (low, high))
+    for a_max in TABLE_A_MAX:
+        for width in TABLE_WIDTHS:
+            for vtol in (0.02, 0.05, 0.1):
+                assert (1 + width / 2) / (1 - width / 2) <= reach_bound(a_max, vtol)
+        for low, high in [(0.6, 1.5), (0.6, 1.05), (0.95, 1.5)]:  # test_unsymmetric_bands' box
+            assert high / low <= reach_bound(a_max, 0.02)
 
 
 def test_out_of_reach_bands_are_refused_by_the_bound_with_the_optimisers_reason():
     # the issue's request took 2.5 s to refuse (the optimiser gave up); the
-    # bound refuses it before the optimiser starts (timed in bench_design.py)
-    assert not band_reachable(0.0, 0.05, (0.05, 1.95))
-    for method, family in [('si', 'positive'), ('um_si', 'unity-magnitude'),
-                           ('sna_si', 'specified-negative-amplitude')]:
+    # reach table refuses it before the optimiser starts (timed in bench_refusals.py)
+    for method, family, a_max in [('si', 'positive', 0.0), ('um_si', 'unity-magnitude', 1.0),
+                                  ('sna_si', 'specified-negative-amplitude', 0.5)]:
+        assert 1.95 / 0.05 > reach_bound(a_max, 0.05)
         with pytest.raises(ShaperDesignError) as error:
-            design_shaper(method, F, band=(0.05, 1.95))
-        assert str(error.value) == (f'no {family} shaper with at most 15 impulses holds '
-                                    'V <= 0.05 over normalized band [0.05, 1.95]')
-
-
-def _edge_ratio(vtol, margin):
-    """Return the band ratio just past the bound's edge at `vtol`."""
-    low, high = 1.0, 1000.0
-    while high - low > 1e-6:
-        mid = 0.5 * (low + high)
-        low, high = (mid, high) if band_reachable(0.0, vtol, (1 / mid, 1.0)) else (low, mid)
-    return high * margin
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize('kind,a_max,vtol', [('positive', 0.0, 0.05), ('um', 1.0, 0.2)])
-def test_what_the_bound_refuses_the_optimiser_cannot_design(kind, a_max, vtol):
-    # just past the bound's edge, the optimiser on its own (no bound) finds nothing
-    ratio = _edge_ratio(vtol, 1.02)
-    centre = 2.0 / (1.0 + ratio)  # symmetric about the modeled frequency
-    band = (centre * 1.0, centre * ratio)
-    assert not band_reachable(0.0, vtol, band)
-    assert optimise_band(family_for(kind, a_max), Spec('band', 0.0, vtol, band)) is None
+            design_shaper(method, F, band=(0.05, 1.95), negative_amplitude=a_max)
+        assert str(error.value).startswith(
+            f'no {family} shaper with at most 15 impulses holds V <= 0.05 over normalized '
+            'band [0.05, 1.95] (ratio 39): the widest band this library reaches at Vtol 0.05')
 
 
 def test_method_names_are_case_and_dash_insensitive():

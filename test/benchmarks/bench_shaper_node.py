@@ -18,7 +18,7 @@ Benchmark the shaper node against a plain rclpy relay, in one run.
 
     .venv/bin/python test/benchmarks/bench_shaper_node.py [--seconds 6] [--redesign um_si]
         [--min-inputs 3000] [--jitter-seconds 20] [--at-work-seconds 10]
-        [--phases latency,jitter,at_work] [--no-redesign]
+        [--phases latency,jitter,at_work] [--no-redesign] [--null [twin|relay]]
 
 Measures, for the shaper node and for a plain relay node (SingleThreadedExecutor,
 subscribe -> publish in the callback) under the same machine load:
@@ -60,6 +60,13 @@ call in the sender to DDS's reception time of the output in the receiver
 (so the receiver's own Python queueing is not counted). The jitter phases
 run on a restarted shaper node, so no earlier input's later impulse falls
 due in them. Raw latencies stay in the run's temporary directory (printed).
+
+A/A runs (--null) put no shaper in the shaper's place, so the ratios show
+what this machine's noise gives when both sides do the same work: 'twin' is
+a plain relay on the shaper's topics whose timer (at the shaper's
+publish_rate_hz) repeats the last input, the shaper's structure without its
+work; 'relay' has no timer in the latency phases, a copy of the relay. No
+redesigns, no at-work phase.
 """
 import argparse
 import json
@@ -99,13 +106,27 @@ def role_baseline(args):
     from rclpy.executors import ExternalShutdownException
     from geometry_msgs.msg import Twist
     rclpy.init()
-    node = rclpy.create_node('bench_baseline')
     depth = getattr(args, 'relay_depth', NODE_INPUT_DEPTH)    # the node's input depth
-    pub = node.create_publisher(Twist, 'relay_out', 10)
-    node.create_subscription(Twist, 'relay_in', pub.publish, depth)
-    tick = node.create_publisher(Twist, 'tick_out', 10)
-    if args.rate:
-        node.create_timer(1.0 / args.rate, lambda: tick.publish(Twist()))
+    if getattr(args, 'null', False):
+        # In the shaper's place (--null): its topics, one publisher, and the timer
+        # repeats the last input as the shaper's does between inputs.
+        node = rclpy.create_node('bench_null')
+        pub = tick = node.create_publisher(Twist, 'shaped_out', 10)
+        last = [Twist()]
+
+        def relay(msg):
+            last[0] = msg
+            pub.publish(msg)
+        node.create_subscription(Twist, 'shaped_in', relay, depth)
+        if args.rate:
+            node.create_timer(1.0 / args.rate, lambda: tick.publish(last[0]))
+    else:
+        node = rclpy.create_node('bench_baseline')
+        pub = node.create_publisher(Twist, 'relay_out', 10)
+        node.create_subscription(Twist, 'relay_in', pub.publish, depth)
+        tick = node.create_publisher(Twist, 'tick_out', 10)
+        if args.rate:
+            node.create_timer(1.0 / args.rate, lambda: tick.publish(Twist()))
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -281,6 +302,15 @@ class Receiver:
             except queue.Empty:
                 if self.sender.poll() is not None:
                     raise RuntimeError('the sender exited') from None
+
+    def spin_for(self, seconds, until=None):
+        """Take what arrives for `seconds`, or until `until()` holds; whether it came to hold."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            if until is not None and until():
+                return True
+            self.rclpy.spin_once(self.node, timeout_sec=0.01)
+        return until is None
 
     def set_parameters(self, **values):
         from rclpy.parameter import Parameter
@@ -554,6 +584,11 @@ def main():
                     help='diagnostic: no redesigning client, to tell what the redesigns cost')
     ap.add_argument('--redesign', default='um_si', choices=sorted(REDESIGNS),
                     help='um_si: UM-SI/SNA-SI designs; ei: closed-form ones')
+    ap.add_argument('--null', nargs='?', const='twin', choices=['twin', 'relay'],
+                    help="A/A run, no redesigns, no at-work phase: in the shaper's place a "
+                         'plain relay whose timer repeats the last input (twin: the '
+                         "shaper's structure without its work) or, in the latency phases, "
+                         "with no timer (relay: the relay's own run-to-run noise)")
     ap.add_argument('--rate', type=float, default=0.0, help='(baseline) timer rate')
     ap.add_argument('--out', help='(redesigner) log file')
     ap.add_argument('--rounds', type=int, default=6, help='relay/shaper alternations per rate')
@@ -585,8 +620,18 @@ def main():
     procs = []
     redesign_logs = []
 
-    def start_shaper(redesign=True):
+    def start_shaper(redesign=True, rate=100.0):
         """Start a fresh shaper node and a redesigner asking it for a design every second."""
+        rx.seq['shaped_out'].append(None)
+        if args.null:           # a second plain relay in its place, timer at `rate`
+            node = subprocess.Popen([sys.executable, __file__, 'baseline', '--null', args.null,
+                                     '--rate', str(rate)], env=env)
+            procs.append(node)
+            # what the shaper's answered set_parameters would show: discovery is done
+            if not rx.spin_for(30.0, until=lambda: rx.node.count_publishers('shaped_out')):
+                raise RuntimeError('the null relay does not come up')
+            rx.spin_for(0.5)
+            return [node]
         node = subprocess.Popen(cmd, env=env, cwd=ROOT)
         rx.set_parameters(**{'shaper.frequency_hz': FREQ})  # the service answers: the node is up
         if not redesign or args.no_redesign:
@@ -608,7 +653,7 @@ def main():
         procs.append(rx.start_sender(env))
         rows, jit, at_work = [], [], []
         if 'latency' in phases:
-            shaper = start_shaper()
+            shaper = start_shaper(rate=0.0 if args.null == 'relay' else 100.0)
             for p, rate in enumerate((100, 500, 1000)):
                 # Relay and shaper alternate, so both see the same machine load.
                 r_lat, s_lat, r_lost, s_lost, first = [], [], [], [], 1
@@ -634,13 +679,18 @@ def main():
         if 'jitter' in phases:
             rx.pair_state.clear()
             shaper = start_shaper()
-            time.sleep(3.0)             # its design worker's start-up (importing scipy) is done
+            rx.spin_for(3.0)            # its design worker's start-up (importing scipy) is done
             for p, rate in enumerate((100, 500)):
-                rx.set_parameters(publish_rate_hz=float(rate))
+                if args.null:
+                    stop(shaper)
+                    shaper = start_shaper(rate=rate)
+                else:
+                    rx.set_parameters(publish_rate_hz=float(rate))
+                rx.seq['tick_out'].append(None)
                 base = subprocess.Popen([sys.executable, __file__, 'baseline', '--rate',
                                          str(rate)], env=env)
                 procs.append(base)
-                time.sleep(1.0)
+                rx.spin_for(1.0)
                 rx.got['tick_out'].clear()
                 rx.src['tick_out'].clear()
                 start = len(rx.got['shaped_out'])
@@ -664,7 +714,7 @@ def main():
                                           jitter(views['shaper'][view], rate, p))
                                    for view in ('published', 'received')}, len(lost)))
             stop(shaper)
-        if 'at_work' in phases:
+        if 'at_work' in phases and not args.null:
             # At work: the paper's 0.74 Hz shapers, no redesign meanwhile (each
             # step's impulses must all be the latched shaper's).
             shaper = start_shaper(redesign=False)
@@ -677,7 +727,9 @@ def main():
 
     print(f'\nshaper node vs plain rclpy relay, at least {args.seconds:g} s and '
           f'{args.min_inputs} inputs per node and rate, '
-          + ('no redesigns (--no-redesign)' if args.no_redesign else
+          + (f'A/A (--null {args.null}): "shaper" is a second plain relay'
+             + (' and timer' if args.null == 'twin' else '') + ', no redesigns'
+             if args.null else 'no redesigns (--no-redesign)' if args.no_redesign else
              f'redesign every 1 s: {args.redesign} family') + f' at {FREQ} Hz; load average '
           f'{load[0]:.1f} at start, {os.getloadavg()[0]:.1f} at end ({os.cpu_count()} CPUs)')
     print(f'{"":28s} {"relay p50":>10s} {"relay p99":>10s} {"shaper p50":>10s} '
@@ -728,7 +780,9 @@ def main():
     print(f'\nraw latencies: {tmp}/latency_*.json')
     print(f'sender: {rx.sender_stalls} stalls of more than one input period '
           '(the schedule then went on from the late send)')
-    skipped = {topic: sum(b - a - 1 for a, b in zip(seq, seq[1:]) if b > a + 1)
+    # None marks a new writer (a restarted process numbers from 1 again)
+    skipped = {topic: sum(b - a - 1 for a, b in zip(seq, seq[1:])
+                          if None not in (a, b) and b > a + 1)
                for topic, seq in rx.seq.items()}
     print('receiver: outputs missed by publication sequence number (lost on the way out, '
           'not by the node): ' + ', '.join(f'{t} {n}' for t, n in skipped.items()))

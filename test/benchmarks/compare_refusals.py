@@ -16,6 +16,7 @@
 No new refusals: what the reach table refuses, sent to an older checkout of the library.
 
     PYTHONPATH=. .venv/bin/python test/benchmarks/compare_refusals.py OLD_CHECKOUT [--quick]
+        [--vtol V ...]
 
 Over a grid (families x Vtol x band ratios just past the tabulated bound)
 every request this checkout refuses by its table is designed by
@@ -36,7 +37,7 @@ from input_shaper_ros.shapers import design_shaper, ShaperDesignError
 
 BAND_FAMILIES = [('si', 0.0), ('sna_si', 0.1), ('sna_si', 0.25), ('sna_si', 0.4),
                  ('sna_si', 0.5), ('sna_si', 0.75), ('sna_si', 0.9), ('um_si', 1.0)]
-VTOLS = [1e-4, 0.001, 0.01, 0.03, 0.05, 0.08, 0.2, 0.5]
+VTOLS = [1e-4, 0.001, 0.01, 0.03, 0.05, 0.08, 0.2, 0.35, 0.5, 0.65, 0.8, 0.9, 0.95]
 PAST = [1.001, 1.1]
 
 #: Run in the old checkout: one request (JSON on argv) -> 'designed' or 'refused'.
@@ -52,9 +53,9 @@ except ShaperDesignError:
 """
 
 
-def requests(quick):
+def requests(quick, vtols=VTOLS):
     for method, a_max in BAND_FAMILIES[::3] if quick else BAND_FAMILIES:
-        for vtol in VTOLS[::3] if quick else VTOLS:
+        for vtol in vtols[::3] if quick else vtols:
             bounded = reach.band_reach(family_for('sna', a_max), 0.0, vtol)
             if bounded is None:  # not tabulated: decided as before
                 continue
@@ -69,10 +70,11 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('old_checkout')
     parser.add_argument('--quick', action='store_true', help='a third of the grid')
+    parser.add_argument('--vtol', type=float, nargs='+', default=VTOLS, help='only these Vtol')
     args = parser.parse_args()
     env = dict(os.environ, PYTHONPATH=os.path.abspath(args.old_checkout))
     refused = new_refusals = 0
-    for kw in requests(args.quick):
+    for kw in requests(args.quick, args.vtol):
         try:
             design_shaper(**kw)
             continue  # designed here: nothing to compare
