@@ -51,7 +51,7 @@ import numpy as np
 #: (method, A_max): 0.4 and 0.9 are between the tabulated A_max.
 BAND_FAMILIES = [('si', 0.0), ('sna_si', 0.25), ('sna_si', 0.4), ('sna_si', 0.5),
                  ('sna_si', 0.75), ('sna_si', 0.9), ('um_si', 1.0)]
-BAND_VTOLS = [1e-4, 0.003, 0.01, 0.03, 0.05, 0.07, 0.2, 0.6]
+BAND_VTOLS = [1e-4, 0.003, 0.01, 0.03, 0.05, 0.07, 0.2, 0.35, 0.6, 0.9, 0.97]
 #: Band ratios past the reach bound, as factors of it.
 PAST = [1.001, 1.02, 1.1, 1.5, 2.0]
 
