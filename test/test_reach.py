@@ -111,7 +111,9 @@ def test_the_reach_never_falls_as_vtol_grows(a_max):
 
 @pytest.mark.slow
 @pytest.mark.parametrize('method, a_max, vtol',
-                         [('um_si', 1.0, 0.05), ('si', 0.0, 0.05), ('sna_si', 0.5, 0.05)])
+                         [('um_si', 1.0, 0.05), ('si', 0.0, 0.05), ('sna_si', 0.5, 0.05),
+                          # far past what a degree-30 polynomial reaches (ratio 71 at 0.5)
+                          ('si', 0.0, 0.5), ('sna_si', 0.25, 0.8), ('um_si', 1.0, 0.95)])
 def test_just_inside_the_reach_is_designed_and_holds(method, a_max, vtol):
     """At the widest measured ratio, where the optimiser's own starts may fail, a design."""
     band = placed(edge(a_max, vtol).measured * 0.999, 0.5)
