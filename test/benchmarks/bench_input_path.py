@@ -43,9 +43,9 @@ import json
 import os
 import pathlib
 import statistics
-import subprocess
-import sys
 import time
+
+from checkouts import run_in_checkout
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
@@ -112,11 +112,9 @@ def main():
         os._exit(0)     # the node's design worker and DDS threads: no orderly teardown needed
 
     def run(checkout):
-        env = dict(os.environ, PYTHONPATH=str(checkout))
-        res = subprocess.run([sys.executable, __file__, '--json', '--inputs', str(args.inputs),
-                              '--repeats', str(args.repeats)], env=env, capture_output=True,
-                             text=True, check=True)
-        return json.loads(res.stdout.strip().splitlines()[-1])
+        out = run_in_checkout(checkout, [__file__, '--json', '--inputs', str(args.inputs),
+                                         '--repeats', str(args.repeats)])
+        return json.loads(out.strip().splitlines()[-1])
 
     now = run(ROOT)
     old = run(pathlib.Path(args.baseline).resolve()) if args.baseline else None

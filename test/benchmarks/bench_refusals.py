@@ -37,11 +37,9 @@ Every request is timed in this process with every cache cleared first
 """
 import argparse
 import json
-import os
-import subprocess
-import sys
 import time
 
+from checkouts import run_in_checkout
 from input_shaper_ros import reach, robust_designs, starting_guesses
 from input_shaper_ros.amplitude_families import family_for
 from input_shaper_ros.band_optimiser import Spec
@@ -139,9 +137,7 @@ def print_ei_refusals(old_checkout):
     now = ei_refusals()
     before = None
     if old_checkout:
-        env = dict(os.environ, PYTHONPATH=os.path.abspath(old_checkout))
-        before = json.loads(subprocess.run([sys.executable, __file__, '--ei-json'], env=env,
-                                           capture_output=True, text=True, check=True).stdout)
+        before = json.loads(run_in_checkout(old_checkout, [__file__, '--ei-json']))
     for method, rows in now.items():
         line = f'{method:<12} ' + '  '.join(f'{s:5.2f} ({limit})' for _, s, limit in rows)
         if before:

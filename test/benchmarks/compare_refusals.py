@@ -27,10 +27,9 @@ Takes CPU minutes: the old library gives up on each request slowly.
 """
 import argparse
 import json
-import os
-import subprocess
 import sys
 
+from checkouts import run_in_checkout
 from input_shaper_ros import reach
 from input_shaper_ros.amplitude_families import family_for
 from input_shaper_ros.shapers import design_shaper, ShaperDesignError
@@ -72,7 +71,6 @@ def main():
     parser.add_argument('--quick', action='store_true', help='a third of the grid')
     parser.add_argument('--vtol', type=float, nargs='+', default=VTOLS, help='only these Vtol')
     args = parser.parse_args()
-    env = dict(os.environ, PYTHONPATH=os.path.abspath(args.old_checkout))
     refused = new_refusals = 0
     for kw in requests(args.quick, args.vtol):
         try:
@@ -81,9 +79,8 @@ def main():
         except ShaperDesignError as error:
             reason = str(error)
         refused += 1
-        old = subprocess.run([sys.executable, '-c', OLD_SIDE, json.dumps(kw)], env=env,
-                             capture_output=True, text=True, check=True,
-                             cwd=args.old_checkout).stdout.strip()
+        old = run_in_checkout(args.old_checkout, ['-c', OLD_SIDE, json.dumps(kw)],
+                              cwd=args.old_checkout).strip()
         if old != 'refused':
             new_refusals += 1
             print(f'NEW REFUSAL {kw}: old {old}; here: {reason}', flush=True)
