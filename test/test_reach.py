@@ -26,6 +26,7 @@ from input_shaper_ros import reach, robust_designs
 from input_shaper_ros.amplitude_families import family_for
 from input_shaper_ros.band_optimiser import holds, MAX_IMPULSES, Spec
 from input_shaper_ros.shapers import design_shaper, ShaperDesignError
+from input_shaper_ros.starting_guesses import TABLE_A_MAX, TABLE_WIDTHS
 import numpy as np
 import pytest
 from shaper_checks import violations
@@ -130,3 +131,40 @@ def test_the_optimiser_alone_finds_nothing_past_the_reach(a_max, vtol):
     amps = family_for('sna', a_max)
     band = placed(edge(a_max, vtol).bound * 1.001, 0.5)
     assert robust_designs.optimise_band(amps, Spec('band', 0.0, vtol, band)) is None
+
+
+# --- the bound against requests designed elsewhere in the suite ------------
+#: Requests the optimiser designs, at the edge of its reach (ratio high / low):
+#: the bound must let every one through.
+REACHED = [('si', 0.0, 0.05, (0.375, 1.625)),
+           pytest.param('um_si', 1.0, 0.05, (0.35, 1.65), marks=pytest.mark.slow),  # 15 impulses
+           ('si', 0.0, 0.5, (0.1, 1.9)), ('sna_si', 0.5, 0.05, (0.4, 1.6))]
+
+
+@pytest.mark.parametrize('method,a_max,vtol,band', REACHED)
+def test_the_bound_passes_what_the_optimiser_reaches(method, a_max, vtol, band):
+    assert band[1] / band[0] <= edge(a_max, vtol).bound
+    s = design_shaper(method, 1.0, vtol=vtol, band=band, negative_amplitude=a_max)
+    assert violations(s, method, 1.0, 0.0, vtol, band, a_max) == []
+
+
+def test_the_bound_passes_every_table_width_and_the_property_tests_ranges():
+    for a_max in TABLE_A_MAX:
+        for width in TABLE_WIDTHS:
+            for vtol in (0.02, 0.05, 0.1):
+                assert (1 + width / 2) / (1 - width / 2) <= edge(a_max, vtol).bound
+        for low, high in [(0.6, 1.5), (0.6, 1.05), (0.95, 1.5)]:  # test_unsymmetric_bands' box
+            assert high / low <= edge(a_max, 0.02).bound
+
+
+def test_out_of_reach_bands_are_refused_by_the_bound_with_the_optimisers_reason():
+    # the issue's request took 2.5 s to refuse (the optimiser gave up); the
+    # reach table refuses it before the optimiser starts (timed in bench_refusals.py)
+    for method, family, a_max in [('si', 'positive', 0.0), ('um_si', 'unity-magnitude', 1.0),
+                                  ('sna_si', 'specified-negative-amplitude', 0.5)]:
+        assert 1.95 / 0.05 > edge(a_max, 0.05).bound
+        with pytest.raises(ShaperDesignError) as error:
+            design_shaper(method, 0.74, band=(0.05, 1.95), negative_amplitude=a_max)
+        assert str(error.value).startswith(
+            f'no {family} shaper with at most 15 impulses holds V <= 0.05 over normalized '
+            'band [0.05, 1.95] (ratio 39): the widest band this library reaches at Vtol 0.05')

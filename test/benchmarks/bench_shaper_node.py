@@ -111,7 +111,7 @@ def role_baseline(args):
         # In the shaper's place (--null): its topics, one publisher, and the timer
         # repeats the last input as the shaper's does between inputs.
         node = rclpy.create_node('bench_null')
-        pub = tick = node.create_publisher(Twist, 'shaped_out', 10)
+        pub = node.create_publisher(Twist, 'shaped_out', 10)
         last = [Twist()]
 
         def relay(msg):
@@ -119,7 +119,7 @@ def role_baseline(args):
             pub.publish(msg)
         node.create_subscription(Twist, 'shaped_in', relay, depth)
         if args.rate:
-            node.create_timer(1.0 / args.rate, lambda: tick.publish(last[0]))
+            node.create_timer(1.0 / args.rate, lambda: pub.publish(last[0]))
     else:
         node = rclpy.create_node('bench_baseline')
         pub = node.create_publisher(Twist, 'relay_out', 10)
@@ -310,7 +310,7 @@ class Receiver:
             if until is not None and until():
                 return True
             self.rclpy.spin_once(self.node, timeout_sec=0.01)
-        return until is None
+        return until is None or bool(until())
 
     def set_parameters(self, **values):
         from rclpy.parameter import Parameter
@@ -321,10 +321,7 @@ class Receiver:
         while time.monotonic() < deadline:      # a node just (re)started may miss the first
             self.params.wait_for_service(10.0)
             fut = self.params.call_async(req)
-            answer = time.monotonic() + 2.0
-            while not fut.done() and time.monotonic() < answer:
-                self.rclpy.spin_once(self.node, timeout_sec=0.05)
-            if fut.done():
+            if self.spin_for(2.0, until=fut.done):
                 assert all(r.successful for r in fut.result().results), fut.result()
                 return
         raise RuntimeError('the shaper node does not answer set_parameters')
@@ -621,7 +618,11 @@ def main():
     redesign_logs = []
 
     def start_shaper(redesign=True, rate=100.0):
-        """Start a fresh shaper node and a redesigner asking it for a design every second."""
+        """
+        Start a fresh shaper node and a redesigner asking it for a design every second.
+
+        With --null, a plain relay (timer at `rate`, 0 for none) in its place instead.
+        """
         rx.seq['shaped_out'].append(None)
         if args.null:           # a second plain relay in its place, timer at `rate`
             node = subprocess.Popen([sys.executable, __file__, 'baseline', '--null', args.null,
