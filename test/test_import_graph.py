@@ -37,7 +37,7 @@ MATH_MODULES = (
     'input_shaper_ros.table_builder', 'input_shaper_ros.shapers', 'input_shaper_ros.vibration',
     'input_shaper_ros.streaming', 'input_shaper_ros.command_stream',
     'input_shaper_ros.shaper_params', 'input_shaper_ros.design_worker',
-    'input_shaper_ros.design_cli', 'input_shaper_ros.figures',
+    'input_shaper_ros.design_cli', 'input_shaper_ros.figures', 'input_shaper_ros.node_processes',
     'crane_sim.dynamics', 'crane_sim.camera', 'crane_sim.tracker', 'crane_sim.analysis',
     'crane_sim.simclock',
 )
