@@ -28,6 +28,20 @@ damping ratio.
 * Zero vibration (kinds 'zv', 'zvd'): the same optimiser with V(w_m) = 0 (and
   dV/dw = 0) as equalities.
 
+The amplitude structure is the family's
+(:mod:`input_shaper_ros.amplitude_families`: positive, +-1 alternating, or
+SNA's eqs. (4)-(5) with the running sums of eq. (6) in [0, 1]). SNA interior
+positive impulses are bounded below by A_max: a free optimiser lets one
+vanish between two -A_max impulses and "finds" a shorter shaper that breaks
+the specification. The band holds when a dense check, independent of the
+exchange grid, has V <= Vtol + :data:`BAND_SLACK` everywhere on it.
+
+A request starts from the warm-start table's neighbours or the reach
+table's witnesses (:mod:`input_shaper_ros.starting_guesses`); each start is
+screened with a short SLSQP run and only the best refined. A band the
+library cannot reach is refused before this module runs
+(:mod:`input_shaper_ros.reach`).
+
 Every result is checked independently of the optimiser's own report.
 """
 from dataclasses import dataclass

@@ -26,6 +26,36 @@ band of that ratio or less; a larger Vtol is easier, so a node's witness
 holds at every larger Vtol, and a node's reach (with a margin) bounds every
 smaller Vtol. Families and nodes not in the table are decided by the
 optimiser, as without it.
+
+A request wider than :data:`REACH_MARGIN` times the widest ratio measured at
+the Vtol node at or above its own is refused in one line, e.g. ``um_si``
+over [0.44, 2.3] at Vtol 0.05: "... (ratio 5.227): the widest band this
+library reaches at Vtol 0.05 is ratio 4.761". Inside the bound, a request
+the usual starts miss is designed from a witness stretched in time onto its
+band, then shortened. The widest band ratios (``data/reach_table.json``)::
+
+    Vtol                 0.01    0.05    0.1     0.2     0.5     0.8     0.95
+    SI (A_max 0)         7.425  11.022  13.798  19.042  238.8   2312    13777
+    SNA-SI, A_max 0.25   3.490   5.198   6.452   8.656  24.06   462.2   637.0
+    SNA-SI, A_max 0.5    3.490   5.088   6.452   8.473  19.06   78.31   1576
+    SNA-SI, A_max 0.75   3.403   4.945   6.212   8.235  23.44   36.96   108.0
+    UM-SI (A_max 1)      3.297   4.761   5.905   8.003  13.98   27.01   58.85
+
+The rows above Vtol 0.2 show the continuation's limits as much as the
+families': the SNA-SI rows do not fall with A_max there, and two end with
+fewer than 15 impulses. An analytic bound (a degree-30 polynomial in
+exp(j w tau) and Chebyshev) is much weaker than this: 15 impulses at free
+times hold V <= 0.5 over ratio 238.8, where such a bound refuses from 71.
+
+Damped requests have no bound before the optimiser: damping lets V decay
+after the last impulse and extends the reach (UM-SI at damping 0.02 and
+ratio 5.0, past the undamped 4.761, is designed), and damped rows are no
+help either: the same continuation reaches ratio 6.87 at damping 0.02, 5.90
+at 0.1 and 17.7 at 0.3 (UM-SI, Vtol 0.05), not monotonic in damping, so a
+row at one damping says nothing of those between. Above Vtol 0.95 and for
+damped band requests the optimiser decides, and near the edge can give up
+slowly (UM-SI at damping 0.02 past ratio 6: 8 s; SI at damping 0.02 and
+ratio 10.5: 27 s).
 """
 from dataclasses import dataclass
 from functools import lru_cache

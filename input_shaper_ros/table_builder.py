@@ -28,6 +28,22 @@ at a damping ratio above zero the row is printed, not stored)::
 
 :func:`random_restart_design` is the same optimiser from random starts and
 no table: the benchmarks and tests measure the table's designs against it.
+
+The warm-start table holds minimum-duration designs at A_max 0, 0.25, 0.5,
+0.75, 1 x I 0.04..1.20, Vtol 5 %, zero damping; other Vtol and damping ratios
+start from it too. Against 30 random restarts without it, every library
+design is as short to 1e-4 periods, at milliseconds instead of seconds.
+
+The reach table: per band family and Vtol node in :data:`REACH_VTOLS`, the
+band ratio is widened step by step from the last design, each failed step
+also trying the library's own starts, up to :data:`MAX_IMPULSES` impulses;
+the widest design held is stored as the row's witness, row by row
+(``--build-reach`` alone rebuilds every family at every node). On one core
+of a 2-core machine the rows at Vtol 0.01-0.2 take minutes each (36 min
+for 18 of them), those at 0.5-0.95 from 8 s (UM-SI at 0.5) to 9 min (SI at
+0.95). Every witness holds its band on the library's check
+(``test/test_reach.py``) and on a grid 5 times finer (worst excess 8.5e-8,
+inside the check's 1e-7 slack).
 """
 import argparse
 import json
