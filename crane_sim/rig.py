@@ -44,10 +44,12 @@ splitting it would pass that state between modules.
 """
 import math
 import os
-import subprocess
+import signal
 import sys
 import time
 
+from input_shaper_ros.node_processes import (check_alive, cpu_seconds, NodeExited, start_node,
+                                             stop_nodes)
 from input_shaper_ros.shaper_params import NO_MODE2
 from input_shaper_ros.shapers import ShaperDesignError
 import numpy as np
@@ -62,17 +64,6 @@ __all__ = ['PROCESS_NAMES', 'Rig']
 
 #: The node processes of a :class:`Rig`, in start order (the camera renders in crane_sim).
 PROCESS_NAMES = ('crane_sim', 'payload_tracker', 'input_shaper')
-
-
-_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-
-def _child_env():
-    """Environment of the node processes: ours (LD_LIBRARY_PATH kept), package importable."""
-    env = dict(os.environ)
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    env['PYTHONPATH'] = _ROOT + (os.pathsep + env['PYTHONPATH'] if env.get('PYTHONPATH') else '')
-    return env
 
 
 class Rig:
@@ -117,8 +108,7 @@ class Rig:
         self.camera_rate_hz = float(camera_rate_hz)
         self.velocity = float(velocity)
         self.log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
-        self.shaper_command = shaper_command or [sys.executable, '-m',
-                                                 'input_shaper_ros.shaper_node']
+        self.shaper_command = shaper_command
         self.startup_timeout = startup_timeout
         self.chunk_frames = int(chunk_frames)
         self.record_truth = bool(record_truth)
@@ -128,7 +118,7 @@ class Rig:
         self._mode2_set = False   # whether the shaper node was last given a second factor
         self.record = record      # an .mcap path: every topic of the loop is recorded there
         self.recorder = None
-        self.procs = []           # Popen of each node, named in PROCESS_NAMES order
+        self.procs = []           # NodeProcess of each node (PROCESS_NAMES, then any added)
         self.node = None
         self.level = 0.0          # bridge velocity command held now
         self._crane_set = {}      # crane parameters as last set
@@ -136,7 +126,8 @@ class Rig:
         self.refused_moves = 0    # moves refused (and run again) so far
 
     # ------------------------------------------------------------ lifecycle
-    def _ros_args(self, *params):
+    def ros_args(self, *params):
+        """Return ``--ros-args`` putting a node in the rig's namespace and clock, `params` set."""
         args = ['--ros-args', '-r', f'__ns:={self.ns}', '-r', f'/clock:={self.ns}/clock',
                 '--log-level', 'warn']
         for p in params:
@@ -155,28 +146,24 @@ class Rig:
         from std_msgs.msg import Float64MultiArray
         from std_srvs.srv import Trigger
 
-        env = _child_env()
-        devnull = subprocess.DEVNULL
-        crane = [sys.executable, '-m', 'crane_sim.crane_node'] + self._ros_args(
-            'publish_clock:=true', 'use_sim_time:=false', 'clock_rate_hz:=5.0',
-            f'camera_rate_hz:={self.camera_rate_hz}',
-            f'joint_state_rate_hz:={self.camera_rate_hz}', f'camera_seed:={self.camera_seed}',
-            'max_step_s:=0.005', 'event_timeout_s:=1.0', 'image_qos:=reliable',
-            f'rigging_length_m:={self.rigging_length}', f'hook_mass_kg:={self.hook_mass}',
-            f'payload_mass_kg:={self.payload_mass}') + \
-            ['-r', 'cmd_vel:=cmd_vel_shaped']
+        self.add_node('crane_sim', 'crane_sim.crane_node',
+                      'publish_clock:=true', 'use_sim_time:=false', 'clock_rate_hz:=5.0',
+                      f'camera_rate_hz:={self.camera_rate_hz}',
+                      f'joint_state_rate_hz:={self.camera_rate_hz}',
+                      f'camera_seed:={self.camera_seed}',
+                      'max_step_s:=0.005', 'event_timeout_s:=1.0', 'image_qos:=reliable',
+                      f'rigging_length_m:={self.rigging_length}',
+                      f'hook_mass_kg:={self.hook_mass}', f'payload_mass_kg:={self.payload_mass}',
+                      remaps=['cmd_vel:=cmd_vel_shaped'])
         # Lossless camera path: every frame of a move is measured.
-        tracker = [sys.executable, '-m', 'crane_sim.tracker_node'] + self._ros_args(
-            'use_sim_time:=true', 'image_qos:=reliable',
-            f'payload_offset_m:={self.rigging_length}')
-        shaper = list(self.shaper_command) + self._ros_args(
-            'use_sim_time:=true', 'publish_rate_hz:=1000.0', 'input_timeout_s:=1000.0',
-            # retunes happen with the velocity held between runs; the crane samples the
-            # command at impulse times only, so no smooth travel pulse may be added
-            'keep_travel:=false')
-        for cmd in (crane, tracker, shaper):      # PROCESS_NAMES order
-            self.procs.append(subprocess.Popen(cmd, env=env, cwd=_ROOT, stdin=devnull,
-                                               stdout=devnull, stderr=None))
+        self.add_node('payload_tracker', 'crane_sim.tracker_node',
+                      'use_sim_time:=true', 'image_qos:=reliable',
+                      f'payload_offset_m:={self.rigging_length}')
+        self.add_node('input_shaper', 'input_shaper_ros.shaper_node',
+                      'use_sim_time:=true', 'publish_rate_hz:=1000.0', 'input_timeout_s:=1000.0',
+                      # retunes happen with the velocity held between runs; the crane samples
+                      # the command at impulse times only, so no smooth travel pulse may be added
+                      'keep_travel:=false', command=self.shaper_command)
 
         if not rclpy.ok():
             rclpy.init(args=['--ros-args', '-r', f'/clock:={self.ns}/clock'])
@@ -231,20 +218,20 @@ class Rig:
         deadline = time.monotonic() + self.startup_timeout
         for client in (self.shaper_params, self.crane_params, self.crane_reset):
             while not client.service_is_ready():
-                self._check_procs()
+                self.check_nodes()
                 if time.monotonic() > deadline:
                     raise ExperimentError(f'timed out waiting for {client.srv_name}')
                 self.executor.spin_once(timeout_sec=0.05)
-        self._wait(lambda: (node.count_publishers('payload/position') > 0
-                            and node.count_subscribers('camera/image_raw') > 0
-                            and node.count_subscribers('cmd_vel') > 0
-                            and node.count_publishers('cmd_vel_shaped') > 0),
-                   'the tracker and shaper topics', self.startup_timeout)
+        self.wait(lambda: (node.count_publishers('payload/position') > 0
+                           and node.count_subscribers('camera/image_raw') > 0
+                           and node.count_subscribers('cmd_vel') > 0
+                           and node.count_publishers('cmd_vel_shaped') > 0),
+                  'the tracker and shaper topics', self.startup_timeout)
         # The crane free-runs until its first schedule; hold it at its next tick.
-        self._wait(lambda: self.t_clock is not None, 'the sim clock', self.startup_timeout)
+        self.wait(lambda: self.t_clock is not None, 'the sim clock', self.startup_timeout)
         self.schedule(self.t_clock + 0.05)
-        self._wait(lambda: self.active is not None, "the shaper's active_shaper",
-                   self.startup_timeout)
+        self.wait(lambda: self.active is not None, "the shaper's active_shaper",
+                  self.startup_timeout)
         self.run_to_end()
         self._probe_camera_path(time.monotonic() + self.startup_timeout)
         return self
@@ -265,21 +252,32 @@ class Rig:
                 del self.samples[:]
                 self.frames_tracked = 0
                 return
-            self._check_procs()
+            self.check_nodes()
             if time.monotonic() > deadline:
                 raise ExperimentError('timed out waiting for the first tracked camera frame')
+
+    def add_node(self, name, module, *params, remaps=(), command=None):
+        """
+        Start node process `name` (``python -m module``, or `command`) in the rig's namespace.
+
+        `params` are ``name:=value`` settings, `remaps` ``from:=to`` remappings.
+        Its stdout is discarded, its stderr is ours; it is watched by
+        :meth:`check_nodes` and stopped by :meth:`close`.
+        """
+        args = self.ros_args(*params)
+        for remap in remaps:
+            args += ['-r', remap]
+        self.procs.append(start_node(module, *args, command=command, name=name, stderr=None))
+        return self.procs[-1]
 
     def cpu_seconds(self):
         """CPU time (user + system, s) used so far by each node process and by this one."""
         out = {}
-        tick = os.sysconf('SC_CLK_TCK') if hasattr(os, 'sysconf') else 100
-        for name, p in zip(PROCESS_NAMES, self.procs):
+        for p in self.procs:
             try:
-                with open(f'/proc/{p.pid}/stat') as f:
-                    fields = f.read().rsplit(')', 1)[1].split()
-                out[name] = (int(fields[11]) + int(fields[12])) / tick
-            except (OSError, IndexError, ValueError):
-                out[name] = float('nan')
+                out[p.name] = cpu_seconds(p.pid)
+            except OSError:
+                out[p.name] = float('nan')
         t = os.times()
         out['experiment'] = t.user + t.system
         return out
@@ -296,15 +294,7 @@ class Rig:
             self.node = None
             if self._owns_rclpy:
                 rclpy.try_shutdown()
-        for p in self.procs:
-            if p.poll() is None:
-                p.terminate()
-        for p in self.procs:
-            try:
-                p.wait(timeout=5.0)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        stop_nodes(self.procs, timeout=5.0, sig=signal.SIGTERM)
         self.procs = []
 
     def __enter__(self):
@@ -355,29 +345,30 @@ class Rig:
         self.active = (np.array(data[:n]), np.array(data[n:]))
 
     # -------------------------------------------------------------- helpers
-    def _check_procs(self):
+    def check_nodes(self):
         """Raise a one-line ExperimentError naming a node process that has exited."""
-        for name, p in zip(PROCESS_NAMES, self.procs):
-            if p.poll() is not None:
-                raise ExperimentError(f'the {name} node (pid {p.pid}) exited with status '
-                                      f'{p.returncode}; the experiment cannot go on')
+        try:
+            check_alive(self.procs)
+        except NodeExited as exc:
+            raise ExperimentError(f'{exc}; the experiment cannot go on') from None
 
-    def _wait(self, cond, what, timeout=10.0):
+    def wait(self, cond, what, timeout=10.0):
+        """Spin until `cond()`; ExperimentError past `timeout` s or once a node has died."""
         deadline = time.monotonic() + timeout
         polled = time.monotonic()
         while not cond():
             now = time.monotonic()
             if now > deadline:
-                self._check_procs()
+                self.check_nodes()
                 raise ExperimentError(f'timed out waiting for {what}')
             if now - polled > 0.1:      # a dead node: say so now, not at the timeout
-                self._check_procs()
+                self.check_nodes()
                 polled = now
             self.executor.spin_once(timeout_sec=0.01)
 
     def _call(self, client, request, what, timeout=10.0):
         future = client.call_async(request)
-        self._wait(future.done, what, timeout)
+        self.wait(future.done, what, timeout)
         return future.result()
 
     def set_parameters(self, client, values, what, timeout=60.0):
@@ -399,10 +390,10 @@ class Rig:
     def run_to_end(self, timeout=60.0, answer=True):
         """Wait until the crane has ticked the schedule's last tick (and the shaper answered)."""
         target = self._run_until
-        self._wait(lambda: self.t_clock is not None and self.t_clock >= target - 1e-6,
-                   f'sim time {target:.3f} s', timeout)
-        self._wait(lambda: any(abs(r['run_until'] - target) < 1e-9 for r in self.reports),
-                   f"the crane's report of the run to {target:.3f} s", timeout)
+        self.wait(lambda: self.t_clock is not None and self.t_clock >= target - 1e-6,
+                  f'sim time {target:.3f} s', timeout)
+        self.wait(lambda: any(abs(r['run_until'] - target) < 1e-9 for r in self.reports),
+                  f"the crane's report of the run to {target:.3f} s", timeout)
         if not answer:
             return
         # The shaper's timer answers the last tick: after that it surely stamps
@@ -421,8 +412,8 @@ class Rig:
         msg = self._Twist()
         msg.linear.x = float(vx)
         self.cmd_pub.publish(msg)
-        self._wait(lambda: any(abs(m[1][0] - expect) < 1e-9 for m in self.shaped[n0:]),
-                   "the shaper's pass-through output")
+        self.wait(lambda: any(abs(m[1][0] - expect) < 1e-9 for m in self.shaped[n0:]),
+                  "the shaper's pass-through output")
 
     def configure(self, shaper_params, length, seed=None):
         """
@@ -445,8 +436,8 @@ class Rig:
             self.planned = (np.asarray(shaper.times, float), np.asarray(shaper.amplitudes, float))
             self.set_parameters(self.shaper_params, shaper_params, 'shaper retune')
             self._mode2_set = mode2
-            self._wait(lambda: self._is_planned(self.active),
-                       'the retuned shaper on ~/active_shaper', 30.0)
+            self.wait(lambda: self._is_planned(self.active),
+                      'the retuned shaper on ~/active_shaper', 30.0)
         crane = {'cable_length_m': float(length)}
         if seed is not None:
             crane['camera_seed'] = int(seed)
@@ -519,7 +510,7 @@ class Rig:
         data = np.array(self.samples) if self.samples else np.zeros((0, 3))
         expected = int(plan.window * self.camera_rate_hz)
         if len(data) < 0.8 * expected:
-            self._check_procs()         # a dead tracker or crane, named
+            self.check_nodes()         # a dead tracker or crane, named
             raise ExperimentError(f'the tracker gave {len(data)} of ~{expected} frames')
         if len(modes) == 1:
             amp, fit = measure_residual(data[:, 0], data[:, 1], data[:, 2], start, end)
@@ -571,7 +562,7 @@ class Rig:
         msg = self._Twist()
         msg.linear.x, msg.linear.z = float(vx), float(hoist_rate)
         self.cmd_pub.publish(msg)
-        self._wait(lambda: len(self.shaped) > n0, "the shaper's output")
+        self.wait(lambda: len(self.shaped) > n0, "the shaper's output")
         self.level = float(vx)
         t0 = self.t_clock
         times = self.active[0]
@@ -596,4 +587,4 @@ class Rig:
             if len(self.samples) > seen:
                 deadline, seen = time.monotonic() + timeout, len(self.samples)
         if not self.samples or self.samples[-1][0] < last_frame - 1e-6:
-            self._check_procs()         # frames stopped: a dead tracker or crane, named
+            self.check_nodes()         # frames stopped: a dead tracker or crane, named

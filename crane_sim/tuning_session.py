@@ -52,7 +52,6 @@ hoisting) share one loop, its rows and its figures.
 """
 from dataclasses import dataclass
 import math
-import subprocess
 import sys
 import time
 
@@ -63,7 +62,6 @@ import numpy as np
 
 from .analysis import check_length, ExperimentError, UNSHAPED_PARAMETERS
 from .dynamics import natural_frequency_hz
-from .rig import _child_env, _ROOT
 
 __all__ = ['HOIST_RATE', 'TunerLink', 'MoveResult', 'measure_references', 'run_session',
            'print_session', 'plot_session', 'run_tuning_demo', 'plot_tuning_demo']
@@ -101,12 +99,9 @@ class TunerLink:
         from sensor_msgs.msg import JointState
 
         self.rig = rig
-        cmd = [sys.executable, '-m', 'input_shaper_ros.tuner_node'] + rig._ros_args(
-            'use_sim_time:=true', 'target_node:=input_shaper', 'mode:=off') + \
-            ['-r', f'/diagnostics:={rig.ns}/diagnostics']
-        rig.procs.append(subprocess.Popen(cmd, env=_child_env(), cwd=_ROOT,
-                                          stdin=subprocess.DEVNULL,
-                                          stdout=subprocess.DEVNULL, stderr=None))
+        rig.add_node('shaper_tuner', 'input_shaper_ros.tuner_node',
+                     'use_sim_time:=true', 'target_node:=input_shaper', 'mode:=off',
+                     remaps=[f'/diagnostics:={rig.ns}/diagnostics'])
         self.status = {}
         self.shaper = {}          # shaper.* parameters of input_shaper, from its events
         self._designed = (None, None)
@@ -117,7 +112,7 @@ class TunerLink:
         node.create_subscription(JointState, 'joint_states', self._on_joint_states, 10)
         self.cable_length, self._length_stamp = None, -math.inf
         self.client = node.create_client(SetParameters, 'shaper_tuner/set_parameters')
-        rig._wait(lambda: self.client.service_is_ready() and self.status.get(
+        rig.wait(lambda: self.client.service_is_ready() and self.status.get(
             'shaper_frequency_hz', '') != '', 'the tuner to come up and see the shaper', timeout)
         self.mode = 'off'
 
@@ -134,8 +129,8 @@ class TunerLink:
     def length_now(self):
         """Return the cable length (m) the crane reports at the rig's current sim time."""
         t = self.rig.t_clock
-        self.rig._wait(lambda: self.cable_length is not None and self._length_stamp
-                       >= t - 1.5 / self.rig.camera_rate_hz, 'the hoist length')
+        self.rig.wait(lambda: self.cable_length is not None and self._length_stamp
+                      >= t - 1.5 / self.rig.camera_rate_hz, 'the hoist length')
         return self.cable_length
 
     def _on_event(self, msg):
@@ -150,12 +145,12 @@ class TunerLink:
     def set_mode(self, mode):
         if mode != self.mode:
             self.rig.set_parameters(self.client, {'mode': mode}, 'tuner mode')
-            self.rig._wait(lambda: self.status.get('mode') == mode, f'tuner mode {mode}')
+            self.rig.wait(lambda: self.status.get('mode') == mode, f'tuner mode {mode}')
             self.mode = mode
 
     def frequency_hz(self):
         """Return the frequency the shaper node is set to now (as its parameter events say)."""
-        self.rig._wait(lambda: 'shaper.frequency_hz' in self.shaper, "the shaper's frequency")
+        self.rig.wait(lambda: 'shaper.frequency_hz' in self.shaper, "the shaper's frequency")
         return float(self.shaper['shaper.frequency_hz'])
 
     def settle(self, timeout=30.0):
@@ -166,12 +161,12 @@ class TunerLink:
         against the shaper it expects, and the tuner's retunes change it.
         """
         rig = self.rig
-        rig._wait(lambda: self.status.get('retune_pending') == 'false' and self.count(
+        rig.wait(lambda: self.status.get('retune_pending') == 'false' and self.count(
             'retunes_requested') == self.count('retunes_done') + self.count('retunes_failed'),
             "the tuner's retune", timeout)
         # The parameters' events and ~/active_shaper come on two topics, in either order.
-        rig._wait(lambda: self._matches(rig.active), 'the retuned shaper on ~/active_shaper',
-                  timeout)
+        rig.wait(lambda: self._matches(rig.active), 'the retuned shaper on ~/active_shaper',
+                 timeout)
         rig.planned = tuple(np.array(a) for a in rig.active)
 
     def _matches(self, active):

@@ -24,14 +24,14 @@ machine is.
 """
 import os
 import pathlib
-import signal
-import subprocess
-import sys
 import time
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped
+from input_shaper_ros import node_processes
+from input_shaper_ros.node_processes import check_alive, NodeExited
+from input_shaper_ros.node_processes import stop_node  # noqa: F401 (the tests take it here)
 from rcl_interfaces.msg import ParameterEvent
 from rcl_interfaces.srv import (DescribeParameters, GetParameters, SetParameters,
                                 SetParametersAtomically)
@@ -49,33 +49,10 @@ PERIOD_NS = 10_000_000  # publish_rate_hz 100
 T0_NS = 100 * 1_000_000_000
 
 
-def node_env(**extra):
-    env = dict(os.environ, **extra)
-    env['PYTHONPATH'] = str(ROOT) + os.pathsep + env.get('PYTHONPATH', '')
-    env['PYTHONUNBUFFERED'] = '1'
-    return env
-
-
 def start_node(*ros_args, cmd=None, log=None, cwd=ROOT, env=None):
-    """Start the shaper node; `ros_args` go after ``--ros-args``."""
-    cmd = cmd or [sys.executable, '-m', 'input_shaper_ros.shaper_node']
-    out = open(log, 'w') if log else subprocess.DEVNULL
-    return subprocess.Popen(cmd + ['--ros-args', *ros_args], cwd=cwd,
-                            env=node_env() if env is None else env,
-                            stdout=out, stderr=subprocess.STDOUT)
-
-
-def stop_node(proc):
-    """SIGINT, as Ctrl-C does; return the exit code."""
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            return proc.wait(15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-            return None
-    return proc.returncode
+    """Start the shaper node (or `cmd`); `ros_args` go after ``--ros-args``, output to `log`."""
+    return node_processes.start_node('input_shaper_ros.shaper_node', *ros_args, command=cmd,
+                                     name='input_shaper', log=log, cwd=cwd, env=env)
 
 
 _count = [0]
@@ -213,8 +190,10 @@ class Client:
     def wait_ready(self, proc, sim_time=True):
         """Wait until the node is up, has published its shaper and sees our topics."""
         def ready():
-            if proc.poll() is not None:
-                raise AssertionError(f'node exited with {proc.returncode}')
+            try:
+                check_alive([proc])
+            except NodeExited as exc:
+                raise AssertionError(str(exc)) from None
             return (self.active and self.set_client.service_is_ready()
                     and (self.pub_clock.get_subscription_count() > 0 or not sim_time)
                     and self.pub_twist.get_subscription_count() > 0

@@ -109,7 +109,7 @@ def test_a_move_that_ran_off_plan_is_refused_run_once_more_then_a_one_line_error
     from geometry_msgs.msg import Twist
     from crane_sim.analysis import ExperimentError
     stray = rig.node.create_publisher(Twist, 'cmd_vel_shaped', 10)
-    rig._wait(lambda: stray.get_subscription_count() >= 2, 'the crane on cmd_vel_shaped')
+    rig.wait(lambda: stray.get_subscription_count() >= 2, 'the crane on cmd_vel_shaped')
     spec = parse_spec('um_zv')
     rig.configure(spec.node_parameters(), DESIGN_LENGTH, seed=15)
     ref, _, _ = rig.move(DESIGN_LENGTH)             # nothing stray: kept the first time

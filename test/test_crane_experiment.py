@@ -23,6 +23,7 @@ from crane_sim.analysis import (aggregate, check_executed, ExperimentError, max_
                                 plan_move, planned_commands, theoretical_vibration)
 from crane_sim.dynamics import DESIGN_LENGTH, double_pendulum_frequencies_hz, natural_frequency_hz
 from crane_sim.experiment import main, plot_results
+from input_shaper_ros.node_processes import child_processes, is_running
 import numpy as np
 import pytest
 
@@ -228,31 +229,6 @@ def test_a_move_that_did_not_run_as_planned_is_refused_with_a_one_line_reason():
         assert text in why and 'late events [5.3]' in why and '\n' not in why, why
 
 
-def _children(pid):
-    """{pid: command line} of the live child processes of `pid`."""
-    out = {}
-    try:
-        with open(f'/proc/{pid}/task/{pid}/children') as f:
-            kids = [int(k) for k in f.read().split()]
-    except OSError:
-        return out
-    for k in kids:
-        try:
-            with open(f'/proc/{k}/cmdline', 'rb') as f:
-                out[k] = f.read().replace(b'\0', b' ').decode()
-        except OSError:
-            pass
-    return out
-
-
-def _alive(pid):
-    try:
-        with open(f'/proc/{pid}/stat') as f:
-            return f.read().rsplit(')', 1)[1].split()[0] != 'Z'
-    except OSError:
-        return False
-
-
 @pytest.mark.parametrize('victim, module', [('payload_tracker', 'crane_sim.tracker_node'),
                                             ('crane_sim', 'crane_sim.crane_node')])
 def test_a_node_killed_mid_experiment_stops_it_with_a_one_line_error_naming_it(victim, module):
@@ -274,7 +250,7 @@ def test_a_node_killed_mid_experiment_stops_it_with_a_one_line_error_naming_it(v
             assert time.monotonic() < deadline and proc.poll() is None, ''.join(err)
             if sel.select(timeout=0.5):
                 err.append(proc.stderr.readline())
-        nodes = _children(proc.pid)
+        nodes = child_processes(proc.pid)
         pid = next(k for k, cmd in nodes.items() if module in cmd)
         os.kill(pid, signal.SIGKILL)
         out, rest = proc.communicate(timeout=60)     # never hangs
@@ -283,7 +259,7 @@ def test_a_node_killed_mid_experiment_stops_it_with_a_one_line_error_naming_it(v
             proc.kill()
             proc.communicate()
             for k in nodes:                 # killed, it could not stop its nodes
-                if _alive(k):
+                if is_running(k):
                     os.kill(k, signal.SIGKILL)
     lines = (''.join(err) + rest).strip().splitlines()
     assert proc.returncode == 1, lines
@@ -293,6 +269,6 @@ def test_a_node_killed_mid_experiment_stops_it_with_a_one_line_error_naming_it(v
     # The other nodes were stopped with it (gone, or dead and not yet reaped).
     for k in nodes:
         gone = time.monotonic() + 10.0
-        while _alive(k):
+        while is_running(k):
             assert time.monotonic() < gone, f'{nodes[k]} outlived crane-experiment'
             time.sleep(0.05)

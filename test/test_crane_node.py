@@ -21,6 +21,7 @@ import sys
 import time
 
 from geometry_msgs.msg import Vector3
+from input_shaper_ros.node_processes import start_node
 import pytest
 import rclpy
 from rclpy.node import Node
@@ -34,10 +35,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_free_running_clock_topics_and_clean_exit(sig):
     ns = f'/crane_node_test_{os.getpid()}_{int(sig)}'
-    proc = subprocess.Popen(
-        [sys.executable, '-m', 'crane_sim.crane_node', '--ros-args', '-r', f'__ns:={ns}',
-         '-r', f'/clock:={ns}/clock', '-p', 'publish_clock:=true', '-p', 'real_time_factor:=0.0'],
-        cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    proc = start_node('crane_sim.crane_node', '-r', f'__ns:={ns}', '-r', f'/clock:={ns}/clock',
+                      '-p', 'publish_clock:=true', '-p', 'real_time_factor:=0.0',
+                      stdout=None, stderr=subprocess.PIPE, text=True)
     rclpy.init()
     try:
         node = Node('probe', namespace=ns)
@@ -114,11 +114,10 @@ class ScheduledCrane:
 
     def __init__(self, name, *params):
         self.ns = f'/{name}_{os.getpid()}'
-        self.proc = subprocess.Popen(
-            [sys.executable, '-m', 'crane_sim.crane_node', '--ros-args', '-r',
-             f'__ns:={self.ns}', '-r', f'/clock:={self.ns}/clock', '-p', 'publish_clock:=true']
-            + [a for p in params for a in ('-p', p)], cwd=ROOT, stderr=subprocess.PIPE,
-            text=True)
+        self.proc = start_node(
+            'crane_sim.crane_node', '-r', f'__ns:={self.ns}', '-r', f'/clock:={self.ns}/clock',
+            '-p', 'publish_clock:=true', *[a for p in params for a in ('-p', p)],
+            stdout=None, stderr=subprocess.PIPE, text=True)
 
     def __enter__(self):
         from std_msgs.msg import Float64MultiArray

@@ -21,8 +21,9 @@ designs overlap.
 """
 import signal
 
+from input_shaper_ros.node_processes import child_env
 from input_shaper_ros.shapers import design_shaper
-from node_harness import Client, domain_of, node_env, private_ns, ROOT, start_node, stop_node
+from node_harness import Client, domain_of, private_ns, ROOT, start_node, stop_node
 import numpy as np
 import pytest
 import yaml
@@ -56,7 +57,7 @@ def test_each_config_file_loads_into_the_node(tmp_path):
         for k, path in enumerate(CONFIGS):
             domain = domain_of(k)
             proc = start_node('--params-file', str(path), log=tmp_path / f'{path.stem}.log',
-                              env=node_env(ROS_DOMAIN_ID=str(domain)))
+                              env=child_env(ROS_DOMAIN_ID=str(domain)))
             runs.append((path, proc, Client(domain_id=domain)))
         for path, proc, client in runs:
             params = yaml.safe_load(path.read_text())['input_shaper']['ros__parameters']

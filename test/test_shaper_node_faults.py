@@ -22,6 +22,7 @@ import os
 import signal
 import time
 
+from input_shaper_ros.node_processes import parent_pid
 from input_shaper_ros.shapers import design_shaper
 from node_harness import active, Client, make_twist, private_ns, start_node, stop_node
 import numpy as np
@@ -42,16 +43,6 @@ def shaper_status(client):
     return {}
 
 
-def parent_of(pid):
-    """Return the parent pid of `pid` (from /proc), or None if it is gone or a zombie."""
-    try:
-        with open(f'/proc/{pid}/stat') as f:
-            fields = f.read().rsplit(')', 1)[1].split()
-    except FileNotFoundError:
-        return None
-    return None if fields[0] == 'Z' else int(fields[1])
-
-
 def worker_pid(client, not_in=()):
     client.spin_until(lambda: shaper_status(client).get('design_worker_pid', 'None') != 'None'
                       and int(shaper_status(client)['design_worker_pid']) not in not_in,
@@ -68,7 +59,7 @@ def test_a_killed_design_worker_refuses_the_design_in_flight_and_is_restarted(tm
     try:
         client.wait_ready(proc, sim_time=False)
         first = worker_pid(client)
-        assert parent_of(first) == proc.pid                 # the node's own child
+        assert parent_pid(first) == proc.pid                 # the node's own child
         before = active(client)
         client.pub_twist.publish(make_twist([0.4, 0, 0, 0, 0, 0]))   # streams from now on
         client.spin_until(lambda: client.twists, 'the stream')
@@ -95,8 +86,8 @@ def test_a_killed_design_worker_refuses_the_design_in_flight_and_is_restarted(tm
         assert got == {'shaper.method': 'zvd', 'shaper.vtol': 0.05}
         # A new worker, and the next design succeeds in it.
         second = worker_pid(client, not_in=(first,))
-        assert parent_of(second) == proc.pid
-        client.spin_until(lambda: parent_of(first) is None, 'the killed worker reaped')
+        assert parent_pid(second) == proc.pid
+        client.spin_until(lambda: parent_pid(first) is None, 'the killed worker reaped')
         n_active = len(client.active)
         assert all(r.successful for r in client.set_parameters(shaper__method='um_zv'))
         client.spin_until(lambda: len(client.active) > n_active, 'the UM-ZV shaper')
@@ -105,7 +96,7 @@ def test_a_killed_design_worker_refuses_the_design_in_flight_and_is_restarted(tm
         # Killed while idle: replaced without waiting for a design.
         os.kill(second, signal.SIGKILL)
         third = worker_pid(client, not_in=(first, second))
-        assert parent_of(third) == proc.pid
+        assert parent_pid(third) == proc.pid
         n_active = len(client.active)
         assert all(r.successful for r in client.set_parameters(shaper__method='um_zvd'))
         client.spin_until(lambda: len(client.active) > n_active, 'the UM-ZVD shaper')
@@ -148,7 +139,7 @@ def test_a_killed_node_comes_back_with_its_configured_shaper_and_parameters(tmp_
                 proc.kill()                    # kill -9
                 proc.wait(10)
                 # Its design worker does not outlive it either.
-                client.spin_until(lambda: parent_of(worker) is None, 'the orphaned worker gone')
+                client.spin_until(lambda: parent_pid(worker) is None, 'the orphaned worker gone')
         finally:
             client.close()
             if run == 1:

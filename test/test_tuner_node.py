@@ -28,8 +28,9 @@ import sys
 import time
 
 from crane_sim.dynamics import natural_frequency_hz
+from input_shaper_ros.node_processes import child_env, start_node
 from input_shaper_ros.shapers import design_shaper
-from node_harness import node_env, private_ns, ROOT, stop_node
+from node_harness import private_ns, ROOT, stop_node
 import numpy as np
 import pytest
 from swing_records import RATE_HZ, SimulatedCrane, VELOCITY
@@ -40,10 +41,8 @@ WAIT_S = 60.0
 
 
 def start(module, *ros_args, log=None):
-    out = open(log, 'w') if log else subprocess.DEVNULL
-    return subprocess.Popen([sys.executable, '-m', module, '--ros-args', *ros_args],
-                            cwd=ROOT, env=node_env(FASTDDS_BUILTIN_TRANSPORTS='UDPv4'),
-                            stdout=out, stderr=subprocess.STDOUT)
+    return start_node(module, *ros_args, log=log,
+                      env=child_env(FASTDDS_BUILTIN_TRANSPORTS='UDPv4'))
 
 
 class Crane:
@@ -265,12 +264,12 @@ def test_starts_stops_and_is_remappable(tmp_path, sig):
 
 def test_a_bad_start_up_setting_exits_2_with_one_line(tmp_path):
     done = subprocess.run([sys.executable, '-m', 'input_shaper_ros.tuner_node', '--ros-args',
-                           '-p', 'mode:=sometimes'], cwd=ROOT, env=node_env(),
+                           '-p', 'mode:=sometimes'], cwd=ROOT, env=child_env(),
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 2
     assert done.stderr.strip().splitlines() == [
         "shaper_tuner: mode must be one of off, identify, schedule, both, got 'sometimes'"]
     done = subprocess.run([sys.executable, '-m', 'input_shaper_ros.tuner_node', '--ros-args',
-                           '-p', 'target_node:=3'], cwd=ROOT, env=node_env(),
+                           '-p', 'target_node:=3'], cwd=ROOT, env=child_env(),
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1, done.stderr

@@ -19,33 +19,25 @@ The test plays the crane: it publishes joint_states (and /clock under sim
 time) with known swings, and checks the tracker's published positions
 against the rendered ground truth, by stamp.
 """
-import os
-from pathlib import Path
 import signal
 import subprocess
-import sys
 import time
 
 from crane_sim.camera import payload_in_camera, PinholeCamera, swing_from_payload
+from input_shaper_ros.node_processes import child_env, start_node
 import numpy as np
 import pytest
 
 pytestmark = pytest.mark.ros
 
-REPO = Path(__file__).resolve().parents[1]
 CAM = PinholeCamera()
 PERIOD_NS = 33_333_334  # a hair over 1/30 s: every step crosses a frame time
 
 
 def start(module, *params):
-    env = dict(os.environ)
-    env['PYTHONPATH'] = os.pathsep.join([str(REPO), env.get('PYTHONPATH', '')])
-    env['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'  # no shared memory left behind
-    args = [sys.executable, '-m', module, '--ros-args']
-    for p in params:
-        args += ['-p', p]
-    return subprocess.Popen(args, env=env, cwd=REPO, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+    env = child_env(FASTDDS_BUILTIN_TRANSPORTS='UDPv4')  # no shared memory left behind
+    return start_node(module, *[a for p in params for a in ('-p', p)], env=env,
+                      stdout=subprocess.PIPE, text=True)
 
 
 def stop(procs, sig=signal.SIGINT):
