@@ -25,13 +25,13 @@ the JSON rows with their aggregation. The rig that runs the moves is
 from dataclasses import dataclass
 import math
 
+from input_shaper_ros.pendulum import GRAVITY, natural_frequency_hz
 from input_shaper_ros.shapers import DEFAULT_FREQUENCY_HZ
 from input_shaper_ros.spec import MODE2_PREFIX, planned_shaper, ShaperSpec, SpecError
 from input_shaper_ros.spec import parse_spec as _parse_spec
 from input_shaper_ros.vibration import residual_vibration
 import numpy as np
 
-from .dynamics import GRAVITY, natural_frequency_hz
 from .modes import residual_amplitude
 from .simclock import COMMAND_TOLERANCE, NOW_TOLERANCE_S
 

@@ -24,11 +24,12 @@ tracked swing against time.
 import sys
 
 from input_shaper_ros.design_cli import OneLineParser
+from input_shaper_ros.pendulum import natural_frequency_hz
 import numpy as np
 
 from .analysis import (check_length, DESIGN_FREQUENCY_HZ, ExperimentError, parse_spec,
                        theoretical_vibration, UNSHAPED_PARAMETERS)
-from .dynamics import DESIGN_LENGTH, natural_frequency_hz
+from .dynamics import DESIGN_LENGTH
 from .rig import Rig
 
 #: The demo's shapers: a positive one, a unity-magnitude one, a robust SNA-SI.

@@ -66,43 +66,20 @@ Integration is classic RK4 with a fixed step no longer than ``max_step``
 command changes (held between calls) fall on step boundaries. At 2 ms the
 step is 1/125 of the servo's time constant and 1/600 of the shortest swing
 period: the residual swing agrees with linear theory to well under 0.1 %.
-
-Why this module is a little over ~400 lines: a seventh of it is the model's
-documentation above; the single and the double pendulum share the axes,
-the hoist and the integrator.
 """
 from dataclasses import dataclass
 import math
 
+from input_shaper_ros.pendulum import GRAVITY, length_for_frequency, natural_frequency_hz
 import numpy as np
 
+# GRAVITY and the pendulum's f(L) and L(f) are input_shaper_ros.pendulum's, also named here.
 __all__ = ['GRAVITY', 'DESIGN_LENGTH', 'CraneParams', 'CraneState', 'Crane',
            'natural_frequency_hz', 'length_for_frequency', 'double_pendulum_modes',
            'double_pendulum_frequencies_hz']
 
-#: Standard gravity, m/s^2.
-GRAVITY = 9.80665
-
 #: Cable length of the paper's 0.74 Hz design point, g / (2 pi 0.74)^2 (m).
 DESIGN_LENGTH = GRAVITY / (2.0 * math.pi * 0.74) ** 2
-
-
-def natural_frequency_hz(length, g=GRAVITY):
-    """Small-swing natural frequency of a simple pendulum, sqrt(g / L) / 2 pi (Hz)."""
-    length = np.asarray(length, dtype=float)
-    if np.any(length <= 0):
-        raise ValueError('cable length must be > 0')
-    f = np.sqrt(g / length) / (2.0 * math.pi)
-    return float(f) if f.ndim == 0 else f
-
-
-def length_for_frequency(frequency_hz, g=GRAVITY):
-    """Cable length whose pendulum frequency is `frequency_hz`: g / (2 pi f)^2 (m)."""
-    f = np.asarray(frequency_hz, dtype=float)
-    if np.any(f <= 0):
-        raise ValueError('frequency must be > 0')
-    length = g / (2.0 * math.pi * f) ** 2
-    return float(length) if length.ndim == 0 else length
 
 
 def double_pendulum_modes(cable_length, rigging_length, hook_mass, payload_mass, g=GRAVITY):

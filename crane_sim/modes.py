@@ -24,10 +24,11 @@ fits one sinusoid of unknown frequency (a simple pendulum's swing). No ROS here.
 from dataclasses import dataclass
 import math
 
+from input_shaper_ros.pendulum import GRAVITY, natural_frequency_hz
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
-from .dynamics import CraneParams, double_pendulum_frequencies_hz, GRAVITY, natural_frequency_hz
+from .dynamics import CraneParams, double_pendulum_frequencies_hz
 
 __all__ = ['mode_frequencies_hz', 'ModalFit', 'measure_modes', 'ResidualFit',
            'residual_amplitude']

@@ -52,6 +52,7 @@ from input_shaper_ros.node_processes import (check_alive, cpu_seconds, NodeExite
                                              stop_nodes)
 from input_shaper_ros.shaper_params import NO_MODE2
 from input_shaper_ros.shapers import ShaperDesignError
+from input_shaper_ros.stamps import stamp_seconds
 import numpy as np
 
 from .analysis import (check_executed, ExperimentError, measure_residual, MODE2_PREFIX,
@@ -96,6 +97,9 @@ class Rig:
         With `rigging_length` > 0 the crane is a double pendulum (cable to
         the hook, rigging to the payload, masses in kg); the tracker then
         also reports the hook, and :meth:`move` measures both modes.
+    node_params : sequence of str
+        ``name:=value`` settings given to every node process (after its own);
+        a node ignores one it does not declare.
 
     """
 
@@ -103,7 +107,7 @@ class Rig:
                  velocity=MOVE_VELOCITY, log=None, startup_timeout=30.0, chunk_frames=60,
                  record_truth=False, camera_seed=1, rigging_length=0.0,
                  hook_mass=CraneParams.hook_mass, payload_mass=CraneParams.payload_mass,
-                 record=None):
+                 record=None, node_params=()):
         self.ns = namespace or f'/crane_experiment_{os.getpid()}'
         self.camera_rate_hz = float(camera_rate_hz)
         self.velocity = float(velocity)
@@ -117,6 +121,7 @@ class Rig:
         self.hook_mass, self.payload_mass = float(hook_mass), float(payload_mass)
         self._mode2_set = False   # whether the shaper node was last given a second factor
         self.record = record      # an .mcap path: every topic of the loop is recorded there
+        self.node_params = tuple(node_params)
         self.recorder = None
         self.procs = []           # NodeProcess of each node (PROCESS_NAMES, then any added)
         self.node = None
@@ -130,7 +135,7 @@ class Rig:
         """Return ``--ros-args`` putting a node in the rig's namespace and clock, `params` set."""
         args = ['--ros-args', '-r', f'__ns:={self.ns}', '-r', f'/clock:={self.ns}/clock',
                 '--log-level', 'warn']
-        for p in params:
+        for p in params + self.node_params:
             args += ['-p', p]
         return args
 
@@ -309,7 +314,7 @@ class Rig:
 
     # ------------------------------------------------------------ callbacks
     def _on_clock(self, msg):
-        t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        t = stamp_seconds(msg.clock)
         if self.t_clock is None or t > self.t_clock:   # (a waiting crane re-sends its tick)
             self._shaped_at_clock = len(self.shaped)   # answers to this tick come after
         self.t_clock = t
@@ -318,23 +323,20 @@ class Rig:
         self.shaped.append((time.monotonic(), (msg.linear.x, msg.linear.y, msg.linear.z)))
 
     def _on_position(self, msg):
-        st = msg.header.stamp
-        self.samples.append((st.sec + st.nanosec * 1e-9, msg.point.x, msg.point.y))
+        self.samples.append((stamp_seconds(msg.header.stamp), msg.point.x, msg.point.y))
         self.frames_tracked += 1
 
     def _on_hook(self, msg):
-        st = msg.header.stamp
-        self.hook_samples.append((st.sec + st.nanosec * 1e-9, msg.point.x, msg.point.y))
+        self.hook_samples.append((stamp_seconds(msg.header.stamp), msg.point.x, msg.point.y))
 
     def _on_truth(self, msg):
-        st = msg.header.stamp
         pos = dict(zip(msg.name, msg.position))
-        self.truth.append((st.sec + st.nanosec * 1e-9, pos['hoist'], pos['payload_swing_x'],
+        self.truth.append((stamp_seconds(msg.header.stamp), pos['hoist'], pos['payload_swing_x'],
                            pos['payload_swing_y']))
 
     def _on_swing(self, msg):
-        st, v = msg.header.stamp, msg.vector
-        self.swings.append((st.sec + st.nanosec * 1e-9, v.x, v.y, v.z))
+        v = msg.vector
+        self.swings.append((stamp_seconds(msg.header.stamp), v.x, v.y, v.z))
 
     def _on_executed(self, msg):
         self.reports.append(report_sections(msg.layout.dim, msg.data))

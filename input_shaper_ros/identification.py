@@ -12,30 +12,13 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
+
 """
-Identify the swing mode from one recorded move, and the cable-length model.
+Identify the swing mode from one recorded move, in three steps.
 
-No ROS here; :mod:`input_shaper_ros.tuner_node` is the adapter.
-
-Grey-box model
---------------
-The payload's displacement x relative to the suspension point (what a
-camera on the trolley sees, metres) obeys the linearised pendulum driven by
-the trolley's acceleration a = v'::
-
-    x'' + 2 z w x' + w^2 x = -b a(t)
-
-with natural frequency w = 2 pi f, damping ratio z and gain b (1 for a point
-mass on a cable; fitted, so a camera scale error does not bias f). The
-input is the measured axis *position* (an encoder, ``joint_states``): its
-cubic spline is smooth where the servo is, and its derivative is the
-velocity v on a uniform grid a few milliseconds fine. (Interpolating a
-velocity sampled at the camera's 30 Hz linearly instead biases f by up to
-1 % after a well-shaped move, whose residual is a near-cancellation.) In
-terms of v the transfer function is ``X(s) / V(s) = -b s / (s^2 + 2 z w s
-+ w^2)``: v, linear between grid points (a first-order hold, discretised
-exactly with a matrix exponential), is filtered by the resulting
-second-order recursion (``scipy.signal.lfilter``).
+No ROS here; :mod:`input_shaper_ros.tuner_node` is the adapter. The model
+is :mod:`input_shaper_ros.swing_model`'s linearised pendulum driven by the
+measured axis velocity.
 
 The record is the whole move, transient included: a well-shaped move leaves
 almost no residual swing, but the swing *during* the move is large and its
@@ -43,45 +26,41 @@ shape fixes w and z. It should start a second or so *before* the move: the
 frames of the settled payload pin its initial state, which otherwise trades
 off against the small residual after a well-shaped move (at 1.57 m, after
 UM-ZV at the crane's own frequency, a 1 s lead-in takes the frequency's
-standard deviation from 0.8 % to 0.12 %). Per axis the fit has four linear parameters: the gain
-b, two for the initial swing state (a damped cosine and sine: whatever the
-payload did before the record) and a constant camera offset. These are
-eliminated by separable least squares (variable projection, Golub and
-Pereyra): for each (f, z) they are solved exactly, and
-``scipy.optimize.least_squares`` minimises the projected residual over
-(f, z), from the best point of a coarse frequency grid. The covariance of
-(f, z) is ``s^2 (J^T J)^-1`` with J the Jacobian of the projected residual
-at the optimum (to first order the marginal covariance, the linear
-parameters integrated out) and s^2 the residual variance.
+standard deviation from 0.8 % to 0.12 %).
 
-Variable length
----------------
-While the hoist moves, w changes during the record and this constant-w
-model does not hold; :func:`identify_swing` refuses such a record
-(:class:`IdentificationError`, reason "hoisting") and the frequency is then
-*scheduled* from the cable length by :class:`LengthModel`::
+1. :func:`check_record`: the record is checked (finite, enough frames, few
+   missing, no long gap, axes covering the frames, no hoist, an
+   excitation) and put on a uniform grid.
+2. :func:`fit_swing`: the linear parameters of each (f, z) are eliminated
+   by separable least squares (variable projection, Golub and Pereyra):
+   for each (f, z) they are solved exactly, and
+   ``scipy.optimize.least_squares`` minimises the projected residual over
+   (f, z), from the best point of a coarse frequency grid. The covariance
+   of (f, z) is ``s^2 (J^T J)^-1`` with J the Jacobian of the projected
+   residual at the optimum (to first order the marginal covariance, the
+   linear parameters integrated out) and s^2 the residual variance.
+3. :func:`accept_fit`: the estimate is believed only off the search
+   range's edges, over enough periods, with the model explaining the swing
+   and both parameters well determined.
 
-    f(L) = sqrt(g / (L + l0)) / (2 pi)
-
-with the offset l0 (hook, rigging, payload centre below the measured
-cable) fitted from the estimates made at the lengths seen so far.
-
-Why over ~400 lines: mostly explanation; the model, its discretisation and
-each refusal are described where they are coded.
+:func:`identify_swing` runs the three. Each refusal is an
+:class:`IdentificationError` with a one-line reason. While the hoist moves
+the frequency changes during the record and the constant-frequency model
+does not hold: such a record is refused ("hoisting") and the frequency is
+scheduled from the cable length instead
+(:class:`input_shaper_ros.pendulum.LengthModel`).
 """
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 import math
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 from scipy.optimize import least_squares
-from scipy.signal import lfilter
 
-__all__ = ['GRAVITY', 'IdentificationError', 'IdentificationLimits', 'SwingEstimate',
-           'identify_swing', 'pendulum_velocity_response', 'LengthModel']
+from .pendulum import LengthModel  # noqa: F401 (the tuner takes it from here)
+from .swing_model import discrete_response, pendulum_velocity_response, SwingRecord  # noqa: F401
 
-#: Standard gravity, m/s^2.
-GRAVITY = 9.80665
+__all__ = ['IdentificationError', 'IdentificationLimits', 'SwingEstimate', 'CheckedRecord',
+           'SwingFit', 'check_record', 'fit_swing', 'accept_fit', 'identify_swing']
 
 #: Longest step of the grid the pendulum is simulated on, s.
 _GRID_STEP_S = 0.005
@@ -181,128 +160,62 @@ class SwingEstimate:
         return self.frequency_std_hz / self.frequency_hz
 
 
-def _discrete_response(omega, zeta, h):
+@dataclass(frozen=True)
+class CheckedRecord:
     """
-    Return lfilter (b, a) of X/V = -s / (s^2 + 2 z w s + w^2), first-order hold, step h.
+    A record that passed :func:`check_record`, on its uniform grid.
 
-    State s = (y, y') with y'' + 2 z w y' + w^2 y = -v and x = y', so
-    ``s' = A s + B v`` with ``A = [[0, 1], [-w^2, -2 z w]]``, ``B = (0, -1)``.
-    Over one step with v linear between samples (v_k + r t, r = dv / h)::
+    Attributes
+    ----------
+    swing : SwingRecord
+        Frames, axis velocity on the grid, design matrices and residual.
+    n_frames : int
+        Frames in the record.
+    span_s : float
+        Time from the first to the last frame, s.
+    cable_length_m : float or None
+        Mean cable length over the record, when given.
 
-        s_{k+1} = Phi s_k + Psi B v_k + (h Psi - h A^-1 Phi + A^-1 Psi) B r,
-        Phi = e^{A h},  Psi = A^-1 (Phi - I)
-
-    i.e. ``s_{k+1} = Phi s_k + G0 v_k + G1 v_{k+1}``, whose transfer function
-    to x = s[1] is ``N(z) / det(zI - Phi)``. In closed form (the matrix
-    exponential of the underdamped oscillator) rather than with
-    ``scipy.linalg.expm``, whose LAPACK calls crawl on a loaded machine.
-    `omega` and `zeta` (< 1) broadcast: b and a have their shape plus a last
-    axis of 3.
     """
-    w, z = np.broadcast_arrays(np.asarray(omega, dtype=float), np.asarray(zeta, dtype=float))
-    sigma = z * w
-    wd = w * np.sqrt(1.0 - z * z)
-    decay, c, s = np.exp(-sigma * h), np.cos(wd * h), np.sin(wd * h)
-    p00, p01 = decay * (c + s * sigma / wd), decay * s / wd
-    p10, p11 = -decay * s * w * w / wd, decay * (c - s * sigma / wd)
 
-    def a_inv(x0, x1):          # A^-1 = [[-2 sigma, -1], [w^2, 0]] / w^2
-        return (-2.0 * sigma * x0 - x1) / (w * w), x0
-
-    # Only column 1 of each matrix is needed: B = -e_1.
-    psi = a_inv(p01, p11 - 1.0)
-    a_inv_phi = a_inv(p01, p11)
-    a_inv_psi = a_inv(*psi)
-    gamma_v = [-psi[i] for i in (0, 1)]
-    gamma_r = [-(h * psi[i] - h * a_inv_phi[i] + a_inv_psi[i]) / h for i in (0, 1)]
-    g0 = [gamma_v[i] - gamma_r[i] for i in (0, 1)]
-    g1 = gamma_r
-    b = np.stack([g1[1], p10 * g1[0] + g0[1] - p00 * g1[1], p10 * g0[0] - p00 * g0[1]], axis=-1)
-    a = np.stack([np.ones_like(p00), -(p00 + p11), p00 * p11 - p01 * p10], axis=-1)
-    return b, a
+    swing: SwingRecord
+    n_frames: int
+    span_s: float
+    cable_length_m: float = None
 
 
-def pendulum_velocity_response(velocity, h, frequency_hz, damping_ratio=0.0, _filter=None):
+@dataclass(frozen=True)
+class SwingFit:
     """
-    Swing displacement (m) forced by an axis velocity sampled every `h` s, from rest.
+    The least-squares fit of one record (:func:`fit_swing`), not yet accepted.
 
-    The linearised pendulum's response (gain 1) to `velocity` linearly
-    interpolated between samples; the velocity before the first sample is
-    taken as its first value (a steady coast leaves the payload at rest).
+    Attributes
+    ----------
+    frequency_hz, frequency_std_hz : float
+        Natural frequency and its standard deviation, Hz.
+    damping_ratio, damping_std : float
+        Damping ratio and its standard deviation.
+    coefficients : list of ndarray
+        Linear parameters per axis (gain first on an excited axis, offset last).
+    signal_rms_m : float
+        RMS of the fitted swing (offsets removed), m.
+    rms_residual_m : float
+        RMS of the fit residual, m.
+
     """
-    v = np.asarray(velocity, dtype=float)
-    b, a = _filter if _filter is not None else _discrete_response(
-        2.0 * math.pi * frequency_hz, damping_ratio, h)
-    return lfilter(b, a, v - v[..., :1], axis=-1)
 
-
-def _linear_least_squares(a, y):
-    """
-    Return argmin |a c - y| for a few well-scaled columns: normal equations, columns normalised.
-
-    (``np.linalg.lstsq`` goes through a threaded LAPACK SVD that takes 10x
-    longer on a loaded two-core machine; four unit columns keep the normal
-    equations well conditioned.)
-    """
-    scale = np.sqrt(np.einsum('ij,ij->j', a, a))
-    scale[scale == 0.0] = 1.0
-    an = a / scale
-    return np.linalg.solve(an.T @ an, an.T @ y) / scale
-
-
-class _Record:
-    """A checked record on a uniform grid, and the variable-projection residual."""
-
-    def __init__(self, frame_times, displacement, axis_times, axis_positions, grid_step):
-        self.t = frame_times - frame_times[0]
-        self.y = displacement                          # (k, N)
-        self.h = grid_step
-        n_grid = int(math.ceil(self.t[-1] / grid_step - 1e-9)) + 1
-        self.t_grid = np.arange(n_grid) * grid_step
-        self.on_grid = np.allclose(self.t / grid_step, np.round(self.t / grid_step), atol=1e-6)
-        self.index = np.round(self.t / grid_step).astype(int)
-        # The velocity as the derivative of a cubic spline through the measured
-        # positions: sampled at the camera's rate, linear interpolation of the
-        # velocity itself biases f by up to 1 % after a well-shaped move.
-        spline = CubicSpline(axis_times - frame_times[0], axis_positions, axis=1)
-        self.u = spline(self.t_grid, 1)
-        # An axis whose velocity never changes has no forced column.
-        self.forced_axes = [np.ptp(u) > 1e-12 for u in self.u]
-
-    def design(self, f, zeta, _filter=None):
-        """Design matrices (one per axis) for the linear parameters at (f, zeta)."""
-        w = 2.0 * math.pi * f
-        wd = w * math.sqrt(max(1.0 - zeta * zeta, 1e-12))
-        decay = np.exp(-zeta * w * self.t)
-        homogeneous = [decay * np.cos(wd * self.t), decay * np.sin(wd * self.t),
-                       np.ones_like(self.t)]
-        forced = pendulum_velocity_response(self.u, self.h, f, zeta, _filter)
-        mats = []
-        for j, excited in enumerate(self.forced_axes):
-            cols = list(homogeneous)
-            if excited:
-                x = forced[j][self.index] if self.on_grid else np.interp(self.t, self.t_grid,
-                                                                         forced[j])
-                cols.insert(0, x)
-            mats.append(np.stack(cols, axis=1))
-        return mats
-
-    def solve(self, f, zeta, _filter=None):
-        """Linear parameters and residual (stacked over axes) at (f, zeta)."""
-        coefs, res = [], []
-        for a, y in zip(self.design(f, zeta, _filter), self.y):
-            coefs.append(_linear_least_squares(a, y))
-            res.append(y - a @ coefs[-1])
-        return coefs, np.concatenate(res)
-
-    @property
-    def n_linear(self):
-        return sum(4 if e else 3 for e in self.forced_axes)
+    frequency_hz: float
+    frequency_std_hz: float
+    damping_ratio: float
+    damping_std: float
+    coefficients: list
+    signal_rms_m: float
+    rms_residual_m: float
 
 
 def _coarse_minimum(rec, grid):
     """Return the grid frequency of least projected cost (undamped)."""
-    bs, as_ = _discrete_response(2.0 * math.pi * grid, 0.0, rec.h)
+    bs, as_ = discrete_response(2.0 * math.pi * grid, 0.0, rec.h)
     costs = [float(np.sum(rec.solve(f, 0.0, (b, a))[1] ** 2)) for f, b, a in zip(grid, bs, as_)]
     return float(grid[int(np.argmin(costs))])
 
@@ -317,47 +230,18 @@ def _as_axes(values, n, what):
     return arr.T
 
 
-def identify_swing(frame_times, displacement, axis_times, axis_positions, cable_lengths=None,
-                   limits=IdentificationLimits(), frequency_guess_hz=None):
+def check_record(frame_times, displacement, axis_times, axis_positions, cable_lengths=None,
+                 limits=IdentificationLimits()):
     """
-    Natural frequency and damping ratio of the swing from one move.
+    Check a recorded move and put it on a uniform grid (step 1 of :func:`identify_swing`).
 
-    Parameters
-    ----------
-    frame_times : array_like, shape (N,)
-        Camera frame stamps, s, increasing. Frames the tracker lost are
-        simply absent (the gaps are checked against `limits`).
-    displacement : array_like, shape (N,) or (N, k)
-        Payload displacement relative to the suspension point per frame, m,
-        one column per horizontal axis (camera x = bridge, y = trolley).
-    axis_times : array_like, shape (M,)
-        Stamps of the measured axis positions, s; they must cover the frames.
-    axis_positions : array_like, shape (M,) or (M, k)
-        Measured axis positions (bridge, trolley; e.g. ``joint_states``), m,
-        the same axes as `displacement`. The velocity is the derivative of
-        their cubic spline.
-    cable_lengths : array_like, optional
-        Cable lengths seen over the record, m: checked for a hoist, and their
-        mean is reported.
-    limits : IdentificationLimits
-        What a record must hold before its estimate is believed.
-    frequency_guess_hz : float, optional
-        A prior guess (e.g. the length model's): the coarse search starts
-        within a factor 1.5 of it, and widens to the whole range if its best
-        point lies on that window's edge. Only a speed-up: the estimate is
-        the same.
-
-    Returns
-    -------
-    SwingEstimate
+    The arguments are :func:`identify_swing`'s. Returns a :class:`CheckedRecord`.
 
     Raises
     ------
     IdentificationError
-        With a one-line reason when the record cannot identify the mode: a
-        non-finite sample, too few frames or too short, too many frames
-        missing, no excitation, a hoist during the record, a poor fit or an
-        uncertain estimate.
+        A malformed or non-finite record, too few frames, frames missing or a
+        long gap, axes not covering the frames, a hoist, no excitation.
 
     """
     t = np.asarray(frame_times, dtype=float).ravel()
@@ -403,11 +287,28 @@ def identify_swing(frame_times, displacement, axis_times, axis_positions, cable_
                 f'record; the frequency is scheduled from the length model instead')
 
     # A grid a few ms fine: the velocity is smooth on it, and every frame on it.
-    rec = _Record(t, ys, ta, us, period / max(1, math.ceil(period / _GRID_STEP_S)))
+    rec = SwingRecord(t, ys, ta, us, period / max(1, math.ceil(period / _GRID_STEP_S)))
     change = float(np.max(np.ptp(rec.u, axis=1)))
     if change < limits.min_velocity_change:
         raise IdentificationError(f'no excitation: the axis velocity changed by {change:.4f} m/s '
                                   f'(less than {limits.min_velocity_change:g} m/s)')
+    return CheckedRecord(rec, n, span, length)
+
+
+def fit_swing(record, limits=IdentificationLimits(), frequency_guess_hz=None):
+    """
+    Fit (f, z) and their covariance to a :class:`CheckedRecord` (step 2); a :class:`SwingFit`.
+
+    Searches `limits`' ``f_range_hz`` and ``damping_bounds``; `frequency_guess_hz`
+    as in :func:`identify_swing`.
+
+    Raises
+    ------
+    IdentificationError
+        Too few frames for the model's parameters, or a singular Jacobian.
+
+    """
+    rec, n, span = record.swing, record.n_frames, record.span_s
     f_lo, f_hi = limits.f_range_hz
     z_lo, z_hi = limits.damping_bounds
     # Coarse grid (undamped): the projected cost has a minimum about every
@@ -440,6 +341,25 @@ def identify_swing(frame_times, displacement, axis_times, axis_positions, cable_
     offsets = np.concatenate([np.full(n, c[-1]) for c in coefs])
     signal_rms = float(np.sqrt(np.mean((model - offsets) ** 2)))
     noise_rms = float(np.sqrt(np.mean(res ** 2)))
+    return SwingFit(f, f_std, zeta, z_std, coefs, signal_rms, noise_rms)
+
+
+def accept_fit(record, fit, limits=IdentificationLimits()):
+    """
+    Believe `fit` of `record` or refuse it (step 3); the :class:`SwingEstimate`.
+
+    Raises
+    ------
+    IdentificationError
+        An estimate on the edge of the search range, a record shorter than
+        ``min_periods`` periods, a model that does not explain the swing, or
+        a frequency or damping ratio not well determined.
+
+    """
+    f, f_std, zeta, z_std = fit.frequency_hz, fit.frequency_std_hz, fit.damping_ratio, \
+        fit.damping_std
+    span, signal_rms, noise_rms = record.span_s, fit.signal_rms_m, fit.rms_residual_m
+    f_lo, f_hi = limits.f_range_hz
     if not (f_lo * 1.001 < f < f_hi * 0.999):
         raise IdentificationError(f'the frequency estimate {f:.4f} Hz is at the edge of the '
                                   f'search range {f_lo:g}-{f_hi:g} Hz')
@@ -457,70 +377,56 @@ def identify_swing(frame_times, displacement, axis_times, axis_positions, cable_
     if z_std > limits.max_damping_std:
         raise IdentificationError(f'damping not identifiable: {zeta:.4f} +- {z_std:.4f} '
                                   f'(more than {limits.max_damping_std:g})')
-    gains = tuple(float(c[0]) for c, e in zip(coefs, rec.forced_axes) if e)
+    gains = tuple(float(c[0]) for c, e in zip(fit.coefficients, record.swing.forced_axes) if e)
     return SwingEstimate(frequency_hz=f, frequency_std_hz=f_std, damping_ratio=zeta,
                          damping_std=z_std, gain=gains, rms_residual_m=noise_rms,
-                         signal_rms_m=signal_rms, n_frames=n, span_s=span,
-                         cable_length_m=length)
+                         signal_rms_m=signal_rms, n_frames=record.n_frames, span_s=span,
+                         cable_length_m=record.cable_length_m)
 
 
-@dataclass
-class LengthModel:
+def identify_swing(frame_times, displacement, axis_times, axis_positions, cable_lengths=None,
+                   limits=IdentificationLimits(), frequency_guess_hz=None):
     """
-    f(L) = sqrt(g / (L + l0)) / 2 pi, with the offset l0 fitted from estimates.
-
-    Each estimate (cable length L_i, frequency f_i +- s_i) is an effective
-    pendulum length ``g / (2 pi f_i)^2 = L_i + l0`` with standard deviation
-    ``2 (g / (2 pi f_i)^2) s_i / f_i``; l0 is their weighted least-squares
-    fit (the inverse-variance weighted mean of ``g / (2 pi f_i)^2 - L_i``).
-    Until an estimate comes, l0 is `prior_offset_m`.
+    Natural frequency and damping ratio of the swing from one move.
 
     Parameters
     ----------
-    prior_offset_m : float
-        l0 before any estimate, m.
-    max_estimates : int
-        Only the newest estimates count (a payload change moves l0).
-    g : float
+    frame_times : array_like, shape (N,)
+        Camera frame stamps, s, increasing. Frames the tracker lost are
+        simply absent (the gaps are checked against `limits`).
+    displacement : array_like, shape (N,) or (N, k)
+        Payload displacement relative to the suspension point per frame, m,
+        one column per horizontal axis (camera x = bridge, y = trolley).
+    axis_times : array_like, shape (M,)
+        Stamps of the measured axis positions, s; they must cover the frames.
+    axis_positions : array_like, shape (M,) or (M, k)
+        Measured axis positions (bridge, trolley; e.g. ``joint_states``), m,
+        the same axes as `displacement`. The velocity is the derivative of
+        their cubic spline.
+    cable_lengths : array_like, optional
+        Cable lengths seen over the record, m: checked for a hoist, and their
+        mean is reported.
+    limits : IdentificationLimits
+        What a record must hold before its estimate is believed.
+    frequency_guess_hz : float, optional
+        A prior guess (e.g. the length model's): the coarse search starts
+        within a factor 1.5 of it, and widens to the whole range if its best
+        point lies on that window's edge. Only a speed-up: the estimate is
+        the same.
+
+    Returns
+    -------
+    SwingEstimate
+
+    Raises
+    ------
+    IdentificationError
+        With a one-line reason when the record cannot identify the mode: a
+        non-finite sample, too few frames or too short, too many frames
+        missing, no excitation, a hoist during the record, a poor fit or an
+        uncertain estimate.
 
     """
-
-    prior_offset_m: float = 0.0
-    max_estimates: int = 20
-    g: float = GRAVITY
-    _points: list = field(default_factory=list, repr=False)
-
-    def add(self, cable_length_m, frequency_hz, frequency_std_hz):
-        """Add one estimate made at `cable_length_m`."""
-        values = (float(cable_length_m), float(frequency_hz), float(frequency_std_hz))
-        if not all(math.isfinite(v) for v in values) or min(values[:2]) <= 0 \
-                or values[2] <= 0:
-            raise ValueError(f'a length-model point needs L > 0, f > 0 and std > 0, '
-                             f'got {values}')
-        self._points.append(values)
-        del self._points[:-self.max_estimates]
-
-    def __len__(self):
-        return len(self._points)
-
-    def clear(self):
-        self._points.clear()
-
-    def offset(self):
-        """(l0, its standard deviation) in m; the std is inf before any estimate."""
-        if not self._points:
-            return float(self.prior_offset_m), math.inf
-        lengths, f, s = (np.array(c) for c in zip(*self._points))
-        effective = self.g / (2.0 * math.pi * f) ** 2
-        weights = 1.0 / (2.0 * effective * s / f) ** 2
-        l0 = float(np.sum(weights * (effective - lengths)) / np.sum(weights))
-        return l0, float(1.0 / math.sqrt(np.sum(weights)))
-
-    def frequency_hz(self, cable_length_m):
-        """Predicted natural frequency at `cable_length_m`, Hz."""
-        l0, _ = self.offset()
-        total = float(cable_length_m) + l0
-        if not (math.isfinite(total) and total > 0.0):
-            raise ValueError(f'no pendulum at cable length {cable_length_m!r} m '
-                             f'(offset {l0:.3f} m)')
-        return math.sqrt(self.g / total) / (2.0 * math.pi)
+    record = check_record(frame_times, displacement, axis_times, axis_positions, cable_lengths,
+                          limits)
+    return accept_fit(record, fit_swing(record, limits, frequency_guess_hz), limits)

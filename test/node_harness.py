@@ -32,6 +32,7 @@ from geometry_msgs.msg import Twist, TwistStamped
 from input_shaper_ros import node_processes
 from input_shaper_ros.node_processes import check_alive, NodeExited
 from input_shaper_ros.node_processes import stop_node  # noqa: F401 (the tests take it here)
+from input_shaper_ros.stamps import make_stamp, stamp_ns
 from rcl_interfaces.msg import ParameterEvent
 from rcl_interfaces.srv import (DescribeParameters, GetParameters, SetParameters,
                                 SetParametersAtomically)
@@ -106,7 +107,8 @@ def domain_of(k):
 
 
 def to_time(ns):
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    """Return a builtin_interfaces Time of `ns` nanoseconds."""
+    return make_stamp(Time, ns)
 
 
 def twist_values(msg):
@@ -217,7 +219,7 @@ class Client:
             self.spin_until(lambda: any(e.node == self.fqn for e in self.events),
                             'a parameter event')
             stamp = [e.stamp for e in self.events if e.node == self.fqn][-1]
-            if stamp.sec * 1_000_000_000 + stamp.nanosec == ns:
+            if stamp_ns(stamp) == ns:
                 self.clock_confirmed = True
                 return
             self.set_clock(ns)
@@ -313,7 +315,7 @@ class TwistRig:
         for m in self.c.twists[len(self.outputs):]:
             if self.c.stamped:           # stamped with the node's clock at the output
                 stamp = m.header.stamp
-                assert stamp.sec * 1_000_000_000 + stamp.nanosec == self.c.now_ns
+                assert stamp_ns(stamp) == self.c.now_ns
                 self.frames.append(m.header.frame_id)
             self.outputs.append((self.c.now_ns, twist_values(m)))
 

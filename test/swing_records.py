@@ -18,13 +18,15 @@ Records of simulated moves as the tuner sees them, made offline (no ROS).
 The real crane dynamics (:class:`crane_sim.dynamics.Crane`), the camera
 renderer with its pixel noise and the OpenCV tracker, run in one process:
 the frames the tracker locates and the axis positions and velocities the
-crane reports, at the rates of the experiment rig (30 Hz each).
+crane reports, at the rates of the experiment rig (30 Hz each). With
+``truth_noise_m`` the frames are the true payload offset plus Gaussian
+noise instead, with no camera (and no OpenCV).
 """
 from dataclasses import dataclass
 
 from crane_sim.camera import PayloadRenderer, PinholeCamera
-from crane_sim.dynamics import Crane, CraneParams, natural_frequency_hz
-from crane_sim.tracker import PayloadTracker
+from crane_sim.dynamics import Crane, CraneParams
+from input_shaper_ros.pendulum import natural_frequency_hz
 import numpy as np
 
 CAM = PinholeCamera()
@@ -54,11 +56,16 @@ class SimulatedCrane:
     report there.
     """
 
-    def __init__(self, length, damping_ratio=0.0, seed=1, noise_std=2.0):
+    def __init__(self, length, damping_ratio=0.0, seed=1, noise_std=2.0, truth_noise_m=None):
         self.crane = Crane(CraneParams(length=length, swing_damping_ratio=damping_ratio,
                                        max_step=0.004))
-        self.renderer = PayloadRenderer(CAM, seed=seed, noise_std=noise_std)
-        self.tracker = PayloadTracker(CAM)
+        self.truth_noise_m = truth_noise_m
+        if truth_noise_m is None:
+            from crane_sim.tracker import PayloadTracker      # OpenCV
+            self.renderer = PayloadRenderer(CAM, seed=seed, noise_std=noise_std)
+            self.tracker = PayloadTracker(CAM)
+        else:
+            self.rng = np.random.default_rng(seed)
         self.events = []         # (time, bridge dv, hoist rate or None)
         self.k = 0               # samples taken
         self.level = 0.0         # bridge velocity after the queued changes
@@ -93,7 +100,10 @@ class SimulatedCrane:
         s = self.crane.state
         axes = (ts, s.x, s.y, s.length, s.vx, s.vy)
         frame = None
-        if camera:
+        if camera and self.truth_noise_m is not None:
+            x, y = self.crane.payload_offset()[:2] + self.rng.normal(0.0, self.truth_noise_m, 2)
+            frame = (ts, x, y)
+        elif camera:
             res = self.tracker.locate(self.renderer.render(self.crane.payload_offset()),
                                       range_m=s.length)
             if res is not None:
@@ -102,15 +112,18 @@ class SimulatedCrane:
 
 
 def simulate_move(length, shaper=None, damping_ratio=0.0, periods=2.0, settle=0.4, seed=1,
-                  start=3.0, hoist_rate=0.0, noise_std=2.0, velocity=VELOCITY, preroll=1.0):
+                  start=3.0, hoist_rate=0.0, noise_std=2.0, velocity=VELOCITY, preroll=1.0,
+                  truth_noise_m=None):
     """
     One bridge velocity step 0 -> `velocity`, shaped by `shaper` (None: unshaped).
 
     The camera runs from `preroll` s before `start` (the step) to the
     shaper's last impulse plus `settle` plus `periods` swing periods, as
     the tuner records a move (the lead-in pins the payload's initial state).
+    With `truth_noise_m` (m) the frames are the true payload offset plus
+    that noise (no camera, no OpenCV).
     """
-    sim = SimulatedCrane(length, damping_ratio, seed, noise_std)
+    sim = SimulatedCrane(length, damping_ratio, seed, noise_std, truth_noise_m)
     f = natural_frequency_hz(length)
     duration = 0.0 if shaper is None else shaper.duration
     end = start + duration + settle + periods / f

@@ -22,6 +22,7 @@ import time
 
 from geometry_msgs.msg import Vector3
 from input_shaper_ros.node_processes import start_node
+from input_shaper_ros.stamps import stamp_seconds
 import pytest
 import rclpy
 from rclpy.node import Node
@@ -42,8 +43,8 @@ def test_free_running_clock_topics_and_clean_exit(sig):
     try:
         node = Node('probe', namespace=ns)
         got = {'clock': [], 'js': [], 'img': 0}
-        node.create_subscription(Clock, 'clock', lambda m: got['clock'].append(
-            m.clock.sec + m.clock.nanosec * 1e-9), 10)
+        node.create_subscription(Clock, 'clock',
+                                 lambda m: got['clock'].append(stamp_seconds(m.clock)), 10)
         node.create_subscription(JointState, 'joint_states', lambda m: got['js'].append(m), 10)
         node.create_subscription(Image, 'camera/image_raw',
                                  lambda m: got.__setitem__('img', got['img'] + 1),
@@ -126,8 +127,8 @@ class ScheduledCrane:
         self.node = Node('driver', namespace=self.ns)
         self.clock, self.reports = [], []
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.node.create_subscription(Clock, 'clock', lambda m: self.clock.append(
-            m.clock.sec + m.clock.nanosec * 1e-9), reliable)
+        self.node.create_subscription(
+            Clock, 'clock', lambda m: self.clock.append(stamp_seconds(m.clock)), reliable)
         self.node.create_subscription(Float64MultiArray, 'sim/executed', lambda m: self.reports
                                       .append(report_sections(m.layout.dim, m.data)), reliable)
         self._sched = self.node.create_publisher(Float64MultiArray, 'sim/schedule', 10)

@@ -38,6 +38,7 @@ MATH_MODULES = (
     'input_shaper_ros.streaming', 'input_shaper_ros.command_stream',
     'input_shaper_ros.shaper_params', 'input_shaper_ros.design_worker',
     'input_shaper_ros.design_cli', 'input_shaper_ros.figures', 'input_shaper_ros.node_processes',
+    'input_shaper_ros.stamps',
     'crane_sim.dynamics', 'crane_sim.camera', 'crane_sim.tracker', 'crane_sim.analysis',
     'crane_sim.simclock',
 )

@@ -18,6 +18,7 @@ import uuid
 
 from crane_sim import bag
 from crane_sim.recorder import LOOP_TOPICS, message_class, TopicRecorder
+from input_shaper_ros.stamps import stamp_ns
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
@@ -150,8 +151,7 @@ def test_crane_demo_records_every_topic_of_the_loop(tmp_path):
                                                       'hook') else name[-1]
             by_topic[key] = by_topic.get(key, 0) + 1
             if key in ('camera/image_raw', 'payload/position', 'payload/swing'):
-                stamps.setdefault(key, set()).add(msg.header.stamp.sec * 10 ** 9
-                                                  + msg.header.stamp.nanosec)
+                stamps.setdefault(key, set()).add(stamp_ns(msg.header.stamp))
     expected = {'cmd_vel', 'cmd_vel_shaped', 'joint_states', 'camera/image_raw',
                 'camera/camera_info', 'payload/position', 'payload/swing',
                 'input_shaper/active_shaper', 'clock'}

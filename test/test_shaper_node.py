@@ -26,6 +26,7 @@ import time
 from exact_travel import impulses, node_events, replay
 from geometry_msgs.msg import Twist, TwistStamped
 from input_shaper_ros.shapers import design_shaper
+from input_shaper_ros.stamps import stamp_ns
 from node_harness import (active, Client, design_events, diag_counter, make_twist, PERIOD_NS,
                           private_ns, reference, start_node, stop_node, T0_NS, to_time, TwistRig)
 import numpy as np
@@ -152,7 +153,7 @@ class JointRig(TwistRig):
         c.spin_until(lambda: len(c.joints) >= target, what)
         assert len(c.joints) == target, f'extra output while waiting for {what}'
         for m in c.joints[len(self.outputs):]:
-            ns = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+            ns = stamp_ns(m.header.stamp)
             assert ns == c.now_ns            # the output is stamped with the node's clock
             self.outputs.append((ns, list(m.name), list(m.position), list(m.velocity)))
 
@@ -717,7 +718,7 @@ def test_on_the_wall_clock_outputs_are_stamped_with_the_time_they_were_evaluated
     outs = []               # (sequence, source timestamp, stamp, frame, linear.x)
     client.node.create_subscription(TwistStamped, 'cmd_vel_shaped', lambda m, info: outs.append(
         (info['publication_sequence_number'], info['source_timestamp'],
-         m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, m.header.frame_id,
+         stamp_ns(m.header.stamp), m.header.frame_id,
          m.twist.linear.x)), 1000)
     plan = [0.4, 0.2, 0.4, 0.0, 0.3, 0.0]
     sent = []

@@ -30,6 +30,7 @@ import time
 from crane_sim.dynamics import natural_frequency_hz
 from input_shaper_ros.node_processes import child_env, start_node
 from input_shaper_ros.shapers import design_shaper
+from input_shaper_ros.stamps import make_stamp, seconds_ns
 from node_harness import private_ns, ROOT, stop_node
 import numpy as np
 import pytest
@@ -130,8 +131,7 @@ class Crane:
 
 def _time(t):
     from builtin_interfaces.msg import Time
-    ns = int(round(t * 1e9))
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    return make_stamp(Time, seconds_ns(t))
 
 
 def play_move(crane, sim, shaper, frames=lambda f: f, rest=1.5, after=9.0, to=None):

@@ -25,6 +25,7 @@ import time
 
 from crane_sim.camera import payload_in_camera, PinholeCamera, swing_from_payload
 from input_shaper_ros.node_processes import child_env, start_node
+from input_shaper_ros.stamps import set_stamp, stamp_ns
 import numpy as np
 import pytest
 
@@ -102,7 +103,7 @@ class Harness:
 
     def _keeper(self, store):
         def keep(msg):
-            t = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            t = stamp_ns(msg.header.stamp)
             if t >= self.min_stamp:
                 store[t] = msg
         return keep
@@ -153,7 +154,7 @@ class Harness:
 
     def publish_state(self, t_ns, length, sx, sy, clock=False, hook=None):
         msg = self.JointState()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        set_stamp(msg.header.stamp, t_ns)
         msg.name = ['bridge', 'trolley', 'hoist', 'payload_swing_x', 'payload_swing_y']
         msg.position = [0.0, 0.0, float(length), float(sx), float(sy)]
         if hook is not None:            # a double pendulum's, as the crane reports it
@@ -371,14 +372,14 @@ def test_tracker_node_callbacks_in_process():
 
         def state(t_ns, length):
             m = JointState(name=['hoist'], position=[length])
-            m.header.stamp.sec, m.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+            set_stamp(m.header.stamp, t_ns)
             return m
 
         def frame(t_ns, length):
             img = renderer.render(payload_in_camera(length, 0.1, -0.05))
             m = Image(height=120, width=160, encoding='mono8', step=160,
                       data=array.array('B', img.tobytes()))
-            m.header.stamp.sec, m.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+            set_stamp(m.header.stamp, t_ns)
             return m
 
         node._on_state(state(1_000_000_000, 0.8))
