@@ -15,7 +15,7 @@
 """
 The soak benchmark in CI: nothing lost, the envelope, exact travel, the debt paid, memory.
 
-Runs ``test/benchmarks/bench_soak.py --duration 40 --input-rate 250`` (real
+Runs ``python -m benchmarks.bench_soak --duration 40 --input-rate 250`` (real
 shaper node, relay, sender and retuner processes; four 10.5 s moves with a
 retune every 0.5 s, keep_travel on, then a settle tail of four moves
 without retunes) and asserts its figures. Every reader and writer on
@@ -52,17 +52,19 @@ import sys
 import pytest
 
 pytestmark = [pytest.mark.slow, pytest.mark.ros]
-BENCH = pathlib.Path(__file__).resolve().parent / 'benchmarks' / 'bench_soak.py'
+TEST_DIR = pathlib.Path(__file__).resolve().parent
 
 
 @pytest.fixture(scope='module')
 def soak(tmp_path_factory):
     out = tmp_path_factory.mktemp('soak') / 'soak.json'
     # Its own process group: on a timeout its node, relay and sender go too.
-    proc = subprocess.Popen([sys.executable, str(BENCH), '--duration', '40', '--warmup', '15',
-                             '--input-rate', '250', '--json', str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(TEST_DIR.parent), str(TEST_DIR)] + [p for p in [os.environ.get('PYTHONPATH')] if p]))
+    proc = subprocess.Popen([sys.executable, '-m', 'benchmarks.bench_soak', '--duration', '40',
+                             '--warmup', '15', '--input-rate', '250', '--json', str(out)],
+                            cwd=TEST_DIR.parent, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
         stdout, stderr = proc.communicate(timeout=240)
     except subprocess.TimeoutExpired:

@@ -15,7 +15,7 @@
 """
 Design benchmark: time per design (cold caches) and what each design achieves.
 
-    .venv/bin/python test/benchmarks/bench_design.py [--repeats 20] [--restarts 40]
+    PYTHONPATH=test .venv/bin/python -m benchmarks.bench_design [--repeats 20] [--restarts 40]
 
 Prints, per method, design time (median, p95, ms) and the result's duration
 (periods), I(5 %) and high-mode excitation; then the SI family against a

@@ -15,7 +15,7 @@
 """
 Benchmark: the paper's full crane sweep in simulation, timed, with its figures.
 
-    .venv/bin/python test/benchmarks/bench_experiment.py [OUT_DIR] [--trials N]
+    PYTHONPATH=test .venv/bin/python -m benchmarks.bench_experiment [OUT_DIR] [--trials N]
 
 Runs the eight shapers of the paper's figures 12-17 (UM-ZV, UM-ZVD, UM-EI,
 2-hump UM-EI, UM-SI, SNA-SI with A_max 0.25 / 0.5 / 0.75, SI ones at
@@ -35,12 +35,9 @@ import os
 import sys
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-sys.path.insert(0, ROOT)
-
-from crane_sim.analysis import max_deviation, PAPER_LENGTHS, PAPER_SHAPERS, parse_spec  # noqa: E402,E501
-from crane_sim.experiment import plot_results, run_experiment  # noqa: E402
-from crane_sim.rig import Rig  # noqa: E402
+from crane_sim.analysis import max_deviation, PAPER_LENGTHS, PAPER_SHAPERS, parse_spec  # noqa: E501
+from crane_sim.experiment import plot_results, run_experiment
+from crane_sim.rig import Rig
 
 
 def main():

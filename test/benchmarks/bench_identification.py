@@ -15,7 +15,7 @@
 """
 Identification benchmark: time per move and accuracy, against a residual-sinusoid fit.
 
-    PYTHONPATH=. .venv/bin/python test/benchmarks/bench_identification.py [--seeds 3]
+    PYTHONPATH=test .venv/bin/python -m benchmarks.bench_identification [--seeds 3]
 
 Records are simulated moves seen by the camera (crane dynamics, renderer,
 tracker; test/swing_records.py) at four cable lengths, undamped and with
@@ -29,18 +29,16 @@ free-residual sinusoid fit the experiment uses to measure vibration
 the shaped command): time per move (median, p95, ms) and frequency error.
 """
 import argparse
-import os
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # test/
 
-from crane_sim.dynamics import natural_frequency_hz  # noqa: E402
-from crane_sim.tracker import residual_amplitude  # noqa: E402
-from input_shaper_ros.identification import IdentificationError, identify_swing  # noqa: E402
-from input_shaper_ros.shapers import design_shaper  # noqa: E402
-import numpy as np  # noqa: E402
-from swing_records import simulate_move  # noqa: E402
+from crane_sim.dynamics import natural_frequency_hz
+from crane_sim.tracker import residual_amplitude
+from input_shaper_ros.identification import IdentificationError, identify_swing
+from input_shaper_ros.shapers import design_shaper
+import numpy as np
+from swing_records import simulate_move
 
 LENGTHS = (0.38, 0.6, 1.0, 1.57)
 SHAPERS = {'unshaped': None, 'zv': design_shaper('zv', 0.74),

@@ -16,7 +16,7 @@
 """
 The shaper node's CPU per input and its full garbage collections, against an older checkout.
 
-    PYTHONPATH=. .venv/bin/python test/benchmarks/bench_input_path.py [--baseline OLD_CHECKOUT]
+    PYTHONPATH=test .venv/bin/python -m benchmarks.bench_input_path [--baseline OLD_CHECKOUT]
         [--inputs 3000] [--repeats 7]
 
 Times, in one process per checkout (the same interpreter, one after the
@@ -45,7 +45,7 @@ import pathlib
 import statistics
 import time
 
-from checkouts import run_in_checkout
+from benchmarks.checkouts import run_in_checkout
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
@@ -112,8 +112,8 @@ def main():
         os._exit(0)     # the node's design worker and DDS threads: no orderly teardown needed
 
     def run(checkout):
-        out = run_in_checkout(checkout, [__file__, '--json', '--inputs', str(args.inputs),
-                                         '--repeats', str(args.repeats)])
+        out = run_in_checkout(checkout, ['-m', __spec__.name, '--json', '--inputs',
+                                         str(args.inputs), '--repeats', str(args.repeats)])
         return json.loads(out.strip().splitlines()[-1])
 
     now = run(ROOT)

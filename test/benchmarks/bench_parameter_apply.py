@@ -16,7 +16,7 @@
 """
 Benchmark the shaper node's parameter apply path against rclpy's own, in one run.
 
-    PYTHONPATH=. .venv/bin/python test/benchmarks/bench_parameter_apply.py [--requests 400]
+    PYTHONPATH=test .venv/bin/python -m benchmarks.bench_parameter_apply [--requests 400]
 
 The CPU a request costs the node's process is what the output stream
 competes with for the GIL. Measured from outside (``/proc/<pid>/stat``,
@@ -38,11 +38,8 @@ import sys
 import tempfile
 import time
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / 'test'))
-
-from node_harness import Client, node_env, private_ns, start_node, stop_node  # noqa: E402
-import numpy as np  # noqa: E402
+from node_harness import Client, node_env, private_ns, start_node, stop_node
+import numpy as np
 
 PLAIN = """
 import rclpy

@@ -15,7 +15,7 @@
 """
 Refusal benchmark: requests just past the library's reach, refused cold.
 
-    PYTHONPATH=. .venv/bin/python test/benchmarks/bench_refusals.py [--no-baseline]
+    PYTHONPATH=test .venv/bin/python -m benchmarks.bench_refusals [--no-baseline]
 
 Every request is timed in this process with every cache cleared first
 (designs, refusals, the warm-start and reach tables): a first request.
@@ -39,7 +39,7 @@ import argparse
 import json
 import time
 
-from checkouts import run_in_checkout
+from benchmarks.checkouts import run_in_checkout
 from input_shaper_ros import reach, robust_designs, starting_guesses
 from input_shaper_ros.amplitude_families import family_for
 from input_shaper_ros.band_optimiser import Spec
@@ -137,7 +137,7 @@ def print_ei_refusals(old_checkout):
     now = ei_refusals()
     before = None
     if old_checkout:
-        before = json.loads(run_in_checkout(old_checkout, [__file__, '--ei-json']))
+        before = json.loads(run_in_checkout(old_checkout, ['-m', __spec__.name, '--ei-json']))
     for method, rows in now.items():
         line = f'{method:<12} ' + '  '.join(f'{s:5.2f} ({limit})' for _, s, limit in rows)
         if before:

@@ -15,7 +15,7 @@
 """
 Self-tuning on the simulated crane: the tuned ZV beside the paper's fixed shapers, one run.
 
-    PYTHONPATH=. .venv/bin/python test/benchmarks/bench_self_tuning.py [OUT_DIR] [--moves 3]
+    PYTHONPATH=test .venv/bin/python -m benchmarks.bench_self_tuning [OUT_DIR] [--moves 3]
 
 One rig (shaper node, crane with camera, tracker, shaper_tuner; simulated
 time), one set of unshaped references, then:
@@ -41,14 +41,13 @@ import os
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 
-from crane_sim.analysis import PAPER_LENGTHS, parse_spec  # noqa: E402
-from crane_sim.dynamics import natural_frequency_hz  # noqa: E402
-from crane_sim.rig import Rig  # noqa: E402
-from crane_sim.tuning_session import (measure_references, plot_session,  # noqa: E402
+from crane_sim.analysis import PAPER_LENGTHS, parse_spec
+from crane_sim.dynamics import natural_frequency_hz
+from crane_sim.rig import Rig
+from crane_sim.tuning_session import (measure_references, plot_session,
                                       run_session, TunerLink)
-import numpy as np  # noqa: E402
+import numpy as np
 
 FIXED = ('zv', 'um_si:insensitivity=0.5', 'sna_si:negative_amplitude=0.25,insensitivity=0.5')
 DAMPING = 0.05

@@ -14,81 +14,73 @@
 # limitations under the License.
 
 """
-Benchmark the shaper node against a plain rclpy relay, in one run.
+Benchmark the shaper node against its twin, with an A/A baseline in the same run.
 
-    .venv/bin/python test/benchmarks/bench_shaper_node.py [--seconds 6] [--redesign um_si]
-        [--min-inputs 3000] [--jitter-seconds 20] [--at-work-seconds 10]
-        [--phases latency,jitter,at_work] [--no-redesign] [--null [twin|relay]]
+    PYTHONPATH=test .venv/bin/python -m benchmarks.bench_shaper_node [--quick]
+        [--pairs 6] [--phase-seconds 3] [--min-inputs 500] [--jitter-seconds 4]
+        [--at-work-seconds 10] [--phases latency,jitter,at_work] [--no-redesign]
+        [--redesign um_si|ei] [--no-hog] [--seed 0]
 
-Measures, for the shaper node and for a plain relay node (SingleThreadedExecutor,
-subscribe -> publish in the callback) under the same machine load:
+Three nodes under test run side by side, each in its own process: the
+shaper node, and two twins (``harness`` role ``twin``: a plain rclpy relay
+whose timer, at the same ``publish_rate_hz``, repeats the last input: the
+shaper's structure without its work). A hog process keeps one of the
+machine's cores busy throughout. Measured in phases, one node at a time,
+interleaved: for every rate, --pairs rounds, each a phase of the shaper,
+of twin A and of twin B in an order that rotates round to round, so the
+three see the same machine:
 
-* added latency of the first impulse (send -> receive of the output that
-  carries the input), p50 / p99, at 100 Hz, 500 Hz and 1 kHz input;
-* output period jitter (|interval - period| between timer outputs, p50 / p99)
-  at publish_rate_hz 100 and 500, against a plain rclpy timer publisher run
-  at the same time: between publish instants (DDS source timestamps, the
-  publisher's clock when it published: the node's own timing) and between
-  receptions (what a subscriber sees, the receiver's scheduling included);
-* messages lost;
-* at work (a fresh node, no redesign meanwhile): the paper's 0.74 Hz UM-SI
-  and SNA-SI at 1 kHz input, held in steps of 30-60 ms; for every later
-  impulse of every step, the lateness of the output that first carries it
-  (received - sent - t_i), p50 / p99 / max, against one input period (an
-  output answers every input) plus the relay's 1 kHz latency; the first
-  impulse's latency; every output's value checked exact against the
-  impulses named in it (see decode_at_work);
+* latency of the first impulse (send -> DDS reception of the output that
+  carries the input) at 100 Hz, 500 Hz and 1 kHz input, the timers at
+  100 Hz; a phase is --phase-seconds, and at least --min-inputs inputs;
+* output-period jitter (|interval - period| between timer outputs) with
+  the measured node's timer at 100 Hz, 500 Hz and 1 kHz (the two others'
+  at 1 Hz meanwhile) and an input at 20 Hz, --jitter-seconds a phase;
+  between publish instants (DDS source timestamps, the publisher's clock:
+  the node's own timing) and between receptions (what a subscriber sees).
 
-while (latency and jitter phases) a redesign (UM-SI / SNA-SI by default,
---redesign to switch) is requested from the shaper node every second by a
-separate process.
+Per round, the p99 ratio shaper / twin A, and twin B / twin A (the same
+statistic between identical nodes: what this machine's noise alone
+gives). Per rate, the median of the rounds' ratios with a bootstrap 95 %
+interval (seeded). Goals, for latency and jitter at every rate: median
+<= 1.1 and the interval's upper end <= 1.25. Meanwhile a redesign (UM-SI
+/ SNA-SI at 0.0001 Hz, --redesign ei for closed forms) is requested from
+the shaper every second by a separate process.
 
 How each output is matched to its input: a phase drives a pair of Twist
 channels with (u, u^2) for u = 1, 2, 3, ..., and the shapers are designed
-for 0.0001 Hz, so no impulse but the first is due within a phase (UM-SI's
+for 0.0001 Hz, so no impulse but the first is due within the run (UM-SI's
 second impulse comes after 530 s). An input u = k arriving after u = j then
 changes the pair by A_1 (k - j, k^2 - j^2), whatever A_1 the active shaper
-has, so k = dy / dx - j names the input exactly even when inputs were lost
-on the way; timer outputs repeat the last value. The per-sample cost does
-not depend on the design frequency (it is O(channels x impulses)).
+has (1 for a twin), so k = dy / dx - j names the input exactly even when
+inputs were lost on the way; timer outputs repeat the last value.
 
-Sender (one process for all phases, each phase starting once the node's
-reader has acknowledged it), receiver, nodes and the redesigning client are
-separate processes; relay and shaper phases alternate (--rounds per rate)
-so both see the same load. A latency is the system clock at the publish
-call in the sender to DDS's reception time of the output in the receiver
-(so the receiver's own Python queueing is not counted). The jitter phases
-run on a restarted shaper node, so no earlier input's later impulse falls
-due in them. Raw latencies stay in the run's temporary directory (printed).
+At work (a fresh shaper node): the paper's 0.74 Hz UM-SI and SNA-SI at
+1 kHz input, held in steps of 30-60 ms, while the node is retuned every
+second (to 0.74 Hz x (1 + 1e-9) and back: the same amplitudes, times
+within 2 ns, so every step's impulses stay the ones named). For every
+later impulse of every step, the lateness of the output that first
+carries it (received - sent - t_i); goal: p99 within one output period
+(1 ms: an output answers every 1 kHz input) plus twin A's 1 kHz latency
+p99 in this run; every output's value exact against the impulses named
+in it (see decode_at_work).
 
-A/A runs (--null) put no shaper in the shaper's place, so the ratios show
-what this machine's noise gives when both sides do the same work: 'twin' is
-a plain relay on the shaper's topics whose timer (at the shaper's
-publish_rate_hz) repeats the last input, the shaper's structure without its
-work; 'relay' has no timer in the latency phases, a copy of the relay. No
-redesigns, no at-work phase.
+Nothing lost: every input answered, and no output missed by DDS
+publication sequence number. Exit status 0 if every goal is met. Raw
+latencies stay in the run's temporary directory (printed).
 """
 import argparse
 import json
-import math
-import os
 import pathlib
-import signal
 import subprocess
 import sys
 import tempfile
 import time
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT))
-from input_shaper_ros.shaper_params import PARAMETERS  # noqa: E402
+from benchmarks.harness import (bench_env, bootstrap_median, Hog, machine_load, pair,
+                                percentiles, publication_gaps, Receiver, role_command,
+                                shaper_node_command, start, stop, value)
 
-#: The node's default input_queue_depth: the relay's reader gets the same.
-NODE_INPUT_DEPTH = next(p.default for p in PARAMETERS if p.name == 'input_queue_depth')
-#: The sender's writers and the receiver's readers: no stall of the bench's
-#: own loses a message (a KEEP_LAST writer drops what its reader has not
-#: acknowledged; a reader, what its process has not taken).
-DEEP = 10000
 FREQ = 0.0001
 REDESIGNS = {
     'um_si': [{'method': 'um_si', 'insensitivity': 0.5}, {'method': 'sna_si', 'insensitivity': 0.5,
@@ -96,262 +88,20 @@ REDESIGNS = {
               {'method': 'sna_si', 'insensitivity': 0.5, 'negative_amplitude': 0.25}],
     'ei': [{'method': 'ei'}, {'method': 'zvd'}, {'method': 'um_zv'}, {'method': 'um_ei'}],
 }
-CHANNELS = ['linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z']
-
-
-# ------------------------------------------------------------------ roles
-def role_baseline(args):
-    """Plain rclpy: a relay and a timer publisher, SingleThreadedExecutor."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from geometry_msgs.msg import Twist
-    rclpy.init()
-    depth = getattr(args, 'relay_depth', NODE_INPUT_DEPTH)    # the node's input depth
-    if getattr(args, 'null', False):
-        # In the shaper's place (--null): its topics, one publisher, and the timer
-        # repeats the last input as the shaper's does between inputs.
-        node = rclpy.create_node('bench_null')
-        pub = node.create_publisher(Twist, 'shaped_out', 10)
-        last = [Twist()]
-
-        def relay(msg):
-            last[0] = msg
-            pub.publish(msg)
-        node.create_subscription(Twist, 'shaped_in', relay, depth)
-        if args.rate:
-            node.create_timer(1.0 / args.rate, lambda: pub.publish(last[0]))
-    else:
-        node = rclpy.create_node('bench_baseline')
-        pub = node.create_publisher(Twist, 'relay_out', 10)
-        node.create_subscription(Twist, 'relay_in', pub.publish, depth)
-        tick = node.create_publisher(Twist, 'tick_out', 10)
-        if args.rate:
-            node.create_timer(1.0 / args.rate, lambda: tick.publish(Twist()))
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-
-
-def role_sender(args):
-    """
-    One process for every phase: reads a phase per stdin line, answers on stdout.
-
-    A phase publishes (u, u^2) for u = first.. on one channel pair at a rate;
-    the answer is the send times. One long-lived sender keeps process
-    start-up and DDS discovery out of the measured phases.
-    """
-    import rclpy
-    from rclpy.duration import Duration
-    from geometry_msgs.msg import Twist
-    rclpy.init()
-    node = rclpy.create_node('bench_sender')
-    pubs = {topic: node.create_publisher(Twist, topic, DEEP)
-            for topic in ('relay_in', 'shaped_in')}
-    # SIGINT (stopped between phases) ends the loop and the node is destroyed
-    # as usual: a process that just dies leaves its Fast DDS shared-memory
-    # port files behind, and a later participant given the same port then
-    # stalls about 0.33 s on the stale one (seen in both nodes measured).
-    try:
-        for line in sys.stdin:
-            phase = json.loads(line)
-            pub = pubs[phase['topic']]
-            deadline = time.monotonic() + 10.0
-            while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-                time.sleep(0.01)            # the node under test (a restarted one too)
-            # Until the node's reader has matched us (acknowledged a sample), inputs
-            # would be dropped or repaired late; the held value changes no output.
-            held = make_input(phase['pair'], phase['first'] - 1)
-            while time.monotonic() < deadline:
-                pub.publish(held)
-                if pub.wait_for_all_acked(Duration(seconds=0.2)):
-                    break
-            time.sleep(0.1)
-            sent, stalls = [], 0
-            period = 1.0 / phase['rate']
-            hold = phase.get('hold', 1)
-            target = time.monotonic() + 0.05
-            for k in range(phase['first'], phase['first'] + phase['count']):
-                delay = target - time.monotonic()
-                if delay > 0:
-                    time.sleep(delay)
-                elif delay < -period:
-                    # This process was descheduled: go on from now rather than send
-                    # the backlog in a burst no real source makes.
-                    stalls += 1
-                    target = time.monotonic()
-                target += period
-                # A hold > 1 repeats each value `hold` times (steps), the last one to the end.
-                step = min((k - phase['first']) // hold, phase.get('steps', math.inf) - 1)
-                msg = make_input(phase['pair'], phase['first'] + step)
-                sent.append(time.time_ns())     # the clock DDS stamps receptions with
-                pub.publish(msg)
-            time.sleep(0.3)                     # the last outputs reach the receiver
-            print(json.dumps({'sent': sent, 'stalls': stalls}), flush=True)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-
-
-def role_redesigner(args, designs=None, period=1.0, atomic=False, settle=None):
-    """
-    Ask the shaper node for a new design every `period` s; log each answer.
-
-    `designs` (default: the --redesign family) are taken in turn. Each
-    request waits for its answer; the next goes out `period` after the last
-    one went (at once if the answer took longer). With `atomic` the
-    parameters go through ``set_parameters_atomically`` (one design per
-    request), else ``set_parameters`` (each parameter on its own). Logs
-    (round trip s, accepted, reason, method) to --out. `settle(node)`, if
-    given, is called once the node exists and returns a callable
-    ``wait(accepted, stop)`` run after each answer, before the next request.
-    """
-    import rclpy
-    from rclpy.parameter import Parameter
-    from rcl_interfaces.srv import SetParameters, SetParametersAtomically
-    designs = designs or REDESIGNS[args.redesign]
-    rclpy.init()
-    node = rclpy.create_node('bench_redesigner')
-    srv = SetParametersAtomically if atomic else SetParameters
-    cli = node.create_client(srv, '/input_shaper/set_parameters' + ('_atomically' * atomic))
-    cli.wait_for_service(10.0)
-    wait = settle(node) if settle else None
-    stop = []
-    for sig in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(sig, lambda *_: stop.append(1))
-    log, k = [], 0
-    while not stop:
-        t0, sent_ns = time.monotonic(), time.time_ns()
-        req = srv.Request()
-        design = dict(designs[k % len(designs)])
-        req.parameters = [Parameter(f'shaper.{key}', value=v).to_parameter_msg()
-                          for key, v in design.items()]
-        fut = cli.call_async(req)
-        while not fut.done() and not stop:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        if fut.done():
-            results = [fut.result().result] if atomic else fut.result().results
-            log.append((time.monotonic() - t0, all(r.successful for r in results),
-                        '; '.join(r.reason for r in results if not r.successful),
-                        design['method'], sent_ns, time.time_ns()))
-            if wait:
-                wait(log[-1][1], stop)
-        k += 1
-        time.sleep(max(0.0, period - (time.monotonic() - t0)))
-    json.dump(log, open(args.out, 'w'))
-    node.destroy_node()
-    rclpy.try_shutdown()
-
-
-# --------------------------------------------------------------- receiver
-class Receiver:
-    def __init__(self):
-        import rclpy
-        from geometry_msgs.msg import Twist
-        from rcl_interfaces.srv import SetParameters
-        self.rclpy = rclpy
-        rclpy.init()
-        self.node = rclpy.create_node('bench_receiver')
-        self.got = {'relay_out': [], 'shaped_out': [], 'tick_out': []}
-        self.src = {topic: [] for topic in self.got}     # DDS source timestamps, beside
-        self.seq = {topic: [] for topic in self.got}     # publication sequence numbers
-        for topic, box in self.got.items():
-            # DDS's reception time, so the receiver's own queueing is not counted.
-            self.node.create_subscription(
-                Twist, topic,
-                lambda m, info, box=box, src=self.src[topic], seq=self.seq[topic]: (
-                    box.append((info['received_timestamp'], m)),
-                    src.append(info['source_timestamp']),
-                    seq.append(info['publication_sequence_number'])), DEEP)
-        from std_msgs.msg import Float64MultiArray
-        from rclpy.qos import DurabilityPolicy, QoSProfile
-        self.active = []            # the node's ~/active_shaper messages: (times, amplitudes)
-        self.node.create_subscription(
-            Float64MultiArray, '/input_shaper/active_shaper',
-            lambda m: self.active.append((list(m.data[:len(m.data) // 2]),
-                                          list(m.data[len(m.data) // 2:]))),
-            QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        self.params = self.node.create_client(SetParameters, '/input_shaper/set_parameters')
-        self.pair_state = {}       # (box, pair) -> (x, y, last input) seen in the output
-        self.sender_stalls = 0
-
-    def start_sender(self, env):
-        import queue
-        import threading
-        self.sender = subprocess.Popen([sys.executable, __file__, 'sender'], env=env,
-                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-        self._answers = queue.Queue()
-        threading.Thread(target=lambda: [self._answers.put(line) for line in self.sender.stdout],
-                         daemon=True).start()
-        return self.sender
-
-    def run_sender(self, **phase):
-        """One phase in the sender process, receiving meanwhile; its answer."""
-        import queue
-        self.sender.stdin.write(json.dumps(phase) + '\n')
-        self.sender.stdin.flush()
-        while True:
-            self.rclpy.spin_once(self.node, timeout_sec=0.01)
-            try:
-                return json.loads(self._answers.get_nowait())
-            except queue.Empty:
-                if self.sender.poll() is not None:
-                    raise RuntimeError('the sender exited') from None
-
-    def spin_for(self, seconds, until=None):
-        """Take what arrives for `seconds`, or until `until()` holds; whether it came to hold."""
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            if until is not None and until():
-                return True
-            self.rclpy.spin_once(self.node, timeout_sec=0.01)
-        return until is None or bool(until())
-
-    def set_parameters(self, **values):
-        from rclpy.parameter import Parameter
-        from rcl_interfaces.srv import SetParameters
-        req = SetParameters.Request()
-        req.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
-        deadline = time.monotonic() + 30.0
-        while time.monotonic() < deadline:      # a node just (re)started may miss the first
-            self.params.wait_for_service(10.0)
-            fut = self.params.call_async(req)
-            if self.spin_for(2.0, until=fut.done):
-                assert all(r.successful for r in fut.result().results), fut.result()
-                return
-        raise RuntimeError('the shaper node does not answer set_parameters')
-
-
-def pair(p):
-    """Return the two Twist channels of pair `p` (0, 1 or 2)."""
-    return 2 * p, 2 * p + 1
-
-
-def make_input(p, k):
-    """Return the Twist input number `k` on pair `p`: (k, k^2), other channels 0."""
-    from geometry_msgs.msg import Twist
-    msg = Twist()
-    for ch, v in zip(pair(p), (k, k * k)):
-        group, attr = CHANNELS[ch].split('.')
-        setattr(getattr(msg, group), attr, float(v))
-    return msg
-
-
-def value(msg, channel):
-    group, attr = CHANNELS[channel].split('.')
-    return getattr(getattr(msg, group), attr)
-
-
-def percentiles(xs):
-    import numpy as np
-    if not xs:
-        return float('nan'), float('nan')
-    return float(np.percentile(xs, 50)), float(np.percentile(xs, 99))
+RATES = (100, 500, 1000)
+#: The nodes under test: name -> (input topic, output topic, parameter node).
+NODES = {'shaper': ('shaped_in', 'shaped_out', '/input_shaper'),
+         'twin_a': ('twin_a_in', 'twin_a_out', '/twin_a'),
+         'twin_b': ('twin_b_in', 'twin_b_out', '/twin_b')}
+LATENCY_TIMER_HZ = 100.0
+IDLE_TIMER_HZ = 1.0          # the nodes not measured in a jitter phase
+JITTER_INPUT_HZ = 20
+MEDIAN_GOAL, UPPER_GOAL = 1.1, 1.25
+OUTPUT_PERIOD_MS = 1.0       # at work: an output answers every 1 kHz input
+FULL = {'pairs': 6, 'phase_seconds': 3.0, 'min_inputs': 500, 'jitter_seconds': 4.0,
+        'at_work_seconds': 10.0}
+QUICK = {'pairs': 2, 'phase_seconds': 0.5, 'min_inputs': 100, 'jitter_seconds': 1.0,
+         'at_work_seconds': 2.0}
 
 
 def first_impulses(received, p, state):
@@ -375,7 +125,6 @@ def run_phase(rx, topic_in, box, p, rate, seconds, first, tmp):
     record = rx.run_sender(topic=topic_in, pair=p, rate=rate, count=int(rate * seconds),
                            first=first)
     sent = record['sent']
-    rx.sender_stalls += record['stalls']
     got = received[start:]
     key = (box, p)
     firsts, rx.pair_state[key] = first_impulses(got, p, rx.pair_state.get(key, (0.0, 0.0, 0)))
@@ -502,15 +251,19 @@ def decode_at_work(received, src, sent, p, hold, steps, amps, times):
             'missing': missing, 'outputs': len(received), 'restamped': restamped}
 
 
-def run_at_work(rx, p, label, design, seconds, tmp):
-    """One shaper at work: 1 kHz steps, every impulse of every step accounted for."""
+def run_at_work(rx, p, label, design, seconds, tmp, retune=None):
+    """
+    One shaper at work: 1 kHz steps, every impulse of every step accounted for.
+
+    `retune()`, if given, is called once the design is latched and returns
+    the processes retuning the node meanwhile (stopped at the phase's end).
+    """
     import numpy as np
     # Frequency first: each parameter is set (and designed) on its own, in order.
     values = {'shaper.frequency_hz': AT_WORK_FREQ}
     values.update({f'shaper.{k}': v for k, v in design.items()})
     rx.set_parameters(**values)
     deadline = time.monotonic() + 10.0
-    sys.path.insert(0, str(ROOT))
     from input_shaper_ros import shapers
     from input_shaper_ros.shaper_params import request_from_values
     want = shapers.design(request_from_values(values))
@@ -523,10 +276,13 @@ def run_at_work(rx, p, label, design, seconds, tmp):
     hold = step_hold(times, rate)
     steps = int(seconds * rate / hold)
     tail = int((times[-1] + 0.5) * rate)       # held on at 1 kHz until every impulse is out
+    retuners = retune() if retune else []
     start, since = len(rx.got['shaped_out']), time.time_ns()
-    record = rx.run_sender(topic='shaped_in', pair=p, rate=rate, count=steps * hold + tail,
-                           first=1, hold=hold, steps=steps)
-    rx.sender_stalls += record['stalls']
+    try:
+        record = rx.run_sender(topic='shaped_in', pair=p, rate=rate, count=steps * hold + tail,
+                               first=1, hold=hold, steps=steps)
+    finally:
+        stop(retuners)
     # Only what arrived from now on: outputs of the node before (the jitter
     # phases') can still wait in the receiver's reader, taken only now.
     arrived = zip(rx.got['shaped_out'][start:], rx.src['shaped_out'][start:])
@@ -543,19 +299,6 @@ def run_at_work(rx, p, label, design, seconds, tmp):
     return res
 
 
-def stop(procs):
-    """SIGINT, as a user's Ctrl-C; kill what does not stop in 15 s."""
-    for p in reversed(procs):
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    for p in procs:
-        try:
-            p.wait(15)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
-
-
 def jitter(received, rate, p=None):
     """|interval - period| (ms) between timer outputs (value unchanged ones)."""
     times, last = [], 0.0
@@ -570,229 +313,265 @@ def jitter(received, rate, p=None):
     return [abs((b - a) * 1e-6 - period) for a, b in zip(times[:-1], times[1:])]
 
 
+def order_of(round_):
+    """Return the three nodes' order in round `round_`: each takes each place in turn."""
+    names = list(NODES)
+    k = round_ % len(names)
+    return names[k:] + names[:k]
+
+
+def ratios(p99s):
+    """Per round, shaper / twin A and twin B / twin A of {node: [p99 per round]}."""
+    a = p99s['twin_a']
+    return ([s / t for s, t in zip(p99s['shaper'], a)],
+            [b / t for b, t in zip(p99s['twin_b'], a)])
+
+
+def verdict(stat):
+    """Whether (median, low, high) meets the goals."""
+    median, _, high = stat
+    return median <= MEDIAN_GOAL and high <= UPPER_GOAL
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
-    ap.add_argument('role', nargs='?', default='main',
-                    choices=['main', 'baseline', 'sender', 'redesigner'])
-    ap.add_argument('--seconds', type=float, default=6.0, help='per latency phase')
-    ap.add_argument('--min-inputs', type=int, default=3000,
-                    help='inputs per node and rate at least (longer phases at 100 Hz)')
+    ap.add_argument('--quick', action='store_true',
+                    help='a check in about a minute: ' + ', '.join(
+                        f'{k.replace("_", "-")} {v:g}' for k, v in QUICK.items()))
+    ap.add_argument('--pairs', type=int, help=f'rounds per rate (default {FULL["pairs"]})')
+    ap.add_argument('--phase-seconds', type=float,
+                    help=f'per latency phase (default {FULL["phase_seconds"]:g})')
+    ap.add_argument('--min-inputs', type=int,
+                    help=f'inputs per latency phase at least (default {FULL["min_inputs"]})')
+    ap.add_argument('--jitter-seconds', type=float,
+                    help=f'per jitter phase (default {FULL["jitter_seconds"]:g})')
+    ap.add_argument('--at-work-seconds', type=float,
+                    help=f'seconds of steps per at-work shaper (default '
+                         f'{FULL["at_work_seconds"]:g})')
+    ap.add_argument('--phases', default='latency,jitter,at_work',
+                    help='comma-separated subset of latency, jitter, at_work')
     ap.add_argument('--no-redesign', action='store_true',
                     help='diagnostic: no redesigning client, to tell what the redesigns cost')
     ap.add_argument('--redesign', default='um_si', choices=sorted(REDESIGNS),
                     help='um_si: UM-SI/SNA-SI designs; ei: closed-form ones')
-    ap.add_argument('--null', nargs='?', const='twin', choices=['twin', 'relay'],
-                    help="A/A run, no redesigns, no at-work phase: in the shaper's place a "
-                         'plain relay whose timer repeats the last input (twin: the '
-                         "shaper's structure without its work) or, in the latency phases, "
-                         "with no timer (relay: the relay's own run-to-run noise)")
-    ap.add_argument('--rate', type=float, default=0.0, help='(baseline) timer rate')
-    ap.add_argument('--out', help='(redesigner) log file')
-    ap.add_argument('--rounds', type=int, default=6, help='relay/shaper alternations per rate')
-    ap.add_argument('--phases', default='latency,jitter,at_work',
-                    help='comma-separated subset of latency, jitter, at_work')
-    ap.add_argument('--jitter-seconds', type=float, default=20.0,
-                    help='per jitter phase (rate); both within the 530 s the matching allows')
-    ap.add_argument('--at-work-seconds', type=float, default=10.0,
-                    help='seconds of steps per at-work shaper')
+    ap.add_argument('--no-hog', action='store_true', help='no process busy on the other core')
+    ap.add_argument('--seed', type=int, default=0, help="the bootstrap's seed")
+    ap.add_argument('--domain', type=int, default=101,
+                    help='ROS_DOMAIN_ID unless one is set')
     args = ap.parse_args()
-    if args.role != 'main':
-        return {'baseline': role_baseline, 'sender': role_sender,
-                'redesigner': role_redesigner}[args.role](args)
+    for key, full in FULL.items():
+        if getattr(args, key) is None:
+            setattr(args, key, (QUICK if args.quick else FULL)[key])
+    phases = set(args.phases.split(','))
 
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    os.environ.setdefault('ROS_DOMAIN_ID', '61')
     tmp = pathlib.Path(tempfile.mkdtemp(prefix='bench_shaper_'))
-    os.environ.setdefault('ROS_LOG_DIR', str(tmp / 'ros_log'))
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    env = bench_env(args.domain, tmp / 'ros_log')
     first = REDESIGNS[args.redesign][0]
-    shaper_args = [f'shaper.{k}:={v}' for k, v in first.items()] + [
-        f'shaper.frequency_hz:={FREQ}', 'input_timeout_s:=0.0', 'publish_rate_hz:=100.0',
-        # retunes while 'moving' would add travel pulses: output changes that are not inputs
-        'keep_travel:=false']
-    cmd = [sys.executable, '-m', 'input_shaper_ros.shaper_node', '--ros-args',
-           '-r', 'cmd_vel:=shaped_in', '-r', 'cmd_vel_shaped:=shaped_out']
-    for a in shaper_args:
-        cmd += ['-p', a]
-    procs = []
-    redesign_logs = []
+    shaper_cmd = shaper_node_command(
+        remaps=['cmd_vel:=shaped_in', 'cmd_vel_shaped:=shaped_out'],
+        params=[f'shaper.{k}:={v}' for k, v in first.items()] + [
+            f'shaper.frequency_hz:={FREQ}', 'input_timeout_s:=0.0',
+            f'publish_rate_hz:={LATENCY_TIMER_HZ}',
+            # retunes while 'moving' would add travel pulses: output changes that are not inputs
+            'keep_travel:=false'])
+    procs, redesign_logs, redesigners = [], [], []
+    counters = {}                   # (node, pair) -> the next input number
 
-    def start_shaper(redesign=True, rate=100.0):
-        """
-        Start a fresh shaper node and a redesigner asking it for a design every second.
-
-        With --null, a plain relay (timer at `rate`, 0 for none) in its place instead.
-        """
-        rx.seq['shaped_out'].append(None)
-        if args.null:           # a second plain relay in its place, timer at `rate`
-            node = subprocess.Popen([sys.executable, __file__, 'baseline', '--null', args.null,
-                                     '--rate', str(rate)], env=env)
-            procs.append(node)
-            # what the shaper's answered set_parameters would show: discovery is done
-            if not rx.spin_for(30.0, until=lambda: rx.node.count_publishers('shaped_out')):
-                raise RuntimeError('the null relay does not come up')
-            rx.spin_for(0.5)
-            return [node]
-        node = subprocess.Popen(cmd, env=env, cwd=ROOT)
-        rx.set_parameters(**{'shaper.frequency_hz': FREQ})  # the service answers: the node is up
-        if not redesign or args.no_redesign:
-            procs.append(node)
-            return [node]
+    def redesigner(designs, period=1.0):
         log = tmp / f'redesign_{len(redesign_logs)}.json'
         redesign_logs.append(log)
-        redesigner = subprocess.Popen([sys.executable, __file__, 'redesigner', '--redesign',
-                                       args.redesign, '--out', str(log)], env=env)
-        procs.extend([node, redesigner])
-        return [node, redesigner]
+        proc = start(role_command('benchmarks.harness', 'redesigner', '--designs',
+                                  json.dumps(designs), '--period', period, '--out', log), env)
+        procs.append(proc)
+        return proc
 
-    phases = set(args.phases.split(','))
-    load = os.getloadavg()
-    try:
-        baseline = subprocess.Popen([sys.executable, __file__, 'baseline'], env=env)
-        procs.append(baseline)
-        rx = Receiver()
-        procs.append(rx.start_sender(env))
-        rows, jit, at_work = [], [], []
-        if 'latency' in phases:
-            shaper = start_shaper(rate=0.0 if args.null == 'relay' else 100.0)
-            for p, rate in enumerate((100, 500, 1000)):
-                # Relay and shaper alternate, so both see the same machine load.
-                r_lat, s_lat, r_lost, s_lost, first = [], [], [], [], 1
-                block_start = time.monotonic()
-                for _ in range(args.rounds):
-                    # At least --min-inputs per node and rate: a p99 of 600 would be the 6th worst.
-                    sub = max(args.seconds, args.min_inputs / rate) / args.rounds
-                    lat, lost, _, _ = run_phase(rx, 'relay_in', 'relay_out', p, rate, sub,
-                                                first, tmp)
-                    r_lat += lat
-                    r_lost += lost
-                    lat, lost, _, _ = run_phase(rx, 'shaped_in', 'shaped_out', p, rate,
-                                                sub, first, tmp)
-                    s_lat += lat
-                    s_lost.append(lost)
-                    first += int(rate * sub)
-                rows.append((rate, r_lat, s_lat, len(r_lost), s_lost))
-                if time.monotonic() - block_start > 450.0:
-                    print(f'warning: the {rate} Hz phases took over 450 s; past 530 s the second '
-                          'UM-SI impulse falls due and outputs can no longer be matched to inputs',
-                          file=sys.stderr)
-            stop(shaper)
-        if 'jitter' in phases:
-            rx.pair_state.clear()
+    def start_shaper():
+        rx.seq['shaped_out'].append(None)
+        log = open(tmp / f'shaper_node_{len(counters)}.log', 'w')    # its INFO lines
+        node = start(shaper_cmd, env, stdout=log, stderr=subprocess.STDOUT)
+        procs.append(node)
+        rx.set_parameters(publish_rate_hz=LATENCY_TIMER_HZ)  # the service answers: it is up
+        for p in range(len(RATES)):
+            counters[('shaper', p)] = 1
+        return node
+
+    def set_rates(rates):
+        for name, rate in rates.items():
+            key = 'publish_rate_hz'
+            rx.set_parameters(NODES[name][2], **{key: float(rate)})
+
+    def phase(name, p, rate, seconds):
+        topic_in, topic_out, _ = NODES[name]
+        first_k = counters.get((name, p), 1)
+        lat, lost, got, span = run_phase(rx, topic_in, topic_out, p, rate, seconds, first_k, tmp)
+        counters[(name, p)] = first_k + int(rate * seconds)
+        return lat, lost, got, span
+
+    load0 = machine_load()
+    t_start = time.monotonic()
+    latency = {}            # rate -> {node: [p99 per round]}
+    jitters = {}            # (rate, view) -> {node: [p99 per round]}
+    lost = dict.fromkeys(NODES, 0)
+    pooled = {name: {rate: [] for rate in RATES} for name in NODES}
+    at_work = []
+    with Hog(env, enabled=not args.no_hog) as hog:
+        hog_cpu0 = None
+        try:
+            rx = Receiver([out for _, out, _ in NODES.values()])
+            for name in ('twin_a', 'twin_b'):
+                rx.seq[NODES[name][1]].append(None)
+                procs.append(start(role_command('benchmarks.harness', 'twin', '--name', name,
+                                                '--rate', LATENCY_TIMER_HZ), env))
             shaper = start_shaper()
-            rx.spin_for(3.0)            # its design worker's start-up (importing scipy) is done
-            for p, rate in enumerate((100, 500)):
-                if args.null:
-                    stop(shaper)
-                    shaper = start_shaper(rate=rate)
-                else:
-                    rx.set_parameters(publish_rate_hz=float(rate))
-                rx.seq['tick_out'].append(None)
-                base = subprocess.Popen([sys.executable, __file__, 'baseline', '--rate',
-                                         str(rate)], env=env)
-                procs.append(base)
-                rx.spin_for(1.0)
-                rx.got['tick_out'].clear()
-                rx.src['tick_out'].clear()
-                start = len(rx.got['shaped_out'])
-                _, lost, _, (t0, t1) = run_phase(rx, 'shaped_in', 'shaped_out', p, 20,
-                                                 args.jitter_seconds, 1, tmp)
-                stop([base])
-                # From the first to the last measured input: the sender's sync
-                # messages before them would pass for extra timer outputs.
-                # Publish instants (DDS source timestamps) and receptions.
-                views = {}
-                for name, box, first in (('timer', 'tick_out', 0),
-                                         ('shaper', 'shaped_out', start)):
-                    kept = [(rns, sns, m) for (rns, m), sns in
-                            zip(rx.got[box][first:], rx.src[box][first:]) if t0 <= rns <= t1]
-                    views[name] = {'published': [(sns, m) for _, sns, m in kept],
-                                   'received': [(rns, m) for rns, _, m in kept]}
-                json.dump({name: {view: [(ns, value(m, pair(p)[0])) for ns, m in v]
-                                  for view, v in views[name].items()}
-                           for name in views}, open(tmp / f'jitter_{rate}.json', 'w'))
-                jit.append((rate, {view: (jitter(views['timer'][view], rate),
-                                          jitter(views['shaper'][view], rate, p))
-                                   for view in ('published', 'received')}, len(lost)))
-            stop(shaper)
-        if 'at_work' in phases and not args.null:
-            # At work: the paper's 0.74 Hz shapers, no redesign meanwhile (each
-            # step's impulses must all be the latched shaper's).
-            shaper = start_shaper(redesign=False)
-            rx.set_parameters(publish_rate_hz=100.0)
-            at_work = [run_at_work(rx, p, label, design, args.at_work_seconds, tmp)
-                       for p, (label, design) in enumerate(AT_WORK)]
-    finally:
-        stop(procs)
-    redesigns = [r for log in redesign_logs if log.exists() for r in json.load(open(log))]
+            for name in ('twin_a', 'twin_b'):
+                if not rx.wait_for_publisher(NODES[name][1]):
+                    raise RuntimeError(f'{name} does not come up')
+            procs.append(rx.start_sender(env, [inp for inp, _, _ in NODES.values()]))
+            if not args.no_redesign:
+                redesigners.append(redesigner(REDESIGNS[args.redesign]))
+            rx.spin_for(3.0)        # the design worker's start-up (importing scipy) is done
+            if hog.proc is not None:
+                from benchmarks.harness import cpu_seconds
+                hog_cpu0, hog_t0 = cpu_seconds(hog.proc.pid), time.monotonic()
+            if 'latency' in phases:
+                for p, rate in enumerate(RATES):
+                    seconds = max(args.phase_seconds, args.min_inputs / rate)
+                    latency[rate] = {name: [] for name in NODES}
+                    for round_ in range(args.pairs):
+                        for name in order_of(round_):
+                            lat, missed, _, _ = phase(name, p, rate, seconds)
+                            latency[rate][name].append(percentiles(lat)[1])
+                            pooled[name][rate] += lat
+                            lost[name] += len(missed)
+            if 'jitter' in phases:
+                rx.pair_state.clear()
+                for p, rate in enumerate(RATES):
+                    for view in ('published', 'received'):
+                        jitters[(rate, view)] = {name: [] for name in NODES}
+                    for round_ in range(args.pairs):
+                        for name in order_of(round_):
+                            set_rates({n: rate if n == name else IDLE_TIMER_HZ for n in NODES})
+                            rx.spin_for(0.2)
+                            out = NODES[name][1]
+                            start_at = len(rx.got[out])
+                            _, missed, _, (t0, t1) = phase(name, p, JITTER_INPUT_HZ,
+                                                           args.jitter_seconds)
+                            lost[name] += len(missed)
+                            # From the first to the last measured input: the sender's sync
+                            # messages before them would pass for extra timer outputs.
+                            kept = [(rns, sns, m) for (rns, m), sns in
+                                    zip(rx.got[out][start_at:], rx.src[out][start_at:])
+                                    if t0 <= rns <= t1]
+                            views = {'published': [(sns, m) for _, sns, m in kept],
+                                     'received': [(rns, m) for rns, _, m in kept]}
+                            json.dump({v: [(ns, value(m, pair(p)[0])) for ns, m in x]
+                                       for v, x in views.items()},
+                                      open(tmp / f'jitter_{name}_{rate}_{round_}.json', 'w'))
+                            for view, received in views.items():
+                                jitters[(rate, view)][name].append(
+                                    percentiles(jitter(received, rate, p))[1])
+                set_rates({n: LATENCY_TIMER_HZ for n in NODES})
+            if 'at_work' in phases:
+                # A fresh node: at work, every step starts from a pair at rest at (0, 0).
+                stop([shaper] + redesigners)
+                shaper = start_shaper()
+                rx.set_parameters(publish_rate_hz=100.0)
 
-    print(f'\nshaper node vs plain rclpy relay, at least {args.seconds:g} s and '
-          f'{args.min_inputs} inputs per node and rate, '
-          + (f'A/A (--null {args.null}): "shaper" is a second plain relay'
-             + (' and timer' if args.null == 'twin' else '') + ', no redesigns'
-             if args.null else 'no redesigns (--no-redesign)' if args.no_redesign else
-             f'redesign every 1 s: {args.redesign} family') + f' at {FREQ} Hz; load average '
-          f'{load[0]:.1f} at start, {os.getloadavg()[0]:.1f} at end ({os.cpu_count()} CPUs)')
-    print(f'{"":28s} {"relay p50":>10s} {"relay p99":>10s} {"shaper p50":>10s} '
-          f'{"shaper p99":>10s} {"p50 ratio":>9s} {"p99 ratio":>9s} {"lost r/s":>9s}')
-    for rate, r, s, rl, sl in rows:
-        r50, r99 = percentiles(r)
-        s50, s99 = percentiles(s)
-        name = f'latency @ {rate} Hz input (ms)'
-        print(f'{name:28s} {r50:10.3f} {r99:10.3f} {s50:10.3f} {s99:10.3f} '
-              f'{s50 / r50:9.2f} {s99 / r99:9.2f} {rl:>4d}/{sum(map(len, sl)):<4d}')
-    for rate, _, _, _, sl in rows:
-        for k, lost in enumerate(sl):
-            if lost:
-                print(f'  shaper lost @ {rate} Hz, round {k + 1}: inputs {describe_runs(lost)} '
-                      f'of the phase (0-based)')
-    print(f'\n{"":28s} {"timer p50":>10s} {"timer p99":>10s} {"shaper p50":>10s} '
-          f'{"shaper p99":>10s} {"p50 ratio":>9s} {"p99 ratio":>9s} {"lost":>9s}')
-    for rate, views, lost in jit:
-        for view, (b, s) in views.items():
-            b50, b99 = percentiles(b)
-            s50, s99 = percentiles(s)
-            print(f'{f"jitter @ {rate} Hz, {view} (ms)":28s} {b50:10.3f} {b99:10.3f} '
-                  f'{s50:10.3f} {s99:10.3f} {s50 / b50 if b50 else float("nan"):9.2f} '
-                  f'{s99 / b99 if b99 else float("nan"):9.2f} {lost:9d}')
-    if jit:
-        print("  published: between DDS source timestamps (the publisher's clock at "
-              'publish); received: between receptions')
-    relay_1k = percentiles(rows[-1][1]) if rows else (float('nan'), float('nan'))
-    bound50, bound99 = (1.0 + r for r in relay_1k)     # one 1 kHz output period + relay
-    print(f'\nat work: {AT_WORK_FREQ} Hz shapers, 1 kHz input in steps (every impulse of '
-          'every step named), publish_rate_hz 100')
-    print(f'{"":32s} {"events":>7s} {"p50":>8s} {"p99":>8s} {"max":>8s} {"bound p50":>9s} '
-          f'{"bound p99":>9s} {"inexact":>7s} {"missing":>7s}')
-    for w in at_work:
-        f50, f99 = percentiles(w['first'])
-        l50, l99 = percentiles(w['later'])
-        print(f'{w["label"] + " first (ms)":32s} {len(w["first"]):7d} {f50:8.3f} {f99:8.3f} '
-              f'{max(w["first"], default=float("nan")):8.3f} {relay_1k[0]:9.3f} '
-              f'{relay_1k[1]:9.3f}')
-        print(f'{w["label"] + " later (ms)":32s} {len(w["later"]):7d} {l50:8.3f} {l99:8.3f} '
-              f'{max(w["later"], default=float("nan")):8.3f} {bound50:9.3f} {bound99:9.3f} '
-              f'{w["mismatch"]:7d} {w["missing"]:7d}')
-        print(f'  {w["steps"]} steps of {w["hold_ms"]:g} ms, {w["impulses"]} impulses each, '
-              f'{w["outputs"]} outputs; {w["ambiguous"]} decoded two ways, {w["restamped"]} '
-              'decoded over 20 ms (source timestamp late)')
-    print('  later = received - sent - t_i; bound = one 1 kHz input period (an output '
-          "follows every input) + the relay's latency at 1 kHz")
-    print(f'\nraw latencies: {tmp}/latency_*.json')
-    print(f'sender: {rx.sender_stalls} stalls of more than one input period '
-          '(the schedule then went on from the late send)')
-    # None marks a new writer (a restarted process numbers from 1 again)
-    skipped = {topic: sum(b - a - 1 for a, b in zip(seq, seq[1:])
-                          if None not in (a, b) and b > a + 1)
-               for topic, seq in rx.seq.items()}
-    print('receiver: outputs missed by publication sequence number (lost on the way out, '
-          'not by the node): ' + ', '.join(f'{t} {n}' for t, n in skipped.items()))
+                def retune():
+                    # The same shaper again and again: amplitudes equal, times within 2 ns.
+                    return [redesigner([{'frequency_hz': AT_WORK_FREQ * (1.0 + 1e-9)},
+                                        {'frequency_hz': AT_WORK_FREQ}])]
+                at_work = [run_at_work(rx, p, label, design, args.at_work_seconds, tmp,
+                                       retune=None if args.no_redesign else retune)
+                           for p, (label, design) in enumerate(AT_WORK)]
+            hog_share = (hog.cpu_share(hog_cpu0, hog_t0) if hog_cpu0 is not None
+                         else float('nan'))
+        finally:
+            stop(procs)
+    rx.close()
+    redesigns = [r for log in redesign_logs if log.exists() for r in json.load(open(log))]
+    gaps = {name: publication_gaps(rx.seq[NODES[name][1]]) for name in NODES}
+    return report(args, latency, jitters, pooled, lost, gaps, at_work, redesigns, rx, tmp,
+                  load0, hog_share, time.monotonic() - t_start)
+
+
+def report(args, latency, jitters, pooled, lost, gaps, at_work, redesigns, rx, tmp, load0,
+           hog_share, elapsed):
+    """Print the per-round figures, the summary with a verdict per goal; exit status."""
+    load1 = machine_load()
+    print(f'\nshaper node vs its twin (A/A: twin B vs twin A), {args.pairs} rounds per rate, '
+          + ('no redesigns (--no-redesign)' if args.no_redesign else
+             f'a redesign every 1 s ({args.redesign} family at {FREQ} Hz)')
+          + (', no hog' if args.no_hog else
+             f', a hog on one core ({hog_share * 100:.0f} % of a core)')
+          + f'; load average {load0[0]:.1f} at start, {load1[0]:.1f} at end '
+          f'({load1[1]} CPUs); {elapsed:.0f} s')
+    goals = []
+    rows = [(f'latency {rate} Hz', latency[rate]) for rate in latency]
+    rows += [(f'jitter {rate} Hz {view[:4]}', jitters[(rate, view)]) for rate, view in jitters]
+    print('\np99 per round (ms): shaper / twin A / twin B, and the ratios shaper/A, B/A')
+    for label, p99s in rows:
+        ra, aa = ratios(p99s)
+        cells = ' '.join(f'{s:.2f}/{a:.2f}/{b:.2f}'
+                         for s, a, b in zip(p99s['shaper'], p99s['twin_a'], p99s['twin_b']))
+        print(f'  {label:22s} {cells}')
+        print(f'  {"":22s} shaper/A ' + ' '.join(f'{r:.2f}' for r in ra)
+              + '; B/A ' + ' '.join(f'{r:.2f}' for r in aa))
+    print("\nmedian of the rounds' p99 ratios [bootstrap 95 % interval]; goal: median <= "
+          f'{MEDIAN_GOAL:g} and upper end <= {UPPER_GOAL:g}')
+    print(f'  {"":22s} {"shaper / twin A":>24s} {"":5s} {"twin B / twin A (A/A)":>24s}')
+    for label, p99s in rows:
+        ra, aa = ratios(p99s)
+        s = bootstrap_median(ra, seed=args.seed)
+        a = bootstrap_median(aa, seed=args.seed)
+        ok, ok_aa = verdict(s), verdict(a)
+        goals.append((label, ok))
+        print(f'  {label:22s} {s[0]:8.2f} [{s[1]:5.2f}, {s[2]:5.2f}] '
+              f'{"pass" if ok else "FAIL":>5s} {a[0]:8.2f} [{a[1]:5.2f}, {a[2]:5.2f}] '
+              f'{"meets" if ok_aa else "misses":>6s}')
+    if rows:
+        print('  (the A/A column: whether two identical nodes meet the same criterion here)')
+    pooled_a = {rate: percentiles(pooled['twin_a'][rate]) for rate in RATES}
+    if at_work:
+        bound = OUTPUT_PERIOD_MS + pooled_a[1000][1]
+        print(f'\nat work: {AT_WORK_FREQ} Hz shapers, 1 kHz input in steps, '
+              + ('no retunes' if args.no_redesign else 'retuned every 1 s (same impulses)')
+              + f"; bound p99 {OUTPUT_PERIOD_MS:g} ms + twin A's 1 kHz p99 "
+              f'{pooled_a[1000][1]:.3f} ms = {bound:.3f} ms')
+        print(f'  {"":28s} {"events":>7s} {"p50":>8s} {"p99":>8s} {"max":>8s} '
+              f'{"inexact":>7s} {"missing":>7s}')
+        for w in at_work:
+            f50, f99 = percentiles(w['first'])
+            l50, l99 = percentiles(w['later'])
+            print(f'  {w["label"] + " first (ms)":28s} {len(w["first"]):7d} {f50:8.3f} '
+                  f'{f99:8.3f} {max(w["first"], default=float("nan")):8.3f}')
+            ok = l99 <= bound and w['mismatch'] == 0 and w['missing'] == 0
+            goals.append((f'at work {w["label"]}', ok))
+            print(f'  {w["label"] + " later (ms)":28s} {len(w["later"]):7d} {l50:8.3f} '
+                  f'{l99:8.3f} {max(w["later"], default=float("nan")):8.3f} '
+                  f'{w["mismatch"]:7d} {w["missing"]:7d} {"pass" if ok else "FAIL"}')
+            print(f'    {w["steps"]} steps of {w["hold_ms"]:g} ms, {w["impulses"]} impulses '
+                  f'each, {w["outputs"]} outputs; {w["ambiguous"]} decoded two ways, '
+                  f'{w["restamped"]} decoded over 20 ms (source timestamp late)')
+    nothing_lost = not any(lost.values()) and not any(gaps.values())
+    goals.append(('nothing lost', nothing_lost))
+    print('\nlost: inputs unanswered ' + ', '.join(f'{n} {k}' for n, k in lost.items())
+          + '; outputs missed by publication sequence number '
+          + ', '.join(f'{n} {k}' for n, k in gaps.items())
+          + f' {"pass" if nothing_lost else "FAIL"}')
+    print('pooled latency p50 / p99 (ms): ' + '; '.join(
+        f'{rate} Hz ' + ', '.join(f'{n} {percentiles(pooled[n][rate])[0]:.2f} / '
+                                  f'{percentiles(pooled[n][rate])[1]:.2f}' for n in NODES)
+        for rate in RATES if pooled['twin_a'][rate]))
+    print(f'sender: {rx.sender_stalls} stalls of more than one input period')
     ok = [d for d, good, *_ in redesigns if good]
     if redesigns:
-        print(f'\nredesigns: {len(redesigns)} requested, {len(ok)} accepted, '
+        print(f'redesigns: {len(redesigns)} requested, {len(ok)} accepted, '
               f'set_parameters round trip p50 {percentiles(ok)[0] * 1e3:.0f} ms, '
               f'max {max(ok) * 1e3 if ok else float("nan"):.0f} ms')
-    return 0
+    print(f'raw: {tmp}')
+    print('\ngoals: ' + ', '.join(f'{label} {"pass" if g else "FAIL"}' for label, g in goals))
+    return 0 if all(g for _, g in goals) else 1
 
 
 if __name__ == '__main__':

@@ -16,12 +16,12 @@
 """
 Soak the shaper node: 1 kHz moves, a retune every 0.5 s, keep_travel on, a settle tail.
 
-    .venv/bin/python test/benchmarks/bench_soak.py [--duration 600] [--tail-moves 4]
+    PYTHONPATH=test .venv/bin/python -m benchmarks.bench_soak [--duration 600] [--tail-moves 4]
         [--input-rate 1000] [--travel-rtol 1e-9] [--rss-limit-mb 5] [--json FILE]
 
 The real shaper node runs in its own process (0.74 Hz designs, keep_travel
 on, the default; ``enable_stamped_cmd_vel``), beside a plain rclpy relay
-(bench_shaper_node.py's baseline). One sender process publishes, 1000
+(``benchmarks.harness``' relay role). One sender process publishes, 1000
 times a second (--input-rate), a same-sign velocity profile on ``cmd_vel``
 linear.x (moves: accelerate for 1 s, hold, stop in 1 s, rest; positive and
 negative moves alternate), each TwistStamped stamped at its send and
@@ -94,20 +94,16 @@ import math
 import os
 import pathlib
 import signal
-import subprocess
 import sys
 import tempfile
 import time
 
-HERE = pathlib.Path(__file__).resolve().parent
-ROOT = HERE.parents[1]
-sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(HERE.parent))      # test/: exact_travel
-from bench_shaper_node import (DEEP, NODE_INPUT_DEPTH, percentiles,  # noqa: E402
-                               role_baseline, role_redesigner, stop)
-from exact_travel import impulses, node_events, output_kinds, replay  # noqa: E402
+from benchmarks.harness import (bench_env, cpu_seconds, DEEP, Hog, NODE_INPUT_DEPTH, percentiles,
+                                role_command, role_redesigner, rss_kb, shaper_node_command,
+                                start, stop)
+from exact_travel import impulses, node_events, output_kinds, replay
 
+ME, HARNESS = 'benchmarks.bench_soak', 'benchmarks.harness'
 SPEED = 0.4                    # m/s, the moves' plateau
 RAMP_S, HOLD_S, REST_S = 1.0, 2.5, 6.0
 # Longest shaper below is 1.7 s: the hold covers it; a correction ends
@@ -222,7 +218,7 @@ def role_sender(args):
 
 
 def role_retuner(args):
-    """set_parameters_atomically every 0.5 s, round DESIGNS (bench_shaper_node's redesigner)."""
+    """Call set_parameters_atomically every 0.5 s, round DESIGNS (the harness' redesigner)."""
     full = [dict({'insensitivity': 0.0, 'negative_amplitude': 0.5, 'frequency_hz': 0.74}, **d)
             for d in DESIGNS]
     role_redesigner(args, designs=full, period=0.5, atomic=True, settle=shown_on_diagnostics)
@@ -262,19 +258,6 @@ def shaper_status(msg):
 
 
 # --------------------------------------------------------------- analysis
-def rss_kb(pid):
-    for line in open(f'/proc/{pid}/status'):
-        if line.startswith('VmRSS:'):
-            return int(line.split()[1])
-    raise RuntimeError(f'no VmRSS for pid {pid}')
-
-
-def cpu_s(pid):
-    """User + system CPU seconds of process `pid` so far."""
-    fields = open(f'/proc/{pid}/stat').read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
 def analyse(rec, outputs, relay_out, diagnostics, active, args):
     """Return the figures and pass/fail of one soak, from the recorded streams."""
     import numpy as np
@@ -465,7 +448,7 @@ def settle_tail(moves, total_in, at_end, retunes, tail_start_ns, args):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     ap.add_argument('role', nargs='?', default='main',
-                    choices=['main', 'baseline', 'sender', 'retuner'])
+                    choices=['main', 'sender', 'retuner'])
     ap.add_argument('--duration', type=float, default=600.0,
                     help=f'input seconds with retunes, rounded up to whole moves of {MOVE_S:g} s')
     ap.add_argument('--tail-moves', type=int, default=TAIL_MOVES,
@@ -482,8 +465,8 @@ def main():
     ap.add_argument('--input-queue-depth', type=int, default=None,
                     help="the node's input_queue_depth, and the relay's reader's (default: "
                     f"ten seconds of input, at least the node's default {NODE_INPUT_DEPTH})")
-    ap.add_argument('--rate', type=float, default=0.0, help=argparse.SUPPRESS)
-    ap.add_argument('--relay-depth', type=int, default=NODE_INPUT_DEPTH, help=argparse.SUPPRESS)
+    ap.add_argument('--hog', action='store_true', help='keep one core busy meanwhile')
+    ap.add_argument('--domain', type=int, default=102, help='ROS_DOMAIN_ID unless one is set')
     ap.add_argument('--out', help=argparse.SUPPRESS)
     ap.add_argument('--retune-moves', type=int, default=None, help=argparse.SUPPRESS)
     ap.add_argument('--retuner-pid', type=int, default=0, help=argparse.SUPPRESS)
@@ -491,8 +474,7 @@ def main():
     if args.retune_moves is None:
         args.retune_moves = max(1, math.ceil(args.duration / MOVE_S - 1e-9))
     if args.role != 'main':
-        return {'baseline': role_baseline, 'sender': role_sender,
-                'retuner': role_retuner}[args.role](args)
+        return {'sender': role_sender, 'retuner': role_retuner}[args.role](args)
     warmup = args.warmup if args.warmup is not None else min(30.0, max(6.0, args.duration / 10))
 
     import rclpy
@@ -500,16 +482,8 @@ def main():
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Twist, TwistStamped
     from std_msgs.msg import Float64MultiArray
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    os.environ.setdefault('ROS_DOMAIN_ID', '62')
     tmp = pathlib.Path(tempfile.mkdtemp(prefix='bench_soak_'))
-    os.environ.setdefault('ROS_LOG_DIR', str(tmp / 'ros_log'))
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get('PYTHONPATH', ''))
-    cmd = [sys.executable, '-m', 'input_shaper_ros.shaper_node', '--ros-args',
-           '-r', 'cmd_vel:=shaped_in', '-r', 'cmd_vel_shaped:=shaped_out',
-           '-p', 'shaper.method:=um_zv', '-p', 'shaper.frequency_hz:=0.74',
-           '-p', f'publish_rate_hz:={TIMER_HZ}', '-p', f'input_timeout_s:={INPUT_TIMEOUT_S}',
-           '-p', 'keep_travel:=true', '-p', 'enable_stamped_cmd_vel:=true']
+    env = bench_env(args.domain, tmp / 'ros_log')
     # On a 2-core machine at a load of 16-20 (two CPU hogs beside CI) the
     # node's share of a core is below the ~20 % it needs for 250 Hz: it
     # falls behind by up to ~1 s of input for seconds and catches up when
@@ -517,8 +491,12 @@ def main():
     # seconds of input ride that out; the node's default suits a machine
     # that keeps up on average.
     input_depth = args.input_queue_depth or max(NODE_INPUT_DEPTH, int(10 * args.input_rate))
-    cmd += ['-p', f'input_queue_depth:={input_depth}']
-    me = [sys.executable, __file__]
+    cmd = shaper_node_command(
+        remaps=['cmd_vel:=shaped_in', 'cmd_vel_shaped:=shaped_out'],
+        params=['shaper.method:=um_zv', 'shaper.frequency_hz:=0.74',
+                f'publish_rate_hz:={TIMER_HZ}', f'input_timeout_s:={INPUT_TIMEOUT_S}',
+                'keep_travel:=true', 'enable_stamped_cmd_vel:=true',
+                f'input_queue_depth:={input_depth}'])
     rclpy.init()
     rx = rclpy.create_node('soak_receiver')
     outputs, relay_out, active, diagnostics = [], [], [], []
@@ -539,31 +517,31 @@ def main():
             durability=DurabilityPolicy.TRANSIENT_LOCAL))
     procs = []
     load = os.getloadavg()
+    hog = Hog(env, enabled=args.hog).__enter__()
     try:
-        procs.append(subprocess.Popen(me + ['baseline', '--relay-depth', str(input_depth)],
-                                      env=env))
-        node = subprocess.Popen(cmd, env=env, cwd=ROOT)
+        procs.append(start(role_command(HARNESS, 'relay', '--relay-depth', input_depth), env))
+        node = start(cmd, env)
         procs.append(node)
         deadline = time.monotonic() + 30.0
         while (rx.count_publishers('shaped_out') < 1 or rx.count_publishers('relay_out') < 1):
             rclpy.spin_once(rx, timeout_sec=0.05)
             if time.monotonic() > deadline or node.poll() is not None:
                 raise RuntimeError('the shaper node or the relay did not come up')
-        retuner = subprocess.Popen(me + ['retuner', '--out', str(tmp / 'retunes.json')], env=env)
+        retuner = start(role_command(ME, 'retuner', '--out', tmp / 'retunes.json'), env)
         procs.append(retuner)
-        sender = subprocess.Popen(me + ['sender', '--retune-moves', str(args.retune_moves),
-                                        '--tail-moves', str(args.tail_moves),
-                                        '--retuner-pid', str(retuner.pid),
-                                        '--input-rate', str(args.input_rate),
-                                        '--sender-depth', str(args.sender_depth),
-                                        '--out', str(tmp / 'sent.json')], env=env)
+        sender = start(role_command(ME, 'sender', '--retune-moves', args.retune_moves,
+                                    '--tail-moves', args.tail_moves,
+                                    '--retuner-pid', retuner.pid,
+                                    '--input-rate', args.input_rate,
+                                    '--sender-depth', args.sender_depth,
+                                    '--out', tmp / 'sent.json'), env)
         procs.append(sender)
         t_start = time.monotonic()
         rss0 = None
         while sender.poll() is None:
             rclpy.spin_once(rx, timeout_sec=0.01)
             if rss0 is None and time.monotonic() - t_start > warmup:
-                rss0, cpu0, t_cpu0 = rss_kb(node.pid), cpu_s(node.pid), time.monotonic()
+                rss0, cpu0, t_cpu0 = rss_kb(node.pid), cpu_seconds(node.pid), time.monotonic()
         if sender.returncode != 0:
             raise RuntimeError('the sender failed')
         stop([retuner])                         # stopped by the sender before the tail
@@ -571,9 +549,10 @@ def main():
         end = time.monotonic() + TAIL_S + 1.5 / TIMER_HZ + 0.5
         while time.monotonic() < end:
             rclpy.spin_once(rx, timeout_sec=0.01)
-        rss1, cpu1, t_cpu1 = rss_kb(node.pid), cpu_s(node.pid), time.monotonic()
+        rss1, cpu1, t_cpu1 = rss_kb(node.pid), cpu_seconds(node.pid), time.monotonic()
     finally:
         stop(procs)
+        hog.__exit__()
         rx.destroy_node()
         rclpy.try_shutdown()
     json.dump({'outputs': outputs, 'relay': relay_out, 'active': active,

@@ -16,12 +16,12 @@
 """
 What delays the shaper node's output timer: its ticks, timed inside the node.
 
-    .venv/bin/python test/benchmarks/bench_timer_probe.py [--rate 500] [--seconds 20]
+    PYTHONPATH=test .venv/bin/python -m benchmarks.bench_timer_probe [--rate 500] [--seconds 20]
         [--switch-interval 5e-4] [--no-redesign]
 
 Runs the real ShaperNode in this process, spun as ``shaper_node`` spins it
 (EventsExecutor, parameter services on their own thread, design worker
-process), with a stream active and bench_shaper_node.py's redesigner asking
+process), with a stream active and the harness' redesigner asking
 for a UM-SI / SNA-SI design every second from another process. The node's
 callbacks are timed where they run (a wrapper records start and end on the
 monotonic clock; nothing else changes). Prints:
@@ -36,15 +36,14 @@ bench_shaper_node.py's jitter phase; this one says which work a late tick
 waited for.
 """
 import argparse
+import json
 import os
-import pathlib
-import subprocess
 import sys
 import threading
 import time
 
-HERE = pathlib.Path(__file__).resolve().parent
-ROOT = HERE.parents[1]
+from benchmarks.bench_shaper_node import REDESIGNS
+from benchmarks.harness import bench_env, role_command, start, stop
 
 TIMED = ('_tick', '_diag_tick', '_on_cmd_vel', '_on_set_parameters', '_apply',
          '_publish_active')
@@ -67,7 +66,6 @@ def instrumented_node_module():
 
     Timed here only, not in the design worker, which imports this file afresh.
     """
-    sys.path.insert(0, str(ROOT))
     from input_shaper_ros import shaper_node
     for name in TIMED:
         setattr(shaper_node.ShaperNode, name, timed(name, getattr(shaper_node.ShaperNode, name)))
@@ -91,9 +89,10 @@ def run(args):
     node._on_cmd_vel(Twist())            # an active stream: every tick publishes
     redesigner = None
     if not args.no_redesign:
-        env = dict(os.environ, PYTHONPATH=str(ROOT))
-        redesigner = subprocess.Popen([sys.executable, str(HERE / 'bench_shaper_node.py'),
-                                       'redesigner', '--out', os.devnull], env=env)
+        env = bench_env(63)         # the domain and the log folder main() chose
+        redesigner = start(role_command('benchmarks.harness', 'redesigner', '--designs',
+                                        json.dumps(REDESIGNS['um_si']), '--out', os.devnull),
+                           env)
     executor = EventsExecutor()
     executor.add_node(node)
     never = Future()
@@ -103,8 +102,7 @@ def run(args):
             executor.spin_until_future_complete(never, timeout_sec=0.25)
     finally:
         if redesigner is not None:
-            redesigner.send_signal(2)
-            redesigner.wait(15)
+            stop([redesigner])
         node.close()
         node.destroy_node()
         rclpy.try_shutdown()

@@ -16,8 +16,8 @@
 """
 The travel keeper's cost per input on the soak's input, against the keeper as first built.
 
-    .venv/bin/python test/benchmarks/bench_travel_keeper.py [--duration 60] [--tail-moves 4]
-        [--input-rate 1000]
+    PYTHONPATH=test .venv/bin/python -m benchmarks.bench_travel_keeper [--duration 60]
+        [--tail-moves 4] [--input-rate 1000]
 
 No ROS: a six-channel CommandStream (the node's cmd_vel stream) takes the
 soak's moves (bench_soak.py's profile, 0.4 m/s) at --input-rate, with a
@@ -37,17 +37,13 @@ difference between the keep_travel outputs (the same stream, to rounding).
 """
 import argparse
 import math
-import pathlib
 import sys
 import time
 
-HERE = pathlib.Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(HERE.parents[1]))
-from bench_soak import DESIGNS, MOVE_S, profile  # noqa: E402
-from input_shaper_ros import command_stream  # noqa: E402
-from input_shaper_ros.shapers import design_shaper  # noqa: E402
-import numpy as np  # noqa: E402
+from benchmarks.bench_soak import DESIGNS, MOVE_S, profile
+from input_shaper_ros import command_stream
+from input_shaper_ros.shapers import design_shaper
+import numpy as np
 
 
 class OneByOne(command_stream._Delayed):

@@ -15,7 +15,7 @@
 """
 Benchmark: the paper's Fig. 10 as a measurement, on a double-pendulum crane.
 
-    .venv/bin/python test/benchmarks/bench_two_mode.py [OUT_DIR] [--trials N]
+    PYTHONPATH=test .venv/bin/python -m benchmarks.bench_two_mode [OUT_DIR] [--trials N]
 
 For ZV, UM-ZV, UM-ZVD, UM-SI and SNA-SI with A_max 0.25 / 0.5 / 0.75 (SI
 ones at I(5 %) = 0.5), all designed at 0.74 Hz, on two hook-plus-payload
@@ -42,19 +42,16 @@ import os
 import sys
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-sys.path.insert(0, ROOT)
-sys.path.insert(0, os.path.join(ROOT, 'test'))
 
-from crane_sim.analysis import ExperimentError, parse_spec, result_row  # noqa: E402
-from crane_sim.dynamics import double_pendulum_frequencies_hz  # noqa: E402
-from crane_sim.experiment import run_experiment  # noqa: E402
-from crane_sim.rig import Rig  # noqa: E402
-from input_shaper_ros.shapers import design_shaper  # noqa: E402
-from input_shaper_ros.vibration import high_mode_excitation  # noqa: E402
-import numpy as np  # noqa: E402
-from scipy.optimize import brentq  # noqa: E402
-from two_mode_loop import two_mode_move  # noqa: E402
+from crane_sim.analysis import ExperimentError, parse_spec, result_row
+from crane_sim.dynamics import double_pendulum_frequencies_hz
+from crane_sim.experiment import run_experiment
+from crane_sim.rig import Rig
+from input_shaper_ros.shapers import design_shaper
+from input_shaper_ros.vibration import high_mode_excitation
+import numpy as np
+from scipy.optimize import brentq
+from two_mode_loop import two_mode_move
 
 SHAPERS = ('zv', 'um_zv', 'um_zvd', 'um_si:insensitivity=0.5',
            'sna_si:negative_amplitude=0.25,insensitivity=0.5',

@@ -17,8 +17,8 @@ Camera + tracker throughput: frames per second, and the sim-time speed factor.
 
 Not collected by pytest. Run from the repository root::
 
-    .venv/bin/python test/benchmarks/bench_vision.py            # in-process + ROS
-    .venv/bin/python test/benchmarks/bench_vision.py --no-ros   # in-process only
+    PYTHONPATH=test .venv/bin/python -m benchmarks.bench_vision            # in-process + ROS
+    PYTHONPATH=test .venv/bin/python -m benchmarks.bench_vision --no-ros   # in-process only
 
 In-process: PayloadRenderer.render + PayloadTracker.locate per frame, and
 the tracker node's locate_with_hook against locate, with and without a
@@ -39,12 +39,12 @@ import sys
 import tempfile
 import time
 
-REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO))
 
-from crane_sim.camera import payload_in_camera, PayloadRenderer, PinholeCamera  # noqa: E402
-from crane_sim.tracker import PayloadTracker  # noqa: E402
-import numpy as np  # noqa: E402
+from crane_sim.camera import payload_in_camera, PayloadRenderer, PinholeCamera
+from crane_sim.tracker import PayloadTracker
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[2]
 
 FPS = 30.0
 

@@ -14,16 +14,22 @@
 
 """Run a benchmark's own code against another checkout of the library, in a subprocess."""
 import os
+import pathlib
 import subprocess
 import sys
 
+#: ``test/``: as the working directory of ``python -m benchmarks.x`` it puts
+#: the benchmarks on the path, and no checkout's package.
+TEST_DIR = pathlib.Path(__file__).resolve().parents[1]
 
-def run_in_checkout(checkout, argv, cwd=None):
+
+def run_in_checkout(checkout, argv, cwd=TEST_DIR):
     """
     Run ``python argv...`` with `checkout` first on PYTHONPATH; return its stdout.
 
     The benchmarks compare this checkout with an older one in the same run
-    (same machine, same load): each side imports its own library.
+    (same machine, same load): each side imports its own library. A
+    benchmark runs itself there as ``['-m', 'benchmarks.bench_x', ...]``.
     """
     env = dict(os.environ, PYTHONPATH=os.path.abspath(checkout))
     return subprocess.run([sys.executable, *argv], env=env, cwd=cwd, capture_output=True,

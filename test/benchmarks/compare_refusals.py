@@ -15,7 +15,7 @@
 """
 No new refusals: what the reach table refuses, sent to an older checkout of the library.
 
-    PYTHONPATH=. .venv/bin/python test/benchmarks/compare_refusals.py OLD_CHECKOUT [--quick]
+    PYTHONPATH=test .venv/bin/python -m benchmarks.compare_refusals OLD_CHECKOUT [--quick]
         [--vtol V ...]
 
 Over a grid (families x Vtol x band ratios just past the tabulated bound)
@@ -29,7 +29,7 @@ import argparse
 import json
 import sys
 
-from checkouts import run_in_checkout
+from benchmarks.checkouts import run_in_checkout
 from input_shaper_ros import reach
 from input_shaper_ros.amplitude_families import family_for
 from input_shaper_ros.shapers import design_shaper, ShaperDesignError
