@@ -31,13 +31,13 @@ round trip seen by the client:
   (what ``ros2 param load`` sends), designed and latched once.
 """
 import argparse
-import os
 import pathlib
 import subprocess
 import sys
 import tempfile
 import time
 
+from input_shaper_ros.node_processes import cpu_seconds
 from node_harness import Client, node_env, private_ns, start_node, stop_node
 import numpy as np
 
@@ -55,25 +55,20 @@ except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
 """
 
 
-def cpu_s(pid):
-    fields = open(f'/proc/{pid}/stat').read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
 def measure(client, pid, requests, values_of):
     for k in range(20):                                   # warm up
         client.set_parameters(**values_of(k))
     trips = []
-    c0, t0 = cpu_s(pid), time.monotonic()
+    c0, t0 = cpu_seconds(pid), time.monotonic()
     for k in range(requests):
         start = time.perf_counter()
         results = client.set_parameters(**values_of(k))
         trips.append(time.perf_counter() - start)
         assert all(r.successful for r in results), results
-    busy, wall = cpu_s(pid) - c0, time.monotonic() - t0
-    i0 = cpu_s(pid)
+    busy, wall = cpu_seconds(pid) - c0, time.monotonic() - t0
+    i0 = cpu_seconds(pid)
     time.sleep(wall)                                      # the same wall time, idle
-    idle = cpu_s(pid) - i0
+    idle = cpu_seconds(pid) - i0
     return 1e3 * (busy - idle) / requests, 1e3 * np.median(trips), 1e3 * np.percentile(trips, 99)
 
 

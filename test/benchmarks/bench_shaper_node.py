@@ -72,14 +72,13 @@ latencies stay in the run's temporary directory (printed).
 import argparse
 import json
 import pathlib
-import subprocess
 import sys
 import tempfile
 import time
 
 from benchmarks.harness import (bench_env, bootstrap_median, Hog, machine_load, pair,
                                 percentiles, publication_gaps, Receiver, role_command,
-                                shaper_node_command, start, stop, value)
+                                start, start_shaper_node, stop, value)
 
 FREQ = 0.0001
 REDESIGNS = {
@@ -367,13 +366,13 @@ def main():
     tmp = pathlib.Path(tempfile.mkdtemp(prefix='bench_shaper_'))
     env = bench_env(args.domain, tmp / 'ros_log')
     first = REDESIGNS[args.redesign][0]
-    shaper_cmd = shaper_node_command(
-        remaps=['cmd_vel:=shaped_in', 'cmd_vel_shaped:=shaped_out'],
-        params=[f'shaper.{k}:={v}' for k, v in first.items()] + [
+    shaper = {
+        'remaps': ['cmd_vel:=shaped_in', 'cmd_vel_shaped:=shaped_out'],
+        'params': [f'shaper.{k}:={v}' for k, v in first.items()] + [
             f'shaper.frequency_hz:={FREQ}', 'input_timeout_s:=0.0',
             f'publish_rate_hz:={LATENCY_TIMER_HZ}',
             # retunes while 'moving' would add travel pulses: output changes that are not inputs
-            'keep_travel:=false'])
+            'keep_travel:=false']}
     procs, redesign_logs, redesigners = [], [], []
     counters = {}                   # (node, pair) -> the next input number
 
@@ -387,8 +386,7 @@ def main():
 
     def start_shaper():
         rx.seq['shaped_out'].append(None)
-        log = open(tmp / f'shaper_node_{len(counters)}.log', 'w')    # its INFO lines
-        node = start(shaper_cmd, env, stdout=log, stderr=subprocess.STDOUT)
+        node = start_shaper_node(env, tmp / f'shaper_node_{len(counters)}.log', **shaper)
         procs.append(node)
         rx.set_parameters(publish_rate_hz=LATENCY_TIMER_HZ)  # the service answers: it is up
         for p in range(len(RATES)):

@@ -99,8 +99,8 @@ import tempfile
 import time
 
 from benchmarks.harness import (bench_env, cpu_seconds, DEEP, Hog, NODE_INPUT_DEPTH, percentiles,
-                                role_command, role_redesigner, rss_kb, shaper_node_command,
-                                start, stop)
+                                role_command, role_redesigner, rss_kb, start,
+                                start_shaper_node, stop)
 from exact_travel import impulses, node_events, output_kinds, replay
 
 ME, HARNESS = 'benchmarks.bench_soak', 'benchmarks.harness'
@@ -128,6 +128,8 @@ MOVE_S = 2 * RAMP_S + HOLD_S + REST_S
 #: its start against it), and the retune phase has left at most ~1.1 m (in
 #: 20 library runs of this profile): three moves, and one to spare.
 TAIL_MOVES = 4
+#: The node's debt per cmd_vel channel on /diagnostics (m), and how often it reports.
+DEBT_KEY, DIAG_PERIOD_NS = 'travel_debt_cmd_vel', 100_000_000
 STOP_LEAD_S = 2.0                # the retuner stops this long before the tail: its last lands
 
 
@@ -250,11 +252,19 @@ def shown_on_diagnostics(node):
     return wait
 
 
-def shaper_status(msg):
-    """Yield the key-value dict of each shaper status of the node in a DiagnosticArray."""
+def shaper_status(msg, stamped=False):
+    """
+    Yield the key-value dict of each shaper status of the node in a DiagnosticArray.
+
+    With `stamped`, each also holds the array's stamp (node ns) as ``stamp_ns``.
+    """
+    ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
     for status in msg.status:
         if status.name == f'{NODE_NAME}: shaper':
-            yield {kv.key: kv.value for kv in status.values}
+            values = {kv.key: kv.value for kv in status.values}
+            if stamped:
+                values['stamp_ns'] = ns
+            yield values
 
 
 # --------------------------------------------------------------- analysis
@@ -405,6 +415,8 @@ def replay_node(outputs, kinds, stamps, diagnostics, active, plan, starts, syncs
     worst_free = max(free, default=float('nan'))
     tail = settle_tail(moves, bounds_in[-1], at_bounds[-1], retunes,
                        stamps[answers[syncs + starts[args.retune_moves]]], args)
+    tail.update(node_debts(diagnostics, [int(stamps[i]) for i in boundary_idx],
+                           [debt for _, debt in at_bounds], [abs(mv[2]) for mv in moves], args))
     return dict(tail, **{
         'replay_s': replay_s, 'replay_worst_abs': diff, 'retunes_replayed': len(retunes),
         'designs_accepted': count, 'activation_ties': ties,
@@ -414,6 +426,44 @@ def replay_node(outputs, kinds, stamps, diagnostics, active, plan, starts, syncs
         'travel_ok': bool(moves) and worst <= args.travel_rtol
         and not worst_free > args.travel_rtol,
     })
+
+
+def debt_values(text):
+    """Return the floats of a /diagnostics value: '[a, b, ...]' or 'a b ...'."""
+    return [float(x) for x in text.strip('[]() ').replace(',', ' ').split()]
+
+
+def node_debts(diagnostics, boundary_ns, replay_debts, travels, args):
+    """
+    Return the node's own debt (``travel_debt_cmd_vel``, linear.x) against the replay's.
+
+    At each move boundary, the last shaper status stamped before it (in
+    the rest before the next move: no correction is in flight there, and a
+    retune at rest changes no debt), and at the end the last one of all
+    (the node idle since its last output). Each must equal the replay's
+    debt to --travel-rtol of the move's travel, and the last be zero.
+    """
+    import bisect
+    seen = sorted((values['stamp_ns'], debt_values(values[DEBT_KEY])[0])
+                  for values in diagnostics if DEBT_KEY in values)
+    if not seen:
+        return {'node_debt_reported': False, 'node_debt_ok': None}
+    times = [ns for ns, _ in seen]
+    rows = []
+    for b, replayed, travel in zip(list(boundary_ns) + [None], replay_debts, travels):
+        i = len(seen) - 1 if b is None else bisect.bisect_left(times, b) - 1
+        if i < 0 or (b is not None and b - times[i] > 2 * DIAG_PERIOD_NS):
+            rows.append((None, replayed, travel))
+        else:
+            rows.append((seen[i][1], replayed, travel))
+    unseen = sum(1 for node, _, _ in rows if node is None)
+    worst = max((abs(node - replayed) / travel for node, replayed, travel in rows
+                 if node is not None), default=float('nan'))
+    final = rows[-1][0]
+    return {'node_debt_reported': True, 'node_debt_unseen': unseen,
+            'node_debt_worst_rel': worst, 'node_final_debt': final,
+            'node_debt_ok': bool(unseen == 0 and worst <= args.travel_rtol
+                                 and final is not None and abs(final) <= DEBT_FREE)}
 
 
 def settle_tail(moves, total_in, at_end, retunes, tail_start_ns, args):
@@ -491,12 +541,12 @@ def main():
     # seconds of input ride that out; the node's default suits a machine
     # that keeps up on average.
     input_depth = args.input_queue_depth or max(NODE_INPUT_DEPTH, int(10 * args.input_rate))
-    cmd = shaper_node_command(
-        remaps=['cmd_vel:=shaped_in', 'cmd_vel_shaped:=shaped_out'],
-        params=['shaper.method:=um_zv', 'shaper.frequency_hz:=0.74',
-                f'publish_rate_hz:={TIMER_HZ}', f'input_timeout_s:={INPUT_TIMEOUT_S}',
-                'keep_travel:=true', 'enable_stamped_cmd_vel:=true',
-                f'input_queue_depth:={input_depth}'])
+    shaper = {
+        'remaps': ['cmd_vel:=shaped_in', 'cmd_vel_shaped:=shaped_out'],
+        'params': ['shaper.method:=um_zv', 'shaper.frequency_hz:=0.74',
+                   f'publish_rate_hz:={TIMER_HZ}', f'input_timeout_s:={INPUT_TIMEOUT_S}',
+                   'keep_travel:=true', 'enable_stamped_cmd_vel:=true',
+                   f'input_queue_depth:={input_depth}']}
     rclpy.init()
     rx = rclpy.create_node('soak_receiver')
     outputs, relay_out, active, diagnostics = [], [], [], []
@@ -506,7 +556,8 @@ def main():
          m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, m.twist.linear.x,
          m.header.frame_id)), args.sender_depth)
     rx.create_subscription(DiagnosticArray, '/diagnostics',
-                           lambda m: diagnostics.extend(shaper_status(m)), args.sender_depth)
+                           lambda m: diagnostics.extend(shaper_status(m, stamped=True)),
+                           args.sender_depth)
     rx.create_subscription(Twist, 'relay_out', lambda m, i: relay_out.append(
         (i['received_timestamp'], m.linear.x)), args.sender_depth)
     # Each shaper the node made active, stamped when it was (just after its set_shaper).
@@ -520,7 +571,7 @@ def main():
     hog = Hog(env, enabled=args.hog).__enter__()
     try:
         procs.append(start(role_command(HARNESS, 'relay', '--relay-depth', input_depth), env))
-        node = start(cmd, env)
+        node = start_shaper_node(env, tmp / 'shaper_node.log', **shaper)
         procs.append(node)
         deadline = time.monotonic() + 30.0
         while (rx.count_publishers('shaped_out') < 1 or rx.count_publishers('relay_out') < 1):
@@ -575,7 +626,8 @@ def main():
                       'round_trip_max_s': max((r[0] for r in retunes), default=float('nan')),
                       'refusals': sorted({r[2] for r in retunes if not r[1]})}
     res['ok'] = (res['lost_ok'] and res['envelope_ok'] and res['rss_ok'] and res['replay_ok']
-                 and res['travel_ok'] and res.get('tail_ok', False))
+                 and res['travel_ok'] and res.get('tail_ok', False)
+                 and res.get('node_debt_ok') is not False)
     report(res, load, tmp)
     if args.json:
         json.dump(res, open(args.json, 'w'), indent=1)
@@ -606,6 +658,13 @@ def report(r, load, tmp):
                      f'{r["total_travel_out"]:+.9f} m, in {r["total_travel_in"]:+.9f} m, '
                      f'|out - in| {r["end_travel_rel"]:.2g} of a move, debt '
                      f'{r["final_debt"]:.3g} m')
+    if r.get('node_debt_reported'):
+        final = r['node_final_debt']
+        debt_text = (f'{DEBT_KEY} at {len(r["travel"])} move ends: worst |node - replay| '
+                     f'{r["node_debt_worst_rel"]:.3g} of a move ({r["node_debt_unseen"]} not '
+                     f'seen); at the end {"unseen" if final is None else f"{final:.3g} m"}')
+    else:
+        debt_text = f'not checked: {DEBT_KEY} not on /diagnostics'
     rows = [
         ('inputs / node outputs', f'{r["inputs"]} / {r["published"]} published, '
          f'{r["outputs"]} received', ''),
@@ -616,6 +675,8 @@ def report(r, load, tmp):
         ('replay of the node', replay_text, r['replay_ok']),
         ('travel + debt, rel. error', travel_text, r['travel_ok']),
         ('settle tail', tail_text, r.get('tail_ok', False)),
+        ('node debt vs replay', debt_text, r['node_debt_ok'] if r.get('node_debt_reported')
+         else ''),
         ('node RSS growth', f'{r["rss_growth_mb"]:.2f} MB ({r["rss_start_kb"]} -> '
          f'{r["rss_end_kb"]} kB after {r["warmup_s"]:g} s warm-up; '
          f'limit {r["rss_limit_mb"]:g} MB)',

@@ -47,10 +47,16 @@ import subprocess
 import sys
 import time
 
+from input_shaper_ros.node_processes import (child_env, cpu_seconds, REPO_ROOT, start_node,
+                                             stop_nodes)
 from input_shaper_ros.shaper_params import PARAMETERS
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-TEST_DIR = ROOT / 'test'
+__all__ = ['TEST_DIR', 'DEEP', 'NODE_INPUT_DEPTH', 'bench_env', 'role_command', 'start',
+           'start_shaper_node', 'stop', 'cpu_seconds', 'rss_kb', 'Hog', 'machine_load',
+           'percentiles', 'bootstrap_median', 'publication_gaps', 'pair', 'make_input', 'value',
+           'role_redesigner', 'Receiver']
+
+TEST_DIR = pathlib.Path(REPO_ROOT) / 'test'
 #: The sender's writers and the receiver's readers: no stall of the bench's
 #: own loses a message (a KEEP_LAST writer drops what its reader has not
 #: acknowledged; a reader, what its process has not taken).
@@ -72,8 +78,8 @@ def bench_env(domain, log_dir=None):
     os.environ.setdefault('ROS_DOMAIN_ID', str(domain))
     if log_dir is not None:
         os.environ.setdefault('ROS_LOG_DIR', str(log_dir))
-    path = [str(ROOT), str(TEST_DIR)] + [p for p in [os.environ.get('PYTHONPATH')] if p]
-    return dict(os.environ, PYTHONPATH=os.pathsep.join(path))
+    path = [str(TEST_DIR)] + [p for p in [os.environ.get('PYTHONPATH')] if p]
+    return child_env(PYTHONPATH=os.pathsep.join(path))
 
 
 def role_command(module, role, *args):
@@ -81,38 +87,21 @@ def role_command(module, role, *args):
     return [sys.executable, '-m', module, role, *map(str, args)]
 
 
-def shaper_node_command(remaps=(), params=()):
-    """Return the shaper node's command line: ``-r`` each remap, ``-p`` each parameter."""
-    cmd = [sys.executable, '-m', 'input_shaper_ros.shaper_node', '--ros-args']
-    for remap in remaps:
-        cmd += ['-r', remap]
-    for param in params:
-        cmd += ['-p', param]
-    return cmd
+def start(cmd, env, **popen):
+    """Start a role's `cmd` from the repository root with `env`."""
+    return subprocess.Popen(cmd, env=env, cwd=REPO_ROOT, **popen)
 
 
-def start(cmd, env, **kw):
-    """Start `cmd` from the repository root with `env`."""
-    return subprocess.Popen(cmd, env=env, cwd=ROOT, **kw)
+def start_shaper_node(env, log, remaps=(), params=()):
+    """Start the shaper node, ``-r`` each remap, ``-p`` each parameter; its output in `log`."""
+    ros_args = [a for remap in remaps for a in ('-r', remap)]
+    ros_args += [a for param in params for a in ('-p', param)]
+    return start_node('input_shaper_ros.shaper_node', *ros_args, env=env, log=log)
 
 
 def stop(procs):
-    """SIGINT, as a user's Ctrl-C, in reverse start order; kill what does not stop in 15 s."""
-    for p in reversed(procs):
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    for p in procs:
-        try:
-            p.wait(15)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
-
-
-def cpu_seconds(pid):
-    """User + system CPU seconds of process `pid` so far (``/proc/<pid>/stat``)."""
-    fields = open(f'/proc/{pid}/stat').read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+    """SIGINT, as a user's Ctrl-C, the last started first; kill what does not stop in 15 s."""
+    stop_nodes(list(reversed(procs)))
 
 
 def rss_kb(pid):
