@@ -30,12 +30,13 @@ draw the hook at the hoist length, in front of the payload, which then
 hangs ``payload_offset_m`` (the rigging) below the hook.
 """
 import array
+import math
 import sys
 
 from crane_sim.camera import (OPTICAL_FRAME, payload_below_hook, payload_in_camera,
                               PayloadRenderer, PinholeCamera)
-from input_shaper_ros.ros_main import spin_node
-from rcl_interfaces.msg import ParameterDescriptor
+from input_shaper_ros.parameter_table import Param, ParameterTable
+from input_shaper_ros.ros_main import declare_table, spin_node
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -66,37 +67,28 @@ def image_qos(kind):
                          f'got {kind!r}') from None
 
 
-_PARAMS = {
-    'frame_rate_hz': (30.0, 'Frames per second of the node clock (ROS time).'),
-    'trigger': ('timer', "'timer': node-clock timer; 'state': joint_states stamps."),
-    'width': (160, 'Image width, px.'),
-    'height': (120, 'Image height, px.'),
-    'fx': (75.0, 'Focal length x, px.'),
-    'fy': (75.0, 'Focal length y, px.'),
-    'cx': (79.5, 'Principal point x, px.'),
-    'cy': (59.5, 'Principal point y, px.'),
-    'payload_radius_m': (0.03, 'Radius of the payload sphere, m.'),
-    'payload_offset_m': (0.0, 'Payload centre distance beyond the hoist length, m.'),
-    'noise_std': (2.0, 'Gaussian pixel noise, grey levels.'),
-    'seed': (-1, 'Noise seed; negative for a random seed.'),
-    'frame_id': (OPTICAL_FRAME, 'frame_id of the published images.'),
-    'image_qos': ('sensor_data', IMAGE_QOS_HELP),
-}
-
-
-def declare_parameters(node, specs):
-    """
-    Declare read-only parameters {name: (default, description)}; return their values.
-
-    Float parameters also accept integers (``-p frame_rate_hz:=60``).
-    """
-    values = {}
-    for name, (default, desc) in specs.items():
-        is_float = isinstance(default, float)
-        value = node.declare_parameter(name, default, ParameterDescriptor(
-            description=desc, read_only=True, dynamic_typing=is_float)).value
-        values[name] = float(value) if is_float else value
-    return values
+#: Every parameter is taken at start and fixed after.
+CAMERA_PARAMETERS = ParameterTable((
+    Param('frame_rate_hz', 30.0, 'Frames per second of the node clock (ROS time).', 0.0,
+          math.inf, low_open=True, high_open=True, start_only=True, ros_range=False),
+    Param('trigger', 'timer', "'timer': node-clock timer; 'state': joint_states stamps.",
+          kind='string', choices=('timer', 'state'), start_only=True, ros_range=False),
+    Param('width', 160, 'Image width, px.', kind='int', start_only=True),
+    Param('height', 120, 'Image height, px.', kind='int', start_only=True),
+    Param('fx', 75.0, 'Focal length x, px.', start_only=True),
+    Param('fy', 75.0, 'Focal length y, px.', start_only=True),
+    Param('cx', 79.5, 'Principal point x, px.', start_only=True),
+    Param('cy', 59.5, 'Principal point y, px.', start_only=True),
+    Param('payload_radius_m', 0.03, 'Radius of the payload sphere, m.', start_only=True),
+    Param('payload_offset_m', 0.0, 'Payload centre distance beyond the hoist length, m.',
+          start_only=True),
+    Param('noise_std', 2.0, 'Gaussian pixel noise, grey levels.', start_only=True),
+    Param('seed', -1, 'Noise seed; negative for a random seed.', kind='int', start_only=True),
+    Param('frame_id', OPTICAL_FRAME, 'frame_id of the published images.', kind='string',
+          start_only=True),
+    Param('image_qos', 'sensor_data', IMAGE_QOS_HELP, kind='string',
+          choices=tuple(sorted(IMAGE_QOS)), start_only=True, ros_range=False),
+), ints_as_doubles=True)
 
 
 class PayloadCameraNode(Node):
@@ -104,11 +96,7 @@ class PayloadCameraNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('payload_camera', **kwargs)
-        p = declare_parameters(self, _PARAMS)
-        if p['frame_rate_hz'] <= 0:
-            raise ValueError('frame_rate_hz must be positive')
-        if p['trigger'] not in ('timer', 'state'):
-            raise ValueError("trigger must be 'timer' or 'state'")
+        p = declare_table(self, CAMERA_PARAMETERS)       # ValueError: a bad -p, one line
         self.camera = PinholeCamera(p['width'], p['height'], p['fx'], p['fy'], p['cx'], p['cy'])
         self.renderer = PayloadRenderer(self.camera, p['payload_radius_m'], p['noise_std'],
                                         seed=None if p['seed'] < 0 else p['seed'])

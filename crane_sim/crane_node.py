@@ -57,12 +57,9 @@ order: ``run_until`` (1 value), ``events`` (the event ticks it ticked, s),
 hoist command it applied then) with every command change applied since the
 previous report. A client compares this with the move it planned.
 
-Parameters are checked (type, range, finite) before anything is set; a
-refused set says why and changes nothing. No callback raises.
-
-Why this module is longer than ~400 lines: a sixth of it is this
-documentation of its topics and time protocol; the rest is one node whose
-schedule, event ticks, camera and report share the crane's state.
+Parameters (:data:`CRANE_PARAMETERS`) are checked (type, range, finite)
+before anything is set; a refused set says why and changes nothing. No
+callback raises.
 """
 import math
 import sys
@@ -70,10 +67,9 @@ import time
 
 from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import Twist
-from input_shaper_ros.ros_main import spin_node
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from input_shaper_ros.parameter_table import Param, ParameterTable
+from input_shaper_ros.ros_main import declare_table, refuse_invalid_sets, spin_node
 import rclpy
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -89,80 +85,44 @@ from .simclock import COMMAND_TOLERANCE, NOW_TOLERANCE_S, plan_ticks, tick_ns
 CLOCK_RESEND_S = 0.02
 
 
-def _desc(text, lo=None, hi=None, read_only=False):
-    # Float ranges also take integers on the command line (-p clock_rate_hz:=200).
-    d = ParameterDescriptor(description=text, read_only=read_only, dynamic_typing=lo is not None)
-    if lo is not None:
-        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi))]
-    return d
-
-
-_PARAMS = {
-    # name: (default, descriptor)
-    'cable_length_m': (DESIGN_LENGTH, _desc('Cable length applied by ~/reset (m)', 0.2, 2.0)),
-    'rigging_length_m': (0.0, _desc('Hook-to-payload length; > 0 = double pendulum (m)',
-                                    0.0, 1.0, read_only=True)),
-    'hook_mass_kg': (0.5, _desc('Hook block mass, double pendulum (kg)', 0.01, 1000.0,
-                                read_only=True)),
-    'payload_mass_kg': (1.0, _desc('Payload mass, double pendulum (kg)', 0.01, 1000.0,
-                                   read_only=True)),
-    'servo_bandwidth_hz': (2.0, _desc('Velocity servo closed-loop bandwidth (Hz)', 0.1, 50.0,
-                                      read_only=True)),
-    'accel_limit': (10.0, _desc('Axis acceleration limit (m/s^2)', 0.01, 100.0, read_only=True)),
-    'velocity_limit': (0.5, _desc('Axis velocity limit (m/s)', 0.01, 10.0, read_only=True)),
-    'swing_damping_ratio': (0.0, _desc('Viscous swing damping ratio', 0.0, 0.99,
-                                       read_only=True)),
-    'max_step_s': (0.002, _desc('Longest RK4 step (s)', 1e-5, 0.02, read_only=True)),
-    'publish_clock': (False, _desc('Own /clock and run in simulated time', read_only=True)),
-    'real_time_factor': (1.0, _desc('Free-running speed vs wall time; 0 = as fast as possible',
-                                    0.0, 1000.0)),
-    'clock_rate_hz': (100.0, _desc('Uniform /clock tick rate (Hz of sim time)', 1.0, 1000.0)),
-    'joint_state_rate_hz': (60.0, _desc('joint_states rate (Hz of sim time)', 1.0, 1000.0)),
-    'camera_enabled': (True, _desc('Render and publish camera frames in-process '
-                                   '(a change applies at the next ~/reset)')),
-    'camera_rate_hz': (30.0, _desc('Camera frame rate (Hz of sim time)', 1.0, 240.0)),
-    'camera_noise_std': (2.0, _desc('Camera pixel noise (grey levels)', 0.0, 50.0)),
-    'camera_seed': (-1, ParameterDescriptor(description='Camera noise seed; -1 = random')),
-    'image_qos': ('sensor_data', ParameterDescriptor(description=IMAGE_QOS_HELP,
-                                                     read_only=True)),
-    'event_timeout_s': (0.5, _desc('Wall time to wait at an event tick for the command', 0.0,
-                                   60.0)),
-}
-
-#: camera_seed: -1 (random) or a non-negative seed, kept to 32 bits.
-SEED_RANGE = (-1, 2 ** 32 - 1)
+CRANE_PARAMETERS = ParameterTable((
+    Param('cable_length_m', DESIGN_LENGTH, 'Cable length applied by ~/reset (m)', 0.2, 2.0),
+    Param('rigging_length_m', 0.0, 'Hook-to-payload length; > 0 = double pendulum (m)',
+          0.0, 1.0, start_only=True),
+    Param('hook_mass_kg', 0.5, 'Hook block mass, double pendulum (kg)', 0.01, 1000.0,
+          start_only=True),
+    Param('payload_mass_kg', 1.0, 'Payload mass, double pendulum (kg)', 0.01, 1000.0,
+          start_only=True),
+    Param('servo_bandwidth_hz', 2.0, 'Velocity servo closed-loop bandwidth (Hz)', 0.1, 50.0,
+          start_only=True),
+    Param('accel_limit', 10.0, 'Axis acceleration limit (m/s^2)', 0.01, 100.0, start_only=True),
+    Param('velocity_limit', 0.5, 'Axis velocity limit (m/s)', 0.01, 10.0, start_only=True),
+    Param('swing_damping_ratio', 0.0, 'Viscous swing damping ratio', 0.0, 0.99,
+          start_only=True),
+    Param('max_step_s', 0.002, 'Longest RK4 step (s)', 1e-5, 0.02, start_only=True),
+    Param('publish_clock', False, 'Own /clock and run in simulated time', kind='bool',
+          start_only=True),
+    Param('real_time_factor', 1.0, 'Free-running speed vs wall time; 0 = as fast as possible',
+          0.0, 1000.0),
+    Param('clock_rate_hz', 100.0, 'Uniform /clock tick rate (Hz of sim time)', 1.0, 1000.0),
+    Param('joint_state_rate_hz', 60.0, 'joint_states rate (Hz of sim time)', 1.0, 1000.0),
+    Param('camera_enabled', True, 'Render and publish camera frames in-process '
+          '(a change applies at the next ~/reset)', kind='bool'),
+    Param('camera_rate_hz', 30.0, 'Camera frame rate (Hz of sim time)', 1.0, 240.0),
+    Param('camera_noise_std', 2.0, 'Camera pixel noise (grey levels)', 0.0, 50.0),
+    # -1 (random) or a seed kept to 32 bits; checked here, not by ROS, for the reason.
+    Param('camera_seed', -1, 'Camera noise seed; -1 = random', -1, 2 ** 32 - 1, kind='int',
+          ros_range=False),
+    Param('image_qos', 'sensor_data', IMAGE_QOS_HELP, kind='string',
+          choices=tuple(sorted(IMAGE_QOS)), start_only=True),
+    Param('event_timeout_s', 0.5, 'Wall time to wait at an event tick for the command', 0.0,
+          60.0),
+), ints_as_doubles=True, others=())
 
 
 def check_parameter(name, value):
-    """
-    Why `value` is not a valid setting of crane parameter `name`, or '' if it is.
-
-    Floats take any finite real number in their range (an integer too, as
-    ``-p clock_rate_hz:=200`` gives one); flags take a bool; the seed an integer.
-    """
-    if name not in _PARAMS:
-        return f"unknown parameter '{name}'"
-    default, desc = _PARAMS[name]
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            return f'{name} must be true or false, got {value!r}'
-        return ''
-    if isinstance(default, str):
-        if value not in IMAGE_QOS:
-            return f'{name} must be one of {", ".join(sorted(IMAGE_QOS))}, got {value!r}'
-        return ''
-    if isinstance(default, int):
-        lo, hi = SEED_RANGE
-        if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-            return f'{name} must be an integer in [{lo}, {hi}], got {value!r}'
-        return ''
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return f'{name} must be a number, got {value!r}'
-    rng = desc.floating_point_range[0]
-    if not (math.isfinite(value) and rng.from_value <= value <= rng.to_value):
-        return f'{name} must be a finite number in [{rng.from_value:g}, {rng.to_value:g}], ' \
-               f'got {value!r}'
-    return ''
+    """Why `value` is not a valid setting of crane parameter `name`, or '' if it is."""
+    return CRANE_PARAMETERS.check(name, value)[1] or ''
 
 
 class CraneNode(Node):
@@ -170,14 +130,7 @@ class CraneNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('crane_sim', **kwargs)
-        for name, (default, desc) in _PARAMS.items():
-            try:
-                self.declare_parameter(name, default, desc)
-            except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
-                raise ValueError(' '.join(str(exc).split())) from None   # rclpy's range check
-            reason = check_parameter(name, self.p(name))
-            if reason:                  # a bad -p at start-up: one line, status 2
-                raise ValueError(reason)
+        declare_table(self, CRANE_PARAMETERS)       # ValueError: a bad -p, one line
         p = self.p
         self.crane = Crane(CraneParams(
             length=p('cable_length_m'), rigging_length=p('rigging_length_m'),
@@ -198,7 +151,7 @@ class CraneNode(Node):
         self._events_ticked, self._late_events = [], []
         self._last_clock_ns, self._clock_sent = None, 0.0
         self._make_camera()
-        self.add_on_set_parameters_callback(self._on_params)
+        refuse_invalid_sets(self, CRANE_PARAMETERS, self._on_params)
 
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd, 10)
         self.create_subscription(Float64MultiArray, 'sim/schedule', self._on_schedule, 10)
@@ -235,21 +188,12 @@ class CraneNode(Node):
         info.header.frame_id = self.frame_id
         return info
 
-    def _on_params(self, params):
-        try:
-            # (rclpy has refused read-only ones before this callback.)
-            for q in params:
-                reason = check_parameter(q.name, q.value)
-                if reason:
-                    return SetParametersResult(successful=False, reason=reason)
-            names = {q.name for q in params}
-            if 'real_time_factor' in names:     # pace from here on at the new factor
-                self._wall0, self._sim0 = time.monotonic(), self.crane.state.t
-            if names & {'camera_enabled', 'camera_noise_std', 'camera_seed'}:
-                self._camera_stale = True   # rebuilt at the next ~/reset (values set by then)
-            return SetParametersResult(successful=True)
-        except Exception as exc:            # noqa: BLE001 (no callback may raise)
-            return SetParametersResult(successful=False, reason=f'refused: {exc!r}')
+    def _on_params(self, values):
+        # (checked by CRANE_PARAMETERS; rclpy has refused the start-only ones.)
+        if 'real_time_factor' in values:     # pace from here on at the new factor
+            self._wall0, self._sim0 = time.monotonic(), self.crane.state.t
+        if values.keys() & {'camera_enabled', 'camera_noise_std', 'camera_seed'}:
+            self._camera_stale = True   # rebuilt at the next ~/reset (values set by then)
 
     def _on_cmd(self, msg):
         try:

@@ -34,29 +34,39 @@ import sys
 import time
 
 from crane_sim.camera import payload_below_hook, PinholeCamera, swing_from_payload
-from crane_sim.camera_node import declare_parameters, image_qos, IMAGE_QOS_HELP, QOS
+from crane_sim.camera_node import IMAGE_QOS, image_qos, IMAGE_QOS_HELP, QOS
 from crane_sim.tracker import PayloadTracker
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Vector3Stamped
-from input_shaper_ros.ros_main import spin_node
+from input_shaper_ros.parameter_table import Param, ParameterTable
+from input_shaper_ros.ros_main import declare_table, spin_node
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
-_PARAMS = {
-    'payload_radius_m': (0.03, 'Payload radius, m (range from apparent size).'),
-    'payload_offset_m': (0.0, 'Payload centre distance beyond the hoist length, m.'),
-    'use_hoist_length': (True, 'Range from joint_states hoist; else from apparent size.'),
-    'min_contrast': (25.0, 'Least payload brightness above background, grey levels.'),
-    'min_area_px': (3, 'Smallest blob accepted, px.'),
-    'payload_level': (220.0, 'Payload grey level, as calibrated (hook in view only).'),
-    'hook_level': (5.0, 'Hook grey level, darker than the floor, as calibrated.'),
-    'hook_radius_m': (0.012, 'Hook block radius, m.'),
-    'diagnostics_period_s': (1.0, 'Period of /diagnostics, s of the node clock.'),
+#: Every parameter is taken at start and fixed after.
+TRACKER_PARAMETERS = ParameterTable((
+    Param('payload_radius_m', 0.03, 'Payload radius, m (range from apparent size).',
+          start_only=True),
+    Param('payload_offset_m', 0.0, 'Payload centre distance beyond the hoist length, m.',
+          start_only=True),
+    Param('use_hoist_length', True, 'Range from joint_states hoist; else from apparent size.',
+          kind='bool', start_only=True),
+    Param('min_contrast', 25.0, 'Least payload brightness above background, grey levels.',
+          start_only=True),
+    Param('min_area_px', 3, 'Smallest blob accepted, px.', kind='int', start_only=True),
+    Param('payload_level', 220.0, 'Payload grey level, as calibrated (hook in view only).',
+          start_only=True),
+    Param('hook_level', 5.0, 'Hook grey level, darker than the floor, as calibrated.',
+          start_only=True),
+    Param('hook_radius_m', 0.012, 'Hook block radius, m.', start_only=True),
+    Param('diagnostics_period_s', 1.0, 'Period of /diagnostics, s of the node clock.',
+          start_only=True),
     # The best-effort default reads reliable and best-effort cameras alike.
-    'image_qos': ('sensor_data', IMAGE_QOS_HELP),
-}
+    Param('image_qos', 'sensor_data', IMAGE_QOS_HELP, kind='string',
+          choices=tuple(sorted(IMAGE_QOS)), start_only=True, ros_range=False),
+), ints_as_doubles=True)
 
 
 def _ns(stamp):
@@ -68,7 +78,7 @@ class PayloadTrackerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('payload_tracker', **kwargs)
-        self.p = declare_parameters(self, _PARAMS)
+        self.p = declare_table(self, TRACKER_PARAMETERS)   # ValueError: a bad -p, one line
         self.tracker = None
         self._info_key = None
         self._pending = deque(maxlen=30)    # frames that came before any CameraInfo

@@ -31,7 +31,7 @@ import signal
 import threading
 
 from . import shapers
-from .shaper_params import is_cheap
+from .design_requests import is_cheap
 
 __all__ = ['DesignWorker', 'design_product', 'one_line']
 

@@ -15,7 +15,10 @@
 """
 How this project's nodes run: spin until SIGINT/SIGTERM, exit 0.
 
-Also :class:`ParameterHost`, which serves a node's parameter services on a
+Also :func:`declare_table` and :func:`refuse_invalid_sets`, which give a
+node the parameters of its :class:`~input_shaper_ros.parameter_table.ParameterTable`
+(descriptors, checked start values, checked sets), and
+:class:`ParameterHost`, which serves a node's parameter services on a
 thread of their own, so the node itself can run under the EventsExecutor.
 """
 import gc
@@ -26,7 +29,8 @@ import sys
 import threading
 import time
 
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -34,6 +38,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.logging import LoggingSeverity
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.parameter_service import ParameterService
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
@@ -117,6 +122,85 @@ def spin_node(node_class, args=None, config_errors=(), name=None, run=None,
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def parameter_descriptor(param, ints_as_doubles=False):
+    """Return the rcl_interfaces ParameterDescriptor of a table row (:class:`Param`)."""
+    fields = param.descriptor_fields(ints_as_doubles)
+    floats, ints = fields.pop('floating_point_range'), fields.pop('integer_range')
+    d = ParameterDescriptor(**fields)
+    if floats is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=floats[0], to_value=floats[1])]
+    if ints is not None:
+        d.integer_range = [IntegerRange(from_value=ints[0], to_value=ints[1], step=1)]
+    return d
+
+
+def as_parameter(name, value):
+    """Return the rclpy Parameter of a checked value (lists are double arrays, [] too)."""
+    if isinstance(value, list):
+        return Parameter(name, Parameter.Type.DOUBLE_ARRAY, value)
+    return Parameter(name, value=value)
+
+
+def declare_table(node, table, check=None):
+    """
+    Declare every row of `table` on `node`; return ``{name: value}``.
+
+    Start values (``-p``, ``--params-file``) are checked first, by
+    `check` (default ``table.check``, same signature) with ``at_start``:
+    a bad one raises ValueError with the one-line reason, before rclpy
+    could end the start in a traceback; a checked value replaces the given
+    one (an integer for a double becomes a float). A read-only row's start
+    value is ignored.
+    """
+    check = check or table.check
+    # rclpy holds -p / --params-file values here until each parameter is
+    # declared (no public view before that).
+    overrides = node._parameter_overrides
+    for p in table:
+        if p.name in overrides and not p.read_only:
+            value, reason = check(p.name, overrides[p.name].value, at_start=True)
+            if reason:
+                raise ValueError(reason)
+            overrides[p.name] = as_parameter(p.name, value)
+    for p in table:
+        node.declare_parameter(p.name, p.default,
+                               parameter_descriptor(p, table.ints_as_doubles),
+                               ignore_override=p.read_only)
+    return {p.name: node.get_parameter(p.name).value for p in table}
+
+
+def refuse_invalid_sets(node, table, apply=None):
+    """
+    Check every set of `node`'s parameters by `table`; refuse with the first reason.
+
+    rclpy has applied the descriptors (types, ranges, read-only) before.
+    `apply(values)` then gets the checked ``{name: value}`` of a valid set
+    (rows of the table only); a ValueError it raises refuses the set with its
+    message. The callback never raises; a refused set changes nothing.
+    """
+    def on_set(params):
+        try:
+            current = {p.name: node.get_parameter(p.name).value for p in table}
+            values = {}
+            for q in params:
+                value, reason = table.check(q.name, q.value, current)
+                if reason:
+                    return SetParametersResult(successful=False, reason=reason)
+                if q.name in table:
+                    values[q.name] = value
+            if apply is not None:
+                apply(values)
+            return SetParametersResult(successful=True)
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=one_line(exc))
+        except Exception as exc:
+            return SetParametersResult(
+                successful=False, reason=f'internal error: {type(exc).__name__}: {one_line(exc)}')
+
+    node.add_on_set_parameters_callback(on_set)
+    return on_set
 
 
 def log_line(logger, severity, message):

@@ -48,8 +48,7 @@ import threading
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.logging import LoggingSeverity
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -61,7 +60,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from . import shapers
 from .command_stream import check_stamp, check_values, CommandStream, JointCommandStream
 from .design_worker import design_product, DesignWorker, one_line
-from .ros_main import log_line, ParameterHost, spin_node, Throttled
+from .ros_main import as_parameter, declare_table, log_line, ParameterHost, spin_node, Throttled
 from .shaper_params import (AXES, check_parameter, DESIGN_KEYS, format_value, PARAMETERS,
                             plan_request, shaper_request, START_ONLY, UnreadableValue,
                             USE_SIM_TIME, velocity_limits)
@@ -90,9 +89,7 @@ class ShaperNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('input_shaper', start_parameter_services=False, **kwargs)
-        self._check_start_values()
-        for p in PARAMETERS:
-            self._declare(p)
+        declare_table(self, PARAMETERS, check=check_parameter)
         self._request = shaper_request(self._values())   # ShaperDesignError: bad config
         self._shaper = design_product(self._request)     # a parameter file: one design
         self._worker = DesignWorker(start_now=True)
@@ -144,34 +141,6 @@ class ShaperNode(Node):
         self._log(_INFO, f'active shaper: {self._describe()}')
 
     # ----------------------------------------------------------- parameters
-    def _check_start_values(self):
-        """Check -p / --params-file values by the rules of a set (ints become floats)."""
-        # rclpy holds -p / --params-file values here until each parameter is
-        # declared (no public view before that); a wrong type would otherwise
-        # end the start in a traceback, an int for a float be refused.
-        overrides = self._parameter_overrides
-        for p in PARAMETERS:
-            if p.name in overrides and not p.read_only:
-                value, reason = check_parameter(p.name, overrides[p.name].value, at_start=True)
-                if reason:
-                    raise ValueError(reason)
-                overrides[p.name] = _parameter(p.name, value)
-
-    def _declare(self, p):
-        d = ParameterDescriptor(name=p.name, description=p.description,
-                                read_only=p.read_only or p.start_only)
-        if p.kind == 'int':
-            d.integer_range = [IntegerRange(from_value=p.low, to_value=p.high, step=1)]
-            d.additional_constraints = f'{p.name} in {p.interval}'
-        elif p.low is not None:    # inclusive in ROS; open ends are refused by the rules
-            d.floating_point_range = [FloatingPointRange(from_value=float(p.low),
-                                                         to_value=float(p.high))]
-            d.additional_constraints = f'{p.name} in {p.interval}'
-        if p.kind == 'band':
-            d.dynamic_typing = True
-        self.declare_parameter(p.name, p.default, d,
-                               ignore_override=p.read_only)
-
     def _values(self):
         names = DESIGN_KEYS + START_ONLY + (USE_SIM_TIME,)
         return {k: self.get_parameter(k).value for k in names}
@@ -234,7 +203,7 @@ class ShaperNode(Node):
         """Set the plan's changes in one rclpy set (descriptors, callback, one event)."""
         if plan.changes:
             self._after_tick()
-            params = [_parameter(k, v) for k, v in plan.changes.items()]
+            params = [as_parameter(k, v) for k, v in plan.changes.items()]
             self._internal.plan = (plan, shaper, params)
             try:
                 result = self.set_parameters_atomically(params)
@@ -593,13 +562,6 @@ def _item(msg):
         return msg.name, Parameter.from_parameter_msg(msg).value
     except ValueError:
         return msg.name, UnreadableValue(msg.value.type)
-
-
-def _parameter(name, value):
-    """Return the rclpy Parameter of a checked value (lists are double arrays, [] too)."""
-    if isinstance(value, list):
-        return Parameter(name, Parameter.Type.DOUBLE_ARRAY, value)
-    return Parameter(name, value=value)
 
 
 def main(args=None):

@@ -15,77 +15,99 @@
 """
 The shaper node's parameters as data, and the rules of a parameter request.
 
-No ROS here: :mod:`input_shaper_ros.shaper_node` turns :data:`PARAMETERS`
-into declared ROS parameters with descriptors, and hands every
-``set_parameters`` / ``set_parameters_atomically`` request to
-:func:`plan_request`, which checks each parameter (:func:`check_parameter`)
-and merges the valid ones into at most one design request. Every rule lives
-here and is tested without ROS.
-
-Why over ~400 lines: every parameter rule of the node is here, tested
-without ROS (the table, one check per kind, start-only values, request
-planning for both modes).
+No ROS here: :func:`input_shaper_ros.ros_main.declare_table` declares
+:data:`PARAMETERS`, and the node hands every ``set_parameters`` /
+``set_parameters_atomically`` request to :func:`plan_request`, which checks
+each parameter (:func:`check_parameter`) and merges the valid ones into at
+most one design request (:class:`~input_shaper_ros.design_requests.ShaperRequest`).
 """
 from dataclasses import dataclass, replace
 import difflib
 import math
 
-from .shaper_registry import is_closed_form
+from .design_requests import MODE2, ShaperRequest
+from .parameter_table import numbers, Param, ParameterTable, show, UnreadableValue
 from .shapers import (canonical_method, DAMPING_RATIO_MAX, DEFAULT_DAMPING_RATIO,
                       DEFAULT_FREQUENCY_HZ, DEFAULT_METHOD, DEFAULT_NEGATIVE_AMPLITUDE,
                       DEFAULT_VTOL, DesignRequest, FREQUENCY_RANGE_HZ, METHODS, ShaperDesignError,
                       VTOL_RANGE)
 
 __all__ = ['Param', 'PARAMETERS', 'DESIGN_KEYS', 'READ_ONLY', 'START_ONLY', 'AXES', 'RequestPlan',
-           'request_from_values', 'ShaperRequest', 'shaper_request', 'MODE2',
-           'NO_MODE2', 'is_mode2_off', 'check_parameter', 'check_setting', 'plan_request',
-           'is_cheap', 'velocity_limits', 'format_value', 'UnreadableValue', 'USE_SIM_TIME']
+           'request_from_values', 'shaper_request', 'MODE2', 'NO_MODE2', 'is_mode2_off',
+           'check_parameter', 'check_setting', 'check_request', 'wants_design', 'plan_request',
+           'velocity_limits', 'format_value', 'UnreadableValue', 'USE_SIM_TIME']
 
 #: Twist axes, in the order the node shapes them.
 AXES = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z')
-
-
-@dataclass(frozen=True)
-class Param:
-    """
-    One node parameter: name, default, description, optional range.
-
-    ``read_only`` parameters show state (overrides ignored); ``start_only``
-    ones are taken at start and may then only be "set" to what they are.
-    ``low`` / ``high`` bound a ``double`` (or an ``int``); ``low_open`` / ``high_open`` make
-    an end exclusive (a ROS FloatingPointRange is always inclusive, so the
-    node declares the closed range and :func:`check_parameter` refuses the
-    open end, with the rule in the descriptor's ``additional_constraints``).
-    """
-
-    name: str
-    default: object
-    description: str
-    low: float = None
-    high: float = None
-    kind: str = 'double'        # double, int, string, bool, double_array, band
-    read_only: bool = False
-    start_only: bool = False    # set at start (-p, params file); fixed while the node runs
-    low_open: bool = False
-    high_open: bool = False
-
-    @property
-    def interval(self):
-        """Return the accepted range as text, e.g. ``[0, 1)``; '' if unbounded."""
-        if self.low is None:
-            return ''
-        return (f"{'(' if self.low_open else '['}{self.low:g}, "
-                f"{self.high:g}{')' if self.high_open else ']'}")
-
-
-#: Prefix of the second mode's design parameters (a second factor, convolved).
-MODE2 = 'shaper.mode2.'
 #: ``shaper.mode2.method`` when there is no second factor.
 NO_MODE2 = 'none'
+#: Declared by rclpy itself; fixed once the node runs (it picks the executor).
+USE_SIM_TIME = 'use_sim_time'
+
+
+def is_mode2_off(method):
+    """Return True if `method` (a ``shaper.mode2.method`` value) is ``none``, in any case."""
+    return isinstance(method, str) and method.strip().lower() == NO_MODE2
+
+
+def _band(value, name='shaper.band'):
+    """(band as [low, high] or [] for none, reason or None); `name` for the reason."""
+    if value is None:
+        return [], None
+    band = numbers(value)
+    if band is None:
+        if hasattr(value, '__len__') and not isinstance(value, (str, bytes)) and not len(value):
+            return [], None         # an empty array of any type: none
+        return None, f'{name} must be numbers [low, high] or [] (none), got {show(value)}'
+    if not band:
+        return [], None
+    if len(band) != 2 or not all(map(math.isfinite, band)) or not 0.0 < band[0] < 1.0 < band[1]:
+        return None, (f'{name} must be [low, high] normalized frequencies with '
+                      f'0 < low < 1 < high, or [] (none), got {show(band)}')
+    return band, None
+
+
+def _check_band(name, value):
+    return _band(value, name)
+
+
+def _check_method(name, value):
+    if name == MODE2 + 'method' and is_mode2_off(value):
+        return value, None
+    try:
+        canonical_method(value)
+    except ShaperDesignError as exc:        # (the name as typed may hold a newline)
+        return None, f'{name}: ' + str(exc).replace('\n', '\\n').replace('\r', '\\r')
+    return value, None
+
+
+def _check_limits(name, value):
+    try:
+        velocity_limits(value)
+    except ValueError as exc:
+        return None, str(exc)
+    return value, None
+
+
+def velocity_limits(value):
+    """Per-axis limits (6 floats, inf = none) from the ``max_velocity`` value."""
+    limits = [float(v) for v in value]
+    if len(limits) == 1:
+        limits = limits * 6
+    if len(limits) != 6:
+        raise ValueError(f'max_velocity needs 1 or 6 values ({", ".join(AXES)}), '
+                         f'got {len(limits)}')
+    if not all(math.isfinite(v) and v >= 0.0 for v in limits):
+        raise ValueError(f'max_velocity values must be finite and >= 0 (0 = no limit), '
+                         f'got {show(limits)}')
+    return [math.inf if v == 0.0 else v for v in limits]
+
+
+_SHOWS_SHAPER = 'it shows the active shaper; set shaper.method and the design parameters instead'
 
 _FIRST_MODE = (
     Param('shaper.method', DEFAULT_METHOD, 'Shaper method: ' + ', '.join(METHODS)
-          + " (case-insensitive, '-' = '_')", kind='string'),
+          + " (case-insensitive, '-' = '_')", kind='string', check=_check_method),
     Param('shaper.frequency_hz', DEFAULT_FREQUENCY_HZ, 'Modeled natural frequency, Hz',
           *FREQUENCY_RANGE_HZ),
     Param('shaper.damping_ratio', DEFAULT_DAMPING_RATIO,
@@ -98,7 +120,7 @@ _FIRST_MODE = (
           0.0, 2.0, high_open=True),
     Param('shaper.band', None,
           '[low, high] normalized band overriding insensitivity (unsymmetric SI), '
-          '0 < low < 1 < high; [] or unset = none', kind='band'),
+          '0 < low < 1 < high; [] or unset = none', kind='band', check=_check_band),
     Param('shaper.negative_amplitude', DEFAULT_NEGATIVE_AMPLITUDE,
           'A_max of the SNA methods, 0..1', 0.0, 1.0),
 )
@@ -112,20 +134,20 @@ _SECOND_MODE = tuple(
                             if p.name == 'shaper.method' else p.description)))
     for p in _FIRST_MODE)
 
-PARAMETERS = _FIRST_MODE + _SECOND_MODE + (
+PARAMETERS = ParameterTable(_FIRST_MODE + _SECOND_MODE + (
     Param('shaper.amplitudes', [1.0],
           'Read-only: amplitudes of the active shaper (the product of both modes)',
-          kind='double_array', read_only=True),
+          kind='double_array', read_only=True, read_only_note=_SHOWS_SHAPER),
     Param('shaper.times', [0.0],
           'Read-only: impulse times of the active shaper (the product of both modes), s',
-          kind='double_array', read_only=True),
+          kind='double_array', read_only=True, read_only_note=_SHOWS_SHAPER),
     Param('publish_rate_hz', 100.0, 'Rate of the shaped output stream, Hz', 1.0, 5000.0),
     Param('input_timeout_s', 0.5,
           'Silence after which a velocity input is taken as zero (shaped stop); 0 = never',
           0.0, 3600.0),
     Param('max_velocity', [0.0] * 6,
           'Limits |cmd_vel_shaped| per axis (linear xyz, angular xyz), or one value for all; '
-          '0 = no limit', kind='double_array'),
+          '0 = no limit', kind='double_array', check=_check_limits),
     Param('max_joint_velocity', 0.0,
           'Limits |velocity| of joint_command_shaped, every joint; 0 = no limit', 0.0, math.inf,
           high_open=True),
@@ -142,25 +164,12 @@ PARAMETERS = _FIRST_MODE + _SECOND_MODE + (
           'Read-only, set at start: inputs (cmd_vel, joint_command) kept while the node '
           'is descheduled; none is dropped unless this many wait', 1, 100000, kind='int',
           start_only=True),
-)
+))
 
-_BY_NAME = {p.name: p for p in PARAMETERS}
 DESIGN_KEYS = tuple(p.name for p in PARAMETERS
                     if p.name.startswith('shaper.') and not p.read_only)
 READ_ONLY = tuple(p.name for p in PARAMETERS if p.read_only)
 START_ONLY = tuple(p.name for p in PARAMETERS if p.start_only)
-#: Declared by rclpy itself; fixed once the node runs (it picks the executor).
-USE_SIM_TIME = 'use_sim_time'
-
-
-class UnreadableValue:
-    """A parameter value of a type ROS does not define: every rule refuses it."""
-
-    def __init__(self, type_id):
-        self.type_id = type_id
-
-    def __repr__(self):
-        return f'a value of unknown parameter type {self.type_id}'
 
 
 def request_from_values(values, prefix='shaper.'):
@@ -182,7 +191,7 @@ def request_from_values(values, prefix='shaper.'):
 
     """
     def get(key):
-        p = _BY_NAME[prefix + key]
+        p = PARAMETERS[prefix + key]
         v = values.get(p.name, p.default)
         return p.default if v is None and p.kind != 'band' else v
 
@@ -199,36 +208,6 @@ def request_from_values(values, prefix='shaper.'):
         band=tuple(band) if band else None,
         negative_amplitude=get('negative_amplitude'),
     )
-
-
-@dataclass(frozen=True)
-class ShaperRequest:
-    """
-    The active shaper's design: ``shaper.*``, times ``shaper.mode2.*`` if set.
-
-    The shaper is the first factor's design convolved with the second's
-    (:meth:`~input_shaper_ros.shapers.Shaper.convolve`); each factor is
-    designed and named on its own (:func:`~input_shaper_ros.design_worker.design_product`).
-    """
-
-    first: DesignRequest
-    second: DesignRequest = None
-
-    @property
-    def factors(self):
-        """``[(parameter names, DesignRequest)]``, e.g. ``('shaper.mode2.*', ...)``."""
-        out = [('shaper.*', self.first)]
-        return out + ([(MODE2 + '*', self.second)] if self.second is not None else [])
-
-    @property
-    def method(self):
-        """Return the methods of the factors, ``'sna_si*zv'`` for two."""
-        return '*'.join(r.method for _, r in self.factors)
-
-
-def is_mode2_off(method):
-    """Return True if `method` (a ``shaper.mode2.method`` value) is ``none``, in any case."""
-    return isinstance(method, str) and method.strip().lower() == NO_MODE2
 
 
 def shaper_request(values):
@@ -250,67 +229,6 @@ def shaper_request(values):
         except ShaperDesignError as exc:
             raise ShaperDesignError(f'{prefix}*: {exc}') from None
     return ShaperRequest(*factors)
-
-
-def _show(value, width=60):
-    """`value` as short one-line text for a refusal."""
-    if isinstance(value, (list, tuple)) or type(value).__name__ == 'array':
-        value = list(value)
-    text = repr(value)
-    return text if len(text) <= width else text[:width - 3] + '...'
-
-
-def _number(value):
-    """`value` as a float, or None if it is not a number (bools are not)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return None
-    try:
-        return float(value)
-    except OverflowError:          # an int beyond any double
-        return math.inf
-
-
-def _numbers(value):
-    """Return a list of floats from a sequence of numbers, or None."""
-    if isinstance(value, (str, bytes)) or not hasattr(value, '__len__'):
-        return None
-    out = [_number(v) for v in value]
-    return None if any(v is None for v in out) else out
-
-
-def _band(value, name='shaper.band'):
-    """(band as [low, high] or [] for none, reason or None); `name` for the reason."""
-    if value is None:
-        return [], None
-    band = _numbers(value)
-    if band is None:
-        if hasattr(value, '__len__') and not isinstance(value, (str, bytes)) and not len(value):
-            return [], None         # an empty array of any type: none
-        return None, f'{name} must be numbers [low, high] or [] (none), got {_show(value)}'
-    if not band:
-        return [], None
-    if len(band) != 2 or not all(map(math.isfinite, band)) or not 0.0 < band[0] < 1.0 < band[1]:
-        return None, (f'{name} must be [low, high] normalized frequencies with '
-                      f'0 < low < 1 < high, or [] (none), got {_show(band)}')
-    return band, None
-
-
-def _in_range(p, v):
-    if not math.isfinite(v):
-        return f'{p.name} must be finite, got {v}'
-    if p.low is None:
-        return None
-    above = v > p.low if p.low_open else v >= p.low
-    below = v < p.high if p.high_open else v <= p.high
-    return None if above and below else f'{p.name} must be in {p.interval}, got {v:g}'
-
-
-def _fixed(p, value, current, at_start):
-    """Why a start-only parameter may not take `value` now, or None."""
-    if p.start_only and not at_start and p.name in (current or {}) and value != current[p.name]:
-        shown = str(value).lower() if isinstance(value, bool) else value
-        return f'{p.name} is fixed while the node runs; restart it with -p {p.name}:={shown}'
-    return None
 
 
 def check_parameter(name, value, current=None, at_start=False):
@@ -337,53 +255,10 @@ def check_parameter(name, value, current=None, at_start=False):
         None and a one-line refusal reason.
 
     """
-    p = _BY_NAME.get(name)
-    if p is None:
+    if name not in PARAMETERS:
         reason = _unknown(name, value, current or {})
         return (None, reason) if reason else (value, None)
-    if p.read_only:
-        return None, (f'{name} is read-only: it shows the active shaper; '
-                      'set shaper.method and the design parameters instead')
-    if p.kind == 'int':
-        if isinstance(value, bool) or not isinstance(value, int):
-            return None, f'{name} must be an integer, got {_show(value)}'
-        # Compared as ints: a huge one has no float.
-        reason = (None if p.low <= value <= p.high else
-                  f'{name} must be in {p.interval}, got {_show(value)}')
-        reason = reason or _fixed(p, value, current, at_start)
-        return (None, reason) if reason else (value, None)
-    if p.kind == 'band':
-        band, reason = _band(value, name)
-        return (None, reason) if reason else (band, None)
-    if p.kind == 'bool':
-        if not isinstance(value, bool):
-            return None, f'{name} must be true or false, got {_show(value)}'
-        reason = _fixed(p, value, current, at_start)
-        return (None, reason) if reason else (value, None)
-    if p.kind == 'string':
-        if not isinstance(value, str):
-            return None, f'{name} must be a string, got {_show(value)}'
-        if name == MODE2 + 'method' and is_mode2_off(value):
-            return value, None
-        try:
-            canonical_method(value)
-        except ShaperDesignError as exc:        # (the name as typed may hold a newline)
-            return None, f'{name}: ' + str(exc).replace('\n', '\\n').replace('\r', '\\r')
-        return value, None
-    if p.kind == 'double_array':          # max_velocity
-        limits = _numbers(value)
-        if limits is None:
-            return None, f'{name} must be a list of numbers, got {_show(value)}'
-        try:
-            velocity_limits(limits)
-        except ValueError as exc:
-            return None, str(exc)
-        return limits, None
-    v = _number(value)
-    if v is None:
-        return None, f'{name} must be a number, got {_show(value)}'
-    reason = _in_range(p, v)
-    return (None, reason) if reason else (v, None)
+    return PARAMETERS.check(name, value, current, at_start)
 
 
 def _unknown(name, value, current):
@@ -395,12 +270,12 @@ def _unknown(name, value, current):
     if not isinstance(name, str) or not name:
         return 'a parameter needs a name'
     bare = name.rsplit('/', 1)[-1]
-    if bare != name and bare in _BY_NAME:
+    if bare != name and bare in PARAMETERS:
         return (f"unknown parameter '{name}': parameter names take no node or '~/' prefix; "
                 f"use '{bare}'")
-    close = difflib.get_close_matches(name, list(_BY_NAME), n=1) if len(name) < 64 else []
+    close = difflib.get_close_matches(name, list(PARAMETERS.names), n=1) if len(name) < 64 else []
     hint = f"; did you mean '{close[0]}'?" if close else ''
-    return f'unknown parameter {_show(name, 40)}{hint}'
+    return f'unknown parameter {show(name, 40)}{hint}'
 
 
 def check_setting(name, value):
@@ -446,7 +321,24 @@ class RequestPlan:
         return [(n, r) for n, r in zip(self.names, self.reasons) if r is not None]
 
 
-def plan_request(current, items, atomic=False):
+def check_request(current, items):
+    """
+    Return ``[(value, reason)]``: :func:`check_parameter` of each ``(name, value)`` of `items`.
+
+    Nothing here depends on other sets: only the start-only parameters and
+    ``use_sim_time`` are compared with `current`, and they do not change.
+    """
+    return [check_parameter(n, v, current) for n, v in items]
+
+
+def wants_design(items, checked, atomic=False):
+    """Return True if the checked request would set a design parameter (so take a turn)."""
+    if atomic and any(r for _, r in checked):
+        return False
+    return any(r is None and n in DESIGN_KEYS for (n, _), (_, r) in zip(items, checked))
+
+
+def plan_request(current, items, atomic=False, checked=None):
     """
     Check a set request and merge its valid parameters into one change.
 
@@ -462,6 +354,8 @@ def plan_request(current, items, atomic=False):
         send) each invalid parameter is refused with its reason and the
         valid ones are set together, with one design if any is a design
         parameter.
+    checked : list, optional
+        :func:`check_request` of `items`, if done already.
 
     Returns
     -------
@@ -469,9 +363,9 @@ def plan_request(current, items, atomic=False):
 
     """
     names = [n for n, _ in items]
-    checked = [check_parameter(n, v, current) for n, v in items]
+    checked = check_request(current, items) if checked is None else checked
     reasons = [r for _, r in checked]
-    plan = RequestPlan(names, reasons, {}, atomic=atomic)
+    plan = RequestPlan(names, list(reasons), {}, atomic=atomic)
     if atomic and any(reasons):
         first = next(r for r in reasons if r)
         plan.reasons = [r or f'not set: {first}' for r in reasons]
@@ -499,28 +393,3 @@ def format_value(value):
     if isinstance(value, float) or type(value).__name__.startswith('float'):
         return repr(float(value))
     return str(value)
-
-
-def is_cheap(request):
-    """
-    Return True if `request` (a DesignRequest, or each factor of a ShaperRequest) is closed-form.
-
-    Closed forms are designed in microseconds; the registry says which.
-    """
-    if isinstance(request, ShaperRequest):
-        return all(is_cheap(r) for _, r in request.factors)
-    return is_closed_form(request)
-
-
-def velocity_limits(value):
-    """Per-axis limits (6 floats, inf = none) from the ``max_velocity`` value."""
-    limits = [float(v) for v in value]
-    if len(limits) == 1:
-        limits = limits * 6
-    if len(limits) != 6:
-        raise ValueError(f'max_velocity needs 1 or 6 values ({", ".join(AXES)}), '
-                         f'got {len(limits)}')
-    if not all(math.isfinite(v) and v >= 0.0 for v in limits):
-        raise ValueError(f'max_velocity values must be finite and >= 0 (0 = no limit), '
-                         f'got {_show(limits)}')
-    return [math.inf if v == 0.0 else v for v in limits]

@@ -52,8 +52,7 @@ import sys
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Vector3Stamped
-from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterEvent,
-                                SetParametersResult)
+from rcl_interfaces.msg import ParameterEvent
 from rcl_interfaces.srv import GetParameters, SetParametersAtomically
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import NameValidationException, ParameterException
@@ -62,7 +61,7 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from .ros_main import spin_node
+from .ros_main import declare_table, refuse_invalid_sets, spin_node
 from .tuning import RecordOutcome, SelfTuner, settings_from_values, TUNER_PARAMETERS
 
 _SHAPER_KEYS = ('shaper.frequency_hz', 'shaper.damping_ratio')
@@ -78,17 +77,8 @@ class ShaperTunerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('shaper_tuner', **kwargs)
-        for p in TUNER_PARAMETERS:
-            d = ParameterDescriptor(name=p.name, description=p.description,
-                                    read_only=p.read_only)
-            if p.low is not None:
-                d.floating_point_range = [FloatingPointRange(from_value=float(p.low),
-                                                             to_value=float(p.high))]
-                d.dynamic_typing = True      # -p retune_threshold:=0 (an integer) is fine
-            d.dynamic_typing = d.dynamic_typing or p.kind == 'any'
-            self.declare_parameter(p.name, p.default, d)
-        values = {p.name: self.get_parameter(p.name).value for p in TUNER_PARAMETERS}
-        self.tuner = SelfTuner(settings_from_values(values))     # ValueError: bad config
+        values = declare_table(self, TUNER_PARAMETERS)              # ValueError: bad config
+        self.tuner = SelfTuner(settings_from_values(values))
         target = values['target_node']
         if not target.startswith('/'):
             ns = self.get_namespace().rstrip('/')
@@ -99,7 +89,7 @@ class ShaperTunerNode(Node):
         # Taken so far, on /diagnostics: a caller can see the subscriptions matched.
         self.received = {'joint_states': 0, 'payload_positions': 0}
         self._last_fault = ''
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        refuse_invalid_sets(self, TUNER_PARAMETERS, self.tuner.update_settings)
 
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(PointStamped, 'payload/position', self._on_position, qos)
@@ -244,16 +234,6 @@ class ShaperTunerNode(Node):
         if len(values) == 2 and all(isinstance(v, float) for v in values) \
                 and self.tuner.shaper is None:
             self.tuner.set_shaper(*values)
-
-    def _on_set_parameters(self, params):
-        try:
-            new = {p.name: p.value for p in params}
-            self.tuner.update_settings(new)      # ValueError: refused, nothing changed
-            return SetParametersResult(successful=True)
-        except (TypeError, ValueError) as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
-        except Exception as exc:                # noqa: BLE001 -- never raise from here
-            return SetParametersResult(successful=False, reason=f'{type(exc).__name__}: {exc}')
 
     # --------------------------------------------------------- diagnostics
     def _publish_diagnostics(self):

@@ -42,9 +42,6 @@ What it does
   model's frequency changes by more than ``schedule_threshold`` since the
   last retune, the shaper is retuned to the model's frequency.
 * At most ``max_retune_rate_hz`` retunes per second, one in flight at a time.
-
-Why a little over ~400 lines: the tuner's state machine (records, decisions,
-scheduling) is one piece.
 """
 from collections import deque
 from dataclasses import dataclass
@@ -53,7 +50,7 @@ import math
 import numpy as np
 
 from .identification import IdentificationError, IdentificationLimits, identify_swing, LengthModel
-from .shaper_params import Param
+from .parameter_table import Param, ParameterTable, show
 
 __all__ = ['MODES', 'TUNER_PARAMETERS', 'TunerSettings', 'settings_from_values',
            'RecordOutcome', 'RetuneRequest', 'SelfTuner']
@@ -61,12 +58,20 @@ __all__ = ['MODES', 'TUNER_PARAMETERS', 'TunerSettings', 'settings_from_values',
 #: ``mode`` values.
 MODES = ('off', 'identify', 'schedule', 'both')
 
-TUNER_PARAMETERS = (
+
+def _check_band(name, value):
+    if len(value) != 2 or not all(map(math.isfinite, value)) or not 0.0 < value[0] < value[1]:
+        return None, f'{name} must be [low, high] with 0 < low < high, got {show(value)}'
+    return value, None
+
+
+TUNER_PARAMETERS = ParameterTable((
     # Dynamically typed: YAML reads a bare ``off`` (``-p mode:=off``) as false.
     Param('mode', 'both', "off: nothing; identify: retune from each move's estimate; "
-          'schedule: retune from the cable-length model; both', kind='any'),
+          'schedule: retune from the cable-length model; both', kind='any', choices=MODES,
+          aliases=((False, 'off'),)),
     Param('target_node', '/input_shaper', 'Shaper node to retune (a relative name is in this '
-          "node's namespace)", kind='string', read_only=True),
+          "node's namespace)", kind='string', start_only=True),
     Param('retune_threshold', 0.02, 'Relative frequency change that makes an estimate retune',
           0.0, 1.0),
     Param('schedule_threshold', 0.005, "Relative change of the length model's frequency that "
@@ -83,39 +88,39 @@ TUNER_PARAMETERS = (
     Param('max_record_s', 30.0, 'Longest record, s', 2.0, 600.0),
     Param('accel_threshold', 0.02, 'Axis acceleration that marks a move, m/s^2', 1e-4, 10.0),
     Param('frequency_range_hz', [0.2, 2.0], 'Frequencies searched, [low, high] Hz',
-          kind='double_array'),
+          kind='double_array', check=_check_band),
     Param('max_frequency_std', 0.005, 'Largest relative standard deviation of an accepted '
           'estimate', 1e-4, 0.1),
     Param('bridge_joint', 'bridge', 'joint_states name of the bridge axis (camera x)',
-          kind='string', read_only=True),
+          kind='string', start_only=True),
     Param('trolley_joint', 'trolley', 'joint_states name of the trolley axis (camera y)',
-          kind='string', read_only=True),
+          kind='string', start_only=True),
     Param('hoist_joint', 'hoist', 'joint_states name of the hoist (cable length, m)',
-          kind='string', read_only=True),
+          kind='string', start_only=True),
     Param('diagnostics_period_s', 1.0, 'Period of /diagnostics, s (steady clock)', 0.05, 60.0,
-          read_only=True),
-)
+          start_only=True),
+), ints_as_doubles=True)
 
-_BY_NAME = {p.name: p for p in TUNER_PARAMETERS}
+_DEFAULT = TUNER_PARAMETERS.defaults()
 
 
 @dataclass(frozen=True)
 class TunerSettings:
-    """The tuner's parameters (see :data:`TUNER_PARAMETERS`), checked."""
+    """The tuner's settings: the rows of :data:`TUNER_PARAMETERS` that change while it runs."""
 
-    mode: str = 'both'
-    retune_threshold: float = 0.02
-    schedule_threshold: float = 0.005
-    max_retune_rate_hz: float = 2.0
-    damping_threshold: float = 0.01
-    length_offset_m: float = 0.0
-    lead_in_s: float = 1.0
-    settle_s: float = 0.4
-    tail_periods: float = 2.0
-    max_record_s: float = 30.0
-    accel_threshold: float = 0.02
-    frequency_range_hz: tuple = (0.2, 2.0)
-    max_frequency_std: float = 0.005
+    mode: str = _DEFAULT['mode']
+    retune_threshold: float = _DEFAULT['retune_threshold']
+    schedule_threshold: float = _DEFAULT['schedule_threshold']
+    max_retune_rate_hz: float = _DEFAULT['max_retune_rate_hz']
+    damping_threshold: float = _DEFAULT['damping_threshold']
+    length_offset_m: float = _DEFAULT['length_offset_m']
+    lead_in_s: float = _DEFAULT['lead_in_s']
+    settle_s: float = _DEFAULT['settle_s']
+    tail_periods: float = _DEFAULT['tail_periods']
+    max_record_s: float = _DEFAULT['max_record_s']
+    accel_threshold: float = _DEFAULT['accel_threshold']
+    frequency_range_hz: tuple = tuple(_DEFAULT['frequency_range_hz'])
+    max_frequency_std: float = _DEFAULT['max_frequency_std']
 
     @property
     def identifies(self):
@@ -134,30 +139,18 @@ def settings_from_values(values, base=TunerSettings()):
     """
     Return `base` with `values` ({parameter name: value}) applied; ValueError with a reason.
 
-    Names that are not settings (read-only ones, ``use_sim_time``) are ignored;
-    ranges are checked here too, so the rules hold without ROS descriptors.
+    Each value is checked by :data:`TUNER_PARAMETERS` (so the rules hold
+    without ROS descriptors); names that are not settings (the start-only
+    ones, ``use_sim_time``) are ignored.
     """
     changes = {}
     for name, value in values.items():
         if name not in TunerSettings.__dataclass_fields__:
             continue
-        p = _BY_NAME[name]
-        if name == 'mode':
-            value = 'off' if value is False else value
-            if value not in MODES:
-                raise ValueError(f"mode must be one of {', '.join(MODES)}, got {value!r}")
-        elif name == 'frequency_range_hz':
-            band = [float(v) for v in value]
-            if len(band) != 2 or not all(math.isfinite(v) for v in band) \
-                    or not 0.0 < band[0] < band[1]:
-                raise ValueError(f'frequency_range_hz must be [low, high] with 0 < low < high, '
-                                 f'got {list(value)}')
-            value = tuple(band)
-        else:
-            value = float(value)
-            if not (math.isfinite(value) and p.low <= value <= p.high):
-                raise ValueError(f'{name} must be in [{p.low:g}, {p.high:g}], got {value!r}')
-        changes[name] = value
+        value, reason = TUNER_PARAMETERS.check(name, value)
+        if reason:
+            raise ValueError(reason)
+        changes[name] = tuple(value) if isinstance(value, list) else value
     return TunerSettings(**{**base.__dict__, **changes})
 
 

@@ -85,8 +85,8 @@ def test_crane_demo_prints_the_table_and_writes_the_figure(tmp_path):
 
 def _random_value(rng, name):
     """Return a value a fuzzer would send: valid, out of range, non-finite or mistyped."""
-    from crane_sim.crane_node import _PARAMS
-    default, desc = _PARAMS.get(name, (1.0, None))
+    from crane_sim.crane_node import CRANE_PARAMETERS
+    p = CRANE_PARAMETERS.by_name.get(name)
     kind = rng.integers(8)
     if kind == 0:
         return float(rng.choice([math.nan, math.inf, -math.inf, 1e308, -1e308, -0.0]))
@@ -98,11 +98,10 @@ def _random_value(rng, name):
         return int(rng.choice([-(2 ** 62), -2, -1, 0, 1, 7, 200, 2 ** 32, 2 ** 62]))
     if kind == 4:
         return [float(v) for v in rng.normal(size=rng.integers(0, 3))]
-    if desc is not None and desc.floating_point_range:
-        r = desc.floating_point_range[0]
-        lo, hi = r.from_value, r.to_value
+    if p is not None and p.kind == 'double' and p.low is not None:
+        lo, hi = p.low, p.high
         return float(rng.choice([lo, hi, rng.uniform(lo, hi), lo - 1.0, hi * 2.0 + 1.0]))
-    return default if kind == 5 else float(rng.normal() * 10.0)
+    return (p.default if p else 1.0) if kind == 5 else float(rng.normal() * 10.0)
 
 
 class ScheduledCrane:
@@ -182,10 +181,10 @@ def test_seeded_fuzz_of_parameters_and_reset_every_request_answered_node_stays_u
     from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
     from rclpy.parameter import Parameter, parameter_value_to_python
     from std_srvs.srv import Trigger
-    from crane_sim.crane_node import _PARAMS, check_parameter
+    from crane_sim.crane_node import check_parameter, CRANE_PARAMETERS as PARAMS
 
     rng = np.random.default_rng(20261215)
-    names = list(_PARAMS) + ['no_such_parameter']
+    names = list(PARAMS.names) + ['no_such_parameter']
     with ScheduledCrane('crane_fuzz', 'camera_rate_hz:=5.0') as crane:
         node = crane.node
         plain = node.create_client(SetParameters, 'crane_sim/set_parameters')
@@ -202,14 +201,14 @@ def test_seeded_fuzz_of_parameters_and_reset_every_request_answered_node_stays_u
             assert client.wait_for_service(timeout_sec=30.0), client.srv_name
         t_hold = round(crane.clock[-1] + 0.1, 3)
         crane.run_to(t_hold)
-        current = {n: d for n, (d, _) in _PARAMS.items()}
+        current = PARAMS.defaults()
         current.update(publish_clock=True, camera_rate_hz=5.0)      # as started
         outcomes = []
         for k in range(300):
             chosen = [str(rng.choice(names)) for _ in range(int(rng.integers(1, 4)))]
             values = [_random_value(rng, n) for n in chosen]
             msgs = [Parameter(n, value=v).to_parameter_msg() for n, v in zip(chosen, values)]
-            ok = [n in _PARAMS and not _PARAMS[n][1].read_only and not check_parameter(n, v)
+            ok = [n in PARAMS and not PARAMS[n].start_only and not check_parameter(n, v)
                   for n, v in zip(chosen, values)]
             outcomes += ok
             if rng.integers(2):
@@ -280,10 +279,11 @@ def test_an_event_tick_waits_for_its_command_not_for_a_rounding_of_the_held_one(
         assert report['bridge'][1] > 0.2            # the servo follows the new command
 
 
-@pytest.mark.parametrize('arg, text', [('cable_length_m:=abc', 'cable_length_m must be a number'),
-                                       ('clock_rate_hz:=0.0', 'clock_rate_hz out of range'),
-                                       ('camera_enabled:=3', 'camera_enabled'),
-                                       ('camera_seed:=-5', 'camera_seed must be an integer')])
+@pytest.mark.parametrize('arg, text', [
+    ('cable_length_m:=abc', 'cable_length_m must be a number'),
+    ('clock_rate_hz:=0.0', 'clock_rate_hz must be in [1, 1000]'),
+    ('camera_enabled:=3', 'camera_enabled'),
+    ('camera_seed:=-5', 'camera_seed must be in [-1, 4294967295]')])
 def test_a_bad_start_up_parameter_is_a_one_line_error(arg, text):
     res = subprocess.run([sys.executable, '-m', 'crane_sim.crane_node', '--ros-args', '-p', arg],
                          cwd=ROOT, capture_output=True, text=True, timeout=60)
