@@ -30,7 +30,8 @@ import heapq
 import math
 from types import SimpleNamespace
 
-from input_shaper_ros.command_stream import CommandStream, TravelKeeper
+from input_shaper_ros.command_stream import CommandStream
+from input_shaper_ros.travel import TravelKeeper
 import numpy as np
 
 NODES, WEIGHTS = np.polynomial.legendre.leggauss(6)
@@ -56,18 +57,17 @@ class RecordingKeeper(TravelKeeper):
         self._mark(t + np.asarray(times))                  # the change itself
         for tau, _, d, _, ts in self.delayed.since(n):
             self._mark(tau + d[:, None] + ts[None, :])
-        for dip in self.dips.values():
-            # A change adds at most two levels (a held level, its planned end), last.
-            for since, _ in dip.levels[-2:]:
-                self._mark(since + dip.times)
+        for piece in self.dips.values():
+            # A change adds at most two level changes (a held level, its planned end), last.
+            for kinks in piece.kinks()[-2:]:
+                self._mark(kinks)
 
     def plan(self, t, held, amplitudes, times):
         known = set(self.dips)
         super().plan(t, held, amplitudes, times)
         for k in set(self.dips) - known:
             dip = self.dips[k]
-            for edge in (0.0, dip.width, dip.width + dip.flat, 2 * dip.width + dip.flat):
-                self._mark(dip.start + edge + dip.times)
+            self._mark(dip.edges()[:, None] + dip.times[None, :])
 
 
 class Pieces:

@@ -58,7 +58,7 @@ class Run:
     def __init__(self, first, inputs, retunes, keep_travel=True):
         self.stream, self.marks = recording_stream(design_shaper(first, F), 1)
         self.pieces = Pieces(self.marks)
-        self.samples, self.jumps = [], []
+        self.samples, self.at, self.jumps = [], [], []
         self.travel = 0.0
         self.phasor = 0.0j          # integral of y(t) exp(i w t): the residual vibration
         self.travel_at = {}
@@ -70,6 +70,7 @@ class Run:
             self.integrate_to(t)
             if kind == 'in':
                 self.samples.append(self.stream.input(t, [arg])[0])
+                self.at.append(t)
             else:
                 before = self.out(t)
                 self.stream.set_shaper(design_shaper(arg, F), keep_travel)
@@ -82,6 +83,7 @@ class Run:
     def out(self, t):
         y = float(self.stream._out(t)[0])
         self.samples.append(y)
+        self.at.append(t)
         return y
 
     def integrate_to(self, end):
@@ -147,6 +149,62 @@ def test_a_retune_keeps_the_travel_inside_the_envelope(first, second, phase):
     if second in ZERO_VIBRATION and first in ZERO_VIBRATION:
         # Delays and dips are shaped by the new shaper: no residual vibration.
         assert abs(run.phasor) * 2 * np.pi * F < 1e-7 * v
+
+
+PAIRS = [('zv', 'zvd'), ('um_zv', 'um_zvd'), ('um_si', 'zv'), ('zv', 'um_si')]
+
+
+@pytest.mark.parametrize('first, second', PAIRS)
+@pytest.mark.parametrize('retune_after', [0.3, 1.5])
+@pytest.mark.parametrize('stop_after', [0.2, 1.0, 2.0, 5.0])
+def test_a_stop_after_a_retune_is_never_late_nor_worse_than_no_correction(
+        first, second, retune_after, stop_after):
+    """
+    Start at 0.4 m/s, retune, stop: the move's travel, its stop and its envelope.
+
+    The move's travel error is at most the uncorrected one (or 1e-3 of the
+    move); the output is zero from the time the later of the two shapers
+    would have stopped it on; it leaves [0, v] no further than the
+    uncorrected output does; what the move did not pay is owed.
+    """
+    v, start = 0.4, 0.1
+    at = start + retune_after
+    stop = at + stop_after
+    inputs = [(start, v), (stop, 0.0)]
+    run = Run(first, inputs, [(at, second)])
+    plain = Run(first, inputs, [(at, second)], keep_travel=False)
+    commanded = unshaped(inputs)
+    error, uncorrected = abs(run.travel - commanded), abs(plain.travel - commanded)
+    assert uncorrected > 0.01                           # a real correction to make
+    assert error <= max(1e-3 * commanded, uncorrected), (error, uncorrected)
+    latest = stop + max(design_shaper(m, F).times[-1] for m in (first, second))
+    moving_until = max(x for x, y in zip(run.at, run.samples) if abs(y) > 1e-12)
+    assert moving_until < latest, (moving_until, latest)
+    # The envelope: the uncorrected output's (a negative shaper may leave
+    # [0, v] on its own when the stop comes within its duration of the start).
+    ys, plain_ys = np.array(run.samples), np.array(plain.samples)
+    assert ys.min() >= min(0.0, plain_ys.min()) - 1e-12
+    assert ys.max() <= max(v, plain_ys.max()) + 1e-12
+    assert max(run.jumps) < 1e-12
+    assert abs(run.travel + run.debt - commanded) < 1e-9
+
+
+def test_what_a_move_could_not_pay_the_next_moves_pay_exactly():
+    """
+    A retune to a longer shaper and a quick stop leave a debt; later moves pay it.
+
+    ZV -> ZVD 0.3 s into a 0.4 m/s move, stop 0.2 s later: the stop may not
+    wait, so the move travels more than commanded (less than without the
+    correction). A move back and a long move forward pay the rest; the
+    total travel is the commanded total.
+    """
+    inputs = [(0.1, 0.4), (0.6, 0.0), (4.0, -0.4), (6.0, 0.0), (9.0, 0.4), (16.0, 0.0)]
+    run = Run('zv', inputs, [(0.4, 'zvd')])
+    first_move = run.travel_at[max(x for x in run.travel_at if x <= 4.0)]
+    assert first_move > unshaped(inputs, 4.0) + 0.01      # the stop was not held back
+    check_envelope(run, inputs)
+    assert abs(run.debt) < 1e-12 and run.stream.travel.settled()
+    assert abs(run.travel - unshaped(inputs)) < 1e-9
 
 
 def test_without_keep_travel_the_retune_costs_the_lag():
@@ -308,9 +366,8 @@ def test_the_soaks_debt_is_paid_within_its_settle_tail(seed):
     The soak's moves at 250 Hz, six with a retune every ~0.5 s, then four without.
 
     As bench_soak.py runs them (the families in turn, the retunes stopped
-    2 s before the tail; seeds where the tail starts owing more than one
-    move can pay: a delayed stop or start pays at most max_delay_s x
-    0.4 m/s): by the tail's end the debt is zero and the travel out is the
+    2 s before the tail, which starts owing what the retuned moves could
+    not pay): by the tail's end the debt is zero and the travel out is the
     travel in.
     """
     rng = np.random.default_rng(seed)
@@ -332,7 +389,7 @@ def test_the_soaks_debt_is_paid_within_its_settle_tail(seed):
     _, at = replay(design_shaper('um_zv', F), events,
                    boundaries=[retuned * MOVE_S, end + 1.0])
     (_, owed), (travel, debt) = at
-    assert abs(owed) > 0.4, owed
+    assert abs(owed) > 1e-3, owed          # the tail has a debt to pay
     assert abs(debt) < 1e-12, debt
     travel_in = unshaped(inputs, end + 1.0)
     assert abs(travel - travel_in) < 1e-9 * 1.4, (travel, travel_in)
