@@ -28,19 +28,8 @@ there for the shaper's new output (see :mod:`crane_sim.simclock`). Between
 runs the shaper is retuned through its ``set_parameters`` service, and the
 crane is put back at rest with its ``~/reset`` service.
 
-Every move is checked against its plan: the crane reports on
-``sim/executed`` each command change it applied (with its sim time) and the
-event ticks it ticked, and the move is kept only if these are exactly the
-planned shaper's command (:func:`crane_sim.analysis.planned_commands`): each
-level at its impulse time, nothing else. A move that did not run as planned
-is refused (:class:`~crane_sim.analysis.MoveRefused`), run once more after a
-reset, and a second refusal stops the experiment with a one-line error. A
-node process that exits stops it too, with an error that names the node.
-
-Why this module is longer than ~400 lines: it is one class, :class:`Rig`,
-whose methods share one state (the sim clock, the schedule in flight, the
-shaper's output, the tracked samples, the crane's reports) and one executor;
-splitting it would pass that state between modules.
+A node process that exits stops the experiment with an error that names
+the node. Each move is run and checked by :mod:`crane_sim.moves`.
 """
 import math
 import os
@@ -55,11 +44,10 @@ from input_shaper_ros.shapers import ShaperDesignError
 from input_shaper_ros.stamps import stamp_seconds
 import numpy as np
 
-from .analysis import (check_executed, ExperimentError, measure_residual, MODE2_PREFIX,
-                       MOVE_VELOCITY, MoveRefused, plan_move, planned_commands, planned_shaper)
+from .analysis import ExperimentError, MODE2_PREFIX, MOVE_VELOCITY, planned_shaper
 from .dynamics import CraneParams
-from .modes import measure_modes, mode_frequencies_hz
-from .simclock import NOW_TOLERANCE_S, report_sections
+from .moves import checked_move, is_planned
+from .simclock import report_sections
 
 __all__ = ['PROCESS_NAMES', 'Rig']
 
@@ -438,7 +426,7 @@ class Rig:
             self.planned = (np.asarray(shaper.times, float), np.asarray(shaper.amplitudes, float))
             self.set_parameters(self.shaper_params, shaper_params, 'shaper retune')
             self._mode2_set = mode2
-            self.wait(lambda: self._is_planned(self.active),
+            self.wait(lambda: is_planned(self.active, self.planned),
                       'the retuned shaper on ~/active_shaper', 30.0)
         crane = {'cable_length_m': float(length)}
         if seed is not None:
@@ -456,88 +444,9 @@ class Rig:
         del self.shaped[:]
         self._shaped_at_clock = -1      # (the last answer was already seen)
 
-    def _is_planned(self, shaper):
-        """Whether `shaper` (times, amplitudes) is the one the last retune asked for."""
-        if shaper is None or self.planned is None:
-            return shaper is not None and self.planned is None
-        return all(len(a) == len(b) and np.allclose(a, b, rtol=0.0, atol=1e-9)
-                   for a, b in zip(shaper, self.planned))
-
     def move(self, length, periods=1.5, whole=False):
-        """
-        One checked move with the planned shaper; returns (residual swing m, fit, samples).
-
-        The camera runs over the fit window only, or from the step on if `whole`.
-
-        Moves alternate between starting (0 -> v) and stopping (v -> 0) the
-        bridge: after a reset the payload is at rest relative to the coasting
-        trolley, so a stop is a start mirrored (the servo is linear) and no
-        unobserved return move is needed.
-
-        A move the crane reports it did not run as planned (:func:`check_executed`)
-        is refused: the crane is reset and the move made once more; a second
-        refusal raises :class:`ExperimentError`.
-        """
-        try:
-            return self._move_once(length, periods, whole)
-        except MoveRefused as exc:
-            self.log(f'crane-experiment: move at L = {length:g} m refused, once more: {exc}')
-            self.refused_moves += 1
-        self.reset_crane()
-        try:
-            return self._move_once(length, periods, whole)
-        except MoveRefused as exc:
-            raise ExperimentError(f'a move at L = {length:g} m was refused twice: {exc}') \
-                from None
-
-    def _move_once(self, length, periods, whole):
-        if not self._is_planned(self.active):
-            raise MoveRefused("the shaper node's ~/active_shaper is not the planned shaper")
-        times, amps = self.active
-        t0 = self.t_clock
-        modes = mode_frequencies_hz(length, self.rigging_length, self.hook_mass,
-                                    self.payload_mass)
-        plan = plan_move(times[-1], length, periods, frequency_hz=modes[0])
-        old, new = self.level, (0.0 if self.level else self.velocity)
-        del self.reports[:]             # every report since the last move's end was seen
-        planned = planned_commands(t0, amps, times, old, new)
-        self.command(new, old + amps[0] * (new - old))
-        self.level = new
-        # t0 itself is a barrier: the crane starts only once it holds the pass-through;
-        # it waits at each later impulse that changes the command.
-        events = [t for t, _ in planned]
-        self.samples, self.hook_samples = [], []
-        start, end = t0 + plan.measure_start, t0 + plan.measure_end
-        self.run_observed(t0, end, camera_from=t0 if whole else start, events=events)
-        data = np.array(self.samples) if self.samples else np.zeros((0, 3))
-        expected = int(plan.window * self.camera_rate_hz)
-        if len(data) < 0.8 * expected:
-            self.check_nodes()         # a dead tracker or crane, named
-            raise ExperimentError(f'the tracker gave {len(data)} of ~{expected} frames')
-        if len(modes) == 1:
-            amp, fit = measure_residual(data[:, 0], data[:, 1], data[:, 2], start, end)
-        else:
-            fit = self._measure_modes(data, modes, start, end)
-            amp = fit.amplitude
-        # Let the shaper see the last tick before the next input (it stamps it so).
-        self.run_to_end(answer=True)
-        why = check_executed(planned, [row for r in self.reports for row in r['applied']],
-                             [e for e in events if e > t0 + NOW_TOLERANCE_S],
-                             [e for r in self.reports for e in r['events']],
-                             [e for r in self.reports for e in r['late_events']])
-        if why:
-            raise MoveRefused(why)
-        return amp, fit, len(data)
-
-    def _measure_modes(self, data, modes, start, end):
-        """Both modes' residuals from the frames where the camera saw hook and payload."""
-        hook = {round(t, 6): (x, y) for t, x, y in self.hook_samples}
-        rows = [(t, x, y) + hook[round(t, 6)] for t, x, y in data if round(t, 6) in hook]
-        if len(rows) < 0.8 * len(data):
-            raise ExperimentError(f'the tracker saw the hook in {len(rows)} of {len(data)} '
-                                  f'frames; the double pendulum needs both')
-        both = np.array(rows)
-        return measure_modes(both[:, 0], both[:, 1:].T, modes, start, end)
+        """One checked move with the planned shaper (:func:`crane_sim.moves.checked_move`)."""
+        return checked_move(self, length, periods, whole)
 
     def run_observed(self, start, end, camera_from=None, events=()):
         """Run the sim from `start` to `end`, camera on from `camera_from`, all frames tracked."""
