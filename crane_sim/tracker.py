@@ -28,7 +28,6 @@ Nothing here imports rclpy.
 """
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 from scipy.optimize import least_squares
 
@@ -111,6 +110,7 @@ class PayloadTracker:
         self.payload_level, self.hook_level = float(payload_level), float(hook_level)
         self.hook_radius_m = float(hook_radius_m)
         self.last_failure = None
+        import cv2      # only the tracker needs OpenCV
         self._kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
         self._hook_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (9, 9))
 
@@ -140,6 +140,7 @@ class PayloadTracker:
             (one of `FAILURE_REASONS`).
 
         """
+        import cv2
         img = self._checked(image)
         self.last_failure = None
         bg, sigma = self._floor(img) if floor is None else floor
@@ -218,6 +219,7 @@ class PayloadTracker:
             the payload None as :meth:`locate` (``last_failure`` says why).
 
         """
+        import cv2
         img = self._checked(image)
         bg, sigma = self._floor(img)
         contrast = max(self.noise_sigmas * sigma, self.min_contrast)

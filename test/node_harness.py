@@ -292,6 +292,21 @@ def diag_counter(client, key):
     return None
 
 
+def node_status(client, section='shaper'):
+    """
+    Return the newest values the node reported on /diagnostics for `section`, or {}.
+
+    The status is named after the node (``input_shaper: shaper``, or the
+    remapped name's).
+    """
+    name = f'{client.fqn.rsplit("/", 1)[-1]}: {section}'
+    for d in reversed(client.diags):
+        for s in d.status:
+            if s.name == name:
+                return {kv.key: kv.value for kv in s.values}
+    return {}
+
+
 class TwistRig:
     """
     A timeline on the clock: ticks, inputs, retunes; every output recorded.

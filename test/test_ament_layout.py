@@ -25,7 +25,7 @@ import shutil
 import subprocess
 import sys
 
-from node_harness import Client, domain_of, DOMAINS, ROOT, start_node, stop_node
+from node_harness import DOMAINS, ROOT
 import pytest
 
 pytestmark = pytest.mark.ros
@@ -78,7 +78,7 @@ def test_install_tree_is_the_ament_layout(install):
         assert exe.is_file() and os.access(exe, os.X_OK)
 
 
-def test_installed_executable_runs_like_ros2_run(install, tmp_path):
+def test_installed_executable_runs_like_ros2_run(install, shaper_nodes, tmp_path):
     env = setup_env(install)
     assert str(ROOT) not in env.get('PYTHONPATH', '')
     where = subprocess.run([sys.executable, '-c', 'import input_shaper_ros; '
@@ -88,16 +88,9 @@ def test_installed_executable_runs_like_ros2_run(install, tmp_path):
     prefix = install / 'input_shaper_ros'
     exe = prefix / 'lib/input_shaper_ros/shaper_node'
     config = prefix / 'share/input_shaper_ros/config/zvd.yaml'
-    env['ROS_DOMAIN_ID'] = str(domain_of(DOMAINS - 1))       # the params file names the node
-    proc = start_node('--params-file', str(config), cmd=[str(exe)], cwd=tmp_path, env=env,
-                      log=tmp_path / 'node.log')
-    client = Client(domain_id=domain_of(DOMAINS - 1))
-    try:
-        client.wait_ready(proc, sim_time=False)
-        msg = client.active[-1]
-        n = msg.layout.dim[1].size
-        assert list(msg.data[n:]) == pytest.approx([0.25, 0.5, 0.25])   # zvd from the config
-    finally:
-        client.close()
-        rc = stop_node(proc)
-    assert rc == 0, (tmp_path / 'node.log').read_text()
+    # The params file names the node: a ROS domain of its own.
+    node = shaper_nodes.start('--params-file', str(config), domain=DOMAINS - 1, cmd=[str(exe)],
+                              cwd=tmp_path, env=env)
+    msg = node.client.active[-1]
+    n = msg.layout.dim[1].size
+    assert list(msg.data[n:]) == pytest.approx([0.25, 0.5, 0.25])   # zvd from the config

@@ -21,9 +21,8 @@ designs overlap.
 """
 import signal
 
-from input_shaper_ros.node_processes import child_env
 from input_shaper_ros.shapers import design_shaper
-from node_harness import Client, domain_of, private_ns, ROOT, start_node, stop_node
+from node_harness import node_status, ROOT, start_node
 import numpy as np
 import pytest
 import yaml
@@ -38,90 +37,64 @@ PAPER = {'um_zv', 'um_zvd', 'um_ei', 'um_2hump_ei', 'um_si', 'sna_si_025', 'sna_
 SLOW = {'um_si', 'sna_si', 'si'}
 
 
-def _request_of(client):
-    """Return the design request the node reports on /diagnostics, or None."""
-    for d in reversed(client.diags):
-        for st in d.status:
-            if st.name == 'input_shaper: shaper':
-                return {kv.key: kv.value for kv in st.values}
-    return None
-
-
 def test_the_paper_shapers_have_config_files():
     assert PAPER <= {p.stem for p in CONFIGS}
 
 
-def test_each_config_file_loads_into_the_node(tmp_path):
-    runs = []
-    try:
-        for k, path in enumerate(CONFIGS):
-            domain = domain_of(k)
-            proc = start_node('--params-file', str(path), log=tmp_path / f'{path.stem}.log',
-                              env=child_env(ROS_DOMAIN_ID=str(domain)))
-            runs.append((path, proc, Client(domain_id=domain)))
-        for path, proc, client in runs:
-            params = yaml.safe_load(path.read_text())['input_shaper']['ros__parameters']
-            design = dict(params['shaper'])
-            mode2 = design.pop('mode2', None)            # a second factor, convolved
-            client.spin_until(lambda: (client.active and _request_of(client))
-                              or proc.poll() is not None, f'{path.name}: the active shaper',
-                              120.0)
-            assert proc.poll() is None, (tmp_path / f'{path.stem}.log').read_text()
-            msg = client.active[-1]
-            n = msg.layout.dim[1].size
-            assert [d.label for d in msg.layout.dim] == ['row', 'impulse']
-            assert msg.layout.dim[0].size == 2 and len(msg.data) == 2 * n
-            times, amps = np.array(msg.data[:n]), np.array(msg.data[n:])
-            # The node designed what the file asks for ...
-            got = _request_of(client)
-            assert got['method'] == design['method'], path.name
-            for key in ('frequency_hz', 'damping_ratio', 'vtol', 'insensitivity',
-                        'negative_amplitude'):
-                if key in design:
-                    assert float(got[key]) == design[key], (path.name, key)
-            # ... and its active shaper is that design.
-            if mode2 is not None:
-                # Two modes: the product of the two designs (SNA-SI from its
-                # warm-start table: fast enough to design here again).
-                assert got['mode2_method'] == mode2['method'], path.name
-                assert float(got['mode2_frequency_hz']) == mode2['frequency_hz'], path.name
-                expected = design_shaper(**design).convolve(design_shaper(**mode2))
-                assert n == len(expected.times) and expected.method.count('*') == 1
-                np.testing.assert_allclose(times, expected.times, rtol=0, atol=1e-9)
-                np.testing.assert_allclose(amps, expected.amplitudes, rtol=0, atol=1e-9)
-            elif design['method'] in SLOW:
-                # Optimisations of seconds: check what the method specifies
-                # rather than design it a second time here.
-                assert times[0] == 0.0 and abs(amps.sum() - 1.0) < 1e-9
-                negative = -1.0 if design['method'] == 'um_si' else -design['negative_amplitude']
-                np.testing.assert_allclose(amps[amps < 0], negative, atol=1e-6)
-            else:
-                expected = design_shaper(**design)
-                assert n == len(expected.times), path.name
-                np.testing.assert_allclose(times, expected.times, rtol=0, atol=1e-9)
-                np.testing.assert_allclose(amps, expected.amplitudes, rtol=0, atol=1e-9)
-    finally:
-        for path, proc, client in runs:
-            client.close()
-            assert stop_node(proc) == 0, (tmp_path / f'{path.stem}.log').read_text()
+def test_each_config_file_loads_into_the_node(shaper_nodes):
+    runs = [(path, shaper_nodes.start('--params-file', str(path), domain=k, wait=False,
+                                      log=f'{path.stem}.log'))
+            for k, path in enumerate(CONFIGS)]
+    for path, node in runs:
+        client, proc = node.client, node.proc
+        params = yaml.safe_load(path.read_text())['input_shaper']['ros__parameters']
+        design = dict(params['shaper'])
+        mode2 = design.pop('mode2', None)            # a second factor, convolved
+        client.spin_until(lambda: (client.active and node_status(client))
+                          or proc.poll() is not None, f'{path.name}: the active shaper',
+                          120.0)
+        assert proc.poll() is None, node.log.read_text()
+        msg = client.active[-1]
+        n = msg.layout.dim[1].size
+        assert [d.label for d in msg.layout.dim] == ['row', 'impulse']
+        assert msg.layout.dim[0].size == 2 and len(msg.data) == 2 * n
+        times, amps = np.array(msg.data[:n]), np.array(msg.data[n:])
+        # The node designed what the file asks for ...
+        got = node_status(client)
+        assert got['method'] == design['method'], path.name
+        for key in ('frequency_hz', 'damping_ratio', 'vtol', 'insensitivity',
+                    'negative_amplitude'):
+            if key in design:
+                assert float(got[key]) == design[key], (path.name, key)
+        # ... and its active shaper is that design.
+        if mode2 is not None:
+            # Two modes: the product of the two designs (SNA-SI from its
+            # warm-start table: fast enough to design here again).
+            assert got['mode2_method'] == mode2['method'], path.name
+            assert float(got['mode2_frequency_hz']) == mode2['frequency_hz'], path.name
+            expected = design_shaper(**design).convolve(design_shaper(**mode2))
+            assert n == len(expected.times) and expected.method.count('*') == 1
+            np.testing.assert_allclose(times, expected.times, rtol=0, atol=1e-9)
+            np.testing.assert_allclose(amps, expected.amplitudes, rtol=0, atol=1e-9)
+        elif design['method'] in SLOW:
+            # Optimisations of seconds: check what the method specifies
+            # rather than design it a second time here.
+            assert times[0] == 0.0 and abs(amps.sum() - 1.0) < 1e-9
+            negative = -1.0 if design['method'] == 'um_si' else -design['negative_amplitude']
+            np.testing.assert_allclose(amps[amps < 0], negative, atol=1e-6)
+        else:
+            expected = design_shaper(**design)
+            assert n == len(expected.times), path.name
+            np.testing.assert_allclose(times, expected.times, rtol=0, atol=1e-9)
+            np.testing.assert_allclose(amps, expected.amplitudes, rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
-def test_node_exits_zero_on_sigint_and_sigterm(tmp_path, sig):
-    ns, remaps = private_ns()
-    proc = start_node(*remaps, log=tmp_path / 'node.log')
-    client = Client(ns)
-    try:
-        client.wait_ready(proc, sim_time=False)
-        proc.send_signal(sig)
-        rc = proc.wait(20)
-    finally:
-        client.close()
-        if proc.poll() is None:
-            proc.kill()
-    log = (tmp_path / 'node.log').read_text()
-    assert rc == 0, log
-    assert 'Traceback' not in log, log
+def test_node_exits_zero_on_sigint_and_sigterm(wall_node, sig):
+    _, proc, log = wall_node
+    proc.send_signal(sig)
+    assert proc.wait(20) == 0, log.read_text()
+    assert 'Traceback' not in log.read_text(), log.read_text()
 
 
 def test_a_config_that_cannot_be_designed_fails_fast_with_a_reason(tmp_path):
@@ -131,21 +104,14 @@ def test_a_config_that_cannot_be_designed_fails_fast_with_a_reason(tmp_path):
     assert rc == 2 and 'unknown method' in log and 'Traceback' not in log, log
 
 
-def test_start_values_follow_the_rules_of_a_set(tmp_path):
+def test_start_values_follow_the_rules_of_a_set(shaper_nodes, tmp_path):
     """An int for a float is taken; a value the design refuses stops the node with one line."""
-    ns, remaps = private_ns()
-    proc = start_node(*remaps, '-p', 'shaper.frequency_hz:=1', '-p', 'shaper.method:=zvd',
-                      log=tmp_path / 'ok.log')
-    client = Client(ns)
-    try:
-        client.wait_ready(proc, sim_time=False)
-        assert client.get_parameter('shaper.frequency_hz') == 1.0
-        n = client.active[-1].layout.dim[1].size
-        np.testing.assert_allclose(client.active[-1].data[:n], design_shaper('zvd', 1.0).times,
-                                   atol=1e-12)
-    finally:
-        client.close()
-        assert stop_node(proc) == 0
+    client = shaper_nodes.start('-p', 'shaper.frequency_hz:=1', '-p', 'shaper.method:=zvd',
+                                log='ok.log').client
+    assert client.get_parameter('shaper.frequency_hz') == 1.0
+    n = client.active[-1].layout.dim[1].size
+    np.testing.assert_allclose(client.active[-1].data[:n], design_shaper('zvd', 1.0).times,
+                               atol=1e-12)
     for args, words in ((['-p', 'shaper.vtol:=1.0'], 'shaper.vtol must be in [0.0001, 1)'),
                         (['-p', 'shaper.band:=[1.2, 0.8]'], 'shaper.band'),
                         (['-p', 'publish_rate_hz:=fast'], 'publish_rate_hz')):

@@ -19,7 +19,6 @@ The test owns /clock, so every output's time is known and the node's output
 is checked against the convolution, sum_i A_i u(t - t_i), to 1e-9 at every
 published sample.
 """
-import contextlib
 import math
 import time
 
@@ -27,8 +26,8 @@ from exact_travel import impulses, node_events, replay
 from geometry_msgs.msg import Twist, TwistStamped
 from input_shaper_ros.shapers import design_shaper
 from input_shaper_ros.stamps import stamp_ns
-from node_harness import (active, Client, design_events, diag_counter, make_twist, PERIOD_NS,
-                          private_ns, reference, start_node, stop_node, T0_NS, to_time, TwistRig)
+from node_harness import (active, design_events, diag_counter, make_twist, PERIOD_NS,
+                          reference, T0_NS, to_time, TwistRig)
 import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
@@ -38,37 +37,6 @@ pytestmark = pytest.mark.ros
 MS = 1_000_000
 ZVD = design_shaper('zvd', 0.74)
 EI = design_shaper('ei', 0.74)
-
-
-@contextlib.contextmanager
-def sim_node_at(log, *args):
-    """
-    Start a shaper node on the test's clock (`args` after --ros-args); yield (client, process).
-
-    The client follows the node's ``enable_stamped_cmd_vel`` and ``__node``
-    remap in `args`.
-    """
-    ns, remaps = private_ns()
-    proc = start_node(*remaps, '-p', 'use_sim_time:=true', '-p', 'publish_rate_hz:=100.0',
-                      *args, log=log)
-    name = next((a.split(':=')[1] for a in args if a.startswith('__node:=')), 'input_shaper')
-    client = Client(ns, stamped='enable_stamped_cmd_vel:=true' in args, node_name=name)
-    try:
-        client.wait_ready(proc)
-        client.sync_clock(T0_NS)
-        yield client, proc
-    finally:
-        client.close()
-        rc = stop_node(proc)
-        print(log.read_text())
-        assert rc == 0, f'node exit code {rc}'
-
-
-@pytest.fixture
-def sim_node(tmp_path, request):
-    """Start a shaper node on the test's clock; yield (client, process)."""
-    with sim_node_at(tmp_path / 'node.log', *getattr(request, 'param', ())) as node:
-        yield node
 
 
 def check_exact(rig, shaper, initial=None):
@@ -432,16 +400,15 @@ STAMPED_ARGS = ('-p', 'shaper.method:=zvd', '-p', 'input_timeout_s:=0.3')
 @pytest.mark.parametrize('sim_node', [STAMPED_ARGS + ('-p', 'enable_stamped_cmd_vel:=true')],
                          indirect=True)
 def test_a_stamped_cmd_vel_is_shaped_like_a_plain_one_and_bad_stamps_are_refused(
-        sim_node, tmp_path):
+        sim_node, shaper_nodes):
     client, _ = sim_node
     rig = TwistRig(client)
     run(rig, _stamped_timeline())
     check_exact(rig, ZVD)
     assert set(rig.frames) == {'base_link'}      # the input's frame, on every output
     # The same timeline through a plain Twist node: the same values at the same times.
-    with sim_node_at(tmp_path / 'plain.log', *STAMPED_ARGS) as (plain_client, _):
-        plain = TwistRig(plain_client)
-        run(plain, _stamped_timeline())
+    plain = TwistRig(shaper_nodes.start(*STAMPED_ARGS, sim_time=True, log='plain.log').client)
+    run(plain, _stamped_timeline())
     assert [ns for ns, _ in plain.outputs] == [ns for ns, _ in rig.outputs]
     for (_, y), (_, z) in zip(rig.outputs, plain.outputs):
         np.testing.assert_allclose(y, z, rtol=0, atol=1e-12)
@@ -639,12 +606,11 @@ def test_a_two_mode_request_either_factor_of_which_cannot_be_designed_is_refused
 
 
 # --------------------------------------------------------------------------
-def test_on_the_wall_clock_the_node_streams_retunes_and_changes_rate(tmp_path):
+def test_on_the_wall_clock_the_node_streams_retunes_and_changes_rate(shaper_nodes):
     """The node as a crane runs it (wall clock, EventsExecutor, parameter thread)."""
-    ns, remaps = private_ns()
-    proc = start_node(*remaps, '-p', 'shaper.method:=zvd', '-p', 'publish_rate_hz:=50.0',
-                      '-p', 'input_timeout_s:=0.0', log=tmp_path / 'node.log')
-    client = Client(ns)
+    node = shaper_nodes.start('-p', 'shaper.method:=zvd', '-p', 'publish_rate_hz:=50.0',
+                              '-p', 'input_timeout_s:=0.0', wait=False)
+    client = node.client
 
     # The rate as the node publishes it: DDS source timestamps (the node's
     # publish times), so a descheduled test process does not change the count.
@@ -660,44 +626,38 @@ def test_on_the_wall_clock_the_node_streams_retunes_and_changes_rate(tmp_path):
                           'outputs past the window')
         return sum(start_ns <= t < end_ns for t in published_ns)
 
-    try:
-        client.wait_ready(proc, sim_time=False)
-        client.pub_twist.publish(make_twist([1.0, 0, 0, 0, 0, 0]))
-        client.spin_until(lambda: client.twists, 'the immediate output')
-        # The first impulse of the step passes at once (ZVD's A_1 is exactly 1/4).
-        assert client.twists[0].linear.x == ZVD.amplitudes[0] == 0.25
-        client.spin_until(lambda: client.twists[-1].linear.x == pytest.approx(1.0, abs=1e-12),
-                          'the end of the shaped step', 10.0)
-        at_50 = published_in(time.time_ns(), 1.0)
-        assert client.set_parameters(publish_rate_hz=200.0)[0].successful
-        at_200 = published_in(time.time_ns() + 100_000_000, 1.0)
-        # A timer never runs ahead of its period; the new rate applies at once
-        # (not after the old period), with room for a loaded machine.
-        assert 25 <= at_50 <= 55 and at_200 >= 100, (at_50, at_200)
-        # A robust design through the worker, answered from the parameter thread.
-        n_active = len(client.active)
-        res = client.set_parameters(shaper__method='um_si', shaper__insensitivity=0.5)
-        assert all(r.successful for r in res), res
-        client.spin_until(lambda: len(client.active) > n_active
-                          and len(client.active[-1].data) > 6, 'the UM-SI shaper')
-        msg = client.active[-1]
-        n = msg.layout.dim[1].size
-        amps = np.array(msg.data[n:])
-        np.testing.assert_allclose(amps, [(-1.0) ** k for k in range(n)], atol=1e-9)
-        refused = client.set_parameters(shaper__vtol=2.0)[0]
-        assert not refused.successful and refused.reason
-        assert published_in(time.time_ns(), 0.5) >= 40   # streaming on through all of it
-        # Retuned while moving: keep_travel's pulse, then the held velocity again.
-        client.spin_until(lambda: client.twists[-1].linear.x == pytest.approx(1.0, abs=1e-12),
-                          'the held velocity after the retune', 20.0)
-    finally:
-        client.close()
-        rc = stop_node(proc)
-    log = (tmp_path / 'node.log').read_text()
-    assert rc == 0 and 'Traceback' not in log, log
+    node.wait_ready()
+    client.pub_twist.publish(make_twist([1.0, 0, 0, 0, 0, 0]))
+    client.spin_until(lambda: client.twists, 'the immediate output')
+    # The first impulse of the step passes at once (ZVD's A_1 is exactly 1/4).
+    assert client.twists[0].linear.x == ZVD.amplitudes[0] == 0.25
+    client.spin_until(lambda: client.twists[-1].linear.x == pytest.approx(1.0, abs=1e-12),
+                      'the end of the shaped step', 10.0)
+    at_50 = published_in(time.time_ns(), 1.0)
+    assert client.set_parameters(publish_rate_hz=200.0)[0].successful
+    at_200 = published_in(time.time_ns() + 100_000_000, 1.0)
+    # A timer never runs ahead of its period; the new rate applies at once
+    # (not after the old period), with room for a loaded machine.
+    assert 25 <= at_50 <= 55 and at_200 >= 100, (at_50, at_200)
+    # A robust design through the worker, answered from the parameter thread.
+    n_active = len(client.active)
+    res = client.set_parameters(shaper__method='um_si', shaper__insensitivity=0.5)
+    assert all(r.successful for r in res), res
+    client.spin_until(lambda: len(client.active) > n_active
+                      and len(client.active[-1].data) > 6, 'the UM-SI shaper')
+    msg = client.active[-1]
+    n = msg.layout.dim[1].size
+    amps = np.array(msg.data[n:])
+    np.testing.assert_allclose(amps, [(-1.0) ** k for k in range(n)], atol=1e-9)
+    refused = client.set_parameters(shaper__vtol=2.0)[0]
+    assert not refused.successful and refused.reason
+    assert published_in(time.time_ns(), 0.5) >= 40   # streaming on through all of it
+    # Retuned while moving: keep_travel's pulse, then the held velocity again.
+    client.spin_until(lambda: client.twists[-1].linear.x == pytest.approx(1.0, abs=1e-12),
+                      'the held velocity after the retune', 20.0)
 
 
-def test_on_the_wall_clock_outputs_are_stamped_with_the_time_they_were_evaluated_at(tmp_path):
+def test_on_the_wall_clock_outputs_are_stamped_with_the_time_they_were_evaluated_at(shaper_nodes):
     """
     Stamped outputs carry their evaluation time; the shaper status its retune's.
 
@@ -710,11 +670,10 @@ def test_on_the_wall_clock_outputs_are_stamped_with_the_time_they_were_evaluated
     and after it; keep_travel's correction in flight), every output is the
     library's to rounding.
     """
-    ns, remaps = private_ns()
-    proc = start_node(*remaps, '-p', 'enable_stamped_cmd_vel:=true', '-p', 'shaper.method:=zvd',
-                      '-p', 'publish_rate_hz:=50.0', '-p', 'input_timeout_s:=0.0',
-                      log=tmp_path / 'node.log')
-    client = Client(ns, stamped=True)
+    node = shaper_nodes.start('-p', 'enable_stamped_cmd_vel:=true', '-p', 'shaper.method:=zvd',
+                              '-p', 'publish_rate_hz:=50.0', '-p', 'input_timeout_s:=0.0',
+                              wait=False)
+    client = node.client
     outs = []               # (sequence, source timestamp, stamp, frame, linear.x)
     client.node.create_subscription(TwistStamped, 'cmd_vel_shaped', lambda m, info: outs.append(
         (info['publication_sequence_number'], info['source_timestamp'],
@@ -730,28 +689,18 @@ def test_on_the_wall_clock_outputs_are_stamped_with_the_time_they_were_evaluated
         n = len(outs)
         client.spin_until(lambda: len(outs) >= n + 10, 'timer outputs')
 
-    def status():
-        shown = [{kv.key: kv.value for kv in s.values} for d in client.diags for s in d.status
-                 if s.name == 'input_shaper: shaper']
-        return shown[-1] if shown else None
-
-    try:
-        client.wait_ready(proc, sim_time=False)
-        for j in range(3):
-            send(j)
-        asked = time.time_ns()
-        assert all(r.successful for r in client.set_parameters(shaper__method='um_zv'))
-        answered = time.time_ns()
-        client.spin_until(lambda: status() and status()['designs_accepted'] == '1'
-                          and len(client.active) == 2, 'the retune on /diagnostics')
-        for j in range(3, len(plan)):
-            send(j)
-        n = len(outs)
-        client.spin_until(lambda: len(outs) >= n + 200, 'the outputs settling')
-    finally:
-        client.close()
-        rc = stop_node(proc)
-    assert rc == 0
+    node.wait_ready()
+    for j in range(3):
+        send(j)
+    asked = time.time_ns()
+    assert all(r.successful for r in client.set_parameters(shaper__method='um_zv'))
+    answered = time.time_ns()
+    client.spin_until(lambda: node.status() and node.status()['designs_accepted'] == '1'
+                      and len(client.active) == 2, 'the retune on /diagnostics')
+    for j in range(3, len(plan)):
+        send(j)
+    n = len(outs)
+    client.spin_until(lambda: len(outs) >= n + 200, 'the outputs settling')
     outs.sort()
     assert [o[0] for o in outs] == list(range(outs[0][0], outs[0][0] + len(outs)))
     stamps = [o[2] for o in outs]
@@ -761,7 +710,7 @@ def test_on_the_wall_clock_outputs_are_stamped_with_the_time_they_were_evaluated
     for j, t_sent in enumerate(sent):
         answer = outs[frames.index(str(j))]
         assert t_sent <= answer[2] <= answer[1], (j, t_sent, answer)
-    sec, nanosec = status()['active_since'].split('.')
+    sec, nanosec = node.status()['active_since'].split('.')
     since = int(sec) * 1_000_000_000 + int(nanosec)
     assert asked <= since <= answered and since not in stamps
     shapers = [impulses(m.data[m.layout.dim[1].size:], m.data[:m.layout.dim[1].size])

@@ -24,7 +24,7 @@ import time
 
 from input_shaper_ros.node_processes import parent_pid
 from input_shaper_ros.shapers import design_shaper
-from node_harness import active, Client, make_twist, private_ns, start_node, stop_node
+from node_harness import active, make_twist, node_status, private_ns
 import numpy as np
 import pytest
 from rcl_interfaces.srv import SetParameters
@@ -34,81 +34,64 @@ import yaml
 pytestmark = pytest.mark.ros
 
 
-def shaper_status(client):
-    """Return the newest 'input_shaper: shaper' diagnostics values, or {}."""
-    for d in reversed(client.diags):
-        for s in d.status:
-            if s.name == 'input_shaper: shaper':
-                return {kv.key: kv.value for kv in s.values}
-    return {}
-
-
 def worker_pid(client, not_in=()):
-    client.spin_until(lambda: shaper_status(client).get('design_worker_pid', 'None') != 'None'
-                      and int(shaper_status(client)['design_worker_pid']) not in not_in,
+    client.spin_until(lambda: node_status(client).get('design_worker_pid', 'None') != 'None'
+                      and int(node_status(client)['design_worker_pid']) not in not_in,
                       'a (new) design worker on /diagnostics', 60.0)
-    return int(shaper_status(client)['design_worker_pid'])
+    return int(node_status(client)['design_worker_pid'])
 
 
-def test_a_killed_design_worker_refuses_the_design_in_flight_and_is_restarted(tmp_path):
-    ns, remaps = private_ns()
-    log = tmp_path / 'node.log'
-    proc = start_node(*remaps, '-p', 'shaper.method:=zvd', '-p', 'input_timeout_s:=0.0',
-                      '-p', 'publish_rate_hz:=100.0', log=log)
-    client = Client(ns)
-    try:
-        client.wait_ready(proc, sim_time=False)
-        first = worker_pid(client)
-        assert parent_pid(first) == proc.pid                 # the node's own child
-        before = active(client)
-        client.pub_twist.publish(make_twist([0.4, 0, 0, 0, 0, 0]))   # streams from now on
-        client.spin_until(lambda: client.twists, 'the stream')
-        # A design of seconds (a numerical optimisation in the worker) ...
-        req = SetParameters.Request(parameters=[
-            Parameter(k, value=v).to_parameter_msg()
-            for k, v in (('shaper.method', 'um_si'), ('shaper.vtol', 0.01),
-                         ('shaper.insensitivity', 0.8))])
-        future = client.set_client.call_async(req)
-        client.spin_until(lambda: shaper_status(client).get('designing') == 'um_si',
-                          'the design in flight')
-        # ... whose worker is killed.
-        n_out, t_kill = len(client.twists), time.monotonic()
-        os.kill(first, signal.SIGKILL)
-        client.spin_until(future.done, 'the answer')
-        results = future.result().results
-        assert [r.successful for r in results] == [False] * 3
-        assert all('died' in r.reason and '\n' not in r.reason for r in results), results
-        # The stream never stopped: 100 Hz on through the fault.
-        client.spin_until(lambda: time.monotonic() > t_kill + 1.0, 'a second of stream')
-        assert len(client.twists) - n_out >= 50
-        assert active(client) == before
-        got = client.get_parameters(['shaper.method', 'shaper.vtol'])
-        assert got == {'shaper.method': 'zvd', 'shaper.vtol': 0.05}
-        # A new worker, and the next design succeeds in it.
-        second = worker_pid(client, not_in=(first,))
-        assert parent_pid(second) == proc.pid
-        client.spin_until(lambda: parent_pid(first) is None, 'the killed worker reaped')
-        n_active = len(client.active)
-        assert all(r.successful for r in client.set_parameters(shaper__method='um_zv'))
-        client.spin_until(lambda: len(client.active) > n_active, 'the UM-ZV shaper')
-        np.testing.assert_allclose(active(client)[1], [1.0, -1.0, 1.0], atol=1e-9)
-        assert int(shaper_status(client)['design_worker_restarts']) >= 1
-        # Killed while idle: replaced without waiting for a design.
-        os.kill(second, signal.SIGKILL)
-        third = worker_pid(client, not_in=(first, second))
-        assert parent_pid(third) == proc.pid
-        n_active = len(client.active)
-        assert all(r.successful for r in client.set_parameters(shaper__method='um_zvd'))
-        client.spin_until(lambda: len(client.active) > n_active, 'the UM-ZVD shaper')
-        np.testing.assert_allclose(active(client)[0], design_shaper('um_zvd').times, atol=1e-9)
-    finally:
-        client.close()
-        rc = stop_node(proc)
-    text = log.read_text()
-    assert rc == 0 and 'Traceback' not in text, text
+def test_a_killed_design_worker_refuses_the_design_in_flight_and_is_restarted(shaper_nodes):
+    node = shaper_nodes.start('-p', 'shaper.method:=zvd', '-p', 'input_timeout_s:=0.0',
+                              '-p', 'publish_rate_hz:=100.0')
+    client, proc = node.client, node.proc
+    first = worker_pid(client)
+    assert parent_pid(first) == proc.pid                # the node's own child
+    before = active(client)
+    client.pub_twist.publish(make_twist([0.4, 0, 0, 0, 0, 0]))   # streams from now on
+    client.spin_until(lambda: client.twists, 'the stream')
+    # A design of seconds (a numerical optimisation in the worker) ...
+    req = SetParameters.Request(parameters=[
+        Parameter(k, value=v).to_parameter_msg()
+        for k, v in (('shaper.method', 'um_si'), ('shaper.vtol', 0.01),
+                     ('shaper.insensitivity', 0.8))])
+    future = client.set_client.call_async(req)
+    client.spin_until(lambda: node_status(client).get('designing') == 'um_si',
+                      'the design in flight')
+    # ... whose worker is killed.
+    n_out, t_kill = len(client.twists), time.monotonic()
+    os.kill(first, signal.SIGKILL)
+    client.spin_until(future.done, 'the answer')
+    results = future.result().results
+    assert [r.successful for r in results] == [False] * 3
+    assert all('died' in r.reason and '\n' not in r.reason for r in results), results
+    # The stream never stopped: 100 Hz on through the fault.
+    client.spin_until(lambda: time.monotonic() > t_kill + 1.0, 'a second of stream')
+    assert len(client.twists) - n_out >= 50
+    assert active(client) == before
+    got = client.get_parameters(['shaper.method', 'shaper.vtol'])
+    assert got == {'shaper.method': 'zvd', 'shaper.vtol': 0.05}
+    # A new worker, and the next design succeeds in it.
+    second = worker_pid(client, not_in=(first,))
+    assert parent_pid(second) == proc.pid
+    client.spin_until(lambda: parent_pid(first) is None, 'the killed worker reaped')
+    n_active = len(client.active)
+    assert all(r.successful for r in client.set_parameters(shaper__method='um_zv'))
+    client.spin_until(lambda: len(client.active) > n_active, 'the UM-ZV shaper')
+    np.testing.assert_allclose(active(client)[1], [1.0, -1.0, 1.0], atol=1e-9)
+    assert int(node_status(client)['design_worker_restarts']) >= 1
+    # Killed while idle: replaced without waiting for a design.
+    os.kill(second, signal.SIGKILL)
+    third = worker_pid(client, not_in=(first, second))
+    assert parent_pid(third) == proc.pid
+    n_active = len(client.active)
+    assert all(r.successful for r in client.set_parameters(shaper__method='um_zvd'))
+    client.spin_until(lambda: len(client.active) > n_active, 'the UM-ZVD shaper')
+    np.testing.assert_allclose(active(client)[0], design_shaper('um_zvd').times, atol=1e-9)
 
 
-def test_a_killed_node_comes_back_with_its_configured_shaper_and_parameters(tmp_path):
+def test_a_killed_node_comes_back_with_its_configured_shaper_and_parameters(
+        shaper_nodes, tmp_path):
     ns, remaps = private_ns()
     params = tmp_path / 'crane.yaml'
     design = {'method': 'sna_zvd', 'frequency_hz': 0.8, 'negative_amplitude': 0.25}
@@ -121,29 +104,22 @@ def test_a_killed_node_comes_back_with_its_configured_shaper_and_parameters(tmp_
                 'input_timeout_s': 0.7}
     seen = []
     for run in range(2):
-        log = tmp_path / f'node{run}.log'
-        proc = start_node(*remaps, '--params-file', str(params), log=log)
-        client = Client(ns)                    # a late joiner each time
-        try:
-            client.wait_ready(proc, sim_time=False)
-            worker = worker_pid(client)
-            seen.append((active(client), client.get_parameters(names)))
-            assert seen[-1][1] == expected
-            # The file is one design at start: one shaper, one log line.
-            assert log.read_text().count('active shaper:') == 1, log.read_text()
-            if run == 0:
-                # A retune at run time does not outlive the process.
-                n_active = len(client.active)
-                assert all(r.successful for r in client.set_parameters(shaper__method='zvd'))
-                client.spin_until(lambda: len(client.active) > n_active, 'the ZVD shaper')
-                proc.kill()                    # kill -9
-                proc.wait(10)
-                # Its design worker does not outlive it either.
-                client.spin_until(lambda: parent_pid(worker) is None, 'the orphaned worker gone')
-        finally:
-            client.close()
-            if run == 1:
-                assert stop_node(proc) == 0, log.read_text()
+        node = shaper_nodes.start(*remaps, '--params-file', str(params), ns=ns,
+                                  log=f'node{run}.log')
+        client = node.client                   # a late joiner each time
+        worker = worker_pid(client)
+        seen.append((active(client), client.get_parameters(names)))
+        assert seen[-1][1] == expected
+        # The file is one design at start: one shaper, one log line.
+        assert node.log.read_text().count('active shaper:') == 1, node.log.read_text()
+        if run == 0:
+            # A retune at run time does not outlive the process.
+            n_active = len(client.active)
+            assert all(r.successful for r in client.set_parameters(shaper__method='zvd'))
+            client.spin_until(lambda: len(client.active) > n_active, 'the ZVD shaper')
+            node.kill()                        # kill -9
+            # Its design worker does not outlive it either.
+            client.spin_until(lambda: parent_pid(worker) is None, 'the orphaned worker gone')
     assert seen[0] == seen[1]
     times, amps = seen[1][0]
     ref = design_shaper(**design)

@@ -27,8 +27,7 @@ import math
 
 from input_shaper_ros.design_worker import design_product
 from input_shaper_ros.shaper_params import DESIGN_KEYS, PARAMETERS, shaper_request
-from node_harness import (Client, diag_counter, make_twist, PERIOD_NS, private_ns, start_node,
-                          stop_node, T0_NS, to_time, twist_values)
+from node_harness import diag_counter, make_twist, PERIOD_NS, to_time, twist_values
 import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType as T, ParameterValue
@@ -100,77 +99,67 @@ def _snapshot(client):
             for k, v in got.items()}
 
 
-def test_fuzz_parameter_services_1000_requests(tmp_path):
+def test_fuzz_parameter_services_1000_requests(shaper_nodes):
     rng = np.random.default_rng(20261215)
-    ns, remaps = private_ns()
-    log = tmp_path / 'node.log'
-    proc = start_node(*remaps, '-p', 'shaper.method:=zvd', '-p', 'input_timeout_s:=0.0',
-                      log=log)
-    client = Client(ns)
-    try:
-        client.wait_ready(proc, sim_time=False)
-        state = _snapshot(client)
-        latches, answered, refused = 0, 0, 0
-        for k in range(1000):
-            atomic = rng.random() < 0.3
-            items = [random_parameter(rng) for _ in range(int(rng.integers(0, 5)))]
-            results = client.set_messages([m for m, _ in items], atomic)
-            answered += 1
-            assert len(results) == (1 if atomic else len(items)), (k, results)
-            for r in results:
-                assert r.successful or (r.reason and '\n' not in r.reason), (k, r)
-                refused += not r.successful
-            ok = [results[0].successful] * len(items) if atomic else [r.successful
-                                                                      for r in results]
-            for (m, value), good in zip(items, ok):
-                # Rules that hold whatever the implementation: no NaN/Inf, no
-                # unknown name, nothing read-only, no undefined type is ever set.
-                if good:
-                    assert not _nonfinite(value), (k, m)
-                    assert m.name in KNOWN and m.name not in ('shaper.times',
-                                                              'shaper.amplitudes'), (k, m)
-                    assert m.value.type != 42, (k, m)
-            new = _snapshot(client)
-            set_names = {m.name for (m, _), good in zip(items, ok) if good}
-            # Nothing refused changed anything: every parameter not set is as it was.
-            for name in new:
-                if name not in set_names and name not in ('shaper.times', 'shaper.amplitudes'):
-                    assert new[name] == state[name], (k, name, items, results)
-            if set_names & set(DESIGN_KEYS):
-                latches += 1
-            else:
-                assert (new['shaper.times'], new['shaper.amplitudes']) == (
-                    state['shaper.times'], state['shaper.amplitudes']), (k, items)
-            # The active shaper is the design of the parameters the node shows
-            # (both modes when shaper.mode2.method is set).
-            shaper = design_product(shaper_request(new))
-            np.testing.assert_allclose(new['shaper.times'], shaper.times, atol=1e-12)
-            np.testing.assert_allclose(new['shaper.amplitudes'], shaper.amplitudes, atol=1e-12)
-            state = new
-        assert proc.poll() is None
-        print(f'{answered} requests answered, {refused} refusals, {latches} retunes')
-        assert 0.2 * answered < refused and latches > 50, (refused, latches)
-        # The node still retunes and streams.
-        results = client.set_parameters(publish_rate_hz=100.0, max_velocity=[0.0],
-                                        max_joint_velocity=0.0, input_timeout_s=0.0,
-                                        shaper__method='zv', shaper__frequency_hz=0.74,
-                                        shaper__damping_ratio=0.0, shaper__mode2__method='none')
-        assert all(r.successful for r in results), results
-        latches += 1
-        client.spin_until(lambda: len(client.active) == 1 + latches, 'the last shaper')
-        m = client.active[-1]
-        n = m.layout.dim[1].size
-        np.testing.assert_allclose(m.data[:n], design_product(shaper_request(
-            {'shaper.method': 'zv'})).times, atol=1e-12)
-        assert len(client.active) == 1 + latches            # one latch per design request
-        client.pub_twist.publish(make_twist([0.5, 0, 0, 0, 0, 0]))
-        client.spin_until(lambda: len(client.twists) > 20, 'the stream')
-        assert client.twists[0].linear.x == 0.25
-    finally:
-        client.close()
-        rc = stop_node(proc)
-    text = log.read_text()
-    assert rc == 0 and 'Traceback' not in text, text[-3000:]
+    node = shaper_nodes.start('-p', 'shaper.method:=zvd', '-p', 'input_timeout_s:=0.0')
+    client, proc = node.client, node.proc
+    state = _snapshot(client)
+    latches, answered, refused = 0, 0, 0
+    for k in range(1000):
+        atomic = rng.random() < 0.3
+        items = [random_parameter(rng) for _ in range(int(rng.integers(0, 5)))]
+        results = client.set_messages([m for m, _ in items], atomic)
+        answered += 1
+        assert len(results) == (1 if atomic else len(items)), (k, results)
+        for r in results:
+            assert r.successful or (r.reason and '\n' not in r.reason), (k, r)
+            refused += not r.successful
+        ok = [results[0].successful] * len(items) if atomic else [r.successful
+                                                                  for r in results]
+        for (m, value), good in zip(items, ok):
+            # Rules that hold whatever the implementation: no NaN/Inf, no
+            # unknown name, nothing read-only, no undefined type is ever set.
+            if good:
+                assert not _nonfinite(value), (k, m)
+                assert m.name in KNOWN and m.name not in ('shaper.times',
+                                                          'shaper.amplitudes'), (k, m)
+                assert m.value.type != 42, (k, m)
+        new = _snapshot(client)
+        set_names = {m.name for (m, _), good in zip(items, ok) if good}
+        # Nothing refused changed anything: every parameter not set is as it was.
+        for name in new:
+            if name not in set_names and name not in ('shaper.times', 'shaper.amplitudes'):
+                assert new[name] == state[name], (k, name, items, results)
+        if set_names & set(DESIGN_KEYS):
+            latches += 1
+        else:
+            assert (new['shaper.times'], new['shaper.amplitudes']) == (
+                state['shaper.times'], state['shaper.amplitudes']), (k, items)
+        # The active shaper is the design of the parameters the node shows
+        # (both modes when shaper.mode2.method is set).
+        shaper = design_product(shaper_request(new))
+        np.testing.assert_allclose(new['shaper.times'], shaper.times, atol=1e-12)
+        np.testing.assert_allclose(new['shaper.amplitudes'], shaper.amplitudes, atol=1e-12)
+        state = new
+    assert proc.poll() is None
+    print(f'{answered} requests answered, {refused} refusals, {latches} retunes')
+    assert 0.2 * answered < refused and latches > 50, (refused, latches)
+    # The node still retunes and streams.
+    results = client.set_parameters(publish_rate_hz=100.0, max_velocity=[0.0],
+                                    max_joint_velocity=0.0, input_timeout_s=0.0,
+                                    shaper__method='zv', shaper__frequency_hz=0.74,
+                                    shaper__damping_ratio=0.0, shaper__mode2__method='none')
+    assert all(r.successful for r in results), results
+    latches += 1
+    client.spin_until(lambda: len(client.active) == 1 + latches, 'the last shaper')
+    m = client.active[-1]
+    n = m.layout.dim[1].size
+    np.testing.assert_allclose(m.data[:n], design_product(shaper_request(
+        {'shaper.method': 'zv'})).times, atol=1e-12)
+    assert len(client.active) == 1 + latches            # one latch per design request
+    client.pub_twist.publish(make_twist([0.5, 0, 0, 0, 0, 0]))
+    client.spin_until(lambda: len(client.twists) > 20, 'the stream')
+    assert client.twists[0].linear.x == 0.25
 
 
 # --------------------------------------------------------------------------
@@ -233,90 +222,80 @@ def _node_report(client, log):
             f'{len(client.diags)} diagnostics received; node log tail:\n{tail}')
 
 
-def test_fuzz_10000_malformed_inputs_never_reach_the_output(tmp_path):
+def test_fuzz_10000_malformed_inputs_never_reach_the_output(shaper_nodes):
     rng = np.random.default_rng(7)
-    ns, remaps = private_ns()
-    log = tmp_path / 'node.log'
-    proc = start_node(*remaps, '-p', 'use_sim_time:=true', '-p', 'publish_rate_hz:=100.0',
-                      '-p', 'shaper.method:=zvd', '-p', 'input_timeout_s:=50.0', log=log)
-    client = Client(ns)
-    try:
-        client.wait_ready(proc)
-        client.sync_clock(T0_NS)
-        bad = {'cmd_vel': 0, 'joint_command': 0}
-        expect = {'cmd_vel': 0, 'joint_command': 0}         # outputs due on each topic
-        got = {'cmd_vel': client.twists, 'joint_command': client.joints}
-        active = set()
-        last_stamp = client.now_ns
-        batches = 0
+    node = shaper_nodes.start('-p', 'shaper.method:=zvd', '-p', 'input_timeout_s:=50.0',
+                              sim_time=True)
+    client, proc, log = node.client, node.proc, node.log
+    bad = {'cmd_vel': 0, 'joint_command': 0}
+    expect = {'cmd_vel': 0, 'joint_command': 0}         # outputs due on each topic
+    got = {'cmd_vel': client.twists, 'joint_command': client.joints}
+    active = set()
+    last_stamp = client.now_ns
+    batches = 0
 
-        def wait_outputs():
-            for topic, n in expect.items():
-                try:
-                    client.spin_until(lambda: len(got[topic]) >= n, f'{topic} output {n}')
-                except AssertionError as exc:
-                    raise AssertionError(f'{exc} (batch {batches}, refused so far {bad}); '
-                                         f'{_node_report(client, log)}') from None
-                assert len(got[topic]) == n, (topic, len(got[topic]), n)
+    def wait_outputs():
+        for topic, n in expect.items():
+            try:
+                client.spin_until(lambda: len(got[topic]) >= n, f'{topic} output {n}')
+            except AssertionError as exc:
+                raise AssertionError(f'{exc} (batch {batches}, refused so far {bad}); '
+                                     f'{_node_report(client, log)}') from None
+            assert len(got[topic]) == n, (topic, len(got[topic]), n)
 
-        # A stamped command first: "out of order" needs one before it. Its
-        # output is awaited like every batch's: the node keeps the last
-        # INPUT_DEPTH messages of a topic, so no more than that may be in flight.
-        client.pub_joint.publish(_joint(NAMES, [0.0, 0.0], [0.0, 0.0], last_stamp))
-        expect['joint_command'] += 1
-        active.add('joint_command')
-        wait_outputs()
-        while bad['cmd_vel'] + bad['joint_command'] < 10_000:
-            # k bad ones and a valid one: at most INPUT_DEPTH (10) in flight.
-            k = min(int(rng.integers(1, INPUT_DEPTH)),
-                    10_000 - bad['cmd_vel'] - bad['joint_command'])
-            if rng.random() < 0.5:
-                for _ in range(k):
-                    u = list(rng.uniform(-1, 1, 6))
-                    for j in rng.choice(6, int(rng.integers(1, 4)), replace=False):
-                        u[j] = float(rng.choice(BAD_VALUES))
-                    client.pub_twist.publish(make_twist(u))
-                client.pub_twist.publish(make_twist(rng.uniform(-1, 1, 6)))
-                topic = 'cmd_vel'
-            else:
-                for _ in range(k):
-                    client.pub_joint.publish(_bad_joint(rng, client.now_ns, last_stamp))
-                stamp = client.now_ns if rng.random() < 0.7 else 0
-                client.pub_joint.publish(_joint(NAMES, rng.uniform(-1, 1, 2),
-                                                rng.uniform(-1, 1, 2), stamp))
-                last_stamp = stamp or last_stamp
-                topic = 'joint_command'
-            bad[topic] += k
-            expect[topic] += 1                       # the valid one's immediate output
-            active.add(topic)
-            wait_outputs()                           # in order: the bad ones were taken
-            batches += 1
-            if batches % 25 == 0:                    # the clock moves: timer outputs too
-                client.set_clock(client.now_ns + PERIOD_NS)
-                for topic in active:
-                    expect[topic] += 1
-                wait_outputs()
-        # Every output finite and inside the valid inputs' envelope [-1, 1]
-        # (ZVD's amplitudes are positive: its output is a mean of inputs).
-        assert all(len(m.position) == len(m.velocity) == 2 for m in client.joints)
-        flat = np.array([twist_values(m) for m in client.twists]).ravel().tolist()
-        flat = np.array(flat + [v for m in client.joints for v in (*m.position, *m.velocity)])
-        assert np.all(np.isfinite(flat)) and np.max(np.abs(flat)) <= 1.0, np.max(np.abs(flat))
-        assert all(list(m.name) == NAMES for m in client.joints)
-        # Every refusal counted (diagnostics go out on the node's clock).
-        for _ in range(15):
+    # A stamped command first: "out of order" needs one before it. Its
+    # output is awaited like every batch's: the node keeps the last
+    # INPUT_DEPTH messages of a topic, so no more than that may be in flight.
+    client.pub_joint.publish(_joint(NAMES, [0.0, 0.0], [0.0, 0.0], last_stamp))
+    expect['joint_command'] += 1
+    active.add('joint_command')
+    wait_outputs()
+    while bad['cmd_vel'] + bad['joint_command'] < 10_000:
+        # k bad ones and a valid one: at most INPUT_DEPTH (10) in flight.
+        k = min(int(rng.integers(1, INPUT_DEPTH)),
+                10_000 - bad['cmd_vel'] - bad['joint_command'])
+        if rng.random() < 0.5:
+            for _ in range(k):
+                u = list(rng.uniform(-1, 1, 6))
+                for j in rng.choice(6, int(rng.integers(1, 4)), replace=False):
+                    u[j] = float(rng.choice(BAD_VALUES))
+                client.pub_twist.publish(make_twist(u))
+            client.pub_twist.publish(make_twist(rng.uniform(-1, 1, 6)))
+            topic = 'cmd_vel'
+        else:
+            for _ in range(k):
+                client.pub_joint.publish(_bad_joint(rng, client.now_ns, last_stamp))
+            stamp = client.now_ns if rng.random() < 0.7 else 0
+            client.pub_joint.publish(_joint(NAMES, rng.uniform(-1, 1, 2),
+                                            rng.uniform(-1, 1, 2), stamp))
+            last_stamp = stamp or last_stamp
+            topic = 'joint_command'
+        bad[topic] += k
+        expect[topic] += 1                       # the valid one's immediate output
+        active.add(topic)
+        wait_outputs()                           # in order: the bad ones were taken
+        batches += 1
+        if batches % 25 == 0:                    # the clock moves: timer outputs too
             client.set_clock(client.now_ns + PERIOD_NS)
             for topic in active:
                 expect[topic] += 1
             wait_outputs()
+    # Every output finite and inside the valid inputs' envelope [-1, 1]
+    # (ZVD's amplitudes are positive: its output is a mean of inputs).
+    assert all(len(m.position) == len(m.velocity) == 2 for m in client.joints)
+    flat = np.array([twist_values(m) for m in client.twists]).ravel().tolist()
+    flat = np.array(flat + [v for m in client.joints for v in (*m.position, *m.velocity)])
+    assert np.all(np.isfinite(flat)) and np.max(np.abs(flat)) <= 1.0, np.max(np.abs(flat))
+    assert all(list(m.name) == NAMES for m in client.joints)
+    # Every refusal counted (diagnostics go out on the node's clock).
+    for _ in range(15):
+        client.set_clock(client.now_ns + PERIOD_NS)
+        for topic in active:
+            expect[topic] += 1
+        wait_outputs()
 
-        def counted():
-            return (diag_counter(client, 'cmd_vel_rejected') == bad['cmd_vel']
-                    and diag_counter(client, 'joint_command_rejected') == bad['joint_command'])
-        client.spin_until(counted, f'the rejection counts {bad}')
-        assert proc.poll() is None
-    finally:
-        client.close()
-        rc = stop_node(proc)
-    text = log.read_text()
-    assert rc == 0 and 'Traceback' not in text, text[-3000:]
+    def counted():
+        return (diag_counter(client, 'cmd_vel_rejected') == bad['cmd_vel']
+                and diag_counter(client, 'joint_command_rejected') == bad['joint_command'])
+    client.spin_until(counted, f'the rejection counts {bad}')
+    assert proc.poll() is None

@@ -21,8 +21,7 @@ parameters (what ``ros2 param load`` sends) is designed and latched once.
 """
 
 from input_shaper_ros.shapers import design_shaper
-from node_harness import (active, Client, design_events, make_twist, private_ns, start_node,
-                          stop_node)
+from node_harness import active, design_events, make_twist, private_ns, start_node
 import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
@@ -32,26 +31,6 @@ from rclpy.parameter import Parameter
 pytestmark = pytest.mark.ros
 
 NAN, INF = float('nan'), float('inf')
-
-
-@pytest.fixture
-def wall_node(tmp_path, request):
-    """Start a shaper node on the wall clock (as a crane runs it); yield (client, process, log)."""
-    args = list(getattr(request, 'param', ()))
-    ns, remaps = private_ns()
-    log = tmp_path / 'node.log'
-    proc = start_node(*remaps, *args, log=log)
-    client = Client(ns)
-    try:
-        client.wait_ready(proc, sim_time=False)
-        yield client, proc, log
-    finally:
-        client.close()
-        rc = stop_node(proc)
-        text = log.read_text()
-        print(text)
-        assert rc == 0, f'node exit code {rc}'
-        assert 'Traceback' not in text
 
 
 def msg(name, value=None, type_=None):
