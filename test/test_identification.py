@@ -305,21 +305,19 @@ def test_error_is_a_value_error_and_shapes_are_checked(good):
 
 # ------------------------------------------------------------------ length model
 def test_length_model_fits_the_offset_with_uncertainty_weights():
-    g = 9.80665
     l0 = 0.12
     model = LengthModel()
     assert model.offset() == (0.0, math.inf)
     assert model.frequency_hz(1.0) == pytest.approx(natural_frequency_hz(1.0))
     rng = np.random.default_rng(2)
     for length in (0.4, 0.8, 1.2, 1.6):
-        f = math.sqrt(g / (length + l0)) / (2 * math.pi)
+        f = natural_frequency_hz(length + l0)
         model.add(length, f * (1 + 0.001 * rng.standard_normal()), 0.001 * f)
     # An uncertain outlier hardly moves it: its weight is 1/100^2 of the others'.
-    model.add(1.0, 0.9 * math.sqrt(g / 1.12) / (2 * math.pi), 0.1)
+    model.add(1.0, 0.9 * natural_frequency_hz(1.12), 0.1)
     offset, std = model.offset()
     assert offset == pytest.approx(l0, abs=3 * std) and std < 0.003
-    assert model.frequency_hz(2.0) == pytest.approx(math.sqrt(g / 2.12) / (2 * math.pi),
-                                                    rel=0.002)
+    assert model.frequency_hz(2.0) == pytest.approx(natural_frequency_hz(2.12), rel=0.002)
     with pytest.raises(ValueError):
         model.add(1.0, float('nan'), 0.01)
     assert len(model) == 5
