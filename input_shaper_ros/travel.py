@@ -372,6 +372,10 @@ class _Dip:
                 + min(max(s - w, 0.0), p)
                 + 0.5 * f + w / (2.0 * np.pi) * math.sin(np.pi * f / w))
 
+    def recent_kinks(self):
+        """Its kinks are all known when it starts (:meth:`edges`)."""
+        return []
+
     def rising(self, t):
         """Return True once q has begun to rise back (at `t`)."""
         return t - self.start >= self.width + self.flat
@@ -473,8 +477,7 @@ class _Hold:
         duration, mean_delay = float(times[-1]), float(amps @ times)
         back = self.booked
         if self.end is not None:              # re-planned below
-            self._drop(self.end)
-            self.end = None
+            self._drop_end()
         target = owed + back
         # Held from t for the shortest run D, a level L pays kept + L_now
         # (t - origin + c) + L D, the change at t taken into account.
@@ -507,9 +510,10 @@ class _Hold:
         self.changes.append(change)
         return change
 
-    def _drop(self, change):
-        self.changes.remove(change)
-        self._dropped.update(change[4])
+    def _drop_end(self):
+        # The planned end is always the last change made.
+        self._dropped.update(self.changes.pop()[4])
+        self.end = None
 
     def _area(self, change):
         # The area, from origin to the end, of a change dL at s: -dL (s - origin + c).
@@ -538,6 +542,6 @@ class _Hold:
             step * _ramp_integral(amps, times, t - s)
             for s, step, amps, times, _ in self.changes if s < t)
 
-    def kinks(self):
-        """Return the times at which the correction may jump (every impulse of every change)."""
-        return [s + times for s, _, _, times, _ in self.changes]
+    def recent_kinks(self):
+        """Return the times at which the last two changes may make the correction jump."""
+        return [s + times for s, _, _, times, _ in self.changes[-2:]]

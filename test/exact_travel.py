@@ -59,7 +59,7 @@ class RecordingKeeper(TravelKeeper):
             self._mark(tau + d[:, None] + ts[None, :])
         for piece in self.dips.values():
             # A change adds at most two level changes (a held level, its planned end), last.
-            for kinks in piece.kinks()[-2:]:
+            for kinks in piece.recent_kinks():
                 self._mark(kinks)
 
     def plan(self, t, held, amplitudes, times):
