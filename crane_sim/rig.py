@@ -44,7 +44,8 @@ from input_shaper_ros.shapers import ShaperDesignError
 from input_shaper_ros.stamps import stamp_seconds
 import numpy as np
 
-from .analysis import ExperimentError, MODE2_PREFIX, MOVE_VELOCITY, planned_shaper
+from .analysis import (check_executed, ExperimentError, MODE2_PREFIX, MOVE_VELOCITY,
+                       NOW_TOLERANCE_S, planned_commands, planned_shaper)
 from .dynamics import CraneParams
 from .moves import checked_move, is_planned
 from .simclock import report_sections
@@ -53,6 +54,9 @@ __all__ = ['PROCESS_NAMES', 'Rig']
 
 #: The node processes of a :class:`Rig`, in start order (the camera renders in crane_sim).
 PROCESS_NAMES = ('crane_sim', 'payload_tracker', 'input_shaper')
+
+
+PROBE_VELOCITY = 0.01      # m/s: the start-up probe's bridge step
 
 
 class Rig:
@@ -227,6 +231,7 @@ class Rig:
                   self.startup_timeout)
         self.run_to_end()
         self._probe_camera_path(time.monotonic() + self.startup_timeout)
+        self._probe_command_path(time.monotonic() + self.startup_timeout)
         return self
 
     def _probe_camera_path(self, deadline):
@@ -248,6 +253,37 @@ class Rig:
             self.check_nodes()
             if time.monotonic() > deadline:
                 raise ExperimentError('timed out waiting for the first tracked camera frame')
+
+    def _probe_command_path(self, deadline):
+        """
+        Step the bridge command and back until the crane reports both as planned; then reset.
+
+        As for the camera, graph counts say nothing of whether the crane's
+        command reader has matched the shaper's writer: a command sent
+        before that is lost, and the first move would be refused for it.
+        """
+        times, amps = self.active
+        while True:
+            why = ''
+            for old, new in ((0.0, PROBE_VELOCITY), (PROBE_VELOCITY, 0.0)):
+                t0 = self.t_clock
+                del self.reports[:]
+                planned = planned_commands(t0, amps, times, old, new)
+                self.command(new, old + amps[0] * (new - old))
+                events = [t for t, _ in planned]
+                self.schedule(t0 + times[-1] + 0.05, events=events)
+                self.run_to_end()
+                why = why or check_executed(
+                    planned, [row for r in self.reports for row in r['applied']],
+                    [e for e in events if e > t0 + NOW_TOLERANCE_S],
+                    [e for r in self.reports for e in r['events']],
+                    [e for r in self.reports for e in r['late_events']])
+            self.reset_crane()
+            if not why:
+                return
+            self.check_nodes()
+            if time.monotonic() > deadline:
+                raise ExperimentError(f'the crane did not run the start-up probe: {why}')
 
     def add_node(self, name, module, *params, remaps=(), command=None):
         """
