@@ -21,8 +21,11 @@ machine, each xdist worker has its own domain, logs go to a temporary folder.
 ``pytest test`` is the quick suite: tests marked ``slow`` are deselected
 (pytest reports how many) and sweeps sized with :func:`suite_size.size` run
 their quick size. ``pytest test --full`` runs everything at full size; CI
-runs it.
+runs it. Tests marked ``opencv`` need the camera tracker's OpenCV: the quick
+suite skips them, saying so, where cv2 is not installed; the full suite
+never does.
 """
+import importlib.util
 import os
 import tempfile
 
@@ -54,7 +57,12 @@ def pytest_report_header(config):
 
 def pytest_collection_modifyitems(config, items):
     if config.getoption('full'):
-        return
+        return      # everything runs: without OpenCV its tests fail, as CI must
+    if importlib.util.find_spec('cv2') is None:
+        needs = pytest.mark.skip(reason='needs OpenCV (cv2): pip install opencv-python-headless')
+        for item in items:
+            if item.get_closest_marker('opencv'):
+                item.add_marker(needs)
     slow = [item for item in items if item.get_closest_marker('slow')]
     if slow:
         config.hook.pytest_deselected(items=slow)

@@ -18,6 +18,7 @@ from crane_sim.tracker import FAILURE_REASONS, PayloadTracker, residual_amplitud
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
+from suite_size import size
 
 CAM = PinholeCamera()
 G = 9.81
@@ -136,6 +137,7 @@ def predicted_centroid_sigma_px(radius_px, noise_std, contrast=180.0, halo_px=2.
 
 @pytest.mark.parametrize('length', [0.38, 1.0, 1.6])
 @pytest.mark.parametrize('noise', [0.0, 2.0])
+@pytest.mark.opencv
 def test_tracker_recovers_positions_over_the_workspace(length, noise):
     rng = np.random.default_rng(int(length * 100) + int(noise))
     renderer = PayloadRenderer(CAM, noise_std=noise, seed=7)
@@ -161,6 +163,7 @@ def test_tracker_recovers_positions_over_the_workspace(length, noise):
     assert max(errs_m) < (bias + 5.0 * sigma) * length / CAM.fx * 1.02
 
 
+@pytest.mark.opencv
 def test_tracked_swing_angles_match_ground_truth():
     rng = np.random.default_rng(5)
     renderer = PayloadRenderer(CAM, seed=9)
@@ -176,6 +179,7 @@ def test_tracked_swing_angles_match_ground_truth():
     assert np.degrees(worst) < 0.1
 
 
+@pytest.mark.opencv
 def test_tracker_depth_options():
     renderer = PayloadRenderer(CAM, noise_std=0.0)
     tracker = PayloadTracker(CAM)
@@ -195,6 +199,7 @@ def test_tracker_depth_options():
     assert est.area_px > 0
 
 
+@pytest.mark.opencv
 def test_not_found_cases_return_none_with_a_reason():
     tracker = PayloadTracker(CAM)
     renderer = PayloadRenderer(CAM, seed=11)
@@ -226,6 +231,7 @@ def test_not_found_cases_return_none_with_a_reason():
         tracker.locate(np.zeros((10, 10), np.uint8))
 
 
+@pytest.mark.opencv
 def test_hot_pixels_do_not_move_the_payload():
     renderer = PayloadRenderer(CAM, seed=2)
     tracker = PayloadTracker(CAM)
@@ -236,9 +242,10 @@ def test_hot_pixels_do_not_move_the_payload():
     assert pixel_error(res, p) < 0.06
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=size(150, 25), deadline=None)
 @given(length=st.floats(0.38, 1.6), sx=st.floats(-0.3, 0.3), sy=st.floats(-0.3, 0.3),
        seed=st.integers(0, 2 ** 31))
+@pytest.mark.opencv
 def test_property_tracker_inverts_the_renderer(length, sx, sy, seed):
     p = payload_in_camera(length, sx, sy)
     (u, v), = CAM.project(p)
@@ -299,6 +306,7 @@ def test_residual_fit_semi_major_axis_gaps_and_damping():
     # Measured over 10 seeds: worst error 0.006 mm at 0.38 m, 0.07 mm at 1.6 m.
     (0.38, 0.5e-3, 0.02e-3), (1.6, 0.5e-3, 0.15e-3), (1.6, 3e-3, 0.15e-3), (1.0, 60e-3, 0.1e-3),
 ])
+@pytest.mark.opencv
 def test_residual_amplitude_from_rendered_frames(length, amp, tol):
     """Camera -> tracker -> fit recovers a sub-mm residual swing (10 s at 30 fps)."""
     renderer = PayloadRenderer(CAM, seed=int(amp * 1e5))
@@ -321,6 +329,7 @@ def test_residual_amplitude_from_rendered_frames(length, amp, tol):
 
 
 @pytest.mark.parametrize('length', [0.46, 1.57])
+@pytest.mark.opencv
 def test_camera_measured_vibration_matches_the_simulated_swing(length):
     """
     Crane dynamics -> frames -> tracker -> fit, against a fit of the true swing.

@@ -38,8 +38,7 @@ from swing_records import simulate_move
 UM_ZV_074 = design_shaper('um_zv', frequency_hz=0.74)
 
 #: Tests on camera records: they need the OpenCV tracker.
-camera = pytest.mark.skipif(importlib.util.find_spec('cv2') is None,
-                            reason='camera records need OpenCV (the tracker)')
+camera = pytest.mark.opencv
 
 
 def identify(rec, **kw):

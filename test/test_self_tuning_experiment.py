@@ -67,6 +67,7 @@ def test_auto_tune_identifies_on_move_1_and_shapes_the_next_moves_at_it(tmp_path
     assert plot.stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_moves_without_the_tuner_keep_the_shaper():
     rows = run_cli('--shaper', 'zv', '--lengths', '1.0', '--trials', '1', '--moves', '2')
     assert [r['move'] for r in rows] == [1, 2]

@@ -41,6 +41,7 @@ def test_the_paper_shapers_have_config_files():
     assert PAPER <= {p.stem for p in CONFIGS}
 
 
+@pytest.mark.slow          # every config file: 14 nodes at once, robust designs of seconds
 def test_each_config_file_loads_into_the_node(shaper_nodes):
     runs = [(path, shaper_nodes.start('--params-file', str(path), domain=k, wait=False,
                                       log=f'{path.stem}.log'))

@@ -232,6 +232,7 @@ def test_retune_mid_move_is_bumpless_and_keeps_final_velocity_and_travel(sim_nod
     assert rig.outputs[-1][1] == pytest.approx([0.0] * 6, abs=1e-12)
 
 
+@pytest.mark.slow          # every tick at 500 Hz awaited on the test's clock
 @pytest.mark.parametrize('sim_node', [
     ('-p', 'shaper.method:=zv', '-p', 'input_timeout_s:=1000.0', '-p', 'publish_rate_hz:=500.0',
      '-p', f'keep_travel:={keep}') for keep in ('true', 'false')], indirect=True,
@@ -271,6 +272,7 @@ def test_retune_to_a_shorter_mean_delay_keeps_the_travel_only_with_keep_travel(s
     assert abs(travel - expected) < 0.2 * deficit, (travel, expected, unshaped)
 
 
+@pytest.mark.slow          # a design of seconds, on purpose
 @pytest.mark.parametrize('sim_node', [('-p', 'shaper.method:=zv', '-p',
                                        'input_timeout_s:=1000.0')], indirect=True)
 def test_refused_sets_leave_the_active_shaper_and_designing_never_stalls_the_stream(sim_node):

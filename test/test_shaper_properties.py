@@ -18,13 +18,14 @@ from input_shaper_ros.shapers import design_shaper
 import numpy as np
 import pytest
 from shaper_checks import violations
+from suite_size import size
 
 frequency = st.floats(0.2, 5.0)
 damping = st.floats(0.0, 0.2)
 vtol = st.floats(0.02, 0.1)
 width = st.floats(0.1, 0.7)
 negative = st.floats(0.0, 1.0)
-PROFILE = settings(max_examples=25, deadline=None, derandomize=True,
+PROFILE = settings(max_examples=size(25, 10), deadline=None, derandomize=True,
                    suppress_health_check=[HealthCheck.too_slow])
 
 

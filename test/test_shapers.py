@@ -114,7 +114,9 @@ def test_sna_zv_spans_zv_to_um_zv():
 # --- every family's constraints -------------------------------------------
 CASES = [(m, {}) for m in METHODS if not m.endswith('si')] + [
     ('si', {'insensitivity': 0.4}), ('um_si', {'insensitivity': 0.5}),
-    ('um_si', {'band': (0.8, 1.4)}), ('um_si', {'insensitivity': 0.3, 'vtol': 0.02}),
+    ('um_si', {'band': (0.8, 1.4)}),
+    # Vtol 2 %: past the warm-start table, the generic multistart (tens of seconds).
+    pytest.param('um_si', {'insensitivity': 0.3, 'vtol': 0.02}, marks=pytest.mark.slow),
     ('sna_si', {'insensitivity': 0.5, 'negative_amplitude': 0.25}),
     ('sna_si', {'insensitivity': 0.65, 'negative_amplitude': 0.6}),
     ('sna_si', {'band': (0.7, 1.2), 'negative_amplitude': 0.5}),
@@ -123,7 +125,8 @@ CASES = [(m, {}) for m in METHODS if not m.endswith('si')] + [
 
 
 @pytest.mark.parametrize('damping', [0.0, 0.1])
-@pytest.mark.parametrize('method,kw', CASES, ids=[f'{m}-{k}' for m, k in CASES])
+@pytest.mark.parametrize('method,kw', CASES,
+                         ids=[f'{m}-{k}' for m, k in (getattr(c, 'values', c) for c in CASES)])
 def test_every_design_satisfies_its_constraints(method, kw, damping):
     s = design_shaper(method, F, damping_ratio=damping, **kw)
     vtol = kw.get('vtol', 0.05)

@@ -20,6 +20,7 @@ from input_shaper_ros.shapers import design_shaper
 from input_shaper_ros.streaming import StreamingShaper
 import numpy as np
 import pytest
+from suite_size import size
 
 
 # ---------------------------------------------------------------------------
@@ -256,7 +257,8 @@ def scenarios(draw):
     return channels, draw(shapers()), ops
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=size(300, 50), deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(scenarios())
 def test_matches_brute_force_convolution_with_bumpless_retunes(scenario):
     channels, (a0, t0), ops = scenario
@@ -293,7 +295,7 @@ def test_matches_brute_force_convolution_with_bumpless_retunes(scenario):
     assert s.settled() and s.generations == 1 and s.history_len == 1
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=size(100, 25), deadline=None)
 @given(st.lists(st.tuples(st.floats(0.01, 0.5), st.sampled_from([-1.0, 0.0, 0.5, 1.0])),
                 min_size=1, max_size=12),
        st.lists(st.floats(0.0, 4.0), max_size=3),

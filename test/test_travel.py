@@ -27,6 +27,7 @@ from input_shaper_ros.command_stream import CommandStream, JointCommandStream
 from input_shaper_ros.shapers import design_shaper
 import numpy as np
 import pytest
+from suite_size import size
 
 F = 0.74
 ZERO_VIBRATION = ['zv', 'zvd', 'um_zv', 'um_zvd', 'sna_zv']
@@ -271,7 +272,7 @@ def test_position_channels_are_never_corrected():
     assert vel[True] != vel[False]          # the velocity's stop was delayed
 
 
-@settings(max_examples=30, deadline=None, derandomize=True)
+@settings(max_examples=size(30, 10), deadline=None, derandomize=True)
 @given(shapers=st.lists(st.sampled_from(SHAPERS), min_size=2, max_size=4),
        times=st.lists(st.floats(0.0, 1.0), min_size=3, max_size=3),
        plateau=st.floats(LONGEST, 4.0), v=st.sampled_from([0.4, -0.25, 1.0]),
@@ -360,6 +361,7 @@ def test_a_replayed_node_stream_is_found_exact_and_a_misplaced_retune_is_not():
     assert np.max(np.abs(ys - published)) > 1e-6
 
 
+@pytest.mark.slow          # the soak's timeline, replayed
 @pytest.mark.parametrize('seed', [0, 3])
 def test_the_soaks_debt_is_paid_within_its_settle_tail(seed):
     """

@@ -169,6 +169,7 @@ def rig(tmp_path):
         assert codes == [0, 0], codes
 
 
+@pytest.mark.slow          # simulated moves through the tuner node, one after another
 def test_bad_moves_never_retune_and_a_move_at_a_new_length_does(rig):
     crane, _ = rig
     length = 1.0
@@ -213,6 +214,7 @@ def test_bad_moves_never_retune_and_a_move_at_a_new_length_does(rig):
     assert crane.shaper_frequency()[0] == got_f
 
 
+@pytest.mark.slow
 def test_a_damped_crane_retunes_the_shaper_with_its_damping_ratio(rig):
     crane, _ = rig
     sim = SimulatedCrane(0.8, damping_ratio=0.05, seed=6)

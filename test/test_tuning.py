@@ -80,6 +80,7 @@ class Loop:
 
 
 @pytest.mark.parametrize('length', [0.38, 1.57])
+@pytest.mark.opencv
 def test_retunes_after_a_move_at_a_new_length_and_then_holds(length):
     loop = Loop(length, settings=TunerSettings(mode='identify'))
     loop.run(2.0)
@@ -99,6 +100,7 @@ def test_retunes_after_a_move_at_a_new_length_and_then_holds(length):
     assert loop.tuner.stats['retunes_done'] == 1
 
 
+@pytest.mark.opencv
 def test_a_damped_crane_gets_its_damping_ratio():
     loop = Loop(0.6, damping=0.05, settings=TunerSettings(mode='identify'))
     loop.run(1.5)
@@ -109,6 +111,7 @@ def test_a_damped_crane_gets_its_damping_ratio():
     assert loop.shaper.damping_ratio == pytest.approx(loop.retunes[0][1].damping_ratio)
 
 
+@pytest.mark.opencv
 def test_an_undamped_crane_gets_no_damping_ratio():
     loop = Loop(0.6, settings=TunerSettings(mode='identify'))
     loop.run(1.5)
@@ -117,6 +120,7 @@ def test_an_undamped_crane_gets_no_damping_ratio():
 
 
 @pytest.mark.parametrize('fault', ['nan', 'missing', 'camera_off', 'gap'])
+@pytest.mark.opencv
 def test_bad_camera_data_never_retunes(fault):
     rng = np.random.default_rng(5)
     state = {'n': 0}
@@ -147,6 +151,7 @@ def test_bad_camera_data_never_retunes(fault):
     assert loop.tuner.shaper == (0.74, 0.0)
 
 
+@pytest.mark.opencv
 def test_a_refused_retune_keeps_the_shaper_and_is_counted():
     loop = Loop(1.0, settings=TunerSettings(mode='identify'))
     loop.accept = False
@@ -157,6 +162,7 @@ def test_a_refused_retune_keeps_the_shaper_and_is_counted():
     assert loop.tuner.last_retune_error == 'refused in test'
 
 
+@pytest.mark.opencv
 def test_schedule_follows_the_hoist_rate_limited_and_lands_on_the_final_length():
     rate_hz = 2.0
     loop = Loop(0.5, settings=TunerSettings(mode='schedule', max_retune_rate_hz=rate_hz))
@@ -178,6 +184,7 @@ def test_schedule_follows_the_hoist_rate_limited_and_lands_on_the_final_length()
     assert np.all(np.diff([r.frequency_hz for _, r in loop.retunes]) < 0)
 
 
+@pytest.mark.opencv
 def test_identify_mode_does_not_schedule_and_off_does_nothing():
     for mode in ('identify', 'off'):
         loop = Loop(0.5, settings=TunerSettings(mode=mode))

@@ -26,6 +26,7 @@ from two_mode_loop import two_mode_move
 CAM = PinholeCamera()
 
 
+@pytest.mark.opencv
 def test_tracker_tells_the_hook_from_the_payload_it_hides():
     """Hook in front of the payload, random swings: both located to a small fraction of a pixel."""
     renderer, tracker = PayloadRenderer(CAM, seed=4), PayloadTracker(CAM)
@@ -46,6 +47,7 @@ def test_tracker_tells_the_hook_from_the_payload_it_hides():
         assert abs(np.mean(err_hook)) < 2e-5 and abs(np.mean(err_payload)) < 2e-5
 
 
+@pytest.mark.opencv
 def test_a_payload_the_hook_almost_hides_is_still_found():
     """Cable 0.2 m, rigging 0.3 m: the hook's image is as large as the payload's."""
     renderer, tracker = PayloadRenderer(CAM, seed=6), PayloadTracker(CAM)
@@ -58,6 +60,7 @@ def test_a_payload_the_hook_almost_hides_is_still_found():
         assert abs(found.x - payload[0]) < 5e-4 and abs(hook_found.x - hook[0]) < 2e-4, k
 
 
+@pytest.mark.opencv
 def test_no_hook_in_view_is_the_single_payload_path():
     renderer, tracker = PayloadRenderer(CAM, seed=2), PayloadTracker(CAM)
     img = renderer.render([0.02, -0.01, 0.6])
@@ -77,6 +80,7 @@ def test_measure_modes_separates_two_sinusoids_and_refuses_short_windows():
 
 @pytest.mark.slow
 @pytest.mark.parametrize('length, rigging', [(0.4, 0.2), (0.45, 0.1)])
+@pytest.mark.opencv
 def test_camera_measured_modes_match_the_true_motion_and_eq_1(length, rigging):
     """Unshaped and UM-ZV moves: camera fit = true-state fit; their ratio per mode = eq. (1)."""
     unshaped = design_shaper('zv', frequency_hz=50.0)
