@@ -15,8 +15,8 @@
 """
 Behaviour unchanged: designs, refusals, figures and CLI output against an older checkout.
 
-    .venv/bin/python test/benchmarks/compare_outputs.py OLD_CHECKOUT [--new PATH]
-        [--no-figures] [--no-nodes]
+    PYTHONPATH=test .venv/bin/python -m benchmarks.compare_outputs OLD_CHECKOUT [--new PATH]
+        [--no-figures] [--no-nodes] [--domain N] [--save FILE.json]
 
 OLD_CHECKOUT is a checkout to compare with (``git worktree add /tmp/old
 <commit>``); ``--new`` defaults to this script's checkout. Each side runs,
@@ -37,8 +37,7 @@ with its own code first on PYTHONPATH:
 
 Prints every case whose output differs, with both outputs, and the count;
 exit status 1 if any differs (``--save`` writes both sides' outputs). About
-45 s of CPU a side, 15 s of it the figures. Run it as a script: ``python -m
-test.benchmarks...`` finds the standard library's ``test`` package first.
+45 s of CPU a side, 15 s of it the figures.
 """
 import argparse
 import json
@@ -137,7 +136,8 @@ for key, (kind, module, argv, folder) in cases.items():
     results[key] = run(module, argv)
     if kind == 'figures':
         results[key]['png'] = digests(folder)
-print(json.dumps(results))
+import input_shaper_ros
+print(json.dumps({'package': input_shaper_ros.__file__, 'results': results}))
 """
 
 
@@ -179,12 +179,16 @@ def run_cli(checkout, figures):
     """Run every command-line case in `checkout`; return {key: output}."""
     with tempfile.TemporaryDirectory(prefix='compare_outputs_') as folder:
         cases = cli_cases(folder, figures)
-        env = dict(os.environ, PYTHONPATH=os.path.abspath(checkout), MPLBACKEND='Agg')
+        env = dict(os.environ, PYTHONPATH=os.path.abspath(checkout), MPLBACKEND='Agg',
+                   PYTHONDONTWRITEBYTECODE='1')
         done = subprocess.run([sys.executable, '-c', SIDE], input=json.dumps(cases), env=env,
                               cwd=folder, capture_output=True, text=True, timeout=600)
         if done.returncode:
             raise RuntimeError(f'{checkout}: the command-line cases failed:\n{done.stderr}')
-        out = json.loads(done.stdout)
+        side = json.loads(done.stdout)
+        if not Path(side['package']).resolve().is_relative_to(Path(checkout).resolve()):
+            raise RuntimeError(f"{checkout}: imported {side['package']}, not its own code")
+        out = side['results']
         for result in out.values():     # the temporary folder's name is not the output
             for stream in ('stdout', 'stderr'):
                 result[stream] = result[stream].replace(folder, 'TMP')
@@ -247,7 +251,7 @@ _STAMP = re.compile(r'\[\d{9,}\.\d+\]')
 
 def _node_env(checkout):
     return dict(os.environ, PYTHONPATH=os.path.abspath(checkout), PYTHONUNBUFFERED='1',
-                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONDONTWRITEBYTECODE='1')
 
 
 def _stop(proc):
@@ -267,6 +271,12 @@ def run_nodes(checkout, domain):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
+    where = subprocess.run([sys.executable, '-c', 'import crane_sim, input_shaper_ros as p; '
+                            'print(p.__file__); print(crane_sim.__file__)'],
+                           env=_node_env(checkout), cwd=os.path.abspath(checkout),
+                           capture_output=True, text=True, check=True).stdout.split()
+    if not all(Path(w).resolve().is_relative_to(Path(checkout).resolve()) for w in where):
+        raise RuntimeError(f'{checkout}: the nodes would import {where}, not its own code')
     out = {}
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain)
@@ -277,7 +287,9 @@ def run_nodes(checkout, domain):
         for module, name, requests, atomic, read in NODES:
             env = _node_env(checkout)
             env['ROS_DOMAIN_ID'] = str(domain)
+            # -m puts the working directory first on the path: the checkout's own.
             proc = subprocess.Popen([sys.executable, '-m', module], env=env,
+                                    cwd=os.path.abspath(checkout),
                                     stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
             try:
                 clients = {kind: client_node.create_client(srv, f'/{name}/{kind}')
@@ -290,11 +302,15 @@ def run_nodes(checkout, domain):
                         raise RuntimeError(f'{checkout}: {name} did not start')
 
                 def call(kind, request):
-                    future = clients[kind].call_async(request)
-                    executor.spin_until_future_complete(future, timeout_sec=120.0)
-                    if not future.done():
-                        raise RuntimeError(f'{checkout}: {name} {kind} did not answer')
-                    return future.result()
+                    # A request sent just as the service is discovered can be lost
+                    # (its reply has no reader yet): asked again, as the same request.
+                    for _ in range(3):
+                        future = clients[kind].call_async(request)
+                        executor.spin_until_future_complete(future, timeout_sec=30.0)
+                        if future.done():
+                            return future.result()
+                        clients[kind].remove_pending_request(future)
+                    raise RuntimeError(f'{checkout}: {name} {kind} did not answer')
 
                 def read_back():
                     answer = call('get_parameters', GetParameters.Request(names=read))
@@ -325,7 +341,8 @@ def run_nodes(checkout, domain):
         env = _node_env(checkout)
         env['ROS_DOMAIN_ID'] = str(domain)
         done = subprocess.run([sys.executable, '-m', module, '--ros-args', *args], env=env,
-                              capture_output=True, text=True, timeout=120)
+                              cwd=os.path.abspath(checkout), capture_output=True, text=True,
+                              timeout=120)
         out[f'start {module} ' + ' '.join(args)] = {
             'rc': done.returncode, 'stderr': _STAMP.sub('[T]', done.stderr)}
     return out
