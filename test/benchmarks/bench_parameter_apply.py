@@ -32,13 +32,12 @@ round trip seen by the client:
 """
 import argparse
 import pathlib
-import subprocess
 import sys
 import tempfile
 import time
 
-from input_shaper_ros.node_processes import cpu_seconds
-from node_harness import Client, node_env, private_ns, start_node, stop_node
+from input_shaper_ros.node_processes import cpu_seconds, start_node as start_process, stop_node
+from node_harness import Client, private_ns, start_node
 import numpy as np
 
 PLAIN = """
@@ -82,9 +81,8 @@ def main():
                  'shaper node, 3 design parameters'):
         ns, remaps = private_ns()
         if what.startswith('rclpy'):
-            proc = subprocess.Popen([sys.executable, '-c', PLAIN, '--ros-args', *remaps],
-                                    env=node_env(), stdout=subprocess.DEVNULL,
-                                    stderr=subprocess.STDOUT)
+            proc = start_process('rclpy', *remaps, name='plain rclpy node',
+                                 command=[sys.executable, '-c', PLAIN])
             values_of = (lambda k: {'gain': 1.0 + k % 2})
         else:
             proc = start_node(*remaps, '-p', 'input_timeout_s:=0.0', log=log)

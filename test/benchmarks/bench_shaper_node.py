@@ -366,7 +366,7 @@ def main():
     tmp = pathlib.Path(tempfile.mkdtemp(prefix='bench_shaper_'))
     env = bench_env(args.domain, tmp / 'ros_log')
     first = REDESIGNS[args.redesign][0]
-    shaper = {
+    shaper_args = {
         'remaps': ['cmd_vel:=shaped_in', 'cmd_vel_shaped:=shaped_out'],
         'params': [f'shaper.{k}:={v}' for k, v in first.items()] + [
             f'shaper.frequency_hz:={FREQ}', 'input_timeout_s:=0.0',
@@ -386,17 +386,20 @@ def main():
 
     def start_shaper():
         rx.seq['shaped_out'].append(None)
-        node = start_shaper_node(env, tmp / f'shaper_node_{len(counters)}.log', **shaper)
+        node = start_shaper_node(env, tmp / f'shaper_node_{len(counters)}.log', **shaper_args)
         procs.append(node)
         rx.set_parameters(publish_rate_hz=LATENCY_TIMER_HZ)  # the service answers: it is up
         for p in range(len(RATES)):
             counters[('shaper', p)] = 1
         return node
 
+    timer_hz = dict.fromkeys(NODES, LATENCY_TIMER_HZ)
+
     def set_rates(rates):
         for name, rate in rates.items():
-            key = 'publish_rate_hz'
-            rx.set_parameters(NODES[name][2], **{key: float(rate)})
+            if timer_hz[name] != rate:
+                rx.set_parameters(NODES[name][2], publish_rate_hz=float(rate))
+                timer_hz[name] = rate
 
     def phase(name, p, rate, seconds):
         topic_in, topic_out, _ = NODES[name]
@@ -442,7 +445,6 @@ def main():
                             pooled[name][rate] += lat
                             lost[name] += len(missed)
             if 'jitter' in phases:
-                rx.pair_state.clear()
                 for p, rate in enumerate(RATES):
                     for view in ('published', 'received'):
                         jitters[(rate, view)] = {name: [] for name in NODES}
@@ -473,7 +475,7 @@ def main():
                 # A fresh node: at work, every step starts from a pair at rest at (0, 0).
                 stop([shaper] + redesigners)
                 shaper = start_shaper()
-                rx.set_parameters(publish_rate_hz=100.0)
+                timer_hz['shaper'] = LATENCY_TIMER_HZ
 
                 def retune():
                     # The same shaper again and again: amplitudes equal, times within 2 ns.

@@ -102,6 +102,7 @@ from benchmarks.harness import (bench_env, cpu_seconds, DEEP, Hog, NODE_INPUT_DE
                                 role_command, role_redesigner, rss_kb, start,
                                 start_shaper_node, stop)
 from exact_travel import impulses, node_events, output_kinds, replay
+from input_shaper_ros.stamps import NS_PER_S, set_stamp, stamp_ns
 
 ME, HARNESS = 'benchmarks.bench_soak', 'benchmarks.harness'
 SPEED = 0.4                    # m/s, the moves' plateau
@@ -173,7 +174,7 @@ def role_sender(args):
 
     def to_node(ns):
         # Stamped now; its number, syncs first, names it (the node copies it to its outputs).
-        stamped.header.stamp.sec, stamped.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+        set_stamp(stamped.header.stamp, ns)
         stamped.header.frame_id = str(syncs + k)
         shaped.publish(stamped)
 
@@ -258,7 +259,7 @@ def shaper_status(msg, stamped=False):
 
     With `stamped`, each also holds the array's stamp (node ns) as ``stamp_ns``.
     """
-    ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    ns = stamp_ns(msg.header.stamp)
     for status in msg.status:
         if status.name == f'{NODE_NAME}: shaper':
             values = {kv.key: kv.value for kv in status.values}
@@ -343,7 +344,7 @@ def activations(diagnostics, active):
     for values in diagnostics:
         n = int(values['designs_accepted'])
         sec, nanosec = values['active_since'].split('.')
-        seen.setdefault(n, (int(sec) * 1_000_000_000 + int(nanosec),
+        seen.setdefault(n, (int(sec) * NS_PER_S + int(nanosec),
                             json.loads(values['amplitudes']), json.loads(values['times'])))
     count = max(seen, default=0)
     problems = [f'activation {n} not seen on /diagnostics' for n in range(1, count + 1)
@@ -553,7 +554,7 @@ def main():
     # Stamped with the node time the output was evaluated at; the frame names its input.
     rx.create_subscription(TwistStamped, 'shaped_out', lambda m, i: outputs.append(
         (i['source_timestamp'], i['received_timestamp'], i['publication_sequence_number'],
-         m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, m.twist.linear.x,
+         stamp_ns(m.header.stamp), m.twist.linear.x,
          m.header.frame_id)), args.sender_depth)
     rx.create_subscription(DiagnosticArray, '/diagnostics',
                            lambda m: diagnostics.extend(shaper_status(m, stamped=True)),

@@ -14,7 +14,7 @@
 # limitations under the License.
 
 """
-The travel keeper's cost per input on the soak's input, against the keeper as first built.
+The travel keeper's cost per input on the soak's input, keep_travel on against off.
 
     PYTHONPATH=test .venv/bin/python -m benchmarks.bench_travel_keeper [--duration 60]
         [--tail-moves 4] [--input-rate 1000]
@@ -24,16 +24,9 @@ soak's moves (bench_soak.py's profile, 0.4 m/s) at --input-rate, with a
 retune every 0.5 s round the soak's designs for --duration seconds, then
 --tail-moves moves without (the soak's settle tail). A stop delayed over a
 ramp delays every change of the ramp, so at 1 kHz about a thousand delayed
-changes are in flight at once; in the tail, dips pay the debt left, and a
-stop during a dip freezes it into a held level per input (again about a
-thousand). Four runs on the same input: keep_travel on (each delayed
-change's steps in a heap, added to a running sum as they fall due; a
-dip's level due found by bisection), keep_travel on with every delayed row
-evaluated at every input, keep_travel on with every dip level looked at
-every input (the keeper at first, one idea each: the baselines), and
-keep_travel off. Prints the time per input (p50 / p99 / max, us), the
-total, the most delayed changes and dip levels in flight, and the largest
-difference between the keep_travel outputs (the same stream, to rounding).
+changes are in flight at once; in the tail, dips pay the debt left. Two
+runs on the same input, keep_travel on and off. Prints the time per input
+(p50 / p99 / max, us), the total and the most delayed changes in flight.
 """
 import argparse
 import math
@@ -41,56 +34,30 @@ import sys
 import time
 
 from benchmarks.bench_soak import DESIGNS, MOVE_S, profile
-from input_shaper_ros import command_stream
+from input_shaper_ros.command_stream import CommandStream
 from input_shaper_ros.shapers import design_shaper
 import numpy as np
 
 
-class OneByOne(command_stream._Delayed):
-    """The delayed changes evaluated row by row at every evaluation (the keeper at first)."""
-
-    def _schedule(self, *change):
-        pass                       # no heap of steps
-
-    def value(self, t):
-        return self._from_rows(t)
-
-
-class LevelByLevel(command_stream._Dip):
-    """A dip whose every held level is looked at, at every evaluation (the keeper at first)."""
-
-    def evaluate(self, t):
-        q = self.sign * self.height * self.profile(t - self.times - self.start)
-        for since, level in self.levels:
-            q = np.where(since + self.times <= t, level, q)
-        return float(self.amps @ q)
-
-
-def run(args, keep_travel, delayed=None, dip=command_stream._Dip):
+def run(args, keep_travel):
+    """Return the cost per input (us), the outputs and the most delayed changes in flight."""
     shapers = [design_shaper(**dict({'frequency_hz': 0.74}, **d)) for d in DESIGNS]
-    stream = command_stream.CommandStream(design_shaper('um_zv', 0.74), 6)
-    if delayed is not None:
-        stream.travel.delayed = delayed(6)
-    built, command_stream._Dip = command_stream._Dip, dip
-    costs, ys, most, levels = [], [], 0, 0
+    stream = CommandStream(design_shaper('um_zv', 0.74), 6)
+    costs, ys, most = [], [], 0
     retune, r = 0.3, 0
     moves = math.ceil(args.duration / MOVE_S) + args.tail_moves
-    try:
-        for k in range(int(moves * MOVE_S * args.input_rate)):
-            t = 0.05 + k / args.input_rate
-            while retune < min(t, args.duration):
-                stream.set_shaper(shapers[r % len(shapers)], keep_travel)
-                r, retune = r + 1, retune + 0.5
-            u = [profile(k, args.input_rate)[2], 0.0, 0.0, 0.0, 0.0, 0.0]
-            start = time.perf_counter()
-            y = stream.input(t, u)
-            costs.append(time.perf_counter() - start)
-            ys.append(y[0])
-            most = max(most, len(stream.travel.delayed))
-            levels = max([levels] + [len(d.levels) for d in stream.travel.dips.values()])
-    finally:
-        command_stream._Dip = built
-    return np.array(costs) * 1e6, np.array(ys), most, levels
+    for k in range(int(moves * MOVE_S * args.input_rate)):
+        t = 0.05 + k / args.input_rate
+        while retune < min(t, args.duration):
+            stream.set_shaper(shapers[r % len(shapers)], keep_travel)
+            r, retune = r + 1, retune + 0.5
+        u = [profile(k, args.input_rate)[2], 0.0, 0.0, 0.0, 0.0, 0.0]
+        start = time.perf_counter()
+        y = stream.input(t, u)
+        costs.append(time.perf_counter() - start)
+        ys.append(y[0])
+        most = max(most, len(stream.travel.delayed))
+    return np.array(costs) * 1e6, np.array(ys), most
 
 
 def main():
@@ -100,22 +67,14 @@ def main():
                     help='moves without retunes after --duration (dips pay the debt there)')
     ap.add_argument('--input-rate', type=float, default=1000.0, help='inputs a second')
     args = ap.parse_args()
-    runs = {'keep_travel': run(args, True),
-            'keep_travel, rows each time': run(args, True, delayed=OneByOne),
-            'keep_travel, levels each time': run(args, True, dip=LevelByLevel),
-            'keep_travel off': run(args, False)}
+    runs = {'keep_travel': run(args, True), 'keep_travel off': run(args, False)}
     print(f"\n{args.duration:g} s of the soak's moves at {args.input_rate:g} Hz, a retune "
           f'every 0.5 s round {len(DESIGNS)} designs, then {args.tail_moves} moves without '
           '(us per input)')
-    print(f'  {"":30s} {"p50":>8s} {"p99":>8s} {"max":>9s} {"total s":>8s} {"delayed":>8s} '
-          f'{"levels":>7s}')
-    for name, (costs, _, most, levels) in runs.items():
+    print(f'  {"":30s} {"p50":>8s} {"p99":>8s} {"max":>9s} {"total s":>8s} {"delayed":>8s}')
+    for name, (costs, _, most) in runs.items():
         print(f'  {name:30s} {np.percentile(costs, 50):8.1f} {np.percentile(costs, 99):8.1f} '
-              f'{costs.max():9.1f} {costs.sum() * 1e-6:8.2f} {most:8d} {levels:7d}')
-    a = runs['keep_travel'][1]
-    diff = max(np.max(np.abs(a - runs[name][1])) for name in runs
-               if name.startswith('keep_travel,'))  # the baselines: same outputs, slower
-    print(f'  largest difference of the keep_travel outputs: {diff:.3g} m/s')
+              f'{costs.max():9.1f} {costs.sum() * 1e-6:8.2f} {most:8d}')
 
 
 if __name__ == '__main__':

@@ -32,19 +32,16 @@ time the vision keeps up with a 30 fps camera. Medians over repeats.
 """
 import argparse
 import os
-from pathlib import Path
-import signal
-import subprocess
-import sys
 import tempfile
 import time
 
 
 from crane_sim.camera import payload_in_camera, PayloadRenderer, PinholeCamera
 from crane_sim.tracker import PayloadTracker
+from input_shaper_ros.node_processes import start_node, stop_nodes
+from input_shaper_ros.stamps import set_stamp
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[2]
 
 FPS = 30.0
 
@@ -108,12 +105,7 @@ def bench_hook(frames, repeats):
 
 
 def _start(module, *params):
-    env = dict(os.environ)
-    env['PYTHONPATH'] = os.pathsep.join([str(REPO), env.get('PYTHONPATH', '')])
-    args = [sys.executable, '-m', module, '--ros-args']
-    for p in params:
-        args += ['-p', p]
-    return subprocess.Popen(args, env=env, cwd=REPO, stdout=subprocess.DEVNULL)
+    return start_node(module, *[a for p in params for a in ('-p', p)])
 
 
 def bench_ros(frames, repeats, window):
@@ -145,14 +137,14 @@ def bench_ros(frames, repeats, window):
     def state(t_ns, length, sx, sy):
         m = JointState(name=['bridge', 'trolley', 'hoist', 'payload_swing_x', 'payload_swing_y'],
                        position=[0.0, 0.0, length, sx, sy])
-        m.header.stamp.sec, m.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        set_stamp(m.header.stamp, t_ns)
         return m
 
     def frame(t_ns, length, sx, sy):
         img = renderer.render(payload_in_camera(length, sx, sy))
         m = Image(height=cam.height, width=cam.width, encoding='mono8', step=cam.width,
                   data=array.array('B', img.tobytes()))
-        m.header.stamp.sec, m.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        set_stamp(m.header.stamp, t_ns)
         info.header.stamp = m.header.stamp
         return m
 
@@ -198,10 +190,7 @@ def bench_ros(frames, repeats, window):
             print(f'  {label}: {med:6.0f} frames/s wall (min {min(rates):.0f}, max '
                   f'{max(rates):.0f}) -> speed factor {med / FPS:.1f}x at 30 fps')
         finally:
-            for p in ps:
-                p.send_signal(signal.SIGINT)
-            for p in ps:
-                p.wait(timeout=10)
+            stop_nodes(ps, timeout=10)
     node.destroy_node()
     rclpy.shutdown()
 
