@@ -37,6 +37,7 @@ from crane_sim.camera import (OPTICAL_FRAME, payload_below_hook, payload_in_came
                               PayloadRenderer, PinholeCamera)
 from input_shaper_ros.parameter_table import Param, ParameterTable
 from input_shaper_ros.ros_main import declare_table, spin_node
+from input_shaper_ros.stamps import stamp_ns
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -133,7 +134,7 @@ class PayloadCameraNode(Node):
             stamp = self.get_clock().now().to_msg()
         self._state = (stamp, *state)
         if self._by_state:
-            t = stamp.sec * 1_000_000_000 + stamp.nanosec
+            t = stamp_ns(stamp)
             if self._next_frame_ns is None:
                 self._next_frame_ns = t
             if t >= self._next_frame_ns:

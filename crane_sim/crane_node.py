@@ -69,6 +69,7 @@ from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import Twist
 from input_shaper_ros.parameter_table import Param, ParameterTable
 from input_shaper_ros.ros_main import declare_table, refuse_invalid_sets, spin_node
+from input_shaper_ros.stamps import make_stamp
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -260,8 +261,7 @@ class CraneNode(Node):
 
     # ---------------------------------------------------------------- output
     def _stamp(self, t):
-        ns = self._stamp0_ns + round(t * 1e9)
-        return TimeMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        return make_stamp(TimeMsg, self._stamp0_ns + round(t * 1e9))
 
     def _publish_joint_states(self, t):
         s = self.crane.state
@@ -298,8 +298,7 @@ class CraneNode(Node):
     def _publish_clock(self, ns):
         if self.clock_pub is not None:
             self._last_clock_ns, self._clock_sent = ns, time.monotonic()
-            self.clock_pub.publish(Clock(clock=TimeMsg(sec=ns // 1_000_000_000,
-                                                       nanosec=ns % 1_000_000_000)))
+            self.clock_pub.publish(Clock(clock=make_stamp(TimeMsg, ns)))
 
     def _resend_clock(self):
         """Send the current /clock again if CLOCK_RESEND_S has passed (a lost tick heals)."""

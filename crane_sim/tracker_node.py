@@ -40,6 +40,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 from input_shaper_ros.parameter_table import Param, ParameterTable
 from input_shaper_ros.ros_main import declare_table, spin_node
+from input_shaper_ros.stamps import stamp_ns as _ns
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -67,10 +68,6 @@ TRACKER_PARAMETERS = ParameterTable((
     Param('image_qos', 'sensor_data', IMAGE_QOS_HELP, kind='string',
           choices=tuple(sorted(IMAGE_QOS)), start_only=True, ros_range=False),
 ), ints_as_doubles=True)
-
-
-def _ns(stamp):
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 class PayloadTrackerNode(Node):

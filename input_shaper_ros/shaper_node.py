@@ -17,9 +17,10 @@ The real-time shaper node: ``ros2 run input_shaper_ros shaper_node``.
 
 A thin rclpy adapter: parameters, topics, QoS, clock and threads. The
 shaping is :mod:`input_shaper_ros.streaming`, the stream rules
-:mod:`input_shaper_ros.command_stream`, the parameter rules
-:mod:`input_shaper_ros.shaper_params`, the designing
-:mod:`input_shaper_ros.design_worker`.
+:mod:`input_shaper_ros.command_stream`, the parameter rules and settings
+:mod:`input_shaper_ros.shaper_params`, the design sets
+:mod:`input_shaper_ros.design_queue` (on :mod:`input_shaper_ros.design_worker`),
+the report :mod:`input_shaper_ros.shaper_diagnostics`.
 
 Two threads. The streams (inputs, output timer) run under rclpy's
 EventsExecutor, whose per-callback cost is a third of the
@@ -36,11 +37,6 @@ designed once and latched once, each invalid parameter refused with its
 reason. Design sets are taken in order; one still waiting when a newer one
 arrives is refused as superseded. The streams are guarded by one lock, held
 for microseconds.
-
-Why over ~400 lines: it is the node's whole ROS surface in one place
-(declarations, the request handling of both parameter services, the Twist /
-TwistStamped and JointState input paths, the output timer, diagnostics);
-every rule it applies lives in the pure modules.
 """
 import math
 import sys
@@ -59,11 +55,14 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from . import shapers
 from .command_stream import check_stamp, check_values, CommandStream, JointCommandStream
+from .design_queue import DesignQueue
 from .design_worker import design_product, DesignWorker, one_line
 from .ros_main import as_parameter, declare_table, log_line, ParameterHost, spin_node, Throttled
-from .shaper_params import (AXES, check_parameter, DESIGN_KEYS, format_value, PARAMETERS,
-                            plan_request, shaper_request, START_ONLY, UnreadableValue,
-                            USE_SIM_TIME, velocity_limits)
+from .shaper_diagnostics import describe, diagnostics, Snapshot, stream_state, travel_debt
+from .shaper_params import (AXES, check_parameter, check_request, DESIGN_KEYS, node_settings,
+                            PARAMETERS, plan_request, shaper_request, START_ONLY, UnreadableValue,
+                            USE_SIM_TIME, wants_design)
+from .stamps import set_stamp, stamp_ns
 
 DIAG_HZ = 10.0                  # /diagnostics reports a second
 DIAG_PERIOD_NS = 95_000_000     # a tick's report: at 10 Hz and up, within the ticks' rounding
@@ -89,26 +88,25 @@ class ShaperNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('input_shaper', start_parameter_services=False, **kwargs)
-        declare_table(self, PARAMETERS, check=check_parameter)
-        self._request = shaper_request(self._values())   # ShaperDesignError: bad config
+        values = declare_table(self, PARAMETERS, check=check_parameter)
+        self._request = shaper_request(values)           # ShaperDesignError: bad config
         self._shaper = design_product(self._request)     # a parameter file: one design
+        self._settings = node_settings(values)
         self._worker = DesignWorker(start_now=True)
+        self._queue = DesignQueue(self._worker, self._new_future, self._report_due)
         self._lock = threading.Lock()                    # streams and counters
         self._ticked = threading.Condition()             # notified after each output tick
         self._ticks = self._aligned_at = 0               # ticks so far; at the last _after_tick
         self._internal = threading.local()               # the plan a service set carries
-        self._design_busy, self._design_queue = False, []
-        self._designing = ''
         self._epoch_ns = self._last_ns = None
         self._active_since_ns = self.get_clock().now().nanoseconds
         self._stats = {'cmd_vel_rejected': 0, 'joint_command_rejected': 0, 'clamped': 0,
                        'designs_accepted': 0, 'designs_refused': 0}
         self._last_fault = self._design_error = ''
         self._diag_dirty = True
-        self._read_settings()
         self._twist = CommandStream(self._shaper, 6)
         self._joints = JointCommandStream(self._shaper)
-        self._stamped = self.get_parameter('enable_stamped_cmd_vel').value
+        self._stamped = values['enable_stamped_cmd_vel']
         twist_type = TwistStamped if self._stamped else Twist
         self._twist_out = twist_type()
         self._twist_stamp = None        # stamp of the last stamped cmd_vel taken, s
@@ -123,10 +121,10 @@ class ShaperNode(Node):
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos)
         # Deep enough that a descheduled node drops no command (a reliable
         # reader keeps only its depth; the oldest waiting input would go).
-        inputs = QoSProfile(depth=self.get_parameter('input_queue_depth').value)
+        inputs = QoSProfile(depth=values['input_queue_depth'])
         self.create_subscription(twist_type, 'cmd_vel', self._on_cmd_vel, inputs)
         self.create_subscription(JointState, 'joint_command', self._on_joint_command, inputs)
-        self._timer = self.create_timer(1.0 / self._rate, self._tick)
+        self._timer = self.create_timer(1.0 / self._settings.publish_rate_hz, self._tick)
         self._diag_count, self._diag_last_ns = 0, -math.inf
         # On the wall clock, the tick paces the services and the reports
         # (_after_tick, _diag_timer); on /clock the node time stands still
@@ -138,21 +136,12 @@ class ShaperNode(Node):
         self._params = ParameterHost(self, self._srv_set_parameters,
                                      self._srv_set_parameters_atomically)
         self._throttled = Throttled(self.get_logger())
-        self._log(_INFO, f'active shaper: {self._describe()}')
+        self._log(_INFO, f'active shaper: {describe(self._shaper)}')
 
     # ----------------------------------------------------------- parameters
     def _values(self):
         names = DESIGN_KEYS + START_ONLY + (USE_SIM_TIME,)
         return {k: self.get_parameter(k).value for k in names}
-
-    def _read_settings(self):
-        self._rate = self.get_parameter('publish_rate_hz').value
-        self._timeout = self.get_parameter('input_timeout_s').value
-        self._limits = velocity_limits(self.get_parameter('max_velocity').value)
-        lim = self.get_parameter('max_joint_velocity').value
-        self._joint_limit = math.inf if lim == 0.0 else lim
-        self._design_timeout = self.get_parameter('design_timeout_s').value
-        self._keep_travel = self.get_parameter('keep_travel').value
 
     async def _srv_set_parameters(self, request, response):
         # The whole request at once (rclpy's handler sets one parameter at a
@@ -167,37 +156,39 @@ class ShaperNode(Node):
         return response
 
     async def _set(self, msgs, atomic):
-        """Plan the request (shaper_params.plan_request), design once off this thread, set."""
+        """Check the request; with a design, wait for its turn; plan it once, design, set."""
         self._after_tick()
         items = [_item(m) for m in msgs]
-        plan = plan_request(self._values(), items, atomic)
-        shaper = None
-        if plan.request is not None:
-            if not await self._design_turn():
-                plan.refuse_design('superseded by a newer set_parameters request')
-        if plan.request is not None:
-            try:
-                plan = plan_request(self._values(), items, atomic)   # after earlier sets
-                if plan.request is not None:
-                    shaper = await self._design(plan)
-                return self._commit(plan, shaper)
-            finally:
-                self._design_release()
-        return self._commit(plan, None)
+        checked = check_request(self._values(), items)
+        turn = wants_design(items, checked, atomic)
+        if turn and not await self._queue.turn():
+            plan = plan_request(self._values(), items, atomic, checked)
+            plan.refuse_design('superseded by a newer set_parameters request')
+            return self._commit(plan, None)
+        try:
+            plan = plan_request(self._values(), items, atomic, checked)   # after earlier sets
+            shaper = await self._design(plan) if plan.request is not None else None
+            return self._commit(plan, shaper)
+        finally:
+            if turn:
+                self._queue.release()
 
     async def _design(self, plan):
-        self._designing, self._diag_dirty = plan.request.method, True
         try:
-            done = Future(executor=self._params.executor)
-            done.add_done_callback(lambda _: None)       # wakes the executor
-            timeout = plan.changes.get('design_timeout_s', self._design_timeout)
-            self._worker.submit(plan.request, timeout).add_done_callback(done.set_result)
-            return (await done).result()
+            timeout = plan.changes.get('design_timeout_s', self._settings.design_timeout_s)
+            return await self._queue.design(plan.request, timeout)
         except shapers.ShaperDesignError as exc:
             plan.refuse_design(f'cannot design: {exc}')
             return None
-        finally:
-            self._designing, self._diag_dirty = '', True
+
+    def _report_due(self):
+        self._diag_dirty = True
+
+    def _new_future(self):
+        """Return an awaitable future on the services' executor (its callback wakes it)."""
+        future = Future(executor=self._params.executor)
+        future.add_done_callback(lambda _: None)
+        return future
 
     def _commit(self, plan, shaper):
         """Set the plan's changes in one rclpy set (descriptors, callback, one event)."""
@@ -222,32 +213,12 @@ class ShaperNode(Node):
             self._design_error = f'refused: {design_refused[0]}'
             self._stats['designs_refused'] += 1
             self._diag_dirty = True
-        active = f'active shaper: {self._describe()}' if shaper is not None else ''
+        active = f'active shaper: {describe(self._shaper)}' if shaper is not None else ''
         if refused:
             reasons = '; '.join(dict.fromkeys(r for _, r in refused))
             self._log(_WARN_LOG, f'refused {reasons}' + (f' | {active}' if active else ''))
         elif active:
             self._log(_INFO, active)
-
-    async def _design_turn(self):
-        """Wait for earlier design sets; False if a newer one came meanwhile."""
-        if not self._design_busy:
-            self._design_busy = True
-            return True
-        turn = Future(executor=self._params.executor)
-        turn.add_done_callback(lambda _: None)
-        self._design_queue.append(turn)
-        return await turn
-
-    def _design_release(self):
-        if self._design_queue:
-            *older, newest = self._design_queue
-            self._design_queue = []
-            for f in older:
-                f.set_result(False)
-            newest.set_result(True)                             # stays busy: handed on
-        else:
-            self._design_busy = False
 
     def _after_tick(self):
         """
@@ -260,7 +231,7 @@ class ShaperNode(Node):
         the same gap). Only on the wall clock at output periods of 20 ms or
         less: the wait is at most one period.
         """
-        period = 1.0 / self._rate
+        period = 1.0 / self._settings.publish_rate_hz
         if self._paced and period <= 0.02:
             with self._ticked:
                 if self._ticks != self._aligned_at:
@@ -278,7 +249,8 @@ class ShaperNode(Node):
                 shaper = None
                 if plan.request is not None:
                     try:
-                        shaper = self._worker.design(plan.request, self._design_timeout)
+                        shaper = self._worker.design(plan.request,
+                                                     self._settings.design_timeout_s)
                     except shapers.ShaperDesignError as exc:
                         plan.refuse_design(f'cannot design: {exc}')
                 if plan.refusals:
@@ -298,25 +270,19 @@ class ShaperNode(Node):
                 successful=False, reason=f'internal error: {type(exc).__name__}: {one_line(exc)}')
 
     def _apply(self, new, shaper, request):
-        if 'publish_rate_hz' in new and new['publish_rate_hz'] != self._rate:
-            self._rate = new['publish_rate_hz']
-            self._timer.timer_period_ns = int(round(1e9 / self._rate))
+        rate = self._settings.publish_rate_hz
+        self._settings = node_settings(new, self._settings)
+        if self._settings.publish_rate_hz != rate:
+            self._timer.timer_period_ns = int(round(1e9 / self._settings.publish_rate_hz))
             self._timer.reset()     # else the EventsExecutor waits out the old period
-        self._timeout = new.get('input_timeout_s', self._timeout)
-        self._design_timeout = new.get('design_timeout_s', self._design_timeout)
-        if 'max_velocity' in new:
-            self._limits = velocity_limits(new['max_velocity'])
-        if 'max_joint_velocity' in new:
-            lim = new['max_joint_velocity']
-            self._joint_limit = math.inf if lim == 0.0 else lim
-        self._keep_travel = new.get('keep_travel', self._keep_travel)
+        keep_travel = self._settings.keep_travel
         if shaper is not None:
             with self._lock:
                 # Between two stream events, in lock order: the clock read
                 # here places the retune among the outputs' stamps.
                 self._active_since_ns = self._now()
-                self._twist.set_shaper(shaper, self._keep_travel)
-                self._joints.set_shaper(shaper, self._keep_travel)
+                self._twist.set_shaper(shaper, keep_travel)
+                self._joints.set_shaper(shaper, keep_travel)
                 self._shaper, self._request = shaper, request
                 self._stats['designs_accepted'] += 1
             self._design_error = ''
@@ -341,11 +307,6 @@ class ShaperNode(Node):
     def _log(self, severity, message):
         log_line(self.get_logger(), severity, message)
 
-    def _describe(self):
-        s = self._shaper
-        return (f'{s.method} at {s.frequency_hz:g} Hz, damping {s.damping_ratio:g}: '
-                f'{len(s.times)} impulses over {s.duration:.4f} s')
-
     # --------------------------------------------------------------- inputs
     def _now(self):
         """Node time in ns (the clock's integer); resets streams on a jump back."""
@@ -367,7 +328,7 @@ class ShaperNode(Node):
 
     def _stamp(self, header):
         """Return a header stamp in node seconds (as :meth:`_seconds`), None if unset (0)."""
-        ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+        ns = stamp_ns(header.stamp)
         return None if ns == 0 else self._seconds(ns)
 
     def _on_cmd_vel(self, msg):
@@ -381,7 +342,8 @@ class ShaperNode(Node):
                 values = check_values(u, 'cmd_vel')
                 if self._stamped:
                     stamp = self._stamp(msg.header)
-                    check_stamp(stamp, self._twist_stamp, t, self._timeout, 'cmd_vel')
+                    check_stamp(stamp, self._twist_stamp, t, self._settings.input_timeout_s,
+                                'cmd_vel')
                 y = self._twist.input(t, values)
             except Exception as exc:        # refused (InputFault, ValueError); never raised
                 return self._fault('cmd_vel', exc)
@@ -399,7 +361,7 @@ class ShaperNode(Node):
             stamp = self._stamp(msg.header)
             try:
                 self._joints.check(msg.name, msg.position, msg.velocity, stamp, t,
-                                   self._timeout)
+                                   self._settings.input_timeout_s)
                 y = self._joints.input(t, msg.name, msg.position, msg.velocity, stamp)
             except Exception as exc:        # refused (InputFault, ValueError); never raised
                 return self._fault('joint_command', exc)
@@ -407,16 +369,17 @@ class ShaperNode(Node):
         self._pub_joints.publish(out)
 
     def _tick(self):
+        timeout = self._settings.input_timeout_s
         with self._lock:
             ns = self._now()
             t = self._seconds(ns)
-            y, stop1 = self._twist.tick(t, self._timeout)
-            j, stop2 = self._joints.tick(t, self._timeout)
+            y, stop1 = self._twist.tick(t, timeout)
+            j, stop2 = self._joints.tick(t, timeout)
             twist = None if y is None else self._twist_msg(y, ns)
             joints = None if j is None else self._joint_msg(j, ns)
         if stop1 or stop2:
             source = 'cmd_vel' if stop1 else 'joint_command'
-            self._log(_INFO, f'{source} silent for {self._timeout:g} s: velocity to zero '
+            self._log(_INFO, f'{source} silent for {timeout:g} s: velocity to zero '
                              '(shaped stop), positions held')
             self._diag_dirty = True
         if twist is not None:
@@ -427,7 +390,8 @@ class ShaperNode(Node):
             with self._ticked:
                 self._ticks += 1
                 self._ticked.notify_all()
-        if self._paced and self._rate >= DIAG_HZ and ns - self._diag_last_ns >= DIAG_PERIOD_NS:
+        if self._paced and self._settings.publish_rate_hz >= DIAG_HZ \
+                and ns - self._diag_last_ns >= DIAG_PERIOD_NS:
             self._diag_last_ns = ns
             self._diag_tick()
 
@@ -448,11 +412,12 @@ class ShaperNode(Node):
 
     def _twist_msg(self, y, ns):
         """Return the Twist(Stamped) of output `y`, evaluated at node time `ns`."""
-        v = [self._clamp(float(y[k]), self._limits[k], AXES[k]) for k in range(6)]
+        limits = self._settings.velocity_limits
+        v = [self._clamp(float(y[k]), limits[k], AXES[k]) for k in range(6)]
         msg = self._twist_out      # reused: publish() serialises it at once (stream thread)
         twist = msg.twist if self._stamped else msg
         if self._stamped:          # the frame is the last input's (set on input)
-            _set_stamp(msg.header.stamp, ns)
+            set_stamp(msg.header.stamp, ns)
         twist.linear.x, twist.linear.y, twist.linear.z = v[:3]
         twist.angular.x, twist.angular.y, twist.angular.z = v[3:]
         return msg
@@ -460,11 +425,11 @@ class ShaperNode(Node):
     def _joint_msg(self, y, ns):
         names, pos, vel = y
         msg = JointState()
-        _set_stamp(msg.header.stamp, ns)
+        set_stamp(msg.header.stamp, ns)
         msg.name = names
         msg.position = pos
-        msg.velocity = [self._clamp(v, self._joint_limit, f'{n} velocity')
-                        for n, v in zip(names, vel)]
+        limit = self._settings.joint_velocity_limit
+        msg.velocity = [self._clamp(v, limit, f'{n} velocity') for n, v in zip(names, vel)]
         return msg
 
     # ---------------------------------------------------------- diagnostics
@@ -472,7 +437,7 @@ class ShaperNode(Node):
         # On the wall clock from 10 Hz output up, an output tick reports,
         # right after its publish: a timer of its own would fall due with
         # every tenth tick (both start together) and delay it by ~0.5 ms.
-        if not self._paced or self._rate < DIAG_HZ:
+        if not self._paced or self._settings.publish_rate_hz < DIAG_HZ:
             self._diag_tick()
 
     def _diag_tick(self):
@@ -480,56 +445,29 @@ class ShaperNode(Node):
         if not self._diag_dirty and self._diag_count % 10:
             return                  # full report once a second, or at once on news
         self._diag_dirty = False
+        settings = self._settings
         with self._lock:
             # One snapshot: the shaper, its count and its start agree.
-            s, req, second = self._shaper, self._request.first, self._request.second
-            since = self._active_since_ns
-            stats = dict(self._stats)
-            states = [self._state(self._twist), self._state(self._joints.stream)]
-            fault, self._last_fault = self._last_fault, ''
-        kv = [('method', req.method), ('frequency_hz', req.frequency_hz),
-              ('damping_ratio', req.damping_ratio), ('vtol', req.vtol),
-              ('insensitivity', req.insensitivity), ('band', req.band),
-              ('negative_amplitude', req.negative_amplitude),
-              ('mode2_method', second.method if second else 'none')]
-        if second:
-            kv += [('mode2_frequency_hz', second.frequency_hz),
-                   ('mode2_damping_ratio', second.damping_ratio), ('mode2_vtol', second.vtol),
-                   ('mode2_insensitivity', second.insensitivity), ('mode2_band', second.band),
-                   ('mode2_negative_amplitude', second.negative_amplitude)]
-        kv += [('impulses', len(s.times)),
-               ('duration_s', s.duration), ('amplitudes', list(s.amplitudes)),
-               ('times', list(s.times)), ('designs_accepted', stats['designs_accepted']),
-               ('active_since', _stamp_text(since)),
-               ('designs_refused', stats['designs_refused']),
-               ('last_design_error', self._design_error), ('designing', self._designing),
-               ('design_worker_pid', self._worker.pid),
-               ('design_worker_restarts', self._worker.restarts)]
+            snap = Snapshot(
+                shaper=self._shaper, request=self._request,
+                active_since_ns=self._active_since_ns, stats=dict(self._stats),
+                states=(stream_state(self._twist), stream_state(self._joints.stream)),
+                debts=(travel_debt(self._twist), travel_debt(self._joints.stream)),
+                fault=self._last_fault, design_error=self._design_error,
+                designing=self._queue.designing, worker_pid=self._worker.pid,
+                worker_restarts=self._worker.restarts, input_timeout_s=settings.input_timeout_s,
+                publish_rate_hz=settings.publish_rate_hz)
+            self._last_fault = ''
         # Named after the node as it runs (remapped too), so two shapers on
         # one robot report apart; hardware_id: the fully qualified name.
         name, hardware_id = self.get_name(), self.get_fully_qualified_name()
-        shaper = DiagnosticStatus(
-            level=_WARN if self._design_error else _OK, name=f'{name}: shaper',
-            hardware_id=hardware_id,
-            message=self._design_error or self._describe(),
-            values=[KeyValue(key=k, value=format_value(v)) for k, v in kv])
-        kv = [('cmd_vel', states[0]), ('joint_command', states[1]),
-              ('cmd_vel_rejected', stats['cmd_vel_rejected']),
-              ('joint_command_rejected', stats['joint_command_rejected']),
-              ('velocity_clamped', stats['clamped']), ('last_fault', fault),
-              ('input_timeout_s', self._timeout), ('publish_rate_hz', self._rate)]
-        inputs = DiagnosticStatus(
-            level=_WARN if fault else _OK, name=f'{name}: inputs', hardware_id=hardware_id,
-            message=fault or 'ok', values=[KeyValue(key=k, value=format_value(v)) for k, v in kv])
-        msg = DiagnosticArray(status=[shaper, inputs])
+        msg = DiagnosticArray(status=[
+            DiagnosticStatus(level=_WARN if st.warn else _OK, name=f'{name}: {st.name}',
+                             hardware_id=hardware_id, message=st.message,
+                             values=[KeyValue(key=k, value=v) for k, v in st.values])
+            for st in diagnostics(snap)])
         msg.header.stamp = self.get_clock().now().to_msg()
         self._pub_diag.publish(msg)
-
-    @staticmethod
-    def _state(stream):
-        if stream is None or not stream.active:
-            return 'idle'
-        return 'live' if stream.live else 'stopping'
 
     def on_wall_clock(self):
         """
@@ -543,17 +481,6 @@ class ShaperNode(Node):
     def close(self):
         self._params.close()
         self._worker.close()
-
-
-def _set_stamp(stamp, ns):
-    """Set a builtin_interfaces/Time to `ns` exactly (integers, no float on the way)."""
-    stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
-
-
-def _stamp_text(ns):
-    """`ns` as ``sec.nanosec`` (nine digits), exact."""
-    sec, nanosec = divmod(ns, 1_000_000_000)
-    return f'{sec}.{nanosec:09d}'
 
 
 def _item(msg):

@@ -35,7 +35,8 @@ from .shapers import (canonical_method, DAMPING_RATIO_MAX, DEFAULT_DAMPING_RATIO
 __all__ = ['Param', 'PARAMETERS', 'DESIGN_KEYS', 'READ_ONLY', 'START_ONLY', 'AXES', 'RequestPlan',
            'request_from_values', 'shaper_request', 'MODE2', 'NO_MODE2', 'is_mode2_off',
            'check_parameter', 'check_setting', 'check_request', 'wants_design', 'plan_request',
-           'velocity_limits', 'format_value', 'UnreadableValue', 'USE_SIM_TIME']
+           'velocity_limits', 'NodeSettings', 'node_settings', 'UnreadableValue',
+           'USE_SIM_TIME']
 
 #: Twist axes, in the order the node shapes them.
 AXES = ('linear.x', 'linear.y', 'linear.z', 'angular.x', 'angular.y', 'angular.z')
@@ -384,12 +385,30 @@ def plan_request(current, items, atomic=False, checked=None):
     return plan
 
 
-def format_value(value):
-    """Plain text of a diagnostics value: floats as Python prints them (never np.float64(...))."""
-    if isinstance(value, (list, tuple)) or hasattr(value, 'tolist'):
-        value = value.tolist() if hasattr(value, 'tolist') else list(value)
-        if isinstance(value, list):
-            return '[' + ', '.join(format_value(v) for v in value) + ']'
-    if isinstance(value, float) or type(value).__name__.startswith('float'):
-        return repr(float(value))
-    return str(value)
+@dataclass(frozen=True)
+class NodeSettings:
+    """What the node's streams and services run by, from its parameter values."""
+
+    publish_rate_hz: float
+    input_timeout_s: float
+    velocity_limits: tuple          # per axis (AXES), inf = none
+    joint_velocity_limit: float     # inf = none
+    design_timeout_s: float
+    keep_travel: bool
+
+
+def node_settings(values, base=None):
+    """
+    Return `base` (or, None, the settings of a full set of values) with `values` applied.
+
+    `values` are checked parameter values, ``{name: value}``; names that are
+    no setting are ignored.
+    """
+    changes = {k: values[k] for k in ('publish_rate_hz', 'input_timeout_s', 'design_timeout_s',
+                                      'keep_travel') if k in values}
+    if 'max_velocity' in values:
+        changes['velocity_limits'] = tuple(velocity_limits(values['max_velocity']))
+    if 'max_joint_velocity' in values:
+        limit = values['max_joint_velocity']
+        changes['joint_velocity_limit'] = math.inf if limit == 0.0 else limit
+    return NodeSettings(**changes) if base is None else replace(base, **changes)

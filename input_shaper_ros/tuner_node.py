@@ -62,14 +62,11 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from .ros_main import declare_table, refuse_invalid_sets, spin_node
+from .stamps import make_stamp, seconds_ns, stamp_seconds
 from .tuning import RecordOutcome, SelfTuner, settings_from_values, TUNER_PARAMETERS
 
 _SHAPER_KEYS = ('shaper.frequency_hz', 'shaper.damping_ratio')
 _OK, _WARN = DiagnosticStatus.OK, DiagnosticStatus.WARN
-
-
-def _stamp_s(stamp):
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 class ShaperTunerNode(Node):
@@ -147,8 +144,7 @@ class ShaperTunerNode(Node):
 
     @staticmethod
     def _time_msg(t):
-        ns = int(round(t * 1e9))
-        return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        return make_stamp(Time, seconds_ns(t))
 
     def _retune(self, req):
         if not self._set_client.service_is_ready():
@@ -179,7 +175,7 @@ class ShaperTunerNode(Node):
     def _position(self, msg):
         # NaN is kept: the record it falls in is then refused (never retunes).
         self.received['payload_positions'] += 1
-        self.tuner.add_frame(_stamp_s(msg.header.stamp), msg.point.x, msg.point.y)
+        self.tuner.add_frame(stamp_seconds(msg.header.stamp), msg.point.x, msg.point.y)
         self._handle(self.tuner.step())
 
     def _on_joint_states(self, msg):
@@ -197,7 +193,7 @@ class ShaperTunerNode(Node):
         idx = [names.index(j) for j in self.joints]
         pos = [msg.position[i] for i in idx]
         vel = [msg.velocity[i] for i in idx[:2]] if msg.velocity else [math.nan, math.nan]
-        self.tuner.add_axes(_stamp_s(msg.header.stamp), pos[0], pos[1], pos[2], *vel)
+        self.tuner.add_axes(stamp_seconds(msg.header.stamp), pos[0], pos[1], pos[2], *vel)
         self._handle(self.tuner.step())
 
     def _on_parameter_event(self, msg):

@@ -38,7 +38,9 @@ MATH_MODULES = (
     'input_shaper_ros.streaming', 'input_shaper_ros.command_stream',
     'input_shaper_ros.shaper_params', 'input_shaper_ros.design_worker',
     'input_shaper_ros.design_cli', 'input_shaper_ros.figures', 'input_shaper_ros.node_processes',
-    'input_shaper_ros.stamps',
+    'input_shaper_ros.stamps', 'input_shaper_ros.parameter_table',
+    'input_shaper_ros.design_requests', 'input_shaper_ros.design_queue',
+    'input_shaper_ros.shaper_diagnostics', 'input_shaper_ros.tuning',
     'crane_sim.dynamics', 'crane_sim.camera', 'crane_sim.tracker', 'crane_sim.analysis',
     'crane_sim.simclock',
 )

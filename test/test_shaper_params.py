@@ -21,10 +21,10 @@ from input_shaper_ros.command_stream import (check_stamp, check_values, CommandS
                                              JointCommandStream, MAX_COMMAND)
 from input_shaper_ros.design_requests import is_cheap, ShaperRequest
 from input_shaper_ros.design_worker import design_product, DesignWorker
+from input_shaper_ros.shaper_diagnostics import format_value
 from input_shaper_ros.shaper_params import (check_parameter, check_setting, DESIGN_KEYS,
-                                            format_value, PARAMETERS, plan_request,
-                                            request_from_values, shaper_request,
-                                            UnreadableValue, velocity_limits)
+                                            PARAMETERS, plan_request, request_from_values,
+                                            shaper_request, UnreadableValue, velocity_limits)
 from input_shaper_ros.shaper_registry import is_closed_form
 from input_shaper_ros.shapers import design_shaper, DesignRequest, ShaperDesignError
 import numpy as np
