@@ -36,11 +36,11 @@ vanish between two -A_max impulses and "finds" a shorter shaper that breaks
 the specification. The band holds when a dense check, independent of the
 exchange grid, has V <= Vtol + :data:`BAND_SLACK` everywhere on it.
 
-A request starts from the warm-start table's neighbours or the reach
-table's witnesses (:mod:`input_shaper_ros.starting_guesses`); each start is
-screened with a short SLSQP run and only the best refined. A band the
-library cannot reach is refused before this module runs
-(:mod:`input_shaper_ros.reach`).
+A request starts from its neighbours in the warm-start table (and, when
+those miss, from the reach table's witnesses stretched onto its band:
+:mod:`input_shaper_ros.starting_guesses`); each start is screened with a
+short SLSQP run and only the best refined. A band the library cannot
+reach is refused before this module runs (:mod:`input_shaper_ros.reach`).
 
 Every result is checked independently of the optimiser's own report.
 """
