@@ -19,6 +19,7 @@ The test owns /clock, so every output's time is known and the node's output
 is checked against the convolution, sum_i A_i u(t - t_i), to 1e-9 at every
 published sample.
 """
+import json
 import math
 import time
 
@@ -723,3 +724,101 @@ def test_on_the_wall_clock_outputs_are_stamped_with_the_time_they_were_evaluated
     ys, _ = replay(shapers[0], events)
     np.testing.assert_allclose(ys, [o[4] for o in outs], rtol=0, atol=1e-12 * max(plan))
     assert outs[-1][4] == pytest.approx(0.0, abs=1e-12)
+
+
+# A stop soon after a retune, on the node: (first, second, retune after, stop after) in s.
+# The quick suite takes the reported case (a stop 2 s after a retune 0.3 s into the move).
+RETUNE_PAIRS = (('zv', 'zvd'), ('um_zv', 'um_zvd'), ('um_si', 'zv'), ('zv', 'um_si'))
+STOP_CASES = [(a, b, retune, stop) for a, b in RETUNE_PAIRS
+              for retune, stop in ((0.3, 0.2), (1.5, 1.0), (0.3, 2.0), (1.5, 5.0))]
+
+
+def drive(rig, events):
+    """
+    As :func:`run`; return the timeline for :func:`exact_travel.replay` (seconds from T0).
+
+    Every output the rig records is a timer tick except an input's answer,
+    and a retune acts between the outputs around it.
+    """
+    timeline = []
+
+    def to(ns):
+        n = len(rig.outputs)
+        rig.advance_to(ns)
+        timeline.extend(('tick', (t - T0_NS) * 1e-9, None) for t, _ in rig.outputs[n:])
+
+    for ns, kind, payload in events:
+        nxt = (rig.c.now_ns // rig.period + 1) * rig.period
+        while nxt < ns:
+            to(nxt)
+            nxt += rig.period
+        if ns > rig.c.now_ns:
+            to(ns)
+        if kind == 'in':
+            rig.send(payload)
+            timeline.append(('input', (ns - T0_NS) * 1e-9, payload[0]))
+        else:
+            assert all(r.successful for r in rig.retune(**payload))
+            timeline.append(('retune', None, impulses(*rig.log[-1][2])))
+    return timeline
+
+
+@pytest.mark.parametrize(
+    'sim_node, first, second, retune_after, stop_after',
+    [pytest.param(('-p', f'shaper.method:={a}', '-p', 'input_timeout_s:=1000.0', '-p',
+                   'publish_rate_hz:=50.0'), a, b, r, s, id=f'{a}-{b}-stop{s}',
+                  marks=() if s == 2.0 else pytest.mark.slow)
+     for a, b, r, s in STOP_CASES], indirect=['sim_node'])
+def test_a_stop_soon_after_a_retune_is_never_late_nor_worse_than_no_correction(
+        sim_node, first, second, retune_after, stop_after):
+    """
+    0.4 m/s, a retune, a stop: the move as a drive sees it from the node's topics.
+
+    The node's every output is the library's stream replayed from the same
+    events (to 1e-12), so the replay's exact integral is the node's travel:
+    its error is at most the uncorrected one (or 1e-3 of the move), the
+    output is zero from when the later of the two shapers would have
+    stopped, it leaves [0, v] no further than the uncorrected output does,
+    and what the move could not pay is the debt on /diagnostics.
+    """
+    client, _ = sim_node
+    rig = TwistRig(client, period_ns=20 * MS)
+    m = client.active[-1]
+    k = m.layout.dim[1].size
+    shaper = impulses(m.data[k:], m.data[:k])
+    v = 0.4
+    up = T0_NS + 3 * MS + 1
+    switch = up + int(retune_after * 1e9) + 7
+    down = switch + int(stop_after * 1e9) + 3
+    end = down + 3000 * MS
+    timeline = drive(rig, [(up, 'in', [v] + [0.0] * 5),
+                           (switch, 'retune', {'shaper__method': second}),
+                           (down, 'in', [0.0] * 6), (end, 'in', [0.0] * 6)])
+    xs = np.array([y[0] for _, y in rig.outputs])
+    ys, ((travel, debt),) = replay(shaper, timeline, boundaries=[(end - T0_NS) * 1e-9])
+    plain, ((plain_travel, _),) = replay(shaper, timeline, keep_travel=False,
+                                         boundaries=[(end - T0_NS) * 1e-9])
+    assert np.max(np.abs(xs - ys)) < 1e-12
+    commanded = v * (down - up) * 1e-9
+    error, uncorrected = abs(travel - commanded), abs(plain_travel - commanded)
+    assert uncorrected > 0.01
+    assert error <= max(1e-3 * commanded, uncorrected), (error, uncorrected)
+    durations = [design_shaper(name, 0.74).times[-1] for name in (first, second)]
+    moving = [ns for ns, y in rig.outputs if abs(y[0]) > 1e-12]
+    assert moving[-1] < down + max(durations) * 1e9, (moving[-1] - down) * 1e-9
+    assert xs.min() >= min(0.0, plain.min()) - 1e-12 and xs.max() <= max(v, plain.max()) + 1e-12
+    assert abs(travel + debt - commanded) < 1e-9
+    # The node reports the debt it carries into the next move.
+    rig.advance_to(end + 200 * MS)
+    client.spin_until(lambda: reported_debt(client) is not None, 'a travel_debt_cmd_vel report')
+    assert reported_debt(client)[0] == pytest.approx(debt, abs=1e-12)
+
+
+def reported_debt(client):
+    """Return the newest travel_debt_cmd_vel on /diagnostics (six floats), or None."""
+    for d in reversed(client.diags):
+        for s in d.status:
+            for kv in s.values:
+                if kv.key == 'travel_debt_cmd_vel':
+                    return json.loads(kv.value)
+    return None
