@@ -16,12 +16,12 @@
 from crane_sim.camera import payload_in_camera, PayloadRenderer, PinholeCamera, swing_from_payload
 from crane_sim.tracker import FAILURE_REASONS, PayloadTracker, residual_amplitude
 from hypothesis import given, settings, strategies as st
+from input_shaper_ros.pendulum import natural_frequency_hz
 import numpy as np
 import pytest
 from suite_size import size
 
 CAM = PinholeCamera()
-G = 9.81
 
 
 def pixel_error(result, truth, cam=CAM):
@@ -311,7 +311,7 @@ def test_residual_amplitude_from_rendered_frames(length, amp, tol):
     """Camera -> tracker -> fit recovers a sub-mm residual swing (10 s at 30 fps)."""
     renderer = PayloadRenderer(CAM, seed=int(amp * 1e5))
     tracker = PayloadTracker(CAM)
-    f = np.sqrt(G / length) / (2 * np.pi)
+    f = natural_frequency_hz(length)
     t = np.arange(0.0, 10.0, 1 / 30)
     # Swing along a diagonal, so both image axes take part.
     disp = amp * np.cos(2 * np.pi * f * t + 1.0)
