@@ -22,7 +22,8 @@ still to come (the stop) the new delay, so the move would end v (c_old -
 c_new) off (:meth:`~input_shaper_ros.streaming.StreamingShaper.lag_change`):
 the *debt*, per channel, signed (positive = travel to add in the +
 direction). :class:`TravelKeeper` pays it back with a correction added to the
-shaped output, under three rules:
+shaped output of the velocity channels (a JointState's positions are never
+corrected), under three rules:
 
 - **the envelope**: for an input that moves one way the output stays within
   [min(0, u), max(0, u)] over the input values in play (never reverses,
