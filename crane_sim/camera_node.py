@@ -30,7 +30,6 @@ draw the hook at the hoist length, in front of the payload, which then
 hangs ``payload_offset_m`` (the rigging) below the hook.
 """
 import array
-import math
 import sys
 
 from crane_sim.camera import (OPTICAL_FRAME, payload_below_hook, payload_in_camera,
@@ -70,8 +69,8 @@ def image_qos(kind):
 
 #: Every parameter is taken at start and fixed after.
 CAMERA_PARAMETERS = ParameterTable((
-    Param('frame_rate_hz', 30.0, 'Frames per second of the node clock (ROS time).', 0.0,
-          math.inf, low_open=True, high_open=True, start_only=True, ros_range=False),
+    Param('frame_rate_hz', 30.0, 'Frames per second of the node clock (ROS time).', 0.01,
+          1000.0, start_only=True),
     Param('trigger', 'timer', "'timer': node-clock timer; 'state': joint_states stamps.",
           kind='string', choices=('timer', 'state'), start_only=True, ros_range=False),
     Param('width', 160, 'Image width, px.', kind='int', start_only=True),

@@ -63,7 +63,7 @@ TRACKER_PARAMETERS = ParameterTable((
           start_only=True),
     Param('hook_radius_m', 0.012, 'Hook block radius, m.', start_only=True),
     Param('diagnostics_period_s', 1.0, 'Period of /diagnostics, s of the node clock.',
-          start_only=True),
+          0.05, 60.0, start_only=True),
     # The best-effort default reads reliable and best-effort cameras alike.
     Param('image_qos', 'sensor_data', IMAGE_QOS_HELP, kind='string',
           choices=tuple(sorted(IMAGE_QOS)), start_only=True, ros_range=False),

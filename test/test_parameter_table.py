@@ -156,3 +156,14 @@ def test_every_node_table_takes_its_defaults_and_refuses_random_values_in_one_li
             assert got is None and '\n' not in reason and p.name in reason, (p.name, reason)
             assert len(reason) < 300
         assert table.defaults() == current     # nothing changed by a check
+
+
+@pytest.mark.parametrize('module, name', NODE_TABLES)
+def test_every_timer_period_and_rate_is_bounded(module, name):
+    """A period or rate makes a timer: rclpy fails on an absurd one, so each row bounds it."""
+    table = getattr(importlib.import_module(module), name)
+    timers = [p for p in table if p.name.endswith(('_period_s', '_rate_hz')) and not p.read_only]
+    for p in timers:
+        assert p.low is not None and p.high is not None and math.isfinite(p.high), p.name
+        for absurd in (1e300, 1e-300):
+            assert table.check(p.name, absurd, table.defaults(), at_start=True)[1] is not None
