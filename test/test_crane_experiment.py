@@ -175,6 +175,7 @@ def test_paper_sweep_one_trial_every_point_within_2_points_of_theory():
     assert nf[0] < 0.55 and nf[-1] > 1.05
 
 
+@pytest.mark.slow          # every shaper of the demo (test_crane_node runs the demo with ZV)
 def test_demo_reduces_the_swing_as_theory_says(tmp_path):
     # The README's main job: every shaped move within 2 points of theory.
     plot = tmp_path / 'demo.png'
@@ -229,8 +230,9 @@ def test_a_move_that_did_not_run_as_planned_is_refused_with_a_one_line_reason():
         assert text in why and 'late events [5.3]' in why and '\n' not in why, why
 
 
-@pytest.mark.parametrize('victim, module', [('payload_tracker', 'crane_sim.tracker_node'),
-                                            ('crane_sim', 'crane_sim.crane_node')])
+@pytest.mark.parametrize('victim, module', [
+    pytest.param('payload_tracker', 'crane_sim.tracker_node', marks=pytest.mark.slow),
+    ('crane_sim', 'crane_sim.crane_node')])
 def test_a_node_killed_mid_experiment_stops_it_with_a_one_line_error_naming_it(victim, module):
     # The camera renders inside crane_sim: killing it is the camera dying too.
     import selectors

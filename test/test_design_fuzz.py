@@ -13,14 +13,15 @@
 # limitations under the License.
 
 """
-Fuzz: 10,000 random design requests through the library.
+Fuzz: 10,000 random design requests through the library (2,000 in the quick suite).
 
 Every request either designs a shaper that meets its constraints (checked by
 the independent :mod:`shaper_checks`) or is refused with a
 :class:`ShaperDesignError` whose reason is one non-empty line. Any other
 exception is a bug.
 
-How the mix is chosen (seeded, so every run draws the same 10,000):
+How the mix is chosen (seeded: every run draws the same requests; the quick
+suite the first 2,000):
 
 * method: 80 % a canonical name, 5 % an alias or a case / dash variant,
   5 % a bad name (garbage, empty, newlines, unicode), 10 % a wrong type.
@@ -49,8 +50,9 @@ from input_shaper_ros.shapers import (design, design_shaper, DesignRequest, METH
 import numpy as np
 import pytest
 from shaper_checks import violations
+from suite_size import size
 
-REQUESTS = 10_000
+REQUESTS = size(10_000, 2_000)
 SEED = 20261215
 
 HOSTILE = [float('nan'), float('inf'), -float('inf'), 0.0, -0.0, -1.0, -1e-300, 1e308,
@@ -140,7 +142,7 @@ def one_line(message):
     return bool(message) and '\n' not in message and '\r' not in message
 
 
-def test_ten_thousand_random_requests_design_or_refuse_with_one_line():
+def test_random_requests_design_or_refuse_with_one_line():
     rng = random.Random(SEED)
     refused = accepted = 0
     checked = {}
