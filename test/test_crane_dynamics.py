@@ -201,8 +201,10 @@ def test_tick_plan_puts_events_exactly_and_clears_the_grid_before_them():
     assert plan_ticks(2.0, 2.0, 0.05) == []
 
 
-@pytest.mark.parametrize('length, rigging, hook_mass, payload_mass',
-                         [(0.4, 0.2, 0.5, 1.0), (0.45, 0.1, 0.5, 1.0), (0.3, 0.3, 2.0, 1.0)])
+@pytest.mark.parametrize('length, rigging, hook_mass, payload_mass', [
+    (0.4, 0.2, 0.5, 1.0),
+    pytest.param(0.45, 0.1, 0.5, 1.0, marks=pytest.mark.slow),      # the rest of the sweep
+    pytest.param(0.3, 0.3, 2.0, 1.0, marks=pytest.mark.slow)])
 def test_linearised_double_pendulum_frequencies_match_the_free_response(
         length, rigging, hook_mass, payload_mass):
     """Each mode alone, started at its linear shape with 0.5 deg: it swings at its frequency."""

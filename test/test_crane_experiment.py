@@ -107,6 +107,7 @@ def test_bad_input_gives_one_line_error_and_nonzero_exit(argv, text, capsys):
     assert err[0].startswith('crane-experiment: error:')
 
 
+@pytest.mark.slow          # a sweep: 2 shapers x 2 lengths x 2 trials through the rig's nodes
 def test_cli_json_contract_on_a_small_sweep(tmp_path):
     plot = tmp_path / 'sweep.png'
     res = subprocess.run(
