@@ -170,7 +170,6 @@ def cli_cases(folder, figures):
 
 def methods():
     """Every method name (the current checkout's list; an old one lacking one refuses it)."""
-    sys.path.insert(0, str(ROOT))
     from input_shaper_ros.design_types import METHODS
     return METHODS
 
