@@ -129,8 +129,10 @@ MOVE_S = 2 * RAMP_S + HOLD_S + REST_S
 #: its start against it), and the retune phase has left at most ~1.1 m (in
 #: 20 library runs of this profile): three moves, and one to spare.
 TAIL_MOVES = 4
-#: The node's debt per cmd_vel channel on /diagnostics (m), and how often it reports.
-DEBT_KEY, DIAG_PERIOD_NS = 'travel_debt_cmd_vel', 100_000_000
+#: The node's debt per cmd_vel channel on /diagnostics (m). It reports on a change (a
+#: retune), so in the tail the last report before a move's end can be from early in its
+#: rest: one from its last 5.5 s counts (the stop's delay is planned before the rest).
+DEBT_KEY, REST_SEEN_NS = 'travel_debt_cmd_vel', 5_500_000_000
 STOP_LEAD_S = 2.0                # the retuner stops this long before the tail: its last lands
 
 
@@ -257,14 +259,19 @@ def shaper_status(msg, stamped=False):
     """
     Yield the key-value dict of each shaper status of the node in a DiagnosticArray.
 
-    With `stamped`, each also holds the array's stamp (node ns) as ``stamp_ns``.
+    With `stamped`, each also holds the array's stamp (node ns) as ``stamp_ns``
+    and the inputs status's debt (DEBT_KEY), if the node reports it.
     """
     ns = stamp_ns(msg.header.stamp)
+    inputs = {kv.key: kv.value for status in msg.status if status.name == f'{NODE_NAME}: inputs'
+              for kv in status.values}
     for status in msg.status:
         if status.name == f'{NODE_NAME}: shaper':
             values = {kv.key: kv.value for kv in status.values}
             if stamped:
                 values['stamp_ns'] = ns
+                if DEBT_KEY in inputs:
+                    values[DEBT_KEY] = inputs[DEBT_KEY]
             yield values
 
 
@@ -439,8 +446,8 @@ def node_debts(diagnostics, boundary_ns, replay_debts, travels, args):
     Return the node's own debt (``travel_debt_cmd_vel``, linear.x) against the replay's.
 
     At each move boundary, the last shaper status stamped before it (in
-    the rest before the next move: no correction is in flight there, and a
-    retune at rest changes no debt), and at the end the last one of all
+    the rest before the next move: the debt is not changed there, a retune
+    at rest owes nothing), and at the end the last one of all
     (the node idle since its last output). Each must equal the replay's
     debt to --travel-rtol of the move's travel, and the last be zero.
     """
@@ -453,7 +460,7 @@ def node_debts(diagnostics, boundary_ns, replay_debts, travels, args):
     rows = []
     for b, replayed, travel in zip(list(boundary_ns) + [None], replay_debts, travels):
         i = len(seen) - 1 if b is None else bisect.bisect_left(times, b) - 1
-        if i < 0 or (b is not None and b - times[i] > 2 * DIAG_PERIOD_NS):
+        if i < 0 or (b is not None and b - times[i] > REST_SEEN_NS):
             rows.append((None, replayed, travel))
         else:
             rows.append((seen[i][1], replayed, travel))
