@@ -335,7 +335,7 @@ def verdict(stat):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     ap.add_argument('--quick', action='store_true',
-                    help='a check in about a minute: ' + ', '.join(
+                    help='a check (a few minutes on a loaded 2-core machine): ' + ', '.join(
                         f'{k.replace("_", "-")} {v:g}' for k, v in QUICK.items()))
     ap.add_argument('--pairs', type=int, help=f'rounds per rate (default {FULL["pairs"]})')
     ap.add_argument('--phase-seconds', type=float,
