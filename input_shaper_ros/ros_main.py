@@ -280,7 +280,8 @@ class ParameterHost:
     set_parameters, set_parameters_atomically : coroutine functions, optional
         ``(request, response) -> response`` in place of rclpy's handlers.
 
-    Every service answers whatever happens: an exception escaping a handler
+    The services answer from :meth:`start` on. Every service answers
+    whatever happens: an exception escaping a handler
     (rclpy's or the node's) is logged and answered as a refusal with its
     one-line reason, and the thread spins on; an exception that escaped a
     callback would otherwise end the spin, and no service would answer again.
@@ -304,6 +305,9 @@ class ParameterHost:
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, name='parameter_services',
                                         daemon=True)
+
+    def start(self):
+        """Start serving: once the node is whole, since a request may come at once."""
         self._thread.start()
 
     def _spin(self):
@@ -323,7 +327,8 @@ class ParameterHost:
     def close(self):
         """Stop serving and destroy the helper node."""
         self.executor.shutdown(timeout_sec=1.0)
-        self._thread.join(timeout=2.0)
+        if self._thread.ident is not None:      # started
+            self._thread.join(timeout=2.0)
         self.node.destroy_node()
 
 

@@ -137,6 +137,7 @@ class ShaperNode(Node):
                                      self._srv_set_parameters_atomically)
         self._throttled = Throttled(self.get_logger())
         self._log(_INFO, f'active shaper: {describe(self._shaper)}')
+        self._params.start()             # last: a request may come at once
 
     # ----------------------------------------------------------- parameters
     def _values(self):

@@ -25,7 +25,7 @@ from node_harness import active, design_events, make_twist, private_ns, start_no
 import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
-from rcl_interfaces.srv import DescribeParameters
+from rcl_interfaces.srv import DescribeParameters, SetParameters
 from rclpy.parameter import Parameter
 
 pytestmark = pytest.mark.ros
@@ -282,6 +282,14 @@ def test_a_handler_that_raises_is_answered_and_the_services_serve_on():
     host = ParameterHost(node, broken, broken)
     client = Client(ns)
     try:
+        # Nothing is served until the host is started (the node is whole by then).
+        client.spin_until(client.set_client.service_is_ready, 'the set_parameters server')
+        early = client.set_client.call_async(SetParameters.Request())
+        with pytest.raises(AssertionError, match='timed out'):
+            client.spin_until(early.done, 'an answer before start', timeout=0.5)
+        host.start()
+        client.spin_until(early.done, 'the answer once started')
+        assert calls == [1]
         for _ in range(3):
             (r,) = client.set_messages([msg('x', 2.0)])
             assert_refused(r, 'internal error: RuntimeError: boom')
@@ -289,7 +297,7 @@ def test_a_handler_that_raises_is_answered_and_the_services_serve_on():
             assert_refused(r, 'boom')
             results = client.set_messages([msg('x', 2.0), msg('x', 3.0)])
             assert len(results) == 2 and not any(r.successful for r in results)
-        assert len(calls) == 9
+        assert len(calls) == 10
         assert client.get_parameter('x') == 1.0              # rclpy's own handlers serve on
     finally:
         client.close()
