@@ -157,6 +157,7 @@ def test_velocity_and_acceleration_limits_clip_and_are_counted():
     assert max(abs(crane.state.ax), 0) <= 1.0 + 1e-9
 
 
+@pytest.mark.slow
 def test_double_pendulum_modes_match_the_linear_eigenvalues():
     params = {'length': 0.4, 'rigging_length': 0.2, 'hook_mass': 0.5, 'payload_mass': 1.0}
     f1, f2 = double_pendulum_frequencies_hz(0.4, 0.2, 0.5, 1.0)

@@ -233,7 +233,7 @@ def test_a_move_that_did_not_run_as_planned_is_refused_with_a_one_line_reason():
 
 @pytest.mark.parametrize('victim, module', [
     pytest.param('payload_tracker', 'crane_sim.tracker_node', marks=pytest.mark.slow),
-    ('crane_sim', 'crane_sim.crane_node')])
+    pytest.param('crane_sim', 'crane_sim.crane_node', marks=pytest.mark.slow)])
 def test_a_node_killed_mid_experiment_stops_it_with_a_one_line_error_naming_it(victim, module):
     # The camera renders inside crane_sim: killing it is the camera dying too.
     import selectors

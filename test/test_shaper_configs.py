@@ -105,6 +105,7 @@ def test_a_config_that_cannot_be_designed_fails_fast_with_a_reason(tmp_path):
     assert rc == 2 and 'unknown method' in log and 'Traceback' not in log, log
 
 
+@pytest.mark.slow
 def test_start_values_follow_the_rules_of_a_set(shaper_nodes, tmp_path):
     """An int for a float is taken; a value the design refuses stops the node with one line."""
     client = shaper_nodes.start('-p', 'shaper.frequency_hz:=1', '-p', 'shaper.method:=zvd',

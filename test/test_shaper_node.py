@@ -660,6 +660,7 @@ def test_on_the_wall_clock_the_node_streams_retunes_and_changes_rate(shaper_node
                       'the held velocity after the retune', 20.0)
 
 
+@pytest.mark.slow
 def test_on_the_wall_clock_outputs_are_stamped_with_the_time_they_were_evaluated_at(shaper_nodes):
     """
     Stamped outputs carry their evaluation time; the shaper status its retune's.
@@ -727,8 +728,9 @@ def test_on_the_wall_clock_outputs_are_stamped_with_the_time_they_were_evaluated
 
 
 # A stop soon after a retune, on the node: (first, second, retune after, stop after) in s.
-# The quick suite takes the reported case (a stop 2 s after a retune 0.3 s into the move).
+# The quick suite takes the reported cases (a stop 2 s after a retune 0.3 s into the move).
 RETUNE_PAIRS = (('zv', 'zvd'), ('um_zv', 'um_zvd'), ('um_si', 'zv'), ('zv', 'um_si'))
+QUICK_STOP_CASES = (('zv', 'zvd', 2.0), ('um_zv', 'um_zvd', 2.0))
 STOP_CASES = [(a, b, retune, stop) for a, b in RETUNE_PAIRS
               for retune, stop in ((0.3, 0.2), (1.5, 1.0), (0.3, 2.0), (1.5, 5.0))]
 
@@ -767,7 +769,7 @@ def drive(rig, events):
     'sim_node, first, second, retune_after, stop_after',
     [pytest.param(('-p', f'shaper.method:={a}', '-p', 'input_timeout_s:=1000.0', '-p',
                    'publish_rate_hz:=50.0'), a, b, r, s, id=f'{a}-{b}-stop{s}',
-                  marks=() if s == 2.0 else pytest.mark.slow)
+                  marks=() if (a, b, s) in QUICK_STOP_CASES else pytest.mark.slow)
      for a, b, r, s in STOP_CASES], indirect=['sim_node'])
 def test_a_stop_soon_after_a_retune_is_never_late_nor_worse_than_no_correction(
         sim_node, first, second, retune_after, stop_after):

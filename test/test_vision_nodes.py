@@ -246,7 +246,8 @@ def test_tracker_matches_ground_truth_and_skips_lost_frames(harness):
     assert 'payload not tracked (not_found)' in outs[1][1]
 
 
-@pytest.mark.parametrize('harness', ['sensor_data', 'reliable'], indirect=True)
+@pytest.mark.parametrize(
+    'harness', ['sensor_data', pytest.param('reliable', marks=pytest.mark.slow)], indirect=True)
 def test_default_tracker_follows_a_best_effort_or_a_reliable_camera(harness):
     """
     The tracker's default (best-effort) reader matches either camera profile.
@@ -280,6 +281,7 @@ def test_default_tracker_follows_a_best_effort_or_a_reliable_camera(harness):
         assert code == 0, out
 
 
+@pytest.mark.slow
 def test_camera_draws_the_hook_and_the_tracker_reports_both(harness):
     """Double-pendulum joint_states: hook and payload found on their topics, by stamp."""
     from crane_sim.camera import payload_below_hook
@@ -312,6 +314,7 @@ def test_camera_draws_the_hook_and_the_tracker_reports_both(harness):
         stop(procs)
 
 
+@pytest.mark.slow
 def test_timer_trigger_runs_on_sim_time(harness):
     procs = [start('crane_sim.camera_node', 'use_sim_time:=true', 'seed:=4',
                    'image_qos:=reliable'),
