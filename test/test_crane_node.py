@@ -33,7 +33,8 @@ from sensor_msgs.msg import Image, JointState
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize(
+    'sig', [signal.SIGINT, pytest.param(signal.SIGTERM, marks=pytest.mark.slow)])
 def test_free_running_clock_topics_and_clean_exit(sig):
     ns = f'/crane_node_test_{os.getpid()}_{int(sig)}'
     proc = start_node('crane_sim.crane_node', '-r', f'__ns:={ns}', '-r', f'/clock:={ns}/clock',
@@ -71,6 +72,7 @@ def test_free_running_clock_topics_and_clean_exit(sig):
     assert got['img'] >= 5
 
 
+@pytest.mark.slow
 def test_crane_demo_prints_the_table_and_writes_the_figure(tmp_path):
     out = tmp_path / 'demo.png'
     res = subprocess.run([sys.executable, '-m', 'crane_sim.demo', '--quiet', '--plot', str(out),

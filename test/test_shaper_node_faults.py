@@ -90,6 +90,7 @@ def test_a_killed_design_worker_refuses_the_design_in_flight_and_is_restarted(sh
     np.testing.assert_allclose(active(client)[0], design_shaper('um_zvd').times, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_a_killed_node_comes_back_with_its_configured_shaper_and_parameters(
         shaper_nodes, tmp_path):
     ns, remaps = private_ns()

@@ -241,7 +241,8 @@ def test_parameters_are_validated_with_reasons(rig):
     assert tuner.poll() is None
 
 
-@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize(
+    'sig', [signal.SIGINT, pytest.param(signal.SIGTERM, marks=pytest.mark.slow)])
 def test_starts_stops_and_is_remappable(tmp_path, sig):
     ns, remaps = private_ns()
     proc = start('input_shaper_ros.tuner_node', *remaps, '-r', '__node:=my_tuner',
@@ -264,6 +265,7 @@ def test_starts_stops_and_is_remappable(tmp_path, sig):
     assert rc == 0, (tmp_path / 'tuner.log').read_text()
 
 
+@pytest.mark.slow
 def test_a_bad_start_up_setting_exits_2_with_one_line(tmp_path):
     done = subprocess.run([sys.executable, '-m', 'input_shaper_ros.tuner_node', '--ros-args',
                            '-p', 'mode:=sometimes'], cwd=ROOT, env=child_env(),
