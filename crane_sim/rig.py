@@ -271,7 +271,8 @@ class Rig:
                 planned = planned_commands(t0, amps, times, old, new)
                 self.command(new, old + amps[0] * (new - old))
                 events = [t for t, _ in planned]
-                self.schedule(t0 + times[-1] + 0.05, events=events)
+                # Observed like a move: the camera runs whenever the crane does.
+                self.run_observed(t0, t0 + times[-1] + 0.05, events=events)
                 self.run_to_end()
                 why = why or check_executed(
                     planned, [row for r in self.reports for row in r['applied']],
@@ -279,6 +280,8 @@ class Rig:
                     [e for r in self.reports for e in r['events']],
                     [e for r in self.reports for e in r['late_events']])
             self.reset_crane()
+            del self.samples[:], self.hook_samples[:]
+            self.frames_tracked = 0
             if not why:
                 return
             self.check_nodes()

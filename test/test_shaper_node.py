@@ -273,9 +273,12 @@ def test_retune_to_a_shorter_mean_delay_keeps_the_travel_only_with_keep_travel(s
     assert abs(travel - expected) < 0.2 * deficit, (travel, expected, unshaped)
 
 
-@pytest.mark.slow          # a design of seconds, on purpose
-@pytest.mark.parametrize('sim_node', [('-p', 'shaper.method:=zv', '-p',
-                                       'input_timeout_s:=1000.0')], indirect=True)
+# A design of seconds, on purpose: its worker runs at nice 5, which beside a
+# loaded CI (a busy core, two test workers) took it past the default 30 s
+# design timeout once; what is tested is the stream meanwhile, not the timeout.
+@pytest.mark.slow
+@pytest.mark.parametrize('sim_node', [('-p', 'shaper.method:=zv', '-p', 'input_timeout_s:=1000.0',
+                                       '-p', 'design_timeout_s:=300.0')], indirect=True)
 def test_refused_sets_leave_the_active_shaper_and_designing_never_stalls_the_stream(sim_node):
     client, _ = sim_node
     rig = TwistRig(client)
