@@ -28,10 +28,9 @@ Runs on a started :class:`crane_sim.rig.Rig`, through its public API.
 """
 import numpy as np
 
-from .analysis import (check_executed, ExperimentError, measure_residual, MoveRefused,
-                       plan_move, planned_commands)
+from .analysis import (ExperimentError, measure_residual, MoveRefused, plan_move,
+                       planned_commands)
 from .modes import measure_modes, mode_frequencies_hz
-from .simclock import NOW_TOLERANCE_S
 
 __all__ = ['checked_move', 'is_planned']
 
@@ -55,9 +54,10 @@ def checked_move(rig, length, periods=1.5, whole=False):
     trolley, so a stop is a start mirrored (the servo is linear) and no
     unobserved return move is needed.
 
-    A move the crane reports it did not run as planned (:func:`check_executed`)
-    is refused: the crane is reset and the move made once more; a second
-    refusal raises :class:`ExperimentError`.
+    A move the crane reports it did not run as planned
+    (:meth:`~crane_sim.rig.Rig.why_not_as_planned`) is refused: the crane is
+    reset and the move made once more; a second refusal raises
+    :class:`ExperimentError`.
     """
     try:
         return _move_once(rig, length, periods, whole)
@@ -103,10 +103,7 @@ def _move_once(rig, length, periods, whole):
         amp = fit.amplitude
     # Let the shaper see the last tick before the next input (it stamps it so).
     rig.run_to_end(answer=True)
-    why = check_executed(planned, [row for r in rig.reports for row in r['applied']],
-                         [e for e in events if e > t0 + NOW_TOLERANCE_S],
-                         [e for r in rig.reports for e in r['events']],
-                         [e for r in rig.reports for e in r['late_events']])
+    why = rig.why_not_as_planned(planned, events, t0)
     if why:
         raise MoveRefused(why)
     return amp, fit, len(data)

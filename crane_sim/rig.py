@@ -274,11 +274,7 @@ class Rig:
                 # Observed like a move: the camera runs whenever the crane does.
                 self.run_observed(t0, t0 + times[-1] + 0.05, events=events)
                 self.run_to_end()
-                why = why or check_executed(
-                    planned, [row for r in self.reports for row in r['applied']],
-                    [e for e in events if e > t0 + NOW_TOLERANCE_S],
-                    [e for r in self.reports for e in r['events']],
-                    [e for r in self.reports for e in r['late_events']])
+                why = why or self.why_not_as_planned(planned, events, t0)
             self.reset_crane()
             del self.samples[:], self.hook_samples[:]
             self.frames_tracked = 0
@@ -287,6 +283,13 @@ class Rig:
             self.check_nodes()
             if time.monotonic() > deadline:
                 raise ExperimentError(f'the crane did not run the start-up probe: {why}')
+
+    def why_not_as_planned(self, planned, events, t0):
+        """'' if the crane's reports since `t0` show the `planned` commands run, else why not."""
+        return check_executed(planned, [row for r in self.reports for row in r['applied']],
+                              [e for e in events if e > t0 + NOW_TOLERANCE_S],
+                              [e for r in self.reports for e in r['events']],
+                              [e for r in self.reports for e in r['late_events']])
 
     def add_node(self, name, module, *params, remaps=(), command=None):
         """
