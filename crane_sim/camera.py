@@ -162,16 +162,29 @@ class PinholeCamera:
         """Back-project pixel (u, v) to the camera-frame point at depth z = `depth`."""
         return self.ray(u, v) * np.asarray(depth, dtype=float)[..., None]
 
-    def pixel_to_range(self, u, v, distance):
+    def pixel_to_range(self, u, v, distance, about=None):
         """
         Back-project pixel (u, v) to the point at `distance` from the camera centre.
 
         With the camera at the suspension point the payload centre lies on
         the sphere of radius = cable length, so this is exact where
         `pixel_to_camera` with depth = cable length is off by 1 / cos(swing).
+        `about`: the sphere's centre (the suspension point, camera frame)
+        when the camera sits beside it; the far crossing of the ray is
+        taken (the payload below the suspension point), NaN if it misses or
+        lies behind the camera.
         """
         r = self.ray(u, v)
-        return r * (np.asarray(distance, dtype=float) / np.linalg.norm(r, axis=-1))[..., None]
+        if about is None or not np.any(about):
+            return r * (np.asarray(distance, dtype=float) / np.linalg.norm(r, axis=-1))[..., None]
+        r = r / np.linalg.norm(r, axis=-1)[..., None]
+        distance = np.asarray(distance, dtype=float)
+        s = np.asarray(about, dtype=float)
+        along = r @ s
+        with np.errstate(invalid='ignore'):
+            t = along + np.sqrt(along * along - s @ s + distance * distance)
+        t = np.where(t > 0, t, np.nan)
+        return r * t[..., None]
 
     def camera_info_fields(self):
         """Fields for a sensor_msgs/CameraInfo (plain lists, no ROS types)."""

@@ -18,7 +18,8 @@ Payload tracker: find the payload in a mono8 frame and measure residual swing.
 `PayloadTracker.locate` segments the bright payload (robust background and
 noise estimate, threshold, largest 8-connected component), takes a
 background-subtracted intensity-weighted centroid for sub-pixel accuracy and
-back-projects it with the pinhole model. `PayloadTracker.locate_with_hook`
+back-projects it through the lens (:class:`crane_sim.lens.Lens`; the pinhole
+model without one). `PayloadTracker.locate_with_hook`
 also finds a double pendulum's hook, a sphere darker than the floor drawn in
 front of the payload, and takes each centroid with the other one removed.
 The fits of a tracked time series
@@ -94,13 +95,23 @@ class PayloadTracker:
         Grey levels of the payload and of the hook, and the hook's radius, as calibrated on the
         rig: a small payload's image half hidden by the hook never shows its
         own level (used by :meth:`locate_with_hook` only).
+    lens : crane_sim.lens.Lens, optional
+        The frame's lens (camera_info's model); `camera` is then its
+        ``pinhole``. Centroids are found in the frame and their rays taken
+        through the lens; without one the frame is `camera`'s.
+    suspension_point : array_like (3,), optional
+        Where the rope hangs from, camera frame: a known range is the
+        distance from it (default: from the camera centre).
 
     """
 
     def __init__(self, camera, payload_radius_m=0.03, min_contrast=25.0,
                  noise_sigmas=6.0, min_area_px=3, pad_px=3, psf_sigma_px=0.5,
-                 payload_level=220.0, hook_level=5.0, hook_radius_m=0.012):
-        self.camera = camera
+                 payload_level=220.0, hook_level=5.0, hook_radius_m=0.012, lens=None,
+                 suspension_point=None):
+        self.camera = camera if lens is None else lens.pinhole
+        self.lens = lens if lens is not None and lens.model != 'none' else None
+        self.suspension_point = suspension_point
         self.payload_radius_m = float(payload_radius_m)
         self.min_contrast = float(min_contrast)
         self.noise_sigmas = float(noise_sigmas)
@@ -180,14 +191,10 @@ class PayloadTracker:
         var = 0.5 * (wu @ (us - u) ** 2 + wv @ (vs - v) ** 2) / m00
         r2 = 4.0 * (var - self.psf_sigma_px ** 2 - 1.0 / 12.0)
         radius = float(np.sqrt(r2)) if r2 > 0 else float(np.sqrt(area / np.pi))
-        if range_m is not None:
-            xyz = self.camera.pixel_to_range(u, v, float(range_m))
-        elif depth_m is not None:
-            xyz = self.camera.pixel_to_camera(u, v, float(depth_m))
-        else:
+        if range_m is None and depth_m is None:
             # Silhouette cone: r_px = f R / sqrt(d^2 - R^2).
-            d = self.payload_radius_m * np.sqrt(1.0 + (self.camera.fx / radius) ** 2)
-            xyz = self.camera.pixel_to_range(u, v, d)
+            range_m = self.payload_radius_m * np.sqrt(1.0 + (self.camera.fx / radius) ** 2)
+        xyz = self.point(u, v, range_m=range_m, depth_m=depth_m)
         return TrackResult(u, v, float(xyz[0]), float(xyz[1]), float(xyz[2]),
                            radius, float(area))
 
@@ -285,7 +292,9 @@ class PayloadTracker:
 
         q0 = np.array([payload.u, payload.v, hook.u, hook.v])
         q = least_squares(residual, q0, diff_step=1e-4, x_scale=0.1, max_nfev=60).x
-        (px, py, pz), (hx, hy, hz) = points(q)
+        # The fit is local, in the frame's pixels; the points take the lens.
+        px, py, pz = self.point(q[0], q[1], range_m=range_m)
+        hx, hy, hz = self.point(q[2], q[3], range_m=hook_range_m)
         return (TrackResult(float(q[0]), float(q[1]), float(px), float(py), float(pz),
                             payload.radius_px, payload.area_px),
                 TrackResult(float(q[2]), float(q[3]), float(hx), float(hy), float(hz),
@@ -302,10 +311,22 @@ class PayloadTracker:
         cover = (back - img[vs, us]) / np.maximum(back - hook_level, 1.0)
         m00 = cover.sum()
         u, v = float(cover @ us / m00), float(cover @ vs / m00)
-        distance = 1.0 if range_m is None else float(range_m)
-        xyz = self.camera.pixel_to_range(u, v, distance)
+        xyz = self.point(u, v, range_m=1.0 if range_m is None else range_m)
         return TrackResult(u, v, float(xyz[0]), float(xyz[1]), float(xyz[2]),
                            float(np.sqrt(max(m00, 0.0) / np.pi)), float(near.sum()))
+
+    def point(self, u, v, range_m=None, depth_m=None):
+        """
+        Back-project frame pixel (u, v) through the lens, at `range_m` from the suspension point.
+
+        Or at depth z = `depth_m`; the ray through the pixel is what the lens
+        (if any) says. Returns the camera-frame point, shape (3,).
+        """
+        if self.lens is not None:
+            u, v = self.lens.to_pinhole(u, v)
+        if range_m is not None:
+            return self.camera.pixel_to_range(u, v, float(range_m), about=self.suspension_point)
+        return self.camera.pixel_to_camera(u, v, float(depth_m))
 
     def _checked(self, image):
         """`image` as an array, or ValueError if its shape is not the camera's."""

@@ -1,0 +1,204 @@
+# Copyright 2026 The input_shaper_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A camera_info's lens model, as image_pipeline defines it (no ROS).
+
+:meth:`Lens.from_camera_info` reads K, D, R and P with the ``plumb_bob``,
+``rational_polynomial`` and ``equidistant`` models, or, for a frame that
+image_proc has already rectified, P (and R) alone. :meth:`Lens.to_pinhole`
+maps pixels of the frame to the pixels of an ideal, distortion-free
+:class:`crane_sim.camera.PinholeCamera` (``Lens.pinhole``) looking along
+the camera's optical axis, so the tracker's pinhole geometry holds for
+any lens. A model that cannot be used (K all zeros, as usb_cam sends
+without a calibration; an unknown model; NaN) raises
+:class:`UnusableCameraModel` with a one-line reason.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from .camera import PinholeCamera
+
+__all__ = ['Lens', 'UnusableCameraModel', 'DISTORTION_MODELS']
+
+
+class UnusableCameraModel(ValueError):
+    """A camera_info the tracker cannot use; the message is the one-line reason."""
+
+
+#: Number of D coefficients each model takes (plumb_bob: k1 k2 p1 p2 [k3];
+#: rational_polynomial: k1 k2 p1 p2 k3 k4 k5 k6; equidistant: k1 k2 k3 k4).
+DISTORTION_MODELS = {'plumb_bob': (4, 5), 'rational_polynomial': (8,), 'equidistant': (4,)}
+
+
+def _matrix(name, values, shape):
+    """`values` as a float array of `shape`, or UnusableCameraModel."""
+    a = np.asarray(values, dtype=float).ravel()
+    if a.size != shape[0] * shape[1]:
+        raise UnusableCameraModel(f'camera_info {name} has {a.size} values, not '
+                                  f'{shape[0] * shape[1]}')
+    if not np.all(np.isfinite(a)):
+        raise UnusableCameraModel(f'camera_info {name} is not finite: {a.tolist()}')
+    return a.reshape(shape)
+
+
+def _intrinsics(name, m):
+    """(fx, fy, cx, cy) of a K or the left 3x3 of a P; UnusableCameraModel if it is no camera."""
+    if not np.any(m):
+        raise UnusableCameraModel(f'camera_info {name} is all zeros: the camera is not '
+                                  f'calibrated')
+    fx, fy, cx, cy = m[0, 0], m[1, 1], m[0, 2], m[1, 2]
+    if not (fx > 0 and fy > 0 and m[0, 1] == 0 and m[1, 0] == 0
+            and np.array_equal(m[2, :3], [0.0, 0.0, 1.0])):
+        raise UnusableCameraModel(f'camera_info {name} is not a camera matrix: '
+                                  f'{m.ravel().tolist()}')
+    return float(fx), float(fy), float(cx), float(cy)
+
+
+@dataclass
+class Lens:
+    """
+    Pixels of a real frame -> pixels of an ideal pinhole camera.
+
+    Attributes
+    ----------
+    pinhole : PinholeCamera
+        The ideal camera: K of an unrectified frame, P's of a rectified one.
+    model : str
+        ``'none'`` when ``to_pinhole`` is the identity, else the
+        distortion model (or ``'rectified'`` for a rectified frame with R).
+    k, d : ndarray
+        K (3x3) and D of the distorted frame (unused otherwise).
+    rotation : ndarray
+        Rotation from the rectified frame to the camera's (R transposed).
+
+    """
+
+    pinhole: PinholeCamera
+    model: str = 'none'
+    k: np.ndarray = None
+    d: np.ndarray = None
+    rotation: np.ndarray = None
+
+    @classmethod
+    def from_camera_info(cls, width, height, distortion_model, d, k, r, p,
+                         image_is_rectified=False):
+        """
+        Read a sensor_msgs/CameraInfo's fields (binning and ROI are not used).
+
+        `image_is_rectified`: the frames come from image_proc (``image_rect``):
+        P is their camera, and R (a monocular camera's identity; all zeros
+        is read as the identity) turns its rays into the camera's frame.
+
+        Raises
+        ------
+        UnusableCameraModel
+            With the one-line reason.
+
+        """
+        width, height = int(width), int(height)
+        if width <= 0 or height <= 0:
+            raise UnusableCameraModel(f'camera_info size {width}x{height} has no pixels')
+        if image_is_rectified:
+            pm = _matrix('P', p, (3, 4))
+            pinhole = PinholeCamera(width, height, *_intrinsics('P', pm[:, :3]))
+            rot = _matrix('R', r, (3, 3))
+            if not np.any(rot) or np.allclose(rot, np.eye(3), atol=1e-12):
+                return cls(pinhole)
+            if not (np.allclose(rot @ rot.T, np.eye(3), atol=1e-6)
+                    and np.linalg.det(rot) > 0):
+                raise UnusableCameraModel(f'camera_info R is not a rotation: '
+                                          f'{rot.ravel().tolist()}')
+            return cls(pinhole, 'rectified', rotation=rot.T)
+        km = _matrix('K', k, (3, 3))
+        pinhole = PinholeCamera(width, height, *_intrinsics('K', km))
+        model = str(distortion_model)
+        if model not in DISTORTION_MODELS:
+            raise UnusableCameraModel(f'camera_info distortion_model {model!r} is not one of '
+                                      f'{", ".join(DISTORTION_MODELS)}')
+        coeffs = np.asarray(d, dtype=float).ravel()
+        if coeffs.size not in DISTORTION_MODELS[model] + (0,):
+            raise UnusableCameraModel(
+                f'camera_info D has {coeffs.size} coefficients; {model} takes '
+                f'{" or ".join(map(str, DISTORTION_MODELS[model]))}')
+        if not np.all(np.isfinite(coeffs)):
+            raise UnusableCameraModel(f'camera_info D is not finite: {coeffs.tolist()}')
+        if not np.any(coeffs):
+            return cls(pinhole)     # no distortion: the fast path
+        return cls(pinhole, model, k=km, d=coeffs)
+
+    def to_pinhole(self, u, v):
+        """
+        Map frame pixels (u, v) to the ideal pinhole camera's pixels.
+
+        Parameters
+        ----------
+        u, v : float or array_like
+            Pixel coordinates in the frame (centres at integers).
+
+        Returns
+        -------
+        (ndarray, ndarray)
+            The pixels in ``pinhole`` whose rays are those of (u, v); NaN
+            for a ray that points behind the camera.
+
+        """
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=float), np.asarray(v, dtype=float))
+        if self.model == 'none':
+            return u, v
+        cam = self.pinhole
+        if self.model == 'rectified':
+            ray = cam.ray(u, v) @ self.rotation.T
+            with np.errstate(divide='ignore', invalid='ignore'):
+                x = np.where(ray[..., 2] > 0, ray[..., 0] / ray[..., 2], np.nan)
+                y = np.where(ray[..., 2] > 0, ray[..., 1] / ray[..., 2], np.nan)
+        else:
+            import cv2      # only a distorted lens needs OpenCV here
+            pts = np.stack([u.ravel(), v.ravel()], axis=-1).reshape(-1, 1, 2)
+            # Iterated to convergence: the default 5 steps leave ~0.1 px at the
+            # corners of a k1 = -0.25 webcam.
+            criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10)
+            if self.model == 'equidistant':
+                xy = cv2.fisheye.undistortPoints(pts, self.k, self.d, criteria=criteria)
+            else:
+                xy = cv2.undistortPoints(pts, self.k, self.d, criteria=criteria)
+            x, y = xy[:, 0, 0].reshape(u.shape), xy[:, 0, 1].reshape(u.shape)
+        return cam.fx * x + cam.cx, cam.fy * y + cam.cy
+
+    def from_pinhole(self, u, v):
+        """
+        Map ideal pinhole pixels to frame pixels: the inverse of :meth:`to_pinhole`.
+
+        What a renderer needs to draw a scene through this lens (OpenCV's
+        projectPoints and fisheye.distortPoints).
+        """
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=float), np.asarray(v, dtype=float))
+        if self.model == 'none':
+            return u, v
+        cam = self.pinhole
+        ray = cam.ray(u, v)
+        if self.model == 'rectified':
+            ray = ray @ self.rotation     # camera frame -> rectified frame
+            return cam.fx * ray[..., 0] / ray[..., 2] + cam.cx, \
+                cam.fy * ray[..., 1] / ray[..., 2] + cam.cy
+        import cv2
+        if self.model == 'equidistant':
+            pts = np.ascontiguousarray(ray[..., :2]).reshape(-1, 1, 2)   # cv2 misreads a view
+            uv = cv2.fisheye.distortPoints(pts, self.k, self.d)[:, 0]
+        else:
+            uv, _ = cv2.projectPoints(ray.reshape(-1, 3), np.zeros(3), np.zeros(3),
+                                      self.k, self.d)
+            uv = uv[:, 0]
+        return uv[:, 0].reshape(u.shape), uv[:, 1].reshape(u.shape)

@@ -1,0 +1,312 @@
+# Copyright 2026 The input_shaper_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The payload's top face with a marker on it, as a camera sees it (no ROS).
+
+The face is a light square, the marker's black square of side
+``marker_size_m`` in its middle with a quiet zone of ``margin_cells``
+marker cells around it. It hangs at the rope's end, perpendicular to the
+rope (tilting with the swing) and turned by ``yaw`` about it
+(:func:`marker_pose`). :class:`MarkerRenderer` draws it by a supersampled
+perspective warp of the marker's image (OpenCV) over a floor (plain, or a
+textured one with objects on it, passing under the travelling trolley),
+blurs it by the lens PSF, takes it through the lens
+(:class:`crane_sim.lens.Lens`, by remap) and adds noise: a real image for
+the marker tracker to read. :class:`LabCamera` is the lab scene's camera
+that the simulated camera nodes embed: frames of the crane's state.
+"""
+import numpy as np
+
+from .camera import payload_in_camera, PinholeCamera
+from .lens import Lens
+from .marker_tracker import marker_corners_3d, marker_dictionary
+
+__all__ = ['LabCamera', 'MarkerRenderer', 'marker_pose']
+
+#: Sub-frames an exposure is integrated from.
+EXPOSURE_STEPS = 8
+
+#: The lab scene's camera: a 640x480 webcam, f = 500 px, and its lens (plumb_bob D).
+LAB_CAMERA = PinholeCamera(640, 480, 500.0, 500.0, 319.5, 239.5)
+LAB_LENS_DISTORTION = (-0.25, 0.07, 0.0, 0.0, 0.0)
+
+#: Size of a floor texture pixel, m; the texture covers 8 m x 8 m.
+FLOOR_TEXEL_M = 0.004
+_FLOOR_TEXELS = 2000
+
+
+def _floor_texture(rng, level):
+    """Return a floor (float32 grey levels around `level`): mottled, with boxes on it."""
+    import cv2
+    n = _FLOOR_TEXELS
+    tex = np.zeros((n, n), np.float32)
+    for scale, amplitude in ((200, 18.0), (40, 10.0), (8, 6.0)):
+        coarse = rng.standard_normal((n // scale + 2,) * 2).astype(np.float32)
+        tex += amplitude * cv2.resize(coarse, (n, n), interpolation=cv2.INTER_CUBIC)
+    tex += level
+    for _ in range(60):                 # boxes and sheets, lighter and darker than the floor
+        w, h = rng.integers(40, 160, 2)
+        x, y = rng.integers(0, n - 160, 2)
+        tex[y:y + h, x:x + w] = rng.uniform(max(level - 40, 5), min(level + 80, 250))
+    return np.clip(tex, 0.0, 255.0)
+
+
+def marker_pose(length, swing_x, swing_y, yaw=0.0, suspension_point=None):
+    """
+    Return the marker's centre (3,) and rotation (3x3), camera frame, at the rope's end.
+
+    The marker's z axis points up the rope (to the camera above), its x
+    axis is the bridge axis turned by `yaw` about the rope.
+    `suspension_point`: where the rope hangs from (default the camera centre).
+    """
+    centre = payload_in_camera(length, swing_x, swing_y)
+    if suspension_point is not None:
+        centre = centre + np.asarray(suspension_point, dtype=float)
+
+    def rot(axis, a):
+        c, s = np.cos(a), np.sin(a)
+        i, j = [k for k in range(3) if k != axis]
+        m = np.eye(3)
+        m[i, i], m[i, j], m[j, i], m[j, j] = c, -s, s, c
+        return m if axis != 1 else m.T       # right-handed about y
+    # Ry(sx) Rx(-sy) takes the optical axis onto the rope (payload_in_camera's
+    # angles); Rx(pi) turns the marker's face up the rope.
+    return centre, rot(1, swing_x) @ rot(0, -swing_y) @ rot(2, yaw) @ rot(0, np.pi)
+
+
+class MarkerRenderer:
+    """
+    Renders grey frames of the payload's top face with its marker on a floor.
+
+    Parameters
+    ----------
+    camera : PinholeCamera
+        The ideal camera (with `lens`: its ``pinhole``).
+    marker_size_m : float
+        Side of the marker's black square.
+    marker_id : int
+    dictionary : str
+        OpenCV dictionary name.
+    margin_cells : int
+        Light quiet zone around the marker, in marker cells (the face's edge).
+    noise_std : float
+        Gaussian pixel noise, grey levels.
+    seed : int or None
+    floor_level, face_level, ink_level : float
+        Grey levels of the floor, the face and the marker's black.
+    psf_sigma_px : float
+        Gaussian lens blur.
+    lens : crane_sim.lens.Lens, optional
+        Frames are taken through it (distorted as the real lens would).
+    floor_depth_m : float or None
+        A textured floor this far below the camera (seeded by `seed`):
+        mottled concrete with boxes on it; None: a plain floor.
+
+    """
+
+    _CELL_PX = 16           # texture pixels per marker cell
+    _SUPERSAMPLE = 4
+
+    def __init__(self, camera, marker_size_m=0.06, marker_id=0, dictionary='DICT_4X4_50',
+                 margin_cells=1, noise_std=2.0, seed=None, floor_level=60.0,
+                 face_level=220.0, ink_level=25.0, psf_sigma_px=0.5, lens=None,
+                 floor_depth_m=None):
+        import cv2
+        self.camera = camera if lens is None else lens.pinhole
+        self.marker_size_m = float(marker_size_m)
+        self.noise_std = float(noise_std)
+        self.floor_level = float(floor_level)
+        self.psf_sigma_px = float(psf_sigma_px)
+        self._rng = np.random.default_rng(seed)
+        d = marker_dictionary(dictionary)
+        cells = d.markerSize + 2                        # the black border is one cell
+        side = cells * self._CELL_PX
+        marker = cv2.aruco.generateImageMarker(d, int(marker_id), side, borderBits=1)
+        pad = int(margin_cells) * self._CELL_PX
+        tex = np.full((side + 2 * pad,) * 2, face_level, np.float32)
+        tex[pad:pad + side, pad:pad + side] = np.where(marker > 127, face_level, ink_level)
+        self._texture = tex
+        self._face_m = self.marker_size_m * (cells + 2 * int(margin_cells)) / cells
+        n = tex.shape[0]
+        self._texture_corners = np.float32([[-0.5, -0.5], [n - 0.5, -0.5],
+                                            [n - 0.5, n - 0.5], [-0.5, n - 0.5]])
+        self._floor = None
+        if floor_depth_m is not None:
+            self._floor = (float(floor_depth_m), _floor_texture(self._rng, self.floor_level))
+        self._maps = None
+        if lens is not None and lens.model != 'none':
+            # Each frame pixel shows what the ideal camera sees along its ray.
+            cam = self.camera
+            u, v = np.meshgrid(np.arange(cam.width, dtype=float),
+                               np.arange(cam.height, dtype=float))
+            pu, pv = lens.to_pinhole(u, v)
+            self._maps = (np.nan_to_num(pu, nan=-1e4).astype(np.float32),
+                          np.nan_to_num(pv, nan=-1e4).astype(np.float32))
+
+    def face_corners(self, centre, rotation):
+        """Return the face's corners (4, 3), camera frame, in the marker's corner order."""
+        return np.asarray(centre, float) + marker_corners_3d(self._face_m) @ \
+            np.asarray(rotation, float).T
+
+    def floor(self, travel=(0.0, 0.0)):
+        """Return the floor the camera sees with the crane at `travel` (bridge, trolley, m)."""
+        import cv2
+        cam = self.camera
+        if self._floor is None:
+            return np.full((cam.height, cam.width), self.floor_level, np.float32)
+        depth, tex = self._floor
+        # Texture pixel of frame pixel (u, v): floor point ((u - cx) / fx * depth + bridge, ...).
+        scale_u, scale_v = depth / cam.fx / FLOOR_TEXEL_M, depth / cam.fy / FLOOR_TEXEL_M
+        centre = (tex.shape[1] - 1) / 2.0, (tex.shape[0] - 1) / 2.0
+        to_texture = np.array([
+            [scale_u, 0.0, centre[0] + travel[0] / FLOOR_TEXEL_M - cam.cx * scale_u],
+            [0.0, scale_v, centre[1] + travel[1] / FLOOR_TEXEL_M - cam.cy * scale_v]])
+        return cv2.warpAffine(tex, to_texture, (cam.width, cam.height),
+                              flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                              borderMode=cv2.BORDER_REFLECT)
+
+    def scene(self, poses, travel=(0.0, 0.0)):
+        """
+        Return the noise-free frame (float32), the face at each of `poses` averaged.
+
+        `poses` is a list of (centre, rotation): several, over an exposure,
+        draw its motion blur. `travel`: the crane's (bridge, trolley)
+        position, m, which moves the textured floor under the camera.
+        """
+        import cv2
+        cam = self.camera
+        acc = np.zeros((cam.height, cam.width), np.float32)
+        floor = self.floor(travel)
+        for centre, rotation in poses:
+            img = floor.copy()
+            corners = self.face_corners(centre, rotation)
+            if np.all(corners[:, 2] > 1e-3):
+                self._draw_face(img, cam.project(corners))
+            acc += img
+        acc /= max(len(poses), 1)
+        if self.psf_sigma_px > 0:
+            acc = cv2.GaussianBlur(acc, (0, 0), self.psf_sigma_px)
+        if self._maps is not None:
+            acc = cv2.remap(acc, *self._maps, cv2.INTER_LINEAR,
+                            borderMode=cv2.BORDER_CONSTANT, borderValue=self.floor_level)
+        return acc
+
+    def render(self, poses, travel=(0.0, 0.0)):
+        """Return one uint8 frame of `poses` (see :meth:`scene`), with noise."""
+        img = self.scene(poses, travel)
+        if self.noise_std > 0:
+            img += self._rng.standard_normal(img.shape, dtype=np.float32) * self.noise_std
+        img += 0.5
+        np.clip(img, 0.0, 255.0, out=img)
+        return img.astype(np.uint8)
+
+    def _draw_face(self, img, corners_px):
+        """Warp the face's texture onto `img` at `corners_px` (4, 2), supersampled."""
+        import cv2
+        h, w = img.shape
+        u0 = max(int(np.floor(corners_px[:, 0].min())) - 1, 0)
+        u1 = min(int(np.ceil(corners_px[:, 0].max())) + 2, w)
+        v0 = max(int(np.floor(corners_px[:, 1].min())) - 1, 0)
+        v1 = min(int(np.ceil(corners_px[:, 1].max())) + 2, h)
+        if u0 >= u1 or v0 >= v1:
+            return
+        f = self._SUPERSAMPLE
+        # Sub-pixel i of the window is at frame coordinate u0 - 0.5 + (i + 0.5) / f.
+        to_window = np.array([[f, 0.0, (0.5 - u0) * f - 0.5],
+                              [0.0, f, (0.5 - v0) * f - 0.5], [0.0, 0.0, 1.0]])
+        homography = to_window @ cv2.getPerspectiveTransform(
+            self._texture_corners, np.float32(corners_px))
+        size = ((u1 - u0) * f, (v1 - v0) * f)
+        face = cv2.warpPerspective(self._texture, homography, size, flags=cv2.INTER_LINEAR,
+                                   borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
+        cover = cv2.warpPerspective(np.ones_like(self._texture), homography, size,
+                                    flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                                    borderValue=0.0)
+        face = cv2.resize(face, (u1 - u0, v1 - v0), interpolation=cv2.INTER_AREA)
+        cover = cv2.resize(cover, (u1 - u0, v1 - v0), interpolation=cv2.INTER_AREA)
+        patch = img[v0:v1, u0:u1]
+        patch *= 1.0 - cover
+        patch += face
+
+
+class LabCamera:
+    """
+    The lab scene's camera: a marker on the payload, a real lens, a floor, motion blur, noise.
+
+    Frames come from the crane's state (:meth:`render`), one per call; the
+    motion over the exposure is the swing interpolated from the state of
+    the previous frame, and the frame shows the exposure that ends at `t`.
+
+    Parameters
+    ----------
+    camera : PinholeCamera
+    lens_distortion : sequence of 5 floats
+        plumb_bob D (k1 k2 p1 p2 k3), published in :attr:`info_fields`.
+    marker_size_m, marker_id, dictionary, noise_std, seed, floor_depth_m
+        As :class:`MarkerRenderer` (``floor_depth_m`` 0: a plain floor).
+    exposure_s : float
+        Exposure time; 0 for none.
+    turn_rate : float
+        The payload turns about the rope at this rate, rad/s.
+    camera_offset_m : float
+        The camera this far beside the suspension point, along +x.
+    payload_offset_m : float
+        The marker's distance beyond the hoist length.
+
+    Raises
+    ------
+    ValueError
+        A lens or a dictionary that cannot be used, with the one-line reason.
+
+    """
+
+    def __init__(self, camera, lens_distortion, marker_size_m=0.08, marker_id=0,
+                 dictionary='DICT_4X4_50', noise_std=2.0, seed=None, floor_depth_m=2.5,
+                 exposure_s=1.0 / 60.0, turn_rate=0.2, camera_offset_m=0.0,
+                 payload_offset_m=0.0):
+        info = camera.camera_info_fields()
+        info['d'] = [float(x) for x in lens_distortion]
+        self.info_fields = info
+        lens = Lens.from_camera_info(info['width'], info['height'], info['distortion_model'],
+                                     info['d'], info['k'], info['r'], info['p'])
+        self.renderer = MarkerRenderer(camera, marker_size_m, marker_id, dictionary,
+                                       noise_std=noise_std, seed=seed, lens=lens,
+                                       floor_depth_m=floor_depth_m or None)
+        self.suspension_point = np.array([-float(camera_offset_m), 0.0, 0.0])
+        self.exposure_s = float(exposure_s)
+        self.turn_rate = float(turn_rate)
+        self.payload_offset_m = float(payload_offset_m)
+        self._previous = None       # (t, hoist, swing_x, swing_y) of the last frame
+
+    def poses(self, t, hoist, swing_x, swing_y):
+        """Return the marker's poses over the exposure that ends at `t` (s)."""
+        now = np.array([hoist, swing_x, swing_y], dtype=float)
+        rate = np.zeros(3)
+        if self.exposure_s > 0 and self._previous is not None and t > self._previous[0]:
+            rate = (now - np.array(self._previous[1:])) / (t - self._previous[0])
+        steps = EXPOSURE_STEPS if rate.any() else 1
+        out = []
+        for i in range(steps):
+            back = self.exposure_s * (1.0 - (i + 0.5) / steps) if steps > 1 else 0.0
+            length, x, y = now - rate * back
+            out.append(marker_pose(length + self.payload_offset_m, x, y,
+                                   self.turn_rate * (t - back), self.suspension_point))
+        return out
+
+    def render(self, t, hoist, swing_x, swing_y, travel=(0.0, 0.0)):
+        """Return the grey frame (uint8) of the exposure ending at `t`, the crane at `travel`."""
+        img = self.renderer.render(self.poses(t, hoist, swing_x, swing_y), travel)
+        self._previous = (float(t), float(hoist), float(swing_x), float(swing_y))
+        return img
