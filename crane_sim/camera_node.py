@@ -22,8 +22,19 @@ With ``trigger: state`` it renders the first joint state whose stamp reaches
 each frame time (stamps every 1 / frame_rate_hz of the crane's time): lockstep
 with a simulator stepping faster than real time, independent of how /clock
 and joint_states interleave, so sweeps are repeatable. Either way it
-publishes ``camera/camera_info`` and ``camera/image_raw`` (mono8), both
-stamped with the rendered state's stamp.
+publishes ``camera/camera_info`` and ``camera/image_raw``, both stamped with
+the rendered state's stamp.
+
+``scene: clean`` (the default) draws the bright payload sphere in mono8.
+``scene: lab`` draws what a real rig's camera sees of a payload carrying a
+marker (`crane_sim.marker_scene`): the marker on the payload's top face,
+tilting with the swing and turning slowly about the rope, through a
+plumb_bob lens (``lens_distortion``, published in camera_info), over a
+textured floor ``floor_depth_m`` below that passes under as the crane
+travels, blurred by
+the motion over ``exposure_s`` (the swing interpolated from the previous
+frame's state), with noise, sent as ``encoding`` (bgr8 by default), the
+camera ``camera_offset_m`` beside the suspension point along x.
 
 A double pendulum's joint_states (``hook_swing_x``, ``hook_swing_y``) also
 draw the hook at the hoist length, in front of the payload, which then
@@ -34,6 +45,8 @@ import sys
 
 from crane_sim.camera import (OPTICAL_FRAME, payload_below_hook, payload_in_camera,
                               PayloadRenderer, PinholeCamera)
+from crane_sim.image_formats import encode_image, ENCODINGS
+from crane_sim.marker_scene import LAB_LENS_DISTORTION, LabCamera
 from input_shaper_ros.parameter_table import Param, ParameterTable
 from input_shaper_ros.ros_main import declare_table, spin_node
 from input_shaper_ros.stamps import stamp_ns
@@ -88,6 +101,28 @@ CAMERA_PARAMETERS = ParameterTable((
           start_only=True),
     Param('image_qos', 'sensor_data', IMAGE_QOS_HELP, kind='string',
           choices=tuple(sorted(IMAGE_QOS)), start_only=True, ros_range=False),
+    Param('scene', 'clean', "'clean': the bright sphere, mono8; 'lab': a marker on the "
+          'payload through a real lens, in colour.', kind='string', choices=('clean', 'lab'),
+          start_only=True, ros_range=False),
+    Param('encoding', '', "Image encoding sent; '' = the scene's (clean mono8, lab bgr8).",
+          kind='string', choices=('',) + tuple(ENCODINGS), start_only=True, ros_range=False),
+    Param('marker_dictionary', 'DICT_4X4_50', 'OpenCV dictionary of the marker (lab).',
+          kind='string', start_only=True),
+    Param('marker_id', 0, 'Id of the marker on the payload (lab).', 0, 1 << 20, kind='int',
+          start_only=True),
+    Param('marker_size_m', 0.08, "Side of the marker's black square, m (lab).", 1e-3, 10.0,
+          start_only=True),
+    Param('marker_turn_rate', 0.2, 'How fast the payload turns about the rope, rad/s (lab).',
+          -10.0, 10.0, start_only=True),
+    Param('lens_distortion', list(LAB_LENS_DISTORTION), 'plumb_bob D of the lens (lab): '
+          'k1 k2 p1 p2 k3.', kind='double_array', start_only=True),
+    Param('camera_offset_m', 0.0, 'The camera this far beside the suspension point, along '
+          '+x, m (lab).', -5.0, 5.0, start_only=True),
+    Param('floor_depth_m', 2.5, 'A textured floor with boxes this far below the camera, m, '
+          'passing under as the crane travels (lab); 0 = a plain floor.', 0.0, 100.0,
+          start_only=True),
+    Param('exposure_s', 1.0 / 60.0, 'Exposure time, s (lab): the payload integrated over it, '
+          'the frame stamped at its end.', 0.0, 0.5, start_only=True),
 ), ints_as_doubles=True)
 
 
@@ -98,12 +133,27 @@ class PayloadCameraNode(Node):
         super().__init__('payload_camera', **kwargs)
         p = declare_table(self, CAMERA_PARAMETERS)       # ValueError: a bad -p, one line
         self.camera = PinholeCamera(p['width'], p['height'], p['fx'], p['fy'], p['cx'], p['cy'])
-        self.renderer = PayloadRenderer(self.camera, p['payload_radius_m'], p['noise_std'],
-                                        seed=None if p['seed'] < 0 else p['seed'])
+        seed = None if p['seed'] < 0 else p['seed']
+        self._lab = p['scene'] == 'lab'
+        self._encoding = p['encoding'] or ('bgr8' if self._lab else 'mono8')
         self._offset = p['payload_offset_m']
-        self._info = self._make_info(p['frame_id'])
+        if self._lab:
+            # A bad D or dictionary raises ValueError: the start's one-line refusal.
+            self.renderer = LabCamera(self.camera, p['lens_distortion'], p['marker_size_m'],
+                                      p['marker_id'], p['marker_dictionary'], p['noise_std'],
+                                      seed, p['floor_depth_m'], p['exposure_s'],
+                                      p['marker_turn_rate'], p['camera_offset_m'],
+                                      self._offset)
+            info = self.renderer.info_fields
+        else:
+            self.renderer = PayloadRenderer(self.camera, p['payload_radius_m'], p['noise_std'],
+                                            seed=seed)
+            info = self.camera.camera_info_fields()
+        self._info = CameraInfo(**info)
+        self._info.header.frame_id = p['frame_id']
         self._frame_id = p['frame_id']
         self._state = None          # (stamp msg, hoist, swing_x, swing_y, hook swing or None)
+        self._travel = (0.0, 0.0)   # bridge, trolley of the newest state (the floor moves)
         self._rendered_stamp = None
         qos = image_qos(p['image_qos'])
         self._image_pub = self.create_publisher(Image, 'camera/image_raw', qos)
@@ -114,11 +164,6 @@ class PayloadCameraNode(Node):
         self._by_state = p['trigger'] == 'state'
         if not self._by_state:
             self.create_timer(1.0 / p['frame_rate_hz'], self._on_timer)
-
-    def _make_info(self, frame_id):
-        info = CameraInfo(**self.camera.camera_info_fields())
-        info.header.frame_id = frame_id
-        return info
 
     def _on_state(self, msg):
         try:
@@ -132,6 +177,7 @@ class PayloadCameraNode(Node):
         if stamp.sec == 0 and stamp.nanosec == 0:
             stamp = self.get_clock().now().to_msg()
         self._state = (stamp, *state)
+        self._travel = (pos.get('bridge', 0.0), pos.get('trolley', 0.0))
         if self._by_state:
             t = stamp_ns(stamp)
             if self._next_frame_ns is None:
@@ -148,14 +194,20 @@ class PayloadCameraNode(Node):
             return
         stamp, hoist, sx, sy, hook_swing = self._state
         self._rendered_stamp = stamp
-        if hook_swing is None:
+        if self._lab:
+            img = self.renderer.render(stamp_ns(stamp) * 1e-9, hoist, sx, sy, self._travel)
+        elif hook_swing is None:
             img = self.renderer.render(payload_in_camera(hoist + self._offset, sx, sy))
         else:
             hook = payload_in_camera(hoist, *hook_swing)
             img = self.renderer.render(payload_below_hook(hook, self._offset, sx, sy), hook)
-        msg = Image(height=img.shape[0], width=img.shape[1], encoding='mono8',
-                    is_bigendian=0, step=img.shape[1])
-        msg.data = array.array('B', img.tobytes())  # array.array skips per-byte checks
+        if self._encoding == 'mono8':
+            step, data = img.shape[1], img.tobytes()
+        else:
+            step, data = encode_image(img, self._encoding)
+        msg = Image(height=img.shape[0], width=img.shape[1], encoding=self._encoding,
+                    is_bigendian=0, step=step)
+        msg.data = array.array('B', data)  # array.array skips per-byte checks
         msg.header.stamp = stamp
         msg.header.frame_id = self._frame_id
         self._info.header.stamp = stamp

@@ -27,7 +27,7 @@ in      ``sim/schedule``         std_msgs/Float64MultiArray      [run_until, cam
 out     ``joint_states``         sensor_msgs/JointState          bridge, trolley (m), hoist
                                                                  (cable m), payload_swing_x/y
                                                                  (rad) [+ hook_swing_x/y]
-out     ``camera/image_raw``     sensor_msgs/Image (mono8)       embedded camera
+out     ``camera/image_raw``     sensor_msgs/Image (mono8, bgr8) embedded camera
 out     ``camera/camera_info``   sensor_msgs/CameraInfo
 out     ``/clock``               rosgraph_msgs/Clock             when ``publish_clock``
 out     ``sim/executed``         std_msgs/Float64MultiArray      what a schedule ran (below)
@@ -116,6 +116,9 @@ CRANE_PARAMETERS = ParameterTable((
           ros_range=False),
     Param('image_qos', 'sensor_data', IMAGE_QOS_HELP, kind='string',
           choices=tuple(sorted(IMAGE_QOS)), start_only=True),
+    Param('camera_scene', 'clean', "'clean': payload_camera's clean scene (160x120 mono8); "
+          "'lab': its lab scene (640x480 bgr8, a marker on the payload, a real lens).",
+          kind='string', choices=('clean', 'lab'), start_only=True, ros_range=False),
     Param('event_timeout_s', 0.5, 'Wall time to wait at an event tick for the command', 0.0,
           60.0),
 ), ints_as_doubles=True, others=())
@@ -172,22 +175,28 @@ class CraneNode(Node):
     # -------------------------------------------------------------- callbacks
     def _make_camera(self):
         self.renderer = None
+        self._lab = self.p('camera_scene') == 'lab'
         if not self.p('camera_enabled'):
             return
         from .camera import PayloadRenderer, PinholeCamera, OPTICAL_FRAME
         seed = int(self.p('camera_seed'))
-        self.camera = PinholeCamera()
-        self.renderer = PayloadRenderer(self.camera, noise_std=float(self.p('camera_noise_std')),
-                                        seed=None if seed < 0 else seed)
+        seed = None if seed < 0 else seed
+        noise = float(self.p('camera_noise_std'))
+        if self._lab:
+            from .marker_scene import LabCamera, LAB_CAMERA, LAB_LENS_DISTORTION
+            self.camera = LAB_CAMERA
+            self.renderer = LabCamera(LAB_CAMERA, LAB_LENS_DISTORTION, noise_std=noise,
+                                      seed=seed)
+            fields = self.renderer.info_fields
+        else:
+            self.camera = PinholeCamera()
+            self.renderer = PayloadRenderer(self.camera, noise_std=noise, seed=seed)
+            fields = self.camera.camera_info_fields()
         self.frame_id = OPTICAL_FRAME
-        self.info = self._camera_info()
-
-    def _camera_info(self):
-        info = CameraInfo()
-        for key, value in self.camera.camera_info_fields().items():
-            setattr(info, key, value)
-        info.header.frame_id = self.frame_id
-        return info
+        self.info = CameraInfo()
+        for key, value in fields.items():
+            setattr(self.info, key, value)
+        self.info.header.frame_id = self.frame_id
 
     def _on_params(self, values):
         # (checked by CRANE_PARAMETERS; rclpy has refused the start-only ones.)
@@ -282,15 +291,23 @@ class CraneNode(Node):
         self.js_pub.publish(msg)
 
     def _publish_frame(self, t):
-        # A double pendulum's hook hangs in view, in front of the payload.
-        hook = self.crane.hook_offset() if self.crane.params.double else None
-        img = self.renderer.render(self.crane.payload_offset(), hook)
         msg = Image()
+        if not self._lab:
+            # A double pendulum's hook hangs in view, in front of the payload.
+            hook = self.crane.hook_offset() if self.crane.params.double else None
+            img = self.renderer.render(self.crane.payload_offset(), hook)
+            msg.encoding, msg.step, data = 'mono8', img.shape[1], img.tobytes()
+        else:           # the lab: the marker on the payload (the hook is not drawn)
+            s = self.crane.state
+            img = self.renderer.render(t, *self.crane.payload_swing(), travel=(s.x, s.y))
+            from .image_formats import encode_image
+            msg.encoding = 'bgr8'
+            msg.step, data = encode_image(img, 'bgr8')
         msg.header.stamp = self._stamp(t)
         msg.header.frame_id = self.frame_id
         msg.height, msg.width = img.shape
-        msg.encoding, msg.is_bigendian, msg.step = 'mono8', 0, img.shape[1]
-        msg.data = img.tobytes()
+        msg.is_bigendian = 0
+        msg.data = data
         self.img_pub.publish(msg)
         self.info.header.stamp = msg.header.stamp
         self.info_pub.publish(self.info)

@@ -36,14 +36,15 @@ from .rig import Rig
 DEMO_SHAPERS = ('zv', 'um_zv', 'sna_si:negative_amplitude=0.5,insensitivity=0.5')
 
 
-def run_demo(length, shapers, log, record=None):
+def run_demo(length, shapers, log, record=None, scene='clean'):
     """
     Run the moves on one rig; return [(label, spec or None, amplitude m, samples, t0)].
 
-    With `record` (an ``.mcap`` path) every topic of the loop is recorded.
+    With `record` (an ``.mcap`` path) every topic of the loop is recorded;
+    `scene` is the camera's (see :class:`crane_sim.rig.Rig`).
     """
     results = []
-    with Rig(log=log, record=record) as rig:
+    with Rig(log=log, record=record, scene=scene) as rig:
         for label, spec in [('unshaped', None)] + [(s, parse_spec(s)) for s in shapers]:
             log(f'crane-demo: {label} move at L = {length:.3f} m')
             rig.configure(UNSHAPED_PARAMETERS if spec is None else spec.node_parameters(),
@@ -99,6 +100,9 @@ def main(argv=None):
                     help='ZV from 0.74 Hz with shaper_tuner on: the loop converging over '
                          '--moves moves (default length 1.2 m)')
     ap.add_argument('--moves', type=int, default=4, help='moves with --auto-tune (default 4)')
+    ap.add_argument('--scene', choices=('clean', 'lab'), default='clean',
+                    help="the camera's scene: clean (default) or lab (a marker on the payload "
+                         'through a real lens)')
     try:
         args = ap.parse_args(argv)
     except SystemExit as exc:
@@ -120,7 +124,7 @@ def main(argv=None):
         shapers = args.shaper or list(DEMO_SHAPERS)
         for spec in shapers:
             parse_spec(spec)
-        results = run_demo(args.length, shapers, log, record=args.record)
+        results = run_demo(args.length, shapers, log, record=args.record, scene=args.scene)
     except ExperimentError as exc:
         print(f'crane-demo: error: {exc}', file=sys.stderr)
         return 1

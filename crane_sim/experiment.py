@@ -199,6 +199,9 @@ def _parser():
     ap.add_argument('--hoist', type=float, metavar='TO',
                     help='each move hoists the cable from the length to TO m while it travels; '
                          'the residual is measured at TO')
+    ap.add_argument('--scene', choices=('clean', 'lab'), default='clean',
+                    help="the camera's scene: clean (default, the paper's sweep) or lab "
+                         '(a marker on the payload through a real lens, 640x480 colour)')
     return ap
 
 
@@ -226,13 +229,17 @@ def main(argv=None):
                                         or args.hoist is not None):
             raise ExperimentError('--rigging-length runs single moves: it does not '
                                   'combine with --moves, --auto-tune or --hoist')
+        if args.rigging_length > 0 and args.scene != 'clean':
+            raise ExperimentError('--scene lab draws no hook: a double pendulum needs '
+                                  '--scene clean')
     except ExperimentError as exc:
         print(f'crane-experiment: error: {exc}', file=sys.stderr)
         return 2
     session = args.auto_tune or args.moves > 1 or args.hoist is not None
     try:
         with Rig(rigging_length=args.rigging_length, hook_mass=args.hook_mass,
-                 payload_mass=args.payload_mass, record=_bag_path(args.record)) as rig:
+                 payload_mass=args.payload_mass, record=_bag_path(args.record),
+                 scene=args.scene) as rig:
             if session:     # moves in a row, the tuner, hoisting: crane_sim.tuning_session
                 from .tuning_session import run_session
                 rows = run_session(rig, [(s, args.auto_tune) for s in specs], args.lengths,

@@ -92,6 +92,10 @@ class Rig:
     node_params : sequence of str
         ``name:=value`` settings given to every node process (after its own);
         a node ignores one it does not declare.
+    scene : str
+        The camera's scene: ``clean`` (the bright sphere) or ``lab`` (a
+        marker on the payload, a real lens; the tracker then tracks the
+        marker). See :mod:`crane_sim.camera_node`.
 
     """
 
@@ -99,7 +103,7 @@ class Rig:
                  velocity=MOVE_VELOCITY, log=None, startup_timeout=30.0, chunk_frames=60,
                  record_truth=False, camera_seed=1, rigging_length=0.0,
                  hook_mass=CraneParams.hook_mass, payload_mass=CraneParams.payload_mass,
-                 record=None, node_params=()):
+                 record=None, node_params=(), scene='clean'):
         self.ns = namespace or f'/crane_experiment_{os.getpid()}'
         self.camera_rate_hz = float(camera_rate_hz)
         self.velocity = float(velocity)
@@ -114,6 +118,7 @@ class Rig:
         self._mode2_set = False   # whether the shaper node was last given a second factor
         self.record = record      # an .mcap path: every topic of the loop is recorded there
         self.node_params = tuple(node_params)
+        self.scene = str(scene)
         self.recorder = None
         self.procs = []           # NodeProcess of each node (PROCESS_NAMES, then any added)
         self.node = None
@@ -151,11 +156,13 @@ class Rig:
                       'max_step_s:=0.005', 'event_timeout_s:=1.0', 'image_qos:=reliable',
                       f'rigging_length_m:={self.rigging_length}',
                       f'hook_mass_kg:={self.hook_mass}', f'payload_mass_kg:={self.payload_mass}',
-                      remaps=['cmd_vel:=cmd_vel_shaped'])
-        # Lossless camera path: every frame of a move is measured.
+                      f'camera_scene:={self.scene}', remaps=['cmd_vel:=cmd_vel_shaped'])
+        # Lossless camera path: every frame of a move is measured. In the lab the
+        # tracker reads the marker the crane's camera draws (its defaults match).
         self.add_node('payload_tracker', 'crane_sim.tracker_node',
                       'use_sim_time:=true', 'image_qos:=reliable',
-                      f'payload_offset_m:={self.rigging_length}')
+                      f'payload_offset_m:={self.rigging_length}',
+                      *(['target:=marker'] if self.scene == 'lab' else []))
         self.add_node('input_shaper', 'input_shaper_ros.shaper_node',
                       'use_sim_time:=true', 'publish_rate_hz:=1000.0', 'input_timeout_s:=1000.0',
                       # retunes happen with the velocity held between runs; the crane samples

@@ -16,14 +16,23 @@
 ``payload_tracker``: payload position and swing from camera frames alone.
 
 Thin rclpy adapter over `crane_sim.tracker`. Per ``camera/image_raw`` frame
-(with the K of ``camera/camera_info``) it publishes ``payload/position``
+(any encoding of `crane_sim.image_formats`; with ``image_transport:
+compressed`` a CompressedImage on ``camera/image_raw/compressed``), through
+the lens of ``camera/camera_info`` (`crane_sim.lens`), it publishes ``payload/position``
 (PointStamped, camera frame, metres) and ``payload/swing`` (Vector3Stamped:
 x, y = swing angles in rad, z = distance used, m), stamped with the frame's
 stamp. The only other input is the hoist length from ``joint_states``, the
 range to the payload (the encoder a real crane has). Frames without a
-payload publish nothing; they are counted on ``/diagnostics``.
+payload, frames it cannot read (``bad_image``) and frames under a
+camera_info it cannot use (``bad_camera_info``) publish nothing; they are
+counted on ``/diagnostics`` with the last reason.
 
-A double pendulum's hook, if in view (a sphere darker than the floor, in
+With ``target: marker`` it tracks an ArUco / AprilTag marker instead
+(`crane_sim.marker_tracker`): ``payload/position`` is the marker's centre.
+The range is the hoist length from ``suspension_point`` (the camera centre
+by default), and the swing is measured about it.
+
+A double pendulum's hook (blob target), if in view (a sphere darker than the floor, in
 front of the payload), is located too and published on ``hook/position``
 (PointStamped, camera frame, at the hoist length's range); the payload is
 then placed on its ray ``payload_offset_m`` (the rigging) from the hook.
@@ -33,21 +42,71 @@ from collections import Counter, deque
 import sys
 import time
 
-from crane_sim.camera import payload_below_hook, PinholeCamera, swing_from_payload
+from crane_sim.camera import payload_below_hook, swing_from_payload
 from crane_sim.camera_node import IMAGE_QOS, image_qos, IMAGE_QOS_HELP, QOS
-from crane_sim.tracker import PayloadTracker
+from crane_sim.image_formats import (colour_mask_image, compressed_array, image_array,
+                                     UnreadableImage)
+from crane_sim.lens import Lens, UnusableCameraModel
+from crane_sim.marker_tracker import marker_dictionary, MARKER_FAILURES, MarkerTracker
+from crane_sim.swing_gate import SwingGate
+from crane_sim.tracker import FAILURE_REASONS, PayloadTracker
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Vector3Stamped
+from input_shaper_ros.design_worker import one_line
 from input_shaper_ros.parameter_table import Param, ParameterTable
 from input_shaper_ros.ros_main import declare_table, spin_node
 from input_shaper_ros.stamps import stamp_ns as _ns
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from sensor_msgs.msg import CameraInfo, Image, JointState
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image, JointState
+
+
+def _check_dictionary(name, value):
+    try:
+        marker_dictionary(value)
+    except ValueError as exc:
+        return None, str(exc)
+    return value, None
+
+
+def _check_colour(name, value):
+    if not any(value):
+        return value, None          # [] or all zeros: brightness, no colour
+    limits = (180, 255, 255) * 2
+    if len(value) != 6 or not all(0 <= v <= hi for v, hi in zip(value, limits)):
+        return None, (f'{name} must be 6 numbers h_low s_low v_low h_high s_high v_high '
+                      f'(H 0-180, S and V 0-255; all 0 = off), got {value}')
+    return value, None
+
+
+def _check_point(name, value):
+    if len(value) != 3 or not all(np.isfinite(value)):
+        return None, f'{name} must be 3 finite numbers (x, y, z, m), got {value}'
+    return value, None
+
 
 #: Every parameter is taken at start and fixed after.
 TRACKER_PARAMETERS = ParameterTable((
+    Param('target', 'blob', "'blob': the bright payload; 'marker': an ArUco / AprilTag marker "
+          'on it.', kind='string', choices=('blob', 'marker'), start_only=True,
+          ros_range=False),
+    Param('marker_dictionary', 'DICT_4X4_50', 'OpenCV marker dictionary (target marker).',
+          kind='string', check=_check_dictionary, start_only=True),
+    Param('marker_id', -1, 'Marker to track; -1: the one marker in view.', -1, 1 << 20,
+          kind='int', start_only=True),
+    Param('marker_size_m', 0.08, "Side of the marker's black square, m.", 1e-3, 10.0,
+          start_only=True),
+    Param('blob_color', [0.0] * 6, 'Payload colour, OpenCV HSV: h_low s_low v_low h_high '
+          's_high v_high (H 0-180; h_low > h_high wraps); all 0 = by brightness.',
+          kind='double_array',
+          check=_check_colour, start_only=True),
+    Param('suspension_point', [0.0, 0.0, 0.0], 'Where the rope hangs from, camera optical '
+          'frame (x, y, z), m; the range and the swing are about it.', kind='double_array',
+          check=_check_point, start_only=True),
+    Param('outlier_gate_rad', 0.0, "Refuse a swing this far from the pendulum's prediction, "
+          'rad (counted as outliers); 0 = off. Wider than the trolley acceleration moves it '
+          'between frames.', 0.0, 1.0, start_only=True),
     Param('payload_radius_m', 0.03, 'Payload radius, m (range from apparent size).',
           start_only=True),
     Param('payload_offset_m', 0.0, 'Payload centre distance beyond the hoist length, m.',
@@ -67,7 +126,17 @@ TRACKER_PARAMETERS = ParameterTable((
     # The best-effort default reads reliable and best-effort cameras alike.
     Param('image_qos', 'sensor_data', IMAGE_QOS_HELP, kind='string',
           choices=tuple(sorted(IMAGE_QOS)), start_only=True, ros_range=False),
+    Param('image_transport', 'raw', "'raw': Image on camera/image_raw; 'compressed': "
+          'CompressedImage (jpeg, png) on camera/image_raw/compressed.', kind='string',
+          choices=('raw', 'compressed'), start_only=True, ros_range=False),
+    Param('image_is_rectified', False, 'Frames are rectified (image_rect): use camera_info '
+          'P and R, not K and D.', kind='bool', start_only=True),
 ), ints_as_doubles=True)
+
+#: Counters on /diagnostics: frames, their outcome, and why frames were lost.
+DIAGNOSTIC_COUNTS = ('frames', 'tracked', 'lost') + FAILURE_REASONS + MARKER_FAILURES + (
+    'outliers', 'bad_image', 'bad_camera_info', 'no_camera_info', 'internal_error',
+    'camera_info_refused')
 
 
 class PayloadTrackerNode(Node):
@@ -78,6 +147,11 @@ class PayloadTrackerNode(Node):
         self.p = declare_table(self, TRACKER_PARAMETERS)   # ValueError: a bad -p, one line
         self.tracker = None
         self._info_key = None
+        self._model_refusal = ''            # why the newest camera_info is not used
+        point = np.asarray(self.p['suspension_point'], dtype=float)
+        self._suspension = point if np.any(point) else None
+        self._frame_refusal = ''
+        self._gate = SwingGate(self.p['outlier_gate_rad']) if self.p['outlier_gate_rad'] else None
         self._pending = deque(maxlen=30)    # frames that came before any CameraInfo
         self._waiting = deque()             # (arrival, frame) newer than the newest hoist
         self._hoist = deque(maxlen=512)     # (stamp ns, length), in arrival order
@@ -89,7 +163,12 @@ class PayloadTrackerNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         camera_qos = image_qos(self.p['image_qos'])
         self.create_subscription(CameraInfo, 'camera/camera_info', self._on_info, camera_qos)
-        self.create_subscription(Image, 'camera/image_raw', self._on_image, camera_qos)
+        if self.p['image_transport'] == 'compressed':
+            # As image_transport: the raw topic's resolved name (remaps and all) + /compressed.
+            topic = self.resolve_topic_name('camera/image_raw') + '/compressed'
+            self.create_subscription(CompressedImage, topic, self._on_image, camera_qos)
+        else:
+            self.create_subscription(Image, 'camera/image_raw', self._on_image, camera_qos)
         if self.p['use_hoist_length']:
             self.create_subscription(JointState, 'joint_states', self._on_state, QOS)
         self.create_timer(self.p['diagnostics_period_s'], self._publish_diagnostics)
@@ -98,28 +177,43 @@ class PayloadTrackerNode(Node):
         self.create_timer(0.05, self._flush_waiting, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _on_info(self, msg):
-        key = (msg.width, msg.height, tuple(msg.k))
-        if not (msg.width > 0 and msg.height > 0 and len(msg.k) == 9
-                and all(np.isfinite(msg.k)) and msg.k[0] > 0 and msg.k[4] > 0):
-            self.get_logger().warn(f'refused a camera_info with no usable camera model: '
-                                   f'{msg.width}x{msg.height}, K {list(msg.k)}',
-                                   throttle_duration_sec=5.0)
-            return
+        key = (msg.width, msg.height, msg.distortion_model, tuple(msg.d), tuple(msg.k),
+               tuple(msg.r), tuple(msg.p))
         if key != self._info_key:
             self._info_key = key
-            cam = PinholeCamera.from_k(msg.width, msg.height, msg.k)
-            self.tracker = PayloadTracker(cam, self.p['payload_radius_m'],
-                                          min_contrast=self.p['min_contrast'],
-                                          min_area_px=self.p['min_area_px'],
-                                          payload_level=self.p['payload_level'],
-                                          hook_level=self.p['hook_level'],
-                                          hook_radius_m=self.p['hook_radius_m'])
+            try:
+                lens = Lens.from_camera_info(msg.width, msg.height, msg.distortion_model,
+                                             msg.d, msg.k, msg.r, msg.p,
+                                             self.p['image_is_rectified'])
+            except UnusableCameraModel as exc:
+                # Frames under a model we cannot use give no positions at all.
+                self.tracker, self._model_refusal = None, str(exc)
+            else:
+                self._model_refusal = ''
+                self.tracker = self._make_tracker(lens)
+        if self._model_refusal:
+            self.counts['camera_info_refused'] += 1
+            self.get_logger().warn(f'refused camera_info: {self._model_refusal}',
+                                   throttle_duration_sec=5.0)
         while self._pending:
             self._on_image(self._pending.popleft())
+
+    def _make_tracker(self, lens):
+        p = self.p
+        if p['target'] == 'marker':
+            return MarkerTracker(lens.pinhole, p['marker_size_m'], p['marker_dictionary'],
+                                 p['marker_id'], lens=lens)
+        return PayloadTracker(lens.pinhole, p['payload_radius_m'],
+                              min_contrast=p['min_contrast'], min_area_px=p['min_area_px'],
+                              payload_level=p['payload_level'], hook_level=p['hook_level'],
+                              hook_radius_m=p['hook_radius_m'], lens=lens,
+                              suspension_point=self._suspension)
 
     def _on_state(self, msg):
         if 'hoist' in msg.name and len(msg.position) == len(msg.name):
             length = msg.position[msg.name.index('hoist')]
+            if not np.isfinite(length):
+                return
             t = _ns(msg.header.stamp)
             self._hoist.append((t, length))
             while self._waiting and _ns(self._waiting[0][1].header.stamp) <= t:
@@ -140,6 +234,9 @@ class PayloadTrackerNode(Node):
 
     def _on_image(self, msg):
         if self.tracker is None:
+            if self._model_refusal:
+                self.counts['frames'] += 1
+                return self._fail('bad_camera_info', msg.header.stamp)
             if len(self._pending) == self._pending.maxlen:
                 self.counts['frames'] += 1
                 self._fail('no_camera_info', self._pending.popleft().header.stamp)
@@ -160,25 +257,56 @@ class PayloadTrackerNode(Node):
         while self._waiting and time.monotonic() - self._waiting[0][0] > 0.2:
             self._track(self._waiting.popleft()[1])
 
+    def _pixels(self, msg):
+        """Return the frame as the tracker's grey array; UnreadableImage says why not."""
+        colour = any(self.p['blob_color']) and self.p['target'] == 'blob'
+        if isinstance(msg, CompressedImage):
+            img = compressed_array(msg.format, msg.data, colour)
+        else:
+            img = image_array(msg.encoding, msg.width, msg.height, msg.step, msg.data,
+                              msg.is_bigendian, colour)
+        if colour:
+            img = colour_mask_image(img, self.p['blob_color'])
+        cam = self.tracker.camera
+        if img.shape != (cam.height, cam.width):
+            raise UnreadableImage(f'a {img.shape[1]}x{img.shape[0]} frame under a '
+                                  f'{cam.width}x{cam.height} camera_info')
+        return img
+
     def _track(self, msg):
         self.counts['frames'] += 1
-        cam = self.tracker.camera
-        if msg.encoding != 'mono8' or (msg.height, msg.width) != (cam.height, cam.width) \
-                or msg.step < msg.width or len(msg.data) != msg.height * msg.step:
+        try:
+            img = self._pixels(msg)
+        except UnreadableImage as exc:
+            self._frame_refusal = str(exc)
             return self._fail('bad_image', msg.header.stamp)
-        img = np.frombuffer(msg.data, np.uint8).reshape(msg.height, msg.step)[:, :msg.width]
+        try:
+            self._publish_tracked(msg, img)
+        except Exception as exc:    # a frame must never stop the tracker: counted, named
+            self._frame_refusal = f'{type(exc).__name__}: {one_line(exc)}'
+            self._fail('internal_error', msg.header.stamp)
+
+    def _publish_tracked(self, msg, img):
         hoist = self._range_at(_ns(msg.header.stamp))
         dist = None if hoist is None else hoist + self.p['payload_offset_m']
-        res, hook = self.tracker.locate_with_hook(img, range_m=dist, hook_range_m=hoist)
+        if isinstance(self.tracker, MarkerTracker):
+            res, hook = self.tracker.locate(img, range_m=dist,
+                                            suspension_point=self._suspension), None
+        else:
+            res, hook = self.tracker.locate_with_hook(img, range_m=dist, hook_range_m=hoist)
         if hook is not None:
             hook_msg = PointStamped(header=msg.header)
             hook_msg.point.x, hook_msg.point.y, hook_msg.point.z = hook.x, hook.y, hook.z
             self._hook_pub.publish(hook_msg)
         if res is None:
             return self._fail(self.tracker.last_failure, msg.header.stamp)
+        point = np.array([res.x, res.y, res.z])
+        length, sx, sy = swing_from_payload(point if self._suspension is None
+                                            else point - self._suspension)
+        if self._gate is not None and not self._gate.accept(_ns(msg.header.stamp) * 1e-9,
+                                                            length, sx, sy):
+            return self._fail('outliers', msg.header.stamp)
         self.counts['tracked'] += 1
-        point = [res.x, res.y, res.z]
-        length, sx, sy = swing_from_payload(point)
         if hook is not None and self.p['payload_offset_m'] > 0.0:
             # On its ray, the payload is the rigging's length from the hook: its exact range.
             point = payload_below_hook([hook.x, hook.y, hook.z], self.p['payload_offset_m'],
@@ -195,20 +323,25 @@ class PayloadTrackerNode(Node):
         self.counts[reason] += 1
         self.counts['lost'] += 1
         self._last_failure = (reason, _ns(stamp) * 1e-9)
-        self.get_logger().warn(f'payload not tracked ({reason}) in the frame at '
-                               f'{_ns(stamp) * 1e-9:.3f} s; {self.counts["lost"]} so far',
-                               throttle_duration_sec=2.0)
+        why = {'bad_image': self._frame_refusal, 'internal_error': self._frame_refusal,
+               'bad_camera_info': self._model_refusal}.get(reason)
+        self.get_logger().warn(f'payload not tracked ({reason}{": " + why if why else ""}) '
+                               f'in the frame at {_ns(stamp) * 1e-9:.3f} s; '
+                               f'{self.counts["lost"]} so far', throttle_duration_sec=2.0)
 
     def _publish_diagnostics(self):
         st = DiagnosticStatus(name=f'{self.get_name()}: payload', hardware_id='payload_camera')
         lost = self.counts['lost']
         st.level = DiagnosticStatus.OK if lost == 0 else DiagnosticStatus.WARN
         st.message = ('tracking' if lost == 0 else f'payload not found in {lost} frames')
-        keys = ('frames', 'tracked', 'lost', 'not_found', 'too_small', 'border',
-                'bad_image', 'no_camera_info')
-        st.values = [KeyValue(key=k, value=str(self.counts[k])) for k in keys]
+        if self._model_refusal:
+            st.level = DiagnosticStatus.ERROR
+            st.message = f'camera_info refused: {self._model_refusal}'
+        st.values = [KeyValue(key=k, value=str(self.counts[k])) for k in DIAGNOSTIC_COUNTS]
         st.values += [KeyValue(key='last_failure', value=self._last_failure[0]),
-                      KeyValue(key='last_failure_stamp', value=f'{self._last_failure[1]:.9f}')]
+                      KeyValue(key='last_failure_stamp', value=f'{self._last_failure[1]:.9f}'),
+                      KeyValue(key='frame_refusal', value=self._frame_refusal),
+                      KeyValue(key='camera_info_refusal', value=self._model_refusal)]
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(arr)

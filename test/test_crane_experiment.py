@@ -99,6 +99,8 @@ def test_aggregate_and_plot(tmp_path):
     (['--shaper', 'zv', '--lengths', '0.5', '--trials', '0'], 'trials'),
     (['--shaper', 'zv', '--lengths', 'x'], 'invalid float'),
     (['--shaper', 'zv', '--lengths', '0.5', '--plot', 'out.pdf'], '.png'),
+    (['--shaper', 'zv', '--lengths', '0.4', '--rigging-length', '0.2', '--scene', 'lab'],
+     'draws no hook'),
 ])
 def test_bad_input_gives_one_line_error_and_nonzero_exit(argv, text, capsys):
     assert main(argv) != 0
@@ -130,6 +132,19 @@ def test_cli_json_contract_on_a_small_sweep(tmp_path):
     assert zv_long[0]['theoretical_vibration'] == pytest.approx(49.07, abs=0.05)
     assert plot.stat().st_size > 10_000
     assert 'moves' in res.stderr                    # progress on stderr
+
+
+@pytest.mark.slow          # the lab camera: 640x480 colour frames, a lens, the marker
+def test_cli_lab_scene_measures_through_the_marker():
+    res = subprocess.run(
+        [sys.executable, '-m', 'crane_sim.experiment', '--scene', 'lab', '--shaper', 'zv',
+         '--lengths', str(DESIGN_LENGTH), '1.2', '--trials', '1', '--json'],
+        cwd=ROOT, capture_output=True, text=True, timeout=400)
+    assert res.returncode == 0, res.stderr[-2000:]
+    rows = json.loads(res.stdout)
+    assert len(rows) == 2
+    for r in rows:
+        assert abs(r['measured_vibration'] - r['theoretical_vibration']) < 2.0, r
 
 
 @pytest.mark.slow

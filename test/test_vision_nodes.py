@@ -24,10 +24,12 @@ import subprocess
 import time
 
 from crane_sim.camera import payload_in_camera, PinholeCamera, swing_from_payload
+from hypothesis import given, HealthCheck, settings, strategies as st
 from input_shaper_ros.node_processes import child_env, start_node
 from input_shaper_ros.stamps import set_stamp, stamp_ns
 import numpy as np
 import pytest
+from suite_size import size
 
 pytestmark = pytest.mark.ros
 
@@ -86,7 +88,8 @@ class Harness:
         self.ex = rclpy.executors.SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        self.JointState, self.Clock, self.WARN = JointState, Clock, DiagnosticStatus.WARN
+        self.JointState, self.Clock = JointState, Clock
+        self.WARN, self.ERROR = DiagnosticStatus.WARN, DiagnosticStatus.ERROR
         self.state_pub = self.node.create_publisher(JointState, 'joint_states', qos)
         self.clock_pub = self.node.create_publisher(Clock, '/clock', qos)
         self.images, self.positions, self.swings, self.diags = {}, {}, {}, []
@@ -401,17 +404,409 @@ def test_tracker_node_callbacks_in_process():
         assert np.linalg.norm([p.x, p.y, p.z]) == pytest.approx(1.2 + 0.1 * 5 / 6, abs=1e-12)
         assert node.counts['frames'] == node.counts['tracked'] == 2
         # Malformed input is counted and dropped; no callback raises.
-        node._on_info(CameraInfo(width=160, height=120))        # K all zero: ignored
         node._on_state(JointState(name=['hoist'], position=[]))
+        node._on_state(state(2_600_000_000, float('nan')))
         for bad in ({'step': 100}, {'data': array.array('B', bytes(10))},
-                    {'encoding': 'rgb8'}):
+                    {'encoding': 'rgb8'}, {'encoding': '32FC1'}):
             m = frame(2_600_000_000, 1.3)
             for key, value in bad.items():
                 setattr(m, key, value)
             node._on_image(m)
-        assert node.counts['bad_image'] == 3 and node.counts['tracked'] == 2
+        assert node.counts['bad_image'] == 4 and node.counts['tracked'] == 2
+        assert node._frame_refusal.startswith("encoding '32FC1' is not one of mono8")
         node._on_image(frame(2_600_000_000, 1.3))     # and it still tracks
-        assert node.counts['tracked'] == 3
+        assert node.counts['tracked'] == 3 and len(published) == 3
+        # A camera_info it cannot use: nothing from the frames under it.
+        node._on_info(CameraInfo(width=160, height=120))        # K all zeros
+        node._on_image(frame(2_600_000_000, 1.3))
+        assert node.counts['bad_camera_info'] == 1 and len(published) == 3
+        assert 'K is all zeros' in node._model_refusal
+        node._on_info(CameraInfo(**CAM.camera_info_fields()))   # calibrated again
+        node._on_image(frame(2_600_000_000, 1.3))
+        assert node.counts['tracked'] == 4 and len(published) == 4
+        assert node.counts['internal_error'] == 0
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+DRIVER_RANGE = 0.9
+DRIVER_TRUTH = payload_in_camera(DRIVER_RANGE, 0.12, -0.08)
+
+
+class InProcessTracker:
+    """A PayloadTrackerNode in this process, its callbacks called directly, its output kept."""
+
+    def __init__(self, **params):
+        import rclpy
+        from rclpy.parameter import Parameter
+
+        from crane_sim.tracker_node import PayloadTrackerNode
+
+        self.rclpy = rclpy
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx)
+        self.node = PayloadTrackerNode(
+            context=self.ctx, parameter_overrides=[Parameter(k, value=v)
+                                                   for k, v in params.items()])
+        self.published = []
+        self.node._pos_pub.publish = self.published.append
+
+    def info(self, cam=CAM, **fields):
+        from sensor_msgs.msg import CameraInfo
+        self.node._on_info(CameraInfo(**dict(cam.camera_info_fields(), **fields)))
+
+    def frame(self, msg, t_ns=1_000_000_000, hoist=DRIVER_RANGE):
+        """Feed the hoist length then `msg`, both at `t_ns`; return the point published or None."""
+        from sensor_msgs.msg import JointState
+        state = JointState(name=['hoist'], position=[hoist])
+        set_stamp(state.header.stamp, t_ns)
+        self.node._on_state(state)
+        set_stamp(msg.header.stamp, t_ns)
+        before = len(self.published)
+        self.node._on_image(msg)
+        return self.published[-1].point if len(self.published) > before else None
+
+    def close(self):
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.ctx)
+
+
+@pytest.fixture
+def in_process():
+    made = []
+
+    def make(**params):
+        made.append(InProcessTracker(**params))
+        return made[-1]
+    yield make
+    for tracker in made:
+        tracker.close()
+
+
+def driver_frame():
+    from crane_sim.camera import PayloadRenderer
+    return PayloadRenderer(CAM, seed=21).render(DRIVER_TRUTH)
+
+
+def expected_point(grey):
+    """Return the tracker's point on the mono8 frame (at the hoist's range)."""
+    from crane_sim.tracker import PayloadTracker
+    res = PayloadTracker(CAM).locate(grey, range_m=DRIVER_RANGE)
+    return np.array([res.x, res.y, res.z])
+
+
+@pytest.mark.opencv
+def test_tracker_node_reads_what_drivers_send_in_process(in_process):
+    """Every encoding (padded rows), and JPEG / PNG with image_transport compressed."""
+    from crane_sim.image_formats import ENCODINGS
+    from driver_frames import compressed_bytes, image_fields
+    from sensor_msgs.msg import CompressedImage, Image
+
+    grey = driver_frame()
+    want = expected_point(grey)
+    raw = in_process()
+    raw.info()
+    for encoding in ENCODINGS:
+        p = raw.frame(Image(**image_fields(grey, encoding, pad=5)))
+        assert p is not None, (encoding, raw.node._frame_refusal)
+        # Lossless encodings: the same point; YUV and Bayer as test_image_formats.
+        lossy = encoding.startswith(('yuv', 'bayer'))
+        assert np.abs([p.x - want[0], p.y - want[1], p.z - want[2]]).max() < \
+            (0.3e-3 if lossy else 1e-12), encoding
+    assert raw.node.counts['tracked'] == len(ENCODINGS)
+    comp = in_process(image_transport='compressed')
+    comp.info()
+    for fmt, ext in (('bgr8; jpeg compressed bgr8', '.jpg'), ('png', '.png')):
+        p = comp.frame(CompressedImage(format=fmt, data=compressed_bytes(grey, ext)))
+        assert p is not None, comp.node._frame_refusal
+        assert np.abs([p.x - want[0], p.y - want[1], p.z - want[2]]).max() < 0.5e-3
+    bad = compressed_bytes(grey)[:-100]
+    assert comp.frame(CompressedImage(format='jpeg', data=bad)) is None
+    assert 'truncated' in comp.node._frame_refusal
+    assert comp.node.counts['bad_image'] == 1 and comp.node.counts['tracked'] == 2
+
+
+@pytest.mark.opencv
+def test_tracker_node_finds_a_coloured_payload_by_blob_color(in_process):
+    from sensor_msgs.msg import Image
+
+    from driver_frames import coloured_frame, image_fields
+
+    frame = coloured_frame(CAM, DRIVER_TRUTH, (40, 40, 210))
+    frame[10:22, 130:150] = 250                 # a white box, brighter than the payload
+    tracker = in_process(blob_color=[170.0, 80.0, 60.0, 10.0, 255.0, 255.0])
+    tracker.info()
+    p = tracker.frame(Image(**image_fields(frame, 'rgb8')))
+    assert np.linalg.norm([p.x - DRIVER_TRUTH[0], p.y - DRIVER_TRUTH[1],
+                           p.z - DRIVER_TRUTH[2]]) < 1e-3
+    assert tracker.frame(Image(**image_fields(driver_frame(), 'mono8'))) is None
+    assert tracker.node._frame_refusal == \
+        'blob_color needs a colour frame; a grey one has no hue'
+
+
+@pytest.mark.opencv
+def test_tracker_node_refuses_a_jump_off_the_swing_as_an_outlier(in_process):
+    from sensor_msgs.msg import Image
+
+    from crane_sim.camera import PayloadRenderer
+    from driver_frames import image_fields
+
+    renderer = PayloadRenderer(CAM, seed=4)
+    tracker = in_process(outlier_gate_rad=0.01)
+    tracker.info()
+    w = np.sqrt(9.80665 / DRIVER_RANGE)
+    seen = []
+    for k in range(12):
+        t = k / 30
+        sx = 0.1 * np.cos(w * t) + (0.05 if k == 8 else 0.0)    # frame 8: something else
+        grey = renderer.render(payload_in_camera(DRIVER_RANGE, sx, 0.02))
+        seen.append(tracker.frame(Image(**image_fields(grey, 'mono8')), int(1e9 + t * 1e9))
+                    is not None)
+    assert seen == [k != 8 for k in range(12)]
+    assert tracker.node.counts['outliers'] == 1 and tracker.node.counts['lost'] == 1
+
+
+@pytest.mark.opencv
+def test_tracker_node_takes_the_lens_of_camera_info_out(in_process):
+    """A plumb_bob camera_info: the frame's distortion is taken out; ignored, it is not."""
+    from sensor_msgs.msg import Image
+
+    from driver_frames import distorted_frame, image_fields
+
+    from crane_sim.camera import PayloadRenderer
+
+    d = [-0.25, 0.06, 0.0, 0.0, 0.0]
+    truth = payload_in_camera(DRIVER_RANGE, 0.45, 0.3)      # 40 px off centre of 80
+    grey = PayloadRenderer(CAM, seed=6).render(truth)
+    frame = Image(**image_fields(distorted_frame('plumb_bob', d, CAM, grey), 'mono8'))
+    errors = []
+    for coefficients in (d, [0.0] * 5):
+        tracker = in_process()
+        tracker.info(d=coefficients)
+        p = tracker.frame(frame)
+        errors.append(np.linalg.norm([p.x - truth[0], p.y - truth[1], p.z - truth[2]]))
+    assert errors[0] < 0.5e-3 and errors[1] > 3e-3, errors
+
+
+@pytest.mark.opencv
+def test_tracker_node_takes_a_rectified_frame_through_p(in_process):
+    """image_is_rectified: P (here a camera twice as wide) is the frame's camera, K not used."""
+    from sensor_msgs.msg import Image
+
+    from crane_sim.camera import PayloadRenderer
+    from driver_frames import image_fields
+
+    wide = PinholeCamera(320, 240, 150.0, 150.0, 159.5, 119.5)
+    grey = PayloadRenderer(wide, seed=2).render(DRIVER_TRUTH)
+    rect = in_process(image_is_rectified=True)
+    rect.info(wide, k=[0.0] * 9, distortion_model='')     # only P counts
+    p = rect.frame(Image(**image_fields(grey, 'mono8')))
+    assert p is not None, rect.node._model_refusal
+    assert np.linalg.norm([p.x - DRIVER_TRUTH[0], p.y - DRIVER_TRUTH[1],
+                           p.z - DRIVER_TRUTH[2]]) < 0.5e-3
+    unrect = in_process()
+    unrect.info(wide, k=[0.0] * 9)
+    assert unrect.frame(Image(**image_fields(grey, 'mono8'))) is None
+    assert unrect.node.counts['bad_camera_info'] == 1
+
+
+@pytest.mark.opencv
+@settings(max_examples=size(200, 40), deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_fuzz_tracker_node_answers_bad_frames_and_models(data):
+    """Random encodings, sizes, steps, truncated data, corrupt JPEG, NaN and zero models."""
+    grey = driver_frame()
+    compressed = data.draw(st.booleans())
+    node = InProcessTracker(image_transport='compressed' if compressed else 'raw')
+    try:
+        _fuzz_one(node, data, grey, compressed)
+    finally:
+        node.close()
+
+
+def _fuzz_one(node, data, grey, compressed):
+    from crane_sim.image_formats import ENCODINGS
+    from driver_frames import compressed_bytes, image_fields
+    from sensor_msgs.msg import CompressedImage, Image
+    nan = float('nan')
+    k = data.draw(st.sampled_from([CAM.k.ravel().tolist(), [0.0] * 9, [nan] * 9,
+                                   [75.0, 0, 79.5, 0, nan, 59.5, 0, 0, 1]]))
+    d = data.draw(st.sampled_from([[0.0] * 5, [-0.2, 0.05, 0, 0, 0], [nan] * 5, [0.1]]))
+    model = data.draw(st.sampled_from(['plumb_bob', 'equidistant', 'rational_polynomial', '']))
+    node.info(k=k, d=d, distortion_model=model)
+    for _ in range(3):
+        if compressed:
+            blob = bytearray(compressed_bytes(grey, data.draw(st.sampled_from(['.jpg', '.png']))))
+            cut = data.draw(st.integers(0, len(blob) - 1))
+            for at in data.draw(st.lists(st.integers(0, len(blob) - 1), max_size=4)):
+                blob[at] ^= 0x5A
+            msg = CompressedImage(format=data.draw(st.sampled_from(['jpeg', 'png', 'theora', ''])),
+                                  data=bytes(blob[:len(blob) - cut]))
+        else:
+            fields = image_fields(grey, data.draw(st.sampled_from(list(ENCODINGS))),
+                                  pad=data.draw(st.integers(0, 3)))
+            fields['encoding'] = data.draw(st.sampled_from([fields['encoding'], '8UC1', 'bgr16']))
+            fields['width'] += data.draw(st.sampled_from([0, 0, -1, 1]))
+            fields['step'] += data.draw(st.sampled_from([0, 0, -1, 2]))
+            fields['data'] = fields['data'][:len(fields['data']) - data.draw(st.integers(0, 2))]
+            msg = Image(**fields)
+        node.frame(msg)
+    counts = node.node.counts
+    assert counts['internal_error'] == 0, node.node._frame_refusal
+    assert counts['frames'] == 3 == counts['tracked'] + counts['lost']
+    if counts['bad_image']:
+        assert node.node._frame_refusal and '\n' not in node.node._frame_refusal
+    if counts['bad_camera_info']:
+        assert node.node._model_refusal
+    # And it still tracks, once it has a camera it can use.
+    node.info()
+    good = (CompressedImage(format='png', data=compressed_bytes(grey, '.png')) if compressed
+            else Image(**image_fields(grey, 'mono8')))
+    assert node.frame(good) is not None
+
+
+@pytest.mark.opencv
+def test_tracker_reads_a_compressed_camera_on_topics_and_reports_bad_input(harness):
+    """
+    The test is a USB camera driver: JPEG on camera/image_raw/compressed.
+
+    Good frames are tracked; unreadable ones and a camera_info without a
+    calibration publish nothing and are counted, with the reason, on
+    /diagnostics; the node stays up and tracks again after them.
+    """
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import CameraInfo, CompressedImage
+
+    from crane_sim.camera import PayloadRenderer
+    from driver_frames import compressed_bytes
+
+    tracker = start('crane_sim.tracker_node', 'image_transport:=compressed',
+                    'image_qos:=reliable', 'diagnostics_period_s:=0.1')
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    info_pub = harness.node.create_publisher(CameraInfo, 'camera/camera_info', qos)
+    jpeg_pub = harness.node.create_publisher(CompressedImage, 'camera/image_raw/compressed', qos)
+    renderer = PayloadRenderer(CAM, seed=8)
+    good_info = CAM.camera_info_fields()
+
+    def send_info(t, fields):
+        msg = CameraInfo(**fields)
+        set_stamp(msg.header.stamp, t)
+        info_pub.publish(msg)
+
+    def send(t, length, sx, sy, data=None, fmt='bgr8; jpeg compressed bgr8'):
+        harness.publish_state(t, length, sx, sy)
+        send_info(t, good_info)
+        if data is None:
+            data = compressed_bytes(renderer.render(payload_in_camera(length, sx, sy)))
+        msg = CompressedImage(format=fmt, data=data)
+        set_stamp(msg.header.stamp, t)
+        jpeg_pub.publish(msg)
+
+    def diag_is(key, value):
+        return lambda: harness.diag_values().get(key) == value
+
+    try:
+        assert harness.spin_until(lambda: jpeg_pub.get_subscription_count() >= 1
+                                  and info_pub.get_subscription_count() >= 1
+                                  and harness.node.count_publishers('payload/position') >= 1
+                                  and tracker.poll() is None, 20.0), tracker.poll()
+        t, end = 0, time.monotonic() + 20.0
+        while not harness.positions:        # until one frame made it through
+            assert time.monotonic() < end, 'no compressed frame made it through the tracker'
+            t += PERIOD_NS
+            send(t, 0.6, 0.0, 0.0)
+            harness.spin_until(lambda: harness.positions, 0.2)
+        harness.min_stamp = t + PERIOD_NS
+        harness.positions.clear()
+        truth = {}
+        for k in range(1, 11):
+            sx, sy = 0.1 * np.sin(0.6 * k), 0.05 * np.cos(0.4 * k)
+            send(t + k * PERIOD_NS, 0.8, sx, sy)
+            truth[t + k * PERIOD_NS] = payload_in_camera(0.8, sx, sy)
+        assert harness.spin_until(lambda: len(harness.positions) == len(truth), 10.0), \
+            (len(harness.positions), harness.diag_values())
+        for stamp, pos in harness.positions.items():
+            assert error_px(pos, truth[stamp]) < 0.3      # JPEG at quality 90
+        # Three frames it cannot read, then a good one.
+        t += 20 * PERIOD_NS
+        jpeg = compressed_bytes(renderer.render(payload_in_camera(0.8, 0.0, 0.0)))
+        small = compressed_bytes(np.full((60, 80), 40, np.uint8), '.png')
+        for k, (data, fmt) in enumerate(((jpeg[:-200], 'jpeg'), (jpeg, 'theora'),
+                                         (small, 'png'))):
+            send(t + k * PERIOD_NS, 0.8, 0.0, 0.0, data, fmt)
+        send(t + 3 * PERIOD_NS, 0.8, 0.0, 0.0)
+        assert harness.spin_until(lambda: t + 3 * PERIOD_NS in harness.positions, 10.0)
+        assert not {t, t + PERIOD_NS, t + 2 * PERIOD_NS} & set(harness.positions)
+        assert harness.spin_until(diag_is('bad_image', '3'), 10.0), harness.diag_values()
+        assert harness.diag_values()['frame_refusal'] == \
+            'a 80x60 frame under a 160x120 camera_info'
+        # usb_cam's camera_info without a calibration (K all zeros): nothing published.
+        t += 10 * PERIOD_NS
+        send_info(t, dict(good_info, k=[0.0] * 9))
+        assert harness.spin_until(lambda: 'K is all zeros' in
+                                  harness.diag_values().get('camera_info_refusal', ''), 10.0)
+        assert harness.diags[-1].status[0].level == harness.ERROR
+        harness.publish_state(t, 0.8, 0.0, 0.0)
+        msg = CompressedImage(format='jpeg', data=jpeg)
+        set_stamp(msg.header.stamp, t)
+        jpeg_pub.publish(msg)
+        assert harness.spin_until(diag_is('bad_camera_info', '1'), 10.0), harness.diag_values()
+        send_info(t, good_info)
+        assert harness.spin_until(diag_is('camera_info_refusal', ''), 10.0)
+        send(t + PERIOD_NS, 0.8, 0.0, 0.0)
+        assert harness.spin_until(lambda: t + PERIOD_NS in harness.positions, 10.0)
+        assert t not in harness.positions
+        assert harness.diag_values()['internal_error'] == '0'
+        assert tracker.poll() is None
+    finally:
+        (code, out), = stop([tracker])
+    assert code == 0 and 'Traceback' not in out, out
+    assert 'refused camera_info: camera_info K is all zeros' in out
+
+
+@pytest.mark.opencv
+def test_lab_camera_and_marker_tracker_on_topics(harness):
+    """
+    The lab scene to the marker target: bgr8 through a plumb_bob lens, the rope 0.1 m aside.
+
+    The camera publishes its lens in camera_info; the tracker takes it out,
+    finds the marker and places its centre on the hoist's sphere about the
+    suspension point.
+    """
+    from crane_sim.marker_scene import marker_pose
+
+    cam = ['width:=640', 'height:=480', 'fx:=500.0', 'fy:=500.0', 'cx:=319.5', 'cy:=239.5']
+    hang = [-0.1, 0.0, 0.0]
+    procs = [start('crane_sim.camera_node', 'trigger:=state', 'seed:=3', 'image_qos:=reliable',
+                   'scene:=lab', 'camera_offset_m:=0.1', 'marker_turn_rate:=0.5',
+                   'exposure_s:=0.0', *cam),   # the test's states jump: no blur
+             start('crane_sim.tracker_node', 'image_qos:=reliable', 'target:=marker',
+                   'suspension_point:=[-0.1, 0.0, 0.0]', 'diagnostics_period_s:=0.2')]
+    try:
+        t0 = harness.warm_up(procs)
+        truth = {}
+        for k in range(16):
+            t = t0 + k * PERIOD_NS
+            length, sx, sy = 1.0 + 0.02 * k, 0.15 * np.sin(0.5 * k), 0.1 * np.cos(0.3 * k)
+            harness.publish_state(t, length, sx, sy)
+            truth[t] = (length, sx, sy, marker_pose(length, sx, sy, suspension_point=hang)[0])
+            assert harness.spin_until(lambda: t in harness.images, 10.0), k
+        assert harness.spin_until(lambda: len(harness.swings) == len(truth), 10.0), \
+            harness.diag_values()
+        image = harness.images[t0]
+        assert (image.encoding, image.width, image.height) == ('bgr8', 640, 480)
+        for t, (length, sx, sy, centre) in truth.items():
+            p = harness.positions[t].point
+            seen = np.array([p.x, p.y, p.z])
+            angle = np.arccos(seen @ centre / np.linalg.norm(seen) / np.linalg.norm(centre))
+            assert 1e3 * angle < 1.0, (t, 1e3 * angle)
+            sw = harness.swings[t].vector
+            assert sw.z == pytest.approx(length, abs=1e-9)
+            assert 1e3 * abs(sw.x - sx) < 1.5 and 1e3 * abs(sw.y - sy) < 1.5
+        d = harness.diag_values()
+        assert d['lost'] == '0' and d['internal_error'] == '0', d
+    finally:
+        outs = stop(procs)
+    for code, out in outs:
+        assert code == 0 and 'Traceback' not in out, out

@@ -19,6 +19,7 @@ Not collected by pytest. Run from the repository root::
 
     PYTHONPATH=test .venv/bin/python -m benchmarks.bench_vision            # in-process + ROS
     PYTHONPATH=test .venv/bin/python -m benchmarks.bench_vision --no-ros   # in-process only
+    PYTHONPATH=test .venv/bin/python -m benchmarks.bench_vision --marker   # the lab marker
 
 In-process: PayloadRenderer.render + PayloadTracker.locate per frame, and
 the tracker node's locate_with_hook against locate, with and without a
@@ -29,6 +30,10 @@ drains them (at most --window frames in flight), and payload_tracker alone
 fed pre-rendered frames, as the crane node's embedded camera does. The
 speed factor is frames per wall second / 30: how much faster than real
 time the vision keeps up with a 30 fps camera. Medians over repeats.
+--marker: the lab scene's marker (640x480, f = 500, plumb_bob k1 = -0.25,
+textured floor, noise 2) on a payload swinging 0.15 rad at 1.2 m, per
+exposure: detection rate, angle error from the camera (p50 / p99, mrad)
+and the tracker's time per frame (median / p95, ms, one core).
 """
 import argparse
 import os
@@ -102,6 +107,47 @@ def bench_hook(frames, repeats):
             rates.append(frames / (time.perf_counter() - t0))
         print(f'  {name:<36} {np.median(rates):7.0f} fps -> speed factor '
               f'{np.median(rates) / FPS:.0f}x at 30 fps')
+
+
+def bench_marker(frames):
+    """Time the marker tracker on lab frames: detection, error and time per frame, per exposure."""
+    from crane_sim.lens import Lens
+    from crane_sim.marker_scene import marker_pose, MarkerRenderer
+    from crane_sim.marker_tracker import MarkerTracker
+    from input_shaper_ros.pendulum import GRAVITY
+
+    cam = PinholeCamera(640, 480, 500.0, 500.0, 319.5, 239.5)
+    fields = cam.camera_info_fields()
+    lens = Lens.from_camera_info(640, 480, 'plumb_bob', [-0.25, 0.07, 0.0, 0.0, 0.0],
+                                 fields['k'], fields['r'], fields['p'])
+    length, amplitude = 1.2, 0.15
+    w = np.sqrt(GRAVITY / length)
+    print(f'marker (DICT_4X4_50, 80 mm) at {length} m, swing {amplitude} rad '
+          f'(peak {amplitude * w * length:.2f} m/s), {frames} frames:')
+    for exposure in (0.0, 1 / 250, 1 / 60, 1 / 30):
+        renderer = MarkerRenderer(cam, 0.08, seed=3, lens=lens, floor_depth_m=2.5)
+        tracker = MarkerTracker(cam, 0.08, lens=lens)
+        errors, times = [], []
+        for k in range(frames):
+            t = k / FPS
+            steps = 8 if exposure else 1
+            backs = [exposure * (1.0 - (i + 0.5) / steps) for i in range(steps)]
+            poses = [marker_pose(length, amplitude * np.cos(w * (t - b)),
+                                 0.5 * amplitude * np.sin(w * (t - b)), 0.2 * t) for b in backs]
+            img = renderer.render(poses)
+            t0 = time.perf_counter()
+            res = tracker.locate(img, range_m=length)
+            times.append(time.perf_counter() - t0)
+            if res is not None:
+                # Against the mean position over the exposure (what a frame shows).
+                truth = np.mean([c for c, _ in poses], axis=0)
+                seen = np.array([res.x, res.y, res.z])
+                errors.append(1e3 * np.arccos(min(1.0, seen @ truth / np.linalg.norm(seen)
+                                                  / np.linalg.norm(truth))))
+        p50, p99 = (np.percentile(errors, q) for q in (50, 99)) if errors else (np.nan,) * 2
+        print(f'  exposure {exposure * 1e3:5.1f} ms: detected {100 * len(errors) / frames:5.1f} %,'
+              f' error p50 {p50:.3f} / p99 {p99:.3f} mrad, time per frame '
+              f'{1e3 * np.median(times):.2f} / p95 {1e3 * np.percentile(times, 95):.2f} ms')
 
 
 def _start(module, *params):
@@ -201,7 +247,10 @@ def main():
     ap.add_argument('--repeats', type=int, default=5)
     ap.add_argument('--window', type=int, default=20, help='frames in flight (ROS)')
     ap.add_argument('--no-ros', action='store_true')
+    ap.add_argument('--marker', action='store_true', help='the lab marker only')
     a = ap.parse_args()
+    if a.marker:
+        return bench_marker(a.frames)
     bench_in_process(a.frames, a.repeats)
     if not a.no_ros:
         print(f'ROS processes, {a.frames} frames x {a.repeats} repeats, '
