@@ -75,7 +75,7 @@ def test_points_distorted_by_opencv_come_back(model):
 
 
 def test_a_webcam_lens_moves_a_point_200_px_off_centre_by_9_px():
-    """k1 = -0.25 (the issue's webcam): the pinhole puts a point seen 200 px out 9.15 px farther."""
+    """k1 = -0.25 (the issue's webcam): a point seen 200 px out is 9.15 px farther out."""
     lens = info('plumb_bob', [-0.25, 0, 0, 0, 0], WEBCAM)
     # r_d = r (1 + k1 r^2) with r_d = 200 / 500, solved by fixed point.
     r = 0.4
