@@ -765,6 +765,7 @@ def test_tracker_reads_a_compressed_camera_on_topics_and_reports_bad_input(harne
     assert 'refused camera_info: camera_info K is all zeros' in out
 
 
+@pytest.mark.slow          # 640x480 colour frames (the in-process tests cover the tracker)
 @pytest.mark.opencv
 def test_lab_camera_and_marker_tracker_on_topics(harness):
     """
