@@ -27,7 +27,7 @@ import math
 __all__ = ['Param', 'ParameterTable', 'UnreadableValue', 'show', 'number', 'numbers']
 
 #: Kinds of value a row takes.
-KINDS = ('double', 'int', 'string', 'bool', 'double_array', 'band', 'any')
+KINDS = ('double', 'int', 'string', 'bool', 'double_array', 'string_array', 'band', 'any')
 
 
 class UnreadableValue:
@@ -130,7 +130,8 @@ class Param:
         return {
             'name': self.name, 'description': self.description,
             'read_only': self.read_only or self.start_only,
-            'dynamic_typing': (self.kind in ('band', 'any')
+            # A string array may be empty, which rclpy cannot type: dynamic.
+            'dynamic_typing': (self.kind in ('band', 'any', 'string_array')
                                or (ints_as_doubles and self.kind == 'double')),
             'floating_point_range': ((float(self.low), float(self.high))
                                      if ranged and self.kind == 'double' else None),
@@ -243,6 +244,11 @@ def _check_kind(p, value):
         if values is None:
             return None, f'{name} must be a list of numbers, got {show(value)}'
         return values, None
+    if p.kind == 'string_array':
+        if isinstance(value, (str, bytes)) or not hasattr(value, '__len__') \
+                or not all(isinstance(v, str) for v in value):
+            return None, f'{name} must be a list of strings, got {show(value)}'
+        return list(value), None
     if p.kind == 'band':
         return value, None          # its own rule (`check`) decides
     v = number(value)

@@ -136,10 +136,17 @@ def parameter_descriptor(param, ints_as_doubles=False):
     return d
 
 
-def as_parameter(name, value):
-    """Return the rclpy Parameter of a checked value (lists are double arrays, [] too)."""
+def as_parameter(name, value, kind=None):
+    """
+    Return the rclpy Parameter of a checked value.
+
+    Lists are double arrays ([] too), or string arrays for a row of `kind`
+    ``string_array``.
+    """
     if isinstance(value, list):
-        return Parameter(name, Parameter.Type.DOUBLE_ARRAY, value)
+        array = Parameter.Type.STRING_ARRAY if kind == 'string_array' else \
+            Parameter.Type.DOUBLE_ARRAY
+        return Parameter(name, array, value)
     return Parameter(name, value=value)
 
 
@@ -163,11 +170,14 @@ def declare_table(node, table, check=None):
             value, reason = check(p.name, overrides[p.name].value, at_start=True)
             if reason:
                 raise ValueError(reason)
-            overrides[p.name] = as_parameter(p.name, value)
+            overrides[p.name] = as_parameter(p.name, value, p.kind)
     for p in table:
         node.declare_parameter(p.name, p.default,
                                parameter_descriptor(p, table.ints_as_doubles),
                                ignore_override=p.read_only)
+        if p.kind == 'string_array' and node.get_parameter(p.name).value == []:
+            # rclpy types an empty default as a byte array; shown as strings.
+            node._parameters[p.name] = Parameter(p.name, Parameter.Type.STRING_ARRAY, [])
     return {p.name: node.get_parameter(p.name).value for p in table}
 
 

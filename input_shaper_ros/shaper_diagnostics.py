@@ -17,7 +17,7 @@ The shaper node's ``/diagnostics`` report as keys and values (no ROS).
 
 :func:`diagnostics` turns a :class:`Snapshot` (what the node reads under
 its stream lock) into the two statuses the node publishes, ``shaper`` and
-``inputs``, each a level, a message and ``(key, text)`` pairs; the node only
+``inputs`` (and ``trajectory``), each a level, a message and ``(key, text)`` pairs; the node only
 wraps them into messages.
 """
 from dataclasses import dataclass
@@ -45,6 +45,8 @@ class Snapshot:
     worker_restarts: int
     input_timeout_s: float
     publish_rate_hz: float
+    enabled: bool = True
+    trajectory: list = None     # [(key, value)] of the trajectory channel; None: none
 
 
 @dataclass(frozen=True)
@@ -113,15 +115,24 @@ def diagnostics(snap):
            ('last_design_error', snap.design_error), ('designing', snap.designing),
            ('design_worker_pid', snap.worker_pid),
            ('design_worker_restarts', snap.worker_restarts)]
-    shaper = Status('shaper', bool(snap.design_error), snap.design_error or describe(s),
+    kv.insert(0, ('enabled', snap.enabled))
+    message = snap.design_error or describe(s)
+    if not snap.enabled and not snap.design_error:
+        message = 'bypass: the identity shaper (enabled false)'
+    shaper = Status('shaper', bool(snap.design_error), message,
                     [(k, format_value(v)) for k, v in kv])
     kv = [('cmd_vel', snap.states[0]), ('joint_command', snap.states[1]),
           ('cmd_vel_rejected', stats['cmd_vel_rejected']),
           ('joint_command_rejected', stats['joint_command_rejected']),
+          ('joint_trajectory_rejected', stats.get('joint_trajectory_rejected', 0)),
+          ('commands_rejected', stats.get('commands_rejected', 0)),
           ('velocity_clamped', stats['clamped']), ('last_fault', snap.fault),
           ('input_timeout_s', snap.input_timeout_s), ('publish_rate_hz', snap.publish_rate_hz),
           ('travel_debt_cmd_vel', snap.debts[0]),
           ('travel_debt_joint_command', snap.debts[1])]
     inputs = Status('inputs', bool(snap.fault), snap.fault or 'ok',
                     [(k, format_value(v)) for k, v in kv])
-    return [shaper, inputs]
+    if snap.trajectory is None:
+        return [shaper, inputs]
+    return [shaper, inputs, Status('trajectory', False, 'ok',
+                                   [(k, format_value(v)) for k, v in snap.trajectory])]

@@ -20,7 +20,8 @@ shaping is :mod:`input_shaper_ros.streaming`, the stream rules
 :mod:`input_shaper_ros.command_stream`, the parameter rules and settings
 :mod:`input_shaper_ros.shaper_params`, the design sets
 :mod:`input_shaper_ros.design_queue` (on :mod:`input_shaper_ros.design_worker`),
-the report :mod:`input_shaper_ros.shaper_diagnostics`.
+the report :mod:`input_shaper_ros.shaper_diagnostics`, the trajectories
+:mod:`input_shaper_ros.trajectory_channel`.
 
 Two threads. The streams (inputs, output timer) run under rclpy's
 EventsExecutor, whose per-callback cost is a third of the
@@ -42,6 +43,7 @@ import math
 import sys
 import threading
 
+from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
 from rcl_interfaces.msg import SetParametersResult
@@ -52,9 +54,12 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_srvs.srv import SetBool
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from . import shapers
-from .command_stream import check_stamp, check_values, CommandStream, JointCommandStream
+from .command_stream import (check_stamp, check_values, CommandStream, InputFault,
+                             JointCommandStream)
 from .design_queue import DesignQueue
 from .design_worker import design_product, DesignWorker, one_line
 from .ros_main import as_parameter, declare_table, log_line, ParameterHost, spin_node, Throttled
@@ -63,11 +68,14 @@ from .shaper_params import (AXES, check_parameter, check_request, DESIGN_KEYS, n
                             PARAMETERS, plan_request, shaper_request, START_ONLY, UnreadableValue,
                             USE_SIM_TIME, wants_design)
 from .stamps import set_stamp, stamp_ns
+from .trajectory_channel import TrajectoryChannel
 
 DIAG_HZ = 10.0                  # /diagnostics reports a second
 DIAG_PERIOD_NS = 95_000_000     # a tick's report: at 10 Hz and up, within the ticks' rounding
 _OK, _WARN = DiagnosticStatus.OK, DiagnosticStatus.WARN
 _INFO, _WARN_LOG = LoggingSeverity.INFO, LoggingSeverity.WARN
+#: The bypass's shaper (``enabled`` false): the output is the input.
+IDENTITY = shapers.Shaper([1.0], [0.0], 'identity')
 
 
 class ShaperNode(Node):
@@ -90,8 +98,10 @@ class ShaperNode(Node):
         super().__init__('input_shaper', start_parameter_services=False, **kwargs)
         values = declare_table(self, PARAMETERS, check=check_parameter)
         self._request = shaper_request(values)           # ShaperDesignError: bad config
-        self._shaper = design_product(self._request)     # a parameter file: one design
+        self._designed = design_product(self._request)   # a parameter file: one design
         self._settings = node_settings(values)
+        # The active shaper: the designed one, or the bypass's identity.
+        self._shaper = self._designed if self._settings.enabled else IDENTITY
         self._worker = DesignWorker(start_now=True)
         self._queue = DesignQueue(self._worker, self._new_future, self._report_due)
         self._lock = threading.Lock()                    # streams and counters
@@ -101,7 +111,8 @@ class ShaperNode(Node):
         self._epoch_ns = self._last_ns = None
         self._active_since_ns = self.get_clock().now().nanoseconds
         self._stats = {'cmd_vel_rejected': 0, 'joint_command_rejected': 0, 'clamped': 0,
-                       'designs_accepted': 0, 'designs_refused': 0}
+                       'designs_accepted': 0, 'designs_refused': 0,
+                       'joint_trajectory_rejected': 0, 'commands_rejected': 0}
         self._last_fault = self._design_error = ''
         self._diag_dirty = True
         self._twist = CommandStream(self._shaper, 6)
@@ -110,6 +121,10 @@ class ShaperNode(Node):
         twist_type = TwistStamped if self._stamped else Twist
         self._twist_out = twist_type()
         self._twist_stamp = None        # stamp of the last stamped cmd_vel taken, s
+        self._trajectories = TrajectoryChannel(JointTrajectory, JointTrajectoryPoint, Duration)
+        # forward_command_controller's side: commands in these joints' order.
+        self._command_joints = list(values['command_joints'])
+        self._command_field = values['command_interface']
 
         qos = QoSProfile(depth=10)
         self._pub_twist = self.create_publisher(twist_type, 'cmd_vel_shaped', qos)
@@ -124,6 +139,14 @@ class ShaperNode(Node):
         inputs = QoSProfile(depth=values['input_queue_depth'])
         self.create_subscription(twist_type, 'cmd_vel', self._on_cmd_vel, inputs)
         self.create_subscription(JointState, 'joint_command', self._on_joint_command, inputs)
+        self._pub_trajectory = self.create_publisher(JointTrajectory, 'joint_trajectory_shaped',
+                                                     qos)
+        self.create_subscription(JointTrajectory, 'joint_trajectory', self._on_joint_trajectory,
+                                 qos)
+        self._pub_commands = None
+        if self._command_joints:
+            self._pub_commands = self.create_publisher(Float64MultiArray, 'commands_shaped', qos)
+            self.create_subscription(Float64MultiArray, 'commands', self._on_commands, inputs)
         self._timer = self.create_timer(1.0 / self._settings.publish_rate_hz, self._tick)
         self._diag_count, self._diag_last_ns = 0, -math.inf
         # On the wall clock, the tick paces the services and the reports
@@ -135,8 +158,11 @@ class ShaperNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._params = ParameterHost(self, self._srv_set_parameters,
                                      self._srv_set_parameters_atomically)
+        # ~/enable on the parameter services' thread, as every other parameter set.
+        self._params.node.create_service(SetBool, f'{self.get_name()}/enable', self._srv_enable)
         self._throttled = Throttled(self.get_logger())
-        self._log(_INFO, f'active shaper: {describe(self._shaper)}')
+        bypassed = '' if self._settings.enabled else ' (bypassed: enabled is false)'
+        self._log(_INFO, f'active shaper: {describe(self._designed)}{bypassed}')
         self._params.start()             # last: a request may come at once
 
     # ----------------------------------------------------------- parameters
@@ -195,7 +221,8 @@ class ShaperNode(Node):
         """Set the plan's changes in one rclpy set (descriptors, callback, one event)."""
         if plan.changes:
             self._after_tick()
-            params = [as_parameter(k, v) for k, v in plan.changes.items()]
+            params = [as_parameter(k, v, PARAMETERS[k].kind if k in PARAMETERS else None)
+                      for k, v in plan.changes.items()]
             self._internal.plan = (plan, shaper, params)
             try:
                 result = self.set_parameters_atomically(params)
@@ -214,7 +241,10 @@ class ShaperNode(Node):
             self._design_error = f'refused: {design_refused[0]}'
             self._stats['designs_refused'] += 1
             self._diag_dirty = True
-        active = f'active shaper: {describe(self._shaper)}' if shaper is not None else ''
+        active = ''
+        if shaper is not None:
+            bypassed = '' if self._settings.enabled else ' (bypassed: enabled is false)'
+            active = f'active shaper: {describe(self._designed)}{bypassed}'
         if refused:
             reasons = '; '.join(dict.fromkeys(r for _, r in refused))
             self._log(_WARN_LOG, f'refused {reasons}' + (f' | {active}' if active else ''))
@@ -279,14 +309,18 @@ class ShaperNode(Node):
         keep_travel = self._settings.keep_travel
         if shaper is not None:
             with self._lock:
+                self._designed, self._request = shaper, request
+                self._stats['designs_accepted'] += 1
+            self._design_error = ''
+        active = self._designed if self._settings.enabled else IDENTITY
+        if active is not self._shaper:
+            with self._lock:
                 # Between two stream events, in lock order: the clock read
                 # here places the retune among the outputs' stamps.
                 self._active_since_ns = self._now()
-                self._twist.set_shaper(shaper, keep_travel)
-                self._joints.set_shaper(shaper, keep_travel)
-                self._shaper, self._request = shaper, request
-                self._stats['designs_accepted'] += 1
-            self._design_error = ''
+                self._twist.set_shaper(active, keep_travel)
+                self._joints.set_shaper(active, keep_travel)
+                self._shaper = active
             self._publish_active()
 
     def _publish_active(self):
@@ -308,6 +342,19 @@ class ShaperNode(Node):
     def _log(self, severity, message):
         log_line(self.get_logger(), severity, message)
 
+    def _srv_enable(self, request, response):
+        """``~/enable``: set the parameter ``enabled`` (the same set, checks and event)."""
+        try:
+            self._after_tick()
+            result = self.set_parameters([Parameter('enabled', value=bool(request.data))])[0]
+            response.success = result.successful
+            response.message = result.reason if not result.successful else (
+                'shaping on' if request.data else 'bypass on: the identity shaper')
+        except Exception as exc:            # answered whatever happens
+            response.success = False
+            response.message = f'internal error: {type(exc).__name__}: {one_line(exc)}'
+        return response
+
     # --------------------------------------------------------------- inputs
     def _now(self):
         """Node time in ns (the clock's integer); resets streams on a jump back."""
@@ -318,6 +365,7 @@ class ShaperNode(Node):
             self._twist = CommandStream(self._shaper, 6)
             self._joints = JointCommandStream(self._shaper)
             self._twist_stamp = None
+            self._trajectories.shaper.reset()
             self._epoch_ns = ns
             self._fault('clock', 'time jumped back; streams reset')
         self._last_ns = ns
@@ -363,11 +411,67 @@ class ShaperNode(Node):
             try:
                 self._joints.check(msg.name, msg.position, msg.velocity, stamp, t,
                                    self._settings.input_timeout_s)
+                self._check_command_joints(msg)
                 y = self._joints.input(t, msg.name, msg.position, msg.velocity, stamp)
             except Exception as exc:        # refused (InputFault, ValueError); never raised
                 return self._fault('joint_command', exc)
             out = self._joint_msg(y, ns)
+        self._publish_joints(out)
+
+    def _check_command_joints(self, msg):
+        """With ``command_joints``, a joint_command must carry each, with the commanded field."""
+        if not self._command_joints:
+            return
+        missing = [n for n in self._command_joints if n not in msg.name]
+        if missing:
+            raise InputFault(f'joint_command lacks command joint {missing[0]} '
+                             f'(command_joints: {", ".join(self._command_joints)})')
+        if not len(getattr(msg, self._command_field)):
+            raise InputFault(f'joint_command has no {self._command_field} '
+                             f'(command_interface {self._command_field})')
+
+    def _on_commands(self, msg):
+        names, n = self._command_joints, len(self._command_joints)
+        with self._lock:
+            ns = self._now()
+            t = self._seconds(ns)
+            try:
+                if len(msg.data) != n:
+                    raise InputFault(f'commands has {len(msg.data)} values for {n} '
+                                     f'command_joints ({", ".join(names)})')
+                values = list(msg.data)
+                position, velocity = ((values, []) if self._command_field == 'position'
+                                      else ([], values))
+                self._joints.check(names, position, velocity, None, t,
+                                   self._settings.input_timeout_s)
+                y = self._joints.input(t, names, position, velocity)
+            except Exception as exc:        # refused (InputFault, ValueError); never raised
+                return self._fault('commands', exc)
+            out = self._joint_msg(y, ns)
+        self._publish_joints(out)
+
+    def _publish_joints(self, out):
+        """Publish a shaped JointState, and its command_joints' field on commands_shaped."""
         self._pub_joints.publish(out)
+        if self._pub_commands is not None:
+            values = getattr(out, self._command_field)
+            index = {name: k for k, name in enumerate(out.name)}
+            self._pub_commands.publish(Float64MultiArray(
+                data=[float(values[index[n]]) for n in self._command_joints]))
+
+    def _on_joint_trajectory(self, msg):
+        with self._lock:        # the clock and the settings; the shaping needs no lock
+            ns = self._now()
+            shaper, settings = self._shaper, self._settings
+        try:
+            out, shaped = self._trajectories.take(msg, ns, shaper, settings.trajectory_sample_s,
+                                                  settings.joint_limits)
+        except Exception as exc:            # refused (TrajectoryError, ...); never raised
+            with self._lock:
+                return self._fault('joint_trajectory', exc)
+        self._pub_trajectory.publish(out)
+        self._log(_INFO, f'joint_trajectory shaped: {shaped.summary()}')
+        self._diag_dirty = True
 
     def _tick(self):
         timeout = self._settings.input_timeout_s
@@ -386,7 +490,7 @@ class ShaperNode(Node):
         if twist is not None:
             self._pub_twist.publish(twist)
         if joints is not None:
-            self._pub_joints.publish(joints)
+            self._publish_joints(joints)
         if self._paced:
             with self._ticked:
                 self._ticks += 1
@@ -457,7 +561,8 @@ class ShaperNode(Node):
                 fault=self._last_fault, design_error=self._design_error,
                 designing=self._queue.designing, worker_pid=self._worker.pid,
                 worker_restarts=self._worker.restarts, input_timeout_s=settings.input_timeout_s,
-                publish_rate_hz=settings.publish_rate_hz)
+                publish_rate_hz=settings.publish_rate_hz, enabled=settings.enabled,
+                trajectory=self._trajectories.figures())
             self._last_fault = ''
         # Named after the node as it runs (remapped too), so two shapers on
         # one robot report apart; hardware_id: the fully qualified name.

@@ -31,6 +31,7 @@ from .shapers import (canonical_method, DAMPING_RATIO_MAX, DEFAULT_DAMPING_RATIO
                       DEFAULT_FREQUENCY_HZ, DEFAULT_METHOD, DEFAULT_NEGATIVE_AMPLITUDE,
                       DEFAULT_VTOL, DesignRequest, FREQUENCY_RANGE_HZ, METHODS, ShaperDesignError,
                       VTOL_RANGE)
+from .trajectory_shaping import parse_joint_limits
 
 __all__ = ['Param', 'PARAMETERS', 'DESIGN_KEYS', 'READ_ONLY', 'START_ONLY', 'AXES', 'RequestPlan',
            'request_from_values', 'shaper_request', 'MODE2', 'NO_MODE2', 'is_mode2_off',
@@ -104,6 +105,23 @@ def velocity_limits(value):
     return [math.inf if v == 0.0 else v for v in limits]
 
 
+def _check_joint_limits(name, value):
+    try:
+        parse_joint_limits(value)
+    except ValueError as exc:
+        return None, str(exc)
+    return value, None
+
+
+def _check_joint_names(name, value):
+    if not all(value):
+        return None, f'{name} has an empty joint name'
+    repeated = sorted({n for n in value if value.count(n) > 1})
+    if repeated:
+        return None, f'{name} names {", ".join(repeated)} more than once'
+    return value, None
+
+
 _SHOWS_SHAPER = 'it shows the active shaper; set shaper.method and the design parameters instead'
 
 _FIRST_MODE = (
@@ -161,6 +179,22 @@ PARAMETERS = ParameterTable(_FIRST_MODE + _SECOND_MODE + (
           'parameter), else Twist; set at start only', kind='bool', start_only=True),
     Param('design_timeout_s', 30.0, 'A design taking longer than this is refused, s',
           0.1, 3600.0),
+    Param('enabled', True,
+          'Shape the outputs; false: the bypass (the identity shaper, switched like a '
+          'retune); also the ~/enable service', kind='bool'),
+    Param('trajectory_sample_s', 0.01,
+          'Point spacing of joint_trajectory_shaped, s', 0.001, 1.0),
+    Param('joint_limits', [],
+          "Position limits a shaped trajectory must keep, entries 'joint lower upper' "
+          '(inf = open); a trajectory leaving them is refused; [] = none',
+          kind='string_array', check=_check_joint_limits),
+    Param('command_joints', [],
+          'Joints of commands / commands_shaped (Float64MultiArray), in order, as '
+          "forward_command_controller's joints; [] = no commands topics; set at start only",
+          kind='string_array', check=_check_joint_names, start_only=True),
+    Param('command_interface', 'velocity',
+          'Field of a joint_command the commands carry: position or velocity; set at start '
+          'only', kind='string', choices=('position', 'velocity'), start_only=True),
     Param('input_queue_depth', 100,
           'Read-only, set at start: inputs (cmd_vel, joint_command) kept while the node '
           'is descheduled; none is dropped unless this many wait', 1, 100000, kind='int',
@@ -395,6 +429,9 @@ class NodeSettings:
     joint_velocity_limit: float     # inf = none
     design_timeout_s: float
     keep_travel: bool
+    enabled: bool
+    trajectory_sample_s: float
+    joint_limits: object            # trajectory_shaping.JointLimits
 
 
 def node_settings(values, base=None):
@@ -405,7 +442,10 @@ def node_settings(values, base=None):
     no setting are ignored.
     """
     changes = {k: values[k] for k in ('publish_rate_hz', 'input_timeout_s', 'design_timeout_s',
-                                      'keep_travel') if k in values}
+                                      'keep_travel', 'enabled', 'trajectory_sample_s')
+               if k in values}
+    if 'joint_limits' in values:
+        changes['joint_limits'] = parse_joint_limits(values['joint_limits'])
     if 'max_velocity' in values:
         changes['velocity_limits'] = tuple(velocity_limits(values['max_velocity']))
     if 'max_joint_velocity' in values:

@@ -32,6 +32,7 @@ TABLE = ParameterTable((
     Param('mode', 'both', 'A mode', kind='any', choices=('off', 'on', 'both'),
           aliases=((False, 'off'),)),
     Param('limits', [0.0], 'Numbers', kind='double_array'),
+    Param('joints', [], 'Names', kind='string_array'),
     Param('shown', [1.0], 'State', kind='double_array', read_only=True,
           read_only_note='it shows the state'),
 ), ints_as_doubles=True)
@@ -58,6 +59,8 @@ NODE_TABLES = [('input_shaper_ros.shaper_params', 'PARAMETERS'),
     ('mode', False, 'off'),                 # an alias: YAML's bare off
     ('limits', [1, 2.5], [1.0, 2.5]),
     ('limits', [], []),
+    ('joints', ['a', 'b'], ['a', 'b']),
+    ('joints', (), []),                     # any empty array: none
     ('use_sim_time', True, True),           # rclpy's own: not the table's to refuse
 ])
 def test_a_valid_value_is_taken_in_its_type(name, value, expected):
@@ -75,6 +78,8 @@ def test_a_valid_value_is_taken_in_its_type(name, value, expected):
     ('vtol', 1.0, 'vtol must be in [0.0001, 1), got 1'),
     ('limit', math.inf, 'limit must be finite, got inf'),
     ('limit', -1.0, 'limit must be in [0, inf), got -1'),
+    ('joints', 'a', "joints must be a list of strings, got 'a'"),
+    ('joints', ['a', 1.0], "joints must be a list of strings, got ['a', 1.0]"),
     ('depth', 0, 'depth must be in [1, 100000], got 0'),
     ('depth', 2.0, 'depth must be an integer, got 2.0'),
     ('depth', False, 'depth must be an integer, got False'),

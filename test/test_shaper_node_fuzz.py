@@ -36,7 +36,9 @@ from sensor_msgs.msg import JointState
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 NAN, INF = float('nan'), float('inf')
-KNOWN = [p.name for p in PARAMETERS] + ['use_sim_time']
+# 'enabled' swaps the active shaper for the identity: fuzzed with the bypass
+# (test_shaper_node_ros2_control), where the active shaper is checked for it.
+KNOWN = [p.name for p in PARAMETERS if p.name != 'enabled'] + ['use_sim_time']
 UNKNOWN = ['~/shaper.vtol', '/input_shaper/shaper.method', 'shaper', 'shaper.', 'foo', '',
            'shaper.method.x', 'SHAPER.METHOD', 'qos_overrides./parameter_events.publisher.depth']
 # Closed forms only: a fuzz of 1,000 requests cannot wait for optimisations
@@ -93,7 +95,9 @@ def _nonfinite(value):
 def _snapshot(client):
     names = list(DESIGN_KEYS) + ['shaper.times', 'shaper.amplitudes', 'publish_rate_hz',
                                  'input_timeout_s', 'max_velocity', 'max_joint_velocity',
-                                 'keep_travel', 'design_timeout_s', 'use_sim_time']
+                                 'keep_travel', 'design_timeout_s', 'use_sim_time',
+                                 'trajectory_sample_s', 'joint_limits', 'command_joints',
+                                 'command_interface']
     got = client.get_parameters(names)
     return {k: (list(v) if isinstance(v, (list, tuple)) or hasattr(v, 'tolist') else v)
             for k, v in got.items()}

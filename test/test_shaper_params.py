@@ -91,6 +91,8 @@ def test_settings_checks():
 CURRENT = {p.name: p.default for p in PARAMETERS if p.name in DESIGN_KEYS}
 CURRENT['use_sim_time'] = False
 CURRENT['enable_stamped_cmd_vel'] = False
+CURRENT['command_joints'] = []
+CURRENT['command_interface'] = 'velocity'
 
 
 @pytest.mark.parametrize('name, value, expected', [
@@ -110,6 +112,19 @@ CURRENT['enable_stamped_cmd_vel'] = False
     ('enable_stamped_cmd_vel', True, None),
     ('enable_stamped_cmd_vel', 1, None),
     ('shaper.method', 'UM-ZV', 'UM-ZV'),
+    ('enabled', False, False),
+    ('trajectory_sample_s', 1, 1.0),
+    ('trajectory_sample_s', 0.0005, None),
+    ('joint_limits', ['bridge -1 4.5', 'hoist 0.2 inf'], ['bridge -1 4.5', 'hoist 0.2 inf']),
+    ('joint_limits', [b'x'][:0], []),                # an empty array of any type: none
+    ('joint_limits', ['bridge 4 1'], None),          # lower > upper
+    ('joint_limits', ['bridge 0 1', 'bridge 0 2'], None),
+    ('joint_limits', [1.0, 2.0], None),
+    ('command_joints', [], []),                      # start-only: what it is
+    ('command_joints', ['bridge'], None),
+    ('command_interface', 'velocity', 'velocity'),
+    ('command_interface', 'position', None),         # start-only
+    ('command_interface', 'effort', None),
 ])
 def test_check_parameter_normalizes_or_refuses(name, value, expected):
     got, reason = check_parameter(name, value, CURRENT)
