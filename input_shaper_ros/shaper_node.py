@@ -43,7 +43,6 @@ import math
 import sys
 import threading
 
-from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped
 from rcl_interfaces.msg import SetParametersResult
@@ -55,7 +54,7 @@ from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import SetBool
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
 from . import shapers
 from .command_stream import (check_stamp, check_values, CommandStream, InputFault,
@@ -121,7 +120,7 @@ class ShaperNode(Node):
         twist_type = TwistStamped if self._stamped else Twist
         self._twist_out = twist_type()
         self._twist_stamp = None        # stamp of the last stamped cmd_vel taken, s
-        self._trajectories = TrajectoryChannel(JointTrajectory, JointTrajectoryPoint, Duration)
+        self._trajectories = TrajectoryChannel()
         # forward_command_controller's side: commands in these joints' order.
         self._command_joints = list(values['command_joints'])
         self._command_field = values['command_interface']
@@ -307,20 +306,23 @@ class ShaperNode(Node):
             self._timer.timer_period_ns = int(round(1e9 / self._settings.publish_rate_hz))
             self._timer.reset()     # else the EventsExecutor waits out the old period
         keep_travel = self._settings.keep_travel
-        if shaper is not None:
-            with self._lock:
+        with self._lock:        # one snapshot: the shaper, its count and its start agree
+            if shaper is not None:
                 self._designed, self._request = shaper, request
                 self._stats['designs_accepted'] += 1
-            self._design_error = ''
-        active = self._designed if self._settings.enabled else IDENTITY
-        if active is not self._shaper:
-            with self._lock:
+            # A design, or the bypass switched: the streams retune.
+            active = self._designed if self._settings.enabled else IDENTITY
+            switched = active is not self._shaper
+            if switched:
                 # Between two stream events, in lock order: the clock read
                 # here places the retune among the outputs' stamps.
                 self._active_since_ns = self._now()
                 self._twist.set_shaper(active, keep_travel)
                 self._joints.set_shaper(active, keep_travel)
                 self._shaper = active
+        if shaper is not None:
+            self._design_error = ''
+        if switched:
             self._publish_active()
 
     def _publish_active(self):

@@ -15,17 +15,15 @@
 """
 The shaper node's ``joint_trajectory`` -> ``joint_trajectory_shaped`` channel.
 
-No ROS imports: messages are read by their fields, and the output types
-(trajectory_msgs JointTrajectory and JointTrajectoryPoint,
-builtin_interfaces Duration) are passed in. The shaping is
+No ROS imports: messages are read by their fields, and the output is
+serialized by :mod:`input_shaper_ros.trajectory_cdr` (rclpy publishes the
+bytes). The shaping is
 :class:`~input_shaper_ros.trajectory_shaping.TrajectoryShaper`.
 """
-from array import array
 import math
 
-import numpy as np
-
-from .stamps import split_ns, stamp_ns
+from .stamps import stamp_ns
+from .trajectory_cdr import encode_trajectory
 from .trajectory_shaping import check_trajectory, TrajectoryError, TrajectoryShaper
 
 __all__ = ['TrajectoryChannel', 'trajectory_of']
@@ -40,37 +38,23 @@ def trajectory_of(msg):
         [p.accelerations for p in points])
 
 
-def _row(values):
-    out = array('d')
-    out.frombytes(np.ascontiguousarray(values, dtype=float).tobytes())
-    return out
-
-
 class TrajectoryChannel:
-    """
-    Shapes each JointTrajectory on arrival; keeps the counts and the last figures.
+    """Shapes each JointTrajectory on arrival; keeps the counts and the last figures."""
 
-    Parameters
-    ----------
-    trajectory_type, point_type, duration_type : type
-        The message types to build the output of.
-
-    """
-
-    def __init__(self, trajectory_type, point_type, duration_type):
-        self._types = (trajectory_type, point_type, duration_type)
+    def __init__(self):
         self.shaper = TrajectoryShaper()
         self.shaped = 0
         self.last = None            # the last ShapedTrajectory published
 
     def take(self, msg, now_ns, shaper, sample_s, limits=None):
         """
-        Shape `msg` (arrived at node time `now_ns`) with `shaper`; return the message to publish.
+        Shape `msg` (arrived at node time `now_ns`) with `shaper`; return what to publish.
 
         A zero ``header.stamp`` starts on arrival (and is passed on as zero,
-        as joint_trajectory_controller reads it). The output is the input
-        message itself when every shaper involved is the identity (the
-        bypass). Raises TrajectoryError (nothing changes) for a trajectory
+        as joint_trajectory_controller reads it). The output is the shaped
+        trajectory serialized, or the input message itself when every
+        shaper involved is the identity (the bypass); and the
+        ShapedTrajectory. Raises TrajectoryError (nothing changes) for a trajectory
         that is malformed, stamped so early that it would be over on arrival,
         or whose shaped form leaves `limits`.
         """
@@ -87,24 +71,12 @@ class TrajectoryChannel:
         self.last = shaped
         return (msg if shaped.passthrough else self._message(msg, shaped)), shaped
 
-    def _message(self, msg, shaped):
-        trajectory_type, point_type, duration_type = self._types
-        out = trajectory_type()
-        out.header = msg.header
-        out.joint_names = list(shaped.names)
-        fields = [('positions', shaped.positions)]
-        fields += [(f, a) for f, a in (('velocities', shaped.velocities),
-                                       ('accelerations', shaped.accelerations)) if a is not None]
-        points = []
-        for k, ns in enumerate(shaped.times_ns.tolist()):
-            point = point_type()
-            for name, values in fields:
-                setattr(point, name, _row(values[k]))
-            sec, nanosec = split_ns(ns)
-            point.time_from_start = duration_type(sec=sec, nanosec=nanosec)
-            points.append(point)
-        out.points = points
-        return out
+    @staticmethod
+    def _message(msg, shaped):
+        stamp = msg.header.stamp
+        return encode_trajectory((stamp.sec, stamp.nanosec), msg.header.frame_id, shaped.names,
+                                 shaped.times_ns, (shaped.positions, shaped.velocities,
+                                                   shaped.accelerations, None))
 
     def figures(self):
         """``[(key, value)]`` of the last shaped trajectory for /diagnostics."""

@@ -42,6 +42,7 @@ MATH_MODULES = (
     'input_shaper_ros.design_requests', 'input_shaper_ros.design_queue',
     'input_shaper_ros.shaper_diagnostics', 'input_shaper_ros.tuning',
     'input_shaper_ros.trajectory_shaping', 'input_shaper_ros.trajectory_channel',
+    'input_shaper_ros.trajectory_cdr',
     'crane_sim.dynamics', 'crane_sim.camera', 'crane_sim.tracker', 'crane_sim.analysis',
     'crane_sim.simclock', 'crane_sim.image_formats', 'crane_sim.lens',
     'crane_sim.marker_tracker', 'crane_sim.marker_scene', 'crane_sim.swing_gate',
