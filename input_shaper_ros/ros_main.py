@@ -21,6 +21,7 @@ node the parameters of its :class:`~input_shaper_ros.parameter_table.ParameterTa
 :class:`ParameterHost`, which serves a node's parameter services on a
 thread of their own, so the node itself can run under the EventsExecutor.
 """
+import ctypes
 import gc
 import inspect
 import math
@@ -96,6 +97,7 @@ def spin_node(node_class, args=None, config_errors=(), name=None, run=None,
         # it takes over the ~64k objects of a shaper node.
         gc.collect()
         gc.freeze()
+        keep_freed_memory()
         if run is not None:
             run(node, executor)     # its loop checks rclpy.ok() at least every tick
         elif use_events:
@@ -122,6 +124,27 @@ def spin_node(node_class, args=None, config_errors=(), name=None, run=None,
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+#: Free heap glibc keeps before it gives memory back to the system, bytes.
+TRIM_THRESHOLD = 32 * 1024 * 1024
+_M_TRIM_THRESHOLD = -1          # glibc's mallopt parameter
+
+
+def keep_freed_memory(threshold=TRIM_THRESHOLD):
+    """
+    Have glibc keep up to `threshold` bytes of freed heap instead of returning it at once.
+
+    In a process that has loaded the ROS libraries, glibc hands back every
+    freed block past 128 kB, so numpy's temporaries of a shaped trajectory
+    (0.4-2 MB each) are faulted in again page by page on every one: about
+    1,000 page faults and twice the CPU (3 -> 6 ms measured). Returns True
+    if set (False off glibc).
+    """
+    try:
+        return bool(ctypes.CDLL(None).mallopt(_M_TRIM_THRESHOLD, int(threshold)))
+    except (OSError, AttributeError):
+        return False
 
 
 def parameter_descriptor(param, ints_as_doubles=False):

@@ -51,7 +51,7 @@ class Snapshot:
 
 @dataclass(frozen=True)
 class Status:
-    """One status: ``name`` (``shaper`` or ``inputs``), WARN or not, message, values."""
+    """One status: ``name`` (shaper, inputs, trajectory), WARN or not, message, values."""
 
     name: str
     warn: bool
@@ -115,7 +115,7 @@ def diagnostics(snap):
            ('last_design_error', snap.design_error), ('designing', snap.designing),
            ('design_worker_pid', snap.worker_pid),
            ('design_worker_restarts', snap.worker_restarts)]
-    kv.insert(0, ('enabled', snap.enabled))
+    kv.append(('enabled', snap.enabled))
     message = snap.design_error or describe(s)
     if not snap.enabled and not snap.design_error:
         message = 'bypass: the identity shaper (enabled false)'
@@ -124,12 +124,12 @@ def diagnostics(snap):
     kv = [('cmd_vel', snap.states[0]), ('joint_command', snap.states[1]),
           ('cmd_vel_rejected', stats['cmd_vel_rejected']),
           ('joint_command_rejected', stats['joint_command_rejected']),
-          ('joint_trajectory_rejected', stats.get('joint_trajectory_rejected', 0)),
-          ('commands_rejected', stats.get('commands_rejected', 0)),
           ('velocity_clamped', stats['clamped']), ('last_fault', snap.fault),
           ('input_timeout_s', snap.input_timeout_s), ('publish_rate_hz', snap.publish_rate_hz),
           ('travel_debt_cmd_vel', snap.debts[0]),
-          ('travel_debt_joint_command', snap.debts[1])]
+          ('travel_debt_joint_command', snap.debts[1]),
+          ('joint_trajectory_rejected', stats.get('joint_trajectory_rejected', 0)),
+          ('commands_rejected', stats.get('commands_rejected', 0))]
     inputs = Status('inputs', bool(snap.fault), snap.fault or 'ok',
                     [(k, format_value(v)) for k, v in kv])
     if snap.trajectory is None:

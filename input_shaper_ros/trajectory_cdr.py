@@ -19,8 +19,9 @@ Building a shaped trajectory as rosidl Python messages costs about 10 µs a
 point (an object per point, each field checked), ~12 ms for a 10 s
 trajectory at 0.01 s; rclpy publishes a serialized message as it is
 (``Publisher.publish(bytes)``). This writes the ROS 2 serialization (CDR,
-little endian: what ``rclpy.serialization.serialize_message`` gives; the
-tests check it byte for byte) with the points' values placed by numpy.
+little endian, as ``rclpy.serialization.serialize_message``; the tests read
+it back with ``deserialize_message``) with the points' values placed by
+numpy.
 
 Layout: encapsulation ``00 01 00 00``, then each field aligned to its size
 from the start of the data: header (stamp sec int32, nanosec uint32,

@@ -79,10 +79,10 @@ class TrajectoryChannel:
                                                    shaped.accelerations, None))
 
     def figures(self):
-        """``[(key, value)]`` of the last shaped trajectory for /diagnostics."""
+        """``[(key, value)]`` of the last shaped trajectory for /diagnostics; None before one."""
         s = self.last
         if s is None:
-            return [('trajectories_shaped', 0)]
+            return None
         return [('trajectories_shaped', self.shaped), ('trajectory_joints', list(s.names)),
                 ('trajectory_points', len(s.times_ns)),
                 ('trajectory_duration_s', s.times_ns[-1] * 1e-9),

@@ -55,6 +55,7 @@ MAX_OUTPUT_POINTS = 200_000
 #: Largest |value| taken in a trajectory (as command_stream.MAX_COMMAND).
 MAX_TRAJECTORY_VALUE = 1e9
 _NS = 1_000_000_000
+_SINGULAR = {'positions': 'position', 'velocities': 'velocity', 'accelerations': 'acceleration'}
 
 
 class TrajectoryError(ValueError):
@@ -84,10 +85,14 @@ class Trajectory:
     velocities: np.ndarray = None
     accelerations: np.ndarray = None
     _coefficients: np.ndarray = field(default=None, repr=False, compare=False)
+    _starts: np.ndarray = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         if self._coefficients is None:
             object.__setattr__(self, '_coefficients', _segment_coefficients(self))
+            # Each piece's local time origin (the holds': the first and last point).
+            object.__setattr__(self, '_starts', np.concatenate(
+                [self.times[:1], self.times[:-1], self.times[-1:]]))
 
     @property
     def duration(self):
@@ -185,7 +190,7 @@ def check_trajectory(names, times, positions, velocities=None, accelerations=Non
                     'or in none')
             if size != n_joints:
                 raise TrajectoryError(f'point {k} has {size} {what} for {n_joints} joints')
-        arrays[what] = _reason_values(rows, what[:-1])
+        arrays[what] = _reason_values(rows, _SINGULAR[what])
     if 'accelerations' in arrays and 'velocities' not in arrays:
         raise TrajectoryError('accelerations need velocities (JTC interpolates a quintic '
                               'only with both)')
@@ -206,29 +211,59 @@ def check_trajectory(names, times, positions, velocities=None, accelerations=Non
 
 
 def _segment_coefficients(traj):
-    """Polynomial coefficients c0..c5 of each segment in its local time: (P - 1, 6, J)."""
+    """
+    Return the polynomial coefficients of each piece: (P + 1, degree + 1, J).
+
+    Piece 0 holds the first point (before its time), pieces 1..P-1 are the
+    segments in their local time (from their first point), piece P holds
+    the last point. Degree 1 (linear), 3 (cubic Hermite) or 5 (quintic).
+    """
     p, v, a = traj.positions, traj.velocities, traj.accelerations
+    degree = 1 if v is None else 3 if a is None else 5
     h = np.diff(traj.times)[:, None]                    # (S, 1)
-    c = np.zeros((len(h), 6, p.shape[1]))
+    c = np.zeros((degree + 1, len(h) + 2, p.shape[1]))
+    c[0, 0], c[0, -1] = p[0], p[-1]                     # the holds
+    seg = c[:, 1:-1]
     p0, p1 = p[:-1], p[1:]
-    c[:, 0] = p0
-    if v is None:                                       # linear
-        c[:, 1] = (p1 - p0) / h
-        return c
-    v0, v1 = v[:-1], v[1:]
-    c[:, 1] = v0
-    if a is None:                                       # cubic Hermite
-        c[:, 2] = (3.0 * (p1 - p0) - (2.0 * v0 + v1) * h) / h**2
-        c[:, 3] = (2.0 * (p0 - p1) + (v0 + v1) * h) / h**3
-        return c
-    a0, a1 = a[:-1], a[1:]                              # quintic
-    c[:, 2] = 0.5 * a0
-    c[:, 3] = (20.0 * (p1 - p0) - (8.0 * v1 + 12.0 * v0) * h
-               - (3.0 * a0 - a1) * h**2) / (2.0 * h**3)
-    c[:, 4] = (30.0 * (p0 - p1) + (14.0 * v1 + 16.0 * v0) * h
-               + (3.0 * a0 - 2.0 * a1) * h**2) / (2.0 * h**4)
-    c[:, 5] = (12.0 * (p1 - p0) - 6.0 * (v1 + v0) * h - (a0 - a1) * h**2) / (2.0 * h**5)
-    return c
+    seg[0] = p0
+    if degree == 1:
+        seg[1] = (p1 - p0) / h
+    elif degree == 3:
+        v0, v1 = v[:-1], v[1:]
+        seg[1] = v0
+        seg[2] = (3.0 * (p1 - p0) - (2.0 * v0 + v1) * h) / h**2
+        seg[3] = (2.0 * (p0 - p1) + (v0 + v1) * h) / h**3
+    else:
+        v0, v1, a0, a1 = v[:-1], v[1:], a[:-1], a[1:]
+        seg[1] = v0
+        seg[2] = 0.5 * a0
+        seg[3] = (20.0 * (p1 - p0) - (8.0 * v1 + 12.0 * v0) * h
+                  - (3.0 * a0 - a1) * h**2) / (2.0 * h**3)
+        seg[4] = (30.0 * (p0 - p1) + (14.0 * v1 + 16.0 * v0) * h
+                  + (3.0 * a0 - 2.0 * a1) * h**2) / (2.0 * h**4)
+        seg[5] = (12.0 * (p1 - p0) - 6.0 * (v1 + v0) * h - (a0 - a1) * h**2) / (2.0 * h**5)
+    return np.ascontiguousarray(c.transpose(1, 0, 2))   # (P + 1, degree + 1, J): one gather
+
+
+def _derivatives(c, x):
+    """
+    Return (q, dq, ddq) of the polynomials c (M, degree + 1, J) at x (M,).
+
+    With the powers of x once: q = sum_k c_k x^k, dq = sum_k k c_k x^(k-1),
+    ddq = sum_k k (k - 1) c_k x^(k-2), each a single einsum.
+    """
+    degree = c.shape[1] - 1
+    k = np.arange(degree + 1, dtype=float)
+    powers = np.empty((x.size, degree + 1))                     # x^0 .. x^degree
+    powers[:, 0] = 1.0
+    for i in range(1, degree + 1):
+        np.multiply(powers[:, i - 1], x, out=powers[:, i])
+    q = np.einsum('mkj,mk->mj', c, powers)
+    dq = np.einsum('mkj,mk->mj', c[:, 1:], powers[:, :-1] * k[1:])
+    if degree < 2:
+        return q, dq, np.zeros_like(q)
+    ddq = np.einsum('mkj,mk->mj', c[:, 2:], powers[:, :-2] * (k[2:] * (k[2:] - 1.0)))
+    return q, dq, ddq
 
 
 def sample(traj, t):
@@ -239,24 +274,8 @@ def sample(traj, t):
     time on, with zero velocity and acceleration.
     """
     t = np.asarray(t, dtype=float).ravel()
-    n = len(traj.times)
-    k = np.searchsorted(traj.times, t, side='right') - 1     # segment; -1 before, n-1 after
-    q = np.empty((t.size, traj.positions.shape[1]))
-    dq, ddq = np.zeros_like(q), np.zeros_like(q)
-    before, after = k < 0, k >= n - 1
-    q[before], q[after] = traj.positions[0], traj.positions[-1]
-    inside = ~(before | after)
-    if inside.any():
-        s = k[inside]
-        x = (t[inside] - traj.times[s])[:, None]
-        c = traj._coefficients[s]                           # (m, 6, J)
-        q[inside] = c[:, 0] + x * (c[:, 1] + x * (c[:, 2] + x * (c[:, 3] + x * (
-            c[:, 4] + x * c[:, 5]))))
-        dq[inside] = c[:, 1] + x * (2.0 * c[:, 2] + x * (3.0 * c[:, 3] + x * (
-            4.0 * c[:, 4] + x * 5.0 * c[:, 5])))
-        ddq[inside] = 2.0 * c[:, 2] + x * (6.0 * c[:, 3] + x * (12.0 * c[:, 4]
-                                                                + x * 20.0 * c[:, 5]))
-    return q, dq, ddq
+    piece = np.searchsorted(traj.times, t, side='right')    # 0 before, P after
+    return _derivatives(traj._coefficients[piece], t - traj._starts[piece])
 
 
 # --------------------------------------------------------------------------

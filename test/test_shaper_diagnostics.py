@@ -31,10 +31,12 @@ STATS = {'cmd_vel_rejected': 1, 'joint_command_rejected': 2, 'clamped': 3,
 SHAPER_KEYS = ['method', 'frequency_hz', 'damping_ratio', 'vtol', 'insensitivity', 'band',
                'negative_amplitude', 'mode2_method', 'impulses', 'duration_s', 'amplitudes',
                'times', 'designs_accepted', 'active_since', 'designs_refused',
-               'last_design_error', 'designing', 'design_worker_pid', 'design_worker_restarts']
+               'last_design_error', 'designing', 'design_worker_pid', 'design_worker_restarts',
+               'enabled']
 INPUT_KEYS = ['cmd_vel', 'joint_command', 'cmd_vel_rejected', 'joint_command_rejected',
               'velocity_clamped', 'last_fault', 'input_timeout_s', 'publish_rate_hz',
-              'travel_debt_cmd_vel', 'travel_debt_joint_command']
+              'travel_debt_cmd_vel', 'travel_debt_joint_command', 'joint_trajectory_rejected',
+              'commands_rejected']
 
 
 def snapshot(**changes):
@@ -61,6 +63,15 @@ def test_the_report_has_the_keys_and_texts_of_the_node():
     assert values['velocity_clamped'] == '3' and values['publish_rate_hz'] == '100.0'
     assert values['travel_debt_cmd_vel'] == '[0.0, 0.0, 0.0, 0.0, 0.0, 0.0]'
     assert values['travel_debt_joint_command'] == '[]'
+
+
+def test_the_bypass_and_the_trajectory_report_are_shown():
+    shaper, _ = diagnostics(snapshot(enabled=False))
+    assert shaper.message == 'bypass: the identity shaper (enabled false)' and not shaper.warn
+    assert dict(shaper.values)['enabled'] == 'False'
+    statuses = diagnostics(snapshot(trajectory=[('trajectory_max_deviation', [0.25, 0.5])]))
+    assert [s.name for s in statuses] == ['shaper', 'inputs', 'trajectory']
+    assert statuses[2].values == [('trajectory_max_deviation', '[0.25, 0.5]')]
 
 
 def test_faults_and_design_errors_warn_and_two_modes_are_shown():

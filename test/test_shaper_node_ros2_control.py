@@ -166,10 +166,15 @@ def test_trajectories_are_shaped_whole_replaced_continuously_and_refused_with_a_
         'joint_trajectory_rejected') == str(len(bad)), 'the refusals counted')
     report = node_status(client, 'trajectory')
     assert report['trajectories_shaped'] == '4' and report['trajectory_joints'] == '[hoist]'
+    faults = [kv.value for d in client.diags for st in d.status for kv in st.values
+              if kv.key == 'last_fault']
+    assert any('trolley reaches 2.25 at' in f and '0.25 above upper limit 2' in f
+               for f in faults), faults
     assert float(report['trajectory_added_duration_s']) == pytest.approx(shaper.duration,
                                                                          abs=1e-9)
 
 
+@pytest.mark.slow          # the quick suite has the limits and the figures in the test above
 def test_the_trajectory_figures_are_on_diagnostics_and_the_limit_refusal_names_joint_and_amount(
         shaper_nodes):
     node = shaper_nodes.start('-p', 'shaper.method:=zv', '-p',
@@ -382,14 +387,21 @@ def test_fuzz_trajectories_commands_and_the_bypass_never_publish_anything_malfor
                 res = client.call(enable, SetBool.Request(data=bool(rng.random() < 0.5)))
                 assert res.success, res.message
         # A marker: once it is out, every trajectory before it has been handled.
-        marker = make_trajectory(['hoist'], [0.0], [[group * 1e-3]])
-        port.send(marker)
-        for out in port.out[before:-1]:
+        mark = (['hoist'], [group * 1e-3 + 0.5])
+        port.send(make_trajectory(*mark[:1], [0.0], [mark[1]]), expect=0)
+
+        def ends():
+            return [(list(m.joint_names), list(m.points[-1].positions))
+                    for m in port.out[before:]]
+        client.spin_until(lambda: mark in ends(), 'the marker')
+        group_out = port.out[before:before + ends().index(mark)]
+        assert len(port.out) == before + len(group_out) + 1          # nothing after it
+        for out in group_out:
             traj = check_trajectory(*_fields(out))        # well formed: never raises
             assert (list(out.joint_names), list(out.points[-1].positions)) in valid_ends
             if 'hoist' in traj.names:
                 assert np.abs(traj.positions[:, traj.names.index('hoist')]).max() <= 1.0
-        assert len(port.out) - before - 1 <= len(valid_ends)
+        assert len(group_out) <= len(valid_ends)
     assert node.proc.poll() is None
     for m in shaped_commands:
         assert len(m.data) == 3 and all(np.isfinite(m.data))

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The numpy JointTrajectory serialization, byte for byte against rclpy's."""
+"""The numpy JointTrajectory serialization: rclpy reads it back as the message."""
 from builtin_interfaces.msg import Duration
 from hypothesis import given, settings, strategies as st
 from input_shaper_ros.stamps import split_ns
@@ -23,6 +23,7 @@ from suite_size import size
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 FIELDS = ('positions', 'velocities', 'accelerations', 'effort')
+TEXT = st.characters(blacklist_characters='\x00')      # ROS strings are C strings
 
 
 def rosidl_message(stamp, frame_id, names, times_ns, fields):
@@ -41,7 +42,7 @@ def rosidl_message(stamp, frame_id, names, times_ns, fields):
 
 @settings(max_examples=size(300, 60), deadline=None, derandomize=True)
 @given(st.integers(0, 7), st.integers(0, 30), st.lists(st.booleans(), min_size=4, max_size=4),
-       st.text(max_size=9), st.lists(st.text(max_size=7), max_size=7),
+       st.text(TEXT, max_size=9), st.lists(st.text(TEXT, max_size=7), max_size=7),
        st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(0, 10 ** 9 - 1), st.integers(0, 2 ** 40))
 def test_the_encoding_is_rclpys_serialization(joints, points, present, frame_id, names, sec,
                                               nanosec, scale):
@@ -51,6 +52,8 @@ def test_the_encoding_is_rclpys_serialization(joints, points, present, frame_id,
     names = (names + ['j'] * joints)[:joints]
     args = ((sec, nanosec), frame_id, names, times, fields)
     encoded = encode_trajectory(*args)
-    assert encoded == serialize_message(rosidl_message(*args))
-    back = deserialize_message(encoded, JointTrajectory)
-    assert list(back.joint_names) == names and back.header.frame_id == frame_id
+    # What a subscriber reads back is the message, every field (rclpy's own
+    # serialization leaves padding and a tail uninitialised: not comparable).
+    assert deserialize_message(encoded, JointTrajectory) == rosidl_message(*args)
+    reference = serialize_message(rosidl_message(*args))
+    assert len(encoded) <= len(reference) and encoded[:12] == reference[:12]

@@ -236,7 +236,7 @@ def commanded(old, new, switch_s):
     return ref
 
 
-@PROFILE
+@settings(PROFILE, max_examples=size(200, 12))
 @given(st.data(), st.sampled_from(['p', 'pv', 'pva']), st.sampled_from(SHAPERS),
        st.sampled_from(SHAPERS))
 def test_a_replacement_is_continuous_and_exact(data, fields, first, second):

@@ -32,7 +32,9 @@ spacing, in one process:
 * ``plain copy``: ``copy.deepcopy`` of the input message, and
   ``publish the input``: the input published as it is (what a relay costs).
 
-Prints the median and the 90th percentile over the repeats (ms).
+Prints the median and the 90th percentile over the repeats (ms), of the
+wall time and of the calling thread's CPU time (what the work costs, less
+what a loaded machine adds by descheduling the process).
 """
 import argparse
 import copy
@@ -69,6 +71,7 @@ def measure(repeats):
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', '63')
     import rclpy
+    from input_shaper_ros.ros_main import keep_freed_memory
     from input_shaper_ros.shaper_node import ShaperNode
     from input_shaper_ros.trajectory_channel import trajectory_of
     from input_shaper_ros.trajectory_shaping import TrajectoryShaper
@@ -76,6 +79,7 @@ def measure(repeats):
     rclpy.init(args=['--ros-args', '-p', 'shaper.method:=um_si', '-p',
                      'shaper.insensitivity:=0.5', '--log-level', 'warn'])
     node = ShaperNode()
+    keep_freed_memory()     # as ros_main.spin_node does before spinning
     shaper = node._shaper
     msg = trajectory_msg()
     pub = node.create_publisher(type(msg), 'bench_trajectory_copy', 10)
@@ -83,9 +87,9 @@ def measure(repeats):
                                  'publish the input')}
 
     def timed(name, call):
-        t0 = time.perf_counter()
+        c0, t0 = time.thread_time(), time.perf_counter()
         call()
-        out[name].append(1e3 * (time.perf_counter() - t0))
+        out[name].append((1e3 * (time.perf_counter() - t0), 1e3 * (time.thread_time() - c0)))
 
     library = TrajectoryShaper()
     start_s = node.get_clock().now().nanoseconds // 1_000_000_000
@@ -114,10 +118,14 @@ def main():
     out, points, impulses, duration = measure(args.repeats)
     print(f'10 s, 6 joints, 100 points (p, v, a) -> {points} points, UM-SI '
           f'({impulses} impulses, {duration:.3f} s); {args.repeats} repeats (ms)')
-    for name, values in out.items():
-        values = sorted(values)
-        p90 = values[min(len(values) - 1, int(0.9 * len(values)))]
-        print(f'  {name:18s} median {statistics.median(values):7.3f}   p90 {p90:7.3f}')
+    print(f'{"":20s}{"wall median":>12s}{"p90":>9s}{"CPU median":>12s}{"p90":>9s}')
+    for name, pairs in out.items():
+        line = f'  {name:18s}'
+        for values in zip(*pairs):
+            values = sorted(values)
+            p90 = values[min(len(values) - 1, int(0.9 * len(values)))]
+            line += f'{statistics.median(values):12.3f}{p90:9.3f}'
+        print(line)
     os._exit(0)     # the node's design worker and DDS threads: no orderly teardown needed
 
 
