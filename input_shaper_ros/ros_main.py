@@ -97,7 +97,6 @@ def spin_node(node_class, args=None, config_errors=(), name=None, run=None,
         # it takes over the ~64k objects of a shaper node.
         gc.collect()
         gc.freeze()
-        keep_freed_memory()
         if run is not None:
             run(node, executor)     # its loop checks rclpy.ok() at least every tick
         elif use_events:

@@ -61,7 +61,8 @@ from .command_stream import (check_stamp, check_values, CommandStream, InputFaul
                              JointCommandStream)
 from .design_queue import DesignQueue
 from .design_worker import design_product, DesignWorker, one_line
-from .ros_main import as_parameter, declare_table, log_line, ParameterHost, spin_node, Throttled
+from .ros_main import (as_parameter, declare_table, keep_freed_memory, log_line, ParameterHost,
+                       spin_node, Throttled)
 from .shaper_diagnostics import describe, diagnostics, Snapshot, stream_state, travel_debt
 from .shaper_params import (AXES, check_parameter, check_request, DESIGN_KEYS, node_settings,
                             PARAMETERS, plan_request, shaper_request, START_ONLY, UnreadableValue,
@@ -604,6 +605,7 @@ def main(args=None):
     # The parameter thread and the design worker's reply thread hand the GIL
     # back to the stream within 0.5 ms (Python's default is 5 ms).
     sys.setswitchinterval(5e-4)
+    keep_freed_memory()     # a shaped trajectory's numpy temporaries stay in the heap
     return spin_node(ShaperNode, args, config_errors=(shapers.ShaperDesignError, ValueError),
                      name='shaper_node', events_executor=ShaperNode.on_wall_clock)
 

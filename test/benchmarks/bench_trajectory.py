@@ -79,7 +79,7 @@ def measure(repeats):
     rclpy.init(args=['--ros-args', '-p', 'shaper.method:=um_si', '-p',
                      'shaper.insensitivity:=0.5', '--log-level', 'warn'])
     node = ShaperNode()
-    keep_freed_memory()     # as ros_main.spin_node does before spinning
+    keep_freed_memory()     # as shaper_node.main does
     shaper = node._shaper
     msg = trajectory_msg()
     pub = node.create_publisher(type(msg), 'bench_trajectory_copy', 10)
