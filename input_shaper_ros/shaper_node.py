@@ -39,6 +39,7 @@ reason. Design sets are taken in order; one still waiting when a newer one
 arrives is refused as superseded. The streams are guarded by one lock, held
 for microseconds.
 """
+import copy
 import math
 import sys
 import threading
@@ -50,6 +51,7 @@ from rclpy.logging import LoggingSeverity
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import InvalidQosOverridesError, QoSOverridingOptions
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
@@ -127,8 +129,12 @@ class ShaperNode(Node):
         self._command_field = values['command_interface']
 
         qos = QoSProfile(depth=10)
-        self._pub_twist = self.create_publisher(twist_type, 'cmd_vel_shaped', qos)
-        self._pub_joints = self.create_publisher(JointState, 'joint_command_shaped', qos)
+        # The command topics take QoS overrides from the parameter file
+        # (qos_overrides./<topic>.publisher|subscription.reliability, ...).
+        pub, sub = self._overridable(self.create_publisher), self._overridable(
+            self.create_subscription)
+        self._pub_twist = pub(twist_type, 'cmd_vel_shaped', qos)
+        self._pub_joints = pub(JointState, 'joint_command_shaped', qos)
         self._pub_active = self.create_publisher(
             Float64MultiArray, '~/active_shaper',
             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -137,16 +143,14 @@ class ShaperNode(Node):
         # Deep enough that a descheduled node drops no command (a reliable
         # reader keeps only its depth; the oldest waiting input would go).
         inputs = QoSProfile(depth=values['input_queue_depth'])
-        self.create_subscription(twist_type, 'cmd_vel', self._on_cmd_vel, inputs)
-        self.create_subscription(JointState, 'joint_command', self._on_joint_command, inputs)
-        self._pub_trajectory = self.create_publisher(JointTrajectory, 'joint_trajectory_shaped',
-                                                     qos)
-        self.create_subscription(JointTrajectory, 'joint_trajectory', self._on_joint_trajectory,
-                                 qos)
+        sub(twist_type, 'cmd_vel', self._on_cmd_vel, inputs)
+        sub(JointState, 'joint_command', self._on_joint_command, inputs)
+        self._pub_trajectory = pub(JointTrajectory, 'joint_trajectory_shaped', qos)
+        sub(JointTrajectory, 'joint_trajectory', self._on_joint_trajectory, qos)
         self._pub_commands = None
         if self._command_joints:
-            self._pub_commands = self.create_publisher(Float64MultiArray, 'commands_shaped', qos)
-            self.create_subscription(Float64MultiArray, 'commands', self._on_commands, inputs)
+            self._pub_commands = pub(Float64MultiArray, 'commands_shaped', qos)
+            sub(Float64MultiArray, 'commands', self._on_commands, inputs)
         self._timer = self.create_timer(1.0 / self._settings.publish_rate_hz, self._tick)
         self._diag_count, self._diag_last_ns = 0, -math.inf
         # On the wall clock, the tick paces the services and the reports
@@ -164,6 +168,26 @@ class ShaperNode(Node):
         bypassed = '' if self._settings.enabled else ' (bypassed: enabled is false)'
         self._log(_INFO, f'active shaper: {describe(self._designed)}{bypassed}')
         self._params.start()             # last: a request may come at once
+
+    @staticmethod
+    def _overridable(create):
+        """
+        Return `create` (publisher, subscription) taking QoS overrides of history, depth, ...
+
+        rclpy writes the overrides into the profile it is given: each entity
+        gets a copy. A bad override (an unknown reliability, say) is a bad
+        parameter file: ValueError, one line.
+        """
+        def make(msg_type, topic, *args):
+            args = [copy.copy(a) if isinstance(a, QoSProfile) else a for a in args]
+            try:
+                return create(msg_type, topic, *args,
+                              qos_overriding_options=QoSOverridingOptions.with_default_policies())
+            except (RuntimeError, InvalidQosOverridesError) as exc:
+                if 'QoS override' not in str(exc):
+                    raise
+                raise ValueError(f'{topic}: {one_line(exc)}') from None
+        return make
 
     # ----------------------------------------------------------- parameters
     def _values(self):

@@ -417,3 +417,51 @@ def _fields(msg):
     return (list(msg.joint_names), [stamp_ns(p.time_from_start) * 1e-9 for p in points],
             [list(p.positions) for p in points], [list(p.velocities) for p in points],
             [list(p.accelerations) for p in points])
+
+
+# --------------------------------------------------------------------------
+# QoS from the parameter file
+# --------------------------------------------------------------------------
+@pytest.mark.slow
+def test_qos_overrides_make_cmd_vel_best_effort_and_commands_stay_reliable(shaper_nodes, tmp_path):
+    from geometry_msgs.msg import Twist
+    from node_harness import make_twist, private_ns
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    ns, remaps = private_ns()
+    params = tmp_path / 'qos.yaml'
+    params.write_text(f'{ns}/input_shaper:\n  ros__parameters:\n'
+                      f'    qos_overrides:\n      {ns}/cmd_vel:\n        subscription:\n'
+                      '          reliability: best_effort\n          depth: 5\n'
+                      '    command_joints: [bridge]\n')
+    node = shaper_nodes.start(*remaps, '--params-file', str(params), ns=ns)
+    client = node.client
+    infos = client.node.get_subscriptions_info_by_topic(f'{ns}/cmd_vel')
+    shaper_sub = [i for i in infos if i.node_name == 'input_shaper']
+    assert shaper_sub and shaper_sub[0].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+    for topic in ('commands', 'joint_command', 'joint_trajectory'):
+        info = [i for i in client.node.get_subscriptions_info_by_topic(f'{ns}/{topic}')
+                if i.node_name == 'input_shaper']
+        assert info and info[0].qos_profile.reliability == ReliabilityPolicy.RELIABLE, topic
+    assert client.get_parameter(f'qos_overrides.{ns}/cmd_vel.subscription.reliability') \
+        == 'best_effort'
+    # A best-effort teleop reaches it (a reliable reader would not match it).
+    teleop = client.node.create_publisher(
+        Twist, 'cmd_vel', QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT))
+    client.spin_until(lambda: teleop.get_subscription_count() > 0, 'the best-effort match')
+    n = len(client.twists)
+    teleop.publish(make_twist([0.3, 0, 0, 0, 0, 0]))
+    client.spin_until(lambda: len(client.twists) > n, 'the shaped teleop command')
+
+
+@pytest.mark.slow
+def test_a_bad_qos_override_stops_the_start_with_one_line(tmp_path):
+    from input_shaper_ros.node_processes import child_env
+    from node_harness import start_node
+
+    log = tmp_path / 'node.log'
+    proc = start_node('-p', 'qos_overrides./cmd_vel.subscription.reliability:=sometimes',
+                      log=log, env=child_env())
+    assert proc.wait(60) == 2
+    text = log.read_text()
+    assert 'Traceback' not in text and 'sometimes' in text, text
