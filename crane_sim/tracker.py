@@ -198,7 +198,7 @@ class PayloadTracker:
         return TrackResult(u, v, float(xyz[0]), float(xyz[1]), float(xyz[2]),
                            radius, float(area))
 
-    def locate_with_hook(self, image, range_m=None, hook_range_m=None):
+    def locate_with_hook(self, image, range_m=None, hook_range_m=None, expect_hook=False):
         """
         Find the payload and, if in view, the hook (darker than the floor) in one frame.
 
@@ -218,6 +218,11 @@ class PayloadTracker:
         range_m, hook_range_m : float, optional
             Distances of the payload and of the hook from the camera centre
             (as `range_m` of :meth:`locate`).
+        expect_hook : bool
+            A double pendulum's hook is there: when no pixel is darker than
+            the floor (hanging straight, its small image lies wholly on the
+            payload's and its blur never reaches the floor's threshold) both
+            are fitted from the payload's centre (needs both ranges).
 
         Returns
         -------
@@ -236,7 +241,10 @@ class PayloadTracker:
         dark = (img < bg - dark_contrast).astype(np.uint8)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(dark, connectivity=8)
         if n < 2:
-            return self.locate(img, range_m=range_m, floor=(bg, sigma)), None
+            payload = self.locate(img, range_m=range_m, floor=(bg, sigma))
+            if not expect_hook or payload is None or range_m is None or hook_range_m is None:
+                return payload, None
+            return self._hook_on_payload(img, payload, range_m, hook_range_m, bg)
         hook = (labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))).astype(np.uint8)
         # The hook's mask is its core (c > 0.9 over the payload): its blurred edge is
         # wider, and a window that cuts it locks the centroid to the pixel grid.
@@ -258,6 +266,17 @@ class PayloadTracker:
         if payload is None or range_m is None or hook_range_m is None:
             return payload, hook_res
         return self._refine_pair(img, payload, hook_res, range_m, hook_range_m, bg, near)
+
+    def _hook_on_payload(self, img, payload, range_m, hook_range_m, bg):
+        """Fit payload and hook, the hook starting on the payload's centre (no dark blob seen)."""
+        h, w = img.shape
+        vs, us = np.mgrid[0:h, 0:w]
+        reach = self.camera.fx * self.hook_radius_m / hook_range_m + 2.0
+        near = (us - payload.u) ** 2 + (vs - payload.v) ** 2 <= reach * reach
+        xyz = self.point(payload.u, payload.v, range_m=hook_range_m)
+        start = TrackResult(payload.u, payload.v, float(xyz[0]), float(xyz[1]), float(xyz[2]),
+                            reach - 2.0, float(near.sum()))
+        return self._refine_pair(img, payload, start, range_m, hook_range_m, bg, near)
 
     def _refine_pair(self, img, payload, hook, range_m, hook_range_m, bg, near):
         """

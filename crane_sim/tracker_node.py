@@ -293,7 +293,9 @@ class PayloadTrackerNode(Node):
             res, hook = self.tracker.locate(img, range_m=dist,
                                             suspension_point=self._suspension), None
         else:
-            res, hook = self.tracker.locate_with_hook(img, range_m=dist, hook_range_m=hoist)
+            res, hook = self.tracker.locate_with_hook(
+                img, range_m=dist, hook_range_m=hoist,
+                expect_hook=self.p['payload_offset_m'] > 0.0)   # rigging: a double pendulum
         if hook is not None:
             hook_msg = PointStamped(header=msg.header)
             hook_msg.point.x, hook_msg.point.y, hook_msg.point.z = hook.x, hook.y, hook.z

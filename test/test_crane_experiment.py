@@ -148,6 +148,26 @@ def test_cli_lab_scene_measures_through_the_marker():
 
 
 @pytest.mark.slow
+def test_the_two_mode_move_with_the_hook_over_the_payload_is_measured():
+    """
+    L = 0.6 m, 0.3 m of rigging, ZV*ZV on both modes: the hook hangs over the payload.
+
+    Both modes within issue 9's goals: the first within 3 points, the
+    second within 5 points or 10 % of eq. (1).
+    """
+    res = subprocess.run(
+        [sys.executable, '-m', 'crane_sim.experiment', '--shaper',
+         'zv:frequency_hz=0.5479*zv:frequency_hz=1.8509', '--lengths', '0.6',
+         '--rigging-length', '0.3', '--trials', '1', '--json'],
+        cwd=ROOT, capture_output=True, text=True, timeout=240)
+    assert res.returncode == 0, res.stderr[-2000:]
+    row, = json.loads(res.stdout)
+    assert abs(row['measured_vibration'] - row['theoretical_vibration']) < 3.0, row
+    v2 = row['theoretical_second_mode_vibration']
+    assert abs(row['measured_second_mode_vibration'] - v2) < max(5.0, 0.1 * v2), row
+
+
+@pytest.mark.slow
 def test_cli_double_pendulum_rows_measure_both_modes(tmp_path):
     """--rigging-length: both modes camera-measured near eq. (1); UM-ZV excites the second."""
     plot = tmp_path / 'two_mode.png'

@@ -14,7 +14,7 @@
 
 """The second mode without ROS: two-blob tracking, modal fit, SPEC*SPEC."""
 from crane_sim.analysis import ExperimentError, parse_spec, planned_shaper, result_row
-from crane_sim.camera import PayloadRenderer, PinholeCamera
+from crane_sim.camera import payload_in_camera, PayloadRenderer, PinholeCamera
 from crane_sim.modes import measure_modes, mode_frequencies_hz
 from crane_sim.tracker import PayloadTracker
 from input_shaper_ros.shapers import design_shaper
@@ -58,6 +58,32 @@ def test_a_payload_the_hook_almost_hides_is_still_found():
         found, hook_found = tracker.locate_with_hook(renderer.render(payload, hook), 0.5, 0.2)
         assert found is not None and hook_found is not None, k
         assert abs(found.x - payload[0]) < 5e-4 and abs(hook_found.x - hook[0]) < 2e-4, k
+
+
+@pytest.mark.opencv
+def test_a_hook_hanging_straight_over_the_payload_is_fitted():
+    """
+    The hook's 1.5 px image wholly on the payload's: no pixel darker than the floor.
+
+    Told a hook is there (a double pendulum), the tracker fits both from the
+    payload's centre; the issue's L = 0.6 m, 0.3 m of rigging.
+    """
+    renderer, tracker = PayloadRenderer(CAM, seed=1), PayloadTracker(CAM)
+    for hx, px in ((0.0, 0.0), (0.0, 0.01), (0.001, 0.003), (-0.0015, 0.01)):
+        hook = payload_in_camera(0.6, hx / 0.6, 0.0)
+        payload = hook + np.array([px, 0.0, 0.3])
+        img = renderer.render(payload, hook)
+        rng = np.linalg.norm(payload)
+        res, seen = tracker.locate_with_hook(img, range_m=rng, hook_range_m=0.6,
+                                             expect_hook=True)
+        # Measured: 0.12 mm at worst for the hook, 0.18 mm for the payload.
+        assert np.hypot(seen.x - hook[0], seen.y - hook[1]) < 0.3e-3
+        assert np.hypot(res.x - payload[0], res.y - payload[1]) < 0.3e-3
+    # Not told, a frame without a dark blob has no hook in it (as the first one).
+    hook = payload_in_camera(0.6, 0.0, 0.0)
+    img = renderer.render(hook + np.array([0.0, 0.0, 0.3]), hook)
+    assert img.min() > 40 - 12                  # nothing as dark as the hook threshold
+    assert tracker.locate_with_hook(img, range_m=0.9, hook_range_m=0.6)[1] is None
 
 
 @pytest.mark.opencv
