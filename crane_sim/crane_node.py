@@ -22,6 +22,13 @@ dir     name                     type                            what
 ======  =======================  ==============================  ==========================
 in      ``cmd_vel``              geometry_msgs/Twist             linear.x bridge, .y trolley
                                                                  (m/s), .z hoist rate (m/s)
+in      ``commands``             std_msgs/Float64MultiArray      [bridge, trolley, hoist]
+                                                                 velocities (m/s), as a
+                                                                 forward_command_controller
+in      ``joint_trajectory``     trajectory_msgs/JointTrajectory joints bridge, trolley, hoist;
+                                                                 followed as
+                                                                 joint_trajectory_controller
+                                                                 does (:mod:`.trajectory_follower`)
 in      ``sim/schedule``         std_msgs/Float64MultiArray      [run_until, camera_from,
                                                                  event times...] (s)
 out     ``joint_states``         sensor_msgs/JointState          bridge, trolley (m), hoist
@@ -36,6 +43,10 @@ srv     ``~/reset``              std_srvs/Trigger                payload at rest
                                                                  ``cable_length_m``, axes
                                                                  coasting at the command
 ======  =======================  ==============================  ==========================
+
+A velocity command (``cmd_vel`` or ``commands``) ends the trajectory being
+followed; a trajectory takes over from the held command. A trajectory's
+``header.stamp`` is its start on the crane's clock (zero: on arrival).
 
 Time (see :mod:`crane_sim.simclock`): with ``publish_clock`` false the crane
 runs in real time and stamps with the wall clock. With ``publish_clock`` true
@@ -69,7 +80,9 @@ from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import Twist
 from input_shaper_ros.parameter_table import Param, ParameterTable
 from input_shaper_ros.ros_main import declare_table, refuse_invalid_sets, spin_node
-from input_shaper_ros.stamps import make_stamp
+from input_shaper_ros.stamps import make_stamp, stamp_ns
+from input_shaper_ros.trajectory_channel import trajectory_of
+from input_shaper_ros.trajectory_shaping import TrajectoryError
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -77,10 +90,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
 
 from .camera_node import IMAGE_QOS, image_qos, IMAGE_QOS_HELP
 from .dynamics import Crane, CraneParams, DESIGN_LENGTH
 from .simclock import COMMAND_TOLERANCE, NOW_TOLERANCE_S, plan_ticks, tick_ns
+from .trajectory_follower import AXES, FOLLOW_RATE_HZ, TrajectoryFollower
 
 #: Wall seconds between re-sends of the current /clock while the crane waits.
 CLOCK_RESEND_S = 0.02
@@ -154,10 +169,14 @@ class CraneNode(Node):
         self._applied = []              # (t, vx, vy, hoist) command changes since the report
         self._events_ticked, self._late_events = [], []
         self._last_clock_ns, self._clock_sent = None, 0.0
+        self.follower = TrajectoryFollower()
+        self._next_follow = 0.0
         self._make_camera()
         refuse_invalid_sets(self, CRANE_PARAMETERS, self._on_params)
 
         self.create_subscription(Twist, 'cmd_vel', self._on_cmd, 10)
+        self.create_subscription(Float64MultiArray, 'commands', self._on_commands, 10)
+        self.create_subscription(JointTrajectory, 'joint_trajectory', self._on_trajectory, 10)
         self.create_subscription(Float64MultiArray, 'sim/schedule', self._on_schedule, 10)
         self.js_pub = self.create_publisher(JointState, 'joint_states', 10)
         cam_qos = image_qos(self.p('image_qos'))
@@ -207,18 +226,52 @@ class CraneNode(Node):
 
     def _on_cmd(self, msg):
         try:
-            cmd = (float(msg.linear.x), float(msg.linear.y), float(msg.linear.z))
-            if not all(math.isfinite(v) for v in cmd):
-                self.get_logger().warning(f'refused a non-finite cmd_vel {cmd}')
-                return
-            # Last-bit differences are no change (see COMMAND_TOLERANCE): an
-            # event tick waits for its own command, not for a rounding.
-            if max(abs(a - b) for a, b in zip(cmd, self.crane.command)) > COMMAND_TOLERANCE:
-                self._changes += 1
-                self.crane.set_command(*cmd)
-                self._applied.append((self.crane.state.t,) + cmd)
+            self._take_command((msg.linear.x, msg.linear.y, msg.linear.z), 'cmd_vel')
         except Exception as exc:            # noqa: BLE001
             self.get_logger().error(f'cmd_vel refused: {exc!r}')
+
+    def _on_commands(self, msg):
+        try:
+            if len(msg.data) != len(AXES):
+                self.get_logger().warning(
+                    f'refused commands of {len(msg.data)} values: {len(AXES)} needed '
+                    f'({", ".join(AXES)})')
+                return
+            self._take_command(msg.data, 'commands')
+        except Exception as exc:            # noqa: BLE001
+            self.get_logger().error(f'commands refused: {exc!r}')
+
+    def _take_command(self, values, what):
+        """Hold the velocity command `values` (bridge, trolley, hoist rate) if finite."""
+        cmd = tuple(float(v) for v in values)
+        if not all(math.isfinite(v) for v in cmd):
+            self.get_logger().warning(f'refused a non-finite {what} {cmd}')
+            return
+        self.follower.stop()
+        # Last-bit differences are no change (see COMMAND_TOLERANCE): an
+        # event tick waits for its own command, not for a rounding.
+        if max(abs(a - b) for a, b in zip(cmd, self.crane.command)) > COMMAND_TOLERANCE:
+            self._changes += 1
+            self.crane.set_command(*cmd)
+            self._applied.append((self.crane.state.t,) + cmd)
+
+    def _on_trajectory(self, msg):
+        try:
+            traj = trajectory_of(msg)
+            s = self.crane.state
+            ns = stamp_ns(msg.header.stamp)
+            start = (ns - self._stamp0_ns) * 1e-9 if ns else s.t
+            self.follower.take(traj, start, (s.x, s.y, s.length), (s.vx, s.vy, s.rate))
+        except TrajectoryError as exc:
+            self.get_logger().warning(f'refused a joint_trajectory: {exc}')
+            return
+        except Exception as exc:            # noqa: BLE001
+            self.get_logger().error(f'joint_trajectory refused: {exc!r}')
+            return
+        self._changes += 1              # an event tick waiting for a command has it
+        self._next_follow = s.t
+        self.get_logger().info(f'following {len(traj.times)} points of '
+                               f'{", ".join(traj.names)} from t = {start:.3f} s')
 
     def _on_schedule(self, msg):
         try:
@@ -333,9 +386,18 @@ class CraneNode(Node):
         js_period = 1.0 / self.p('joint_state_rate_hz')
         cam = self.renderer is not None and t_end >= camera_from
         frame_period = 1.0 / self.p('camera_rate_hz')
+        follow_period = 1.0 / FOLLOW_RATE_HZ
         while True:
             t = self.crane.state.t
             nxt = [t_end]
+            if self.follower.active:
+                if t >= self._next_follow - 1e-12:
+                    s = self.crane.state
+                    self.crane.set_command(*self.follower.command(
+                        t, (s.x, s.y, s.length), self.crane.command))
+                    self._next_follow = follow_period * (math.floor(t / follow_period + 1e-9)
+                                                         + 1)
+                nxt.append(self._next_follow)
             self._next_js = max(self._next_js, js_period * math.ceil(t / js_period - 1e-9))
             nxt.append(self._next_js)
             if cam:

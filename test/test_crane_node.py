@@ -292,3 +292,58 @@ def test_a_bad_start_up_parameter_is_a_one_line_error(arg, text):
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and text in lines[0], res.stderr
+
+
+@pytest.mark.slow
+def test_the_crane_follows_a_joint_trajectory_and_takes_controller_commands():
+    """
+    joint_trajectory is followed to its last point; commands are taken in joint order.
+
+    The trajectory names trolley before bridge (the crane maps names, not
+    places); a commands array of the wrong length is refused and never
+    applied, the next one is.
+    """
+    from std_msgs.msg import Float64MultiArray
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    from input_shaper_ros.stamps import make_stamp
+    from input_shaper_ros.trajectory_shaping import check_trajectory, sample
+    from builtin_interfaces.msg import Duration
+
+    with ScheduledCrane('crane_traj', 'camera_enabled:=false', 'event_timeout_s:=5.0') as crane:
+        js = []
+        crane.node.create_subscription(JointState, 'joint_states', js.append, 100)
+        traj_pub = crane.node.create_publisher(JointTrajectory, 'joint_trajectory', 10)
+        cmd_pub = crane.node.create_publisher(Float64MultiArray, 'commands', 10)
+        crane.spin_until(lambda: traj_pub.get_subscription_count() > 0
+                         and cmd_pub.get_subscription_count() > 0, 'the crane to subscribe')
+        t0 = round(crane.clock[-1] + 0.1, 3)
+        crane.run_to(t0)
+        # A planner's point-to-point move: 0.3 m of bridge, 0.1 m of trolley, 2 s.
+        times, bridge, trolley = [0.5, 1.5, 2.5], [0.0, 0.15, 0.3], [0.0, 0.05, 0.1]
+        msg = JointTrajectory(joint_names=['trolley', 'bridge'])
+        for t, x, y in zip(times, bridge, trolley):
+            msg.points.append(JointTrajectoryPoint(
+                positions=[y, x], velocities=[0.0, 0.0],
+                time_from_start=make_stamp(Duration, round(t * 1e9))))
+        traj_pub.publish(msg)
+        # An event now is a barrier: the crane runs once it holds the trajectory.
+        t_end = t0 + 6.0
+        crane.run_to(t_end, events=[t0])
+        crane.spin_until(lambda: js and js[-1].header.stamp.sec + 1e-9 * js[-1].header.stamp
+                         .nanosec >= t_end - 0.02, 'the last joint_states')
+        last = js[-1]
+        assert last.position[0] == pytest.approx(0.3, abs=1e-3)
+        assert last.position[1] == pytest.approx(0.1, abs=1e-3)
+        assert max(abs(v) for v in last.velocity[:3]) < 1e-3
+        ref = check_trajectory(['bridge'], times, [[x] for x in bridge], [[0.0]] * 3)
+        stamps = [stamp_seconds(m.header.stamp) - t0 for m in js]
+        x_ref = sample(ref, stamps)[0][:, 0]
+        # Followed: the 2 Hz servo lags the cubics' 0.9 m/s^2 by about a centimetre.
+        assert max(abs(m.position[0] - r) for m, r in zip(js, x_ref)) < 0.02
+
+        # A wrong-length array is refused; the next command is applied, alone.
+        cmd_pub.publish(Float64MultiArray(data=[0.1, 0.2]))
+        cmd_pub.publish(Float64MultiArray(data=[0.05, 0.0, 0.0]))
+        report = crane.run_to(t_end + 2.0, events=[t_end])
+        assert [row[1:] for row in report['applied']] == [(0.05, 0.0, 0.0)]
+        assert report['bridge'][1] == pytest.approx(0.05, abs=1e-3)
