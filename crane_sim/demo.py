@@ -30,21 +30,22 @@ import numpy as np
 from .analysis import (check_length, DESIGN_FREQUENCY_HZ, ExperimentError, parse_spec,
                        theoretical_vibration, UNSHAPED_PARAMETERS)
 from .dynamics import DESIGN_LENGTH
-from .rig import Rig
+from .rig import INTERFACES, Rig
 
 #: The demo's shapers: a positive one, a unity-magnitude one, a robust SNA-SI.
 DEMO_SHAPERS = ('zv', 'um_zv', 'sna_si:negative_amplitude=0.5,insensitivity=0.5')
 
 
-def run_demo(length, shapers, log, record=None, scene='clean'):
+def run_demo(length, shapers, log, record=None, scene='clean', interface='cmd_vel'):
     """
     Run the moves on one rig; return [(label, spec or None, amplitude m, samples, t0)].
 
     With `record` (an ``.mcap`` path) every topic of the loop is recorded;
-    `scene` is the camera's (see :class:`crane_sim.rig.Rig`).
+    `scene` is the camera's (see :class:`crane_sim.rig.Rig`); `interface`: how the
+    moves reach the crane (:data:`crane_sim.rig.INTERFACES`).
     """
     results = []
-    with Rig(log=log, record=record, scene=scene) as rig:
+    with Rig(log=log, record=record, scene=scene, interface=interface) as rig:
         for label, spec in [('unshaped', None)] + [(s, parse_spec(s)) for s in shapers]:
             log(f'crane-demo: {label} move at L = {length:.3f} m')
             rig.configure(UNSHAPED_PARAMETERS if spec is None else spec.node_parameters(),
@@ -103,6 +104,10 @@ def main(argv=None):
     ap.add_argument('--scene', choices=('clean', 'lab'), default='clean',
                     help="the camera's scene: clean (default) or lab (a marker on the payload "
                          'through a real lens)')
+    ap.add_argument('--interface', choices=tuple(INTERFACES), default='cmd_vel',
+                    help='how moves reach the crane: cmd_vel (velocity steps), commands '
+                         '(forward_command_controller arrays) or trajectory (planned '
+                         'point-to-point moves, shaped whole); default cmd_vel')
     try:
         args = ap.parse_args(argv)
     except SystemExit as exc:
@@ -115,6 +120,10 @@ def main(argv=None):
         print(f'crane-demo: error: --record needs a .mcap file name, got {args.record}',
               file=sys.stderr)
         return 2
+    if args.auto_tune and args.interface != 'cmd_vel':
+        print(f'crane-demo: error: --auto-tune runs on cmd_vel, not --interface '
+              f'{args.interface}', file=sys.stderr)
+        return 2
     if args.auto_tune:
         from .tuning_session import main_tuning_demo
         return main_tuning_demo(args, log)
@@ -124,7 +133,8 @@ def main(argv=None):
         shapers = args.shaper or list(DEMO_SHAPERS)
         for spec in shapers:
             parse_spec(spec)
-        results = run_demo(args.length, shapers, log, record=args.record, scene=args.scene)
+        results = run_demo(args.length, shapers, log, record=args.record, scene=args.scene,
+                           interface=args.interface)
     except ExperimentError as exc:
         print(f'crane-demo: error: {exc}', file=sys.stderr)
         return 1

@@ -39,7 +39,7 @@ import numpy as np
 from .analysis import (aggregate, check_length, check_rigging, DESIGN_FREQUENCY_HZ,
                        ExperimentError, parse_spec, result_row, UNSHAPED_PARAMETERS)
 from .dynamics import CraneParams
-from .rig import Rig
+from .rig import INTERFACES, Rig
 
 __all__ = ['run_experiment', 'plot_results', 'main']
 
@@ -202,6 +202,11 @@ def _parser():
     ap.add_argument('--scene', choices=('clean', 'lab'), default='clean',
                     help="the camera's scene: clean (default, the paper's sweep) or lab "
                          '(a marker on the payload through a real lens, 640x480 colour)')
+    ap.add_argument('--interface', choices=tuple(INTERFACES), default='cmd_vel',
+                    help='how moves reach the crane: cmd_vel (a velocity step, Twist), '
+                         'commands (the step as a forward_command_controller array) or '
+                         'trajectory (a planned point-to-point JointTrajectory, shaped whole); '
+                         'default cmd_vel')
     return ap
 
 
@@ -232,6 +237,10 @@ def main(argv=None):
         if args.rigging_length > 0 and args.scene != 'clean':
             raise ExperimentError('--scene lab draws no hook: a double pendulum needs '
                                   '--scene clean')
+        if args.interface != 'cmd_vel' and (args.auto_tune or args.moves > 1
+                                            or args.hoist is not None):
+            raise ExperimentError(f'--interface {args.interface} runs single moves: it does '
+                                  'not combine with --moves, --auto-tune or --hoist')
     except ExperimentError as exc:
         print(f'crane-experiment: error: {exc}', file=sys.stderr)
         return 2
@@ -239,7 +248,7 @@ def main(argv=None):
     try:
         with Rig(rigging_length=args.rigging_length, hook_mass=args.hook_mass,
                  payload_mass=args.payload_mass, record=_bag_path(args.record),
-                 scene=args.scene) as rig:
+                 scene=args.scene, interface=args.interface) as rig:
             if session:     # moves in a row, the tuner, hoisting: crane_sim.tuning_session
                 from .tuning_session import run_session
                 rows = run_session(rig, [(s, args.auto_tune) for s in specs], args.lengths,

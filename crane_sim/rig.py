@@ -18,6 +18,8 @@ The crane experiment's rig: the node processes and the rclpy node that drives th
 Everything is on topics, in separate processes, under simulated time::
 
     experiment --cmd_vel--> input_shaper --cmd_vel_shaped--> crane_sim
+      (or --commands--> ... --commands_shaped-->, or --joint_trajectory--> ...
+       --joint_trajectory_shaped-->: the rig's `interface`)
     crane_sim --camera/image_raw, joint_states (hoist)--> payload_tracker
     payload_tracker --payload/position--> experiment
     crane_sim --/clock--> all;  experiment --sim/schedule--> crane_sim
@@ -47,16 +49,23 @@ import numpy as np
 from .analysis import (check_executed, ExperimentError, MODE2_PREFIX, MOVE_VELOCITY,
                        NOW_TOLERANCE_S, planned_commands, planned_shaper)
 from .dynamics import CraneParams
-from .moves import checked_move, is_planned
+from .moves import checked_move, checked_trajectory_move, is_planned
 from .simclock import report_sections
+from .trajectory_follower import AXES
 
-__all__ = ['PROCESS_NAMES', 'Rig']
+__all__ = ['INTERFACES', 'PROCESS_NAMES', 'Rig']
 
 #: The node processes of a :class:`Rig`, in start order (the camera renders in crane_sim).
 PROCESS_NAMES = ('crane_sim', 'payload_tracker', 'input_shaper')
 
 
 PROBE_VELOCITY = 0.01      # m/s: the start-up probe's bridge step
+PROBE_DISTANCE = 0.002     # m: the start-up probe's bridge move (trajectory interface)
+
+#: How moves reach the crane: shaper input -> output topic, the crane's input remapped to it.
+INTERFACES = {'cmd_vel': ('cmd_vel', 'cmd_vel_shaped'),
+              'commands': ('commands', 'commands_shaped'),
+              'trajectory': ('joint_trajectory', 'joint_trajectory_shaped')}
 
 
 class Rig:
@@ -96,6 +105,13 @@ class Rig:
         The camera's scene: ``clean`` (the bright sphere) or ``lab`` (a
         marker on the payload, a real lens; the tracker then tracks the
         marker). See :mod:`crane_sim.camera_node`.
+    interface : str
+        How moves go through the shaper to the crane (:data:`INTERFACES`):
+        ``cmd_vel`` (Twist), ``commands`` (Float64MultiArray in the crane's
+        joint order, as a forward_command_controller) or ``trajectory``
+        (JointTrajectory, as a joint_trajectory_controller: each move a
+        planned point-to-point trajectory, see
+        :func:`crane_sim.moves.checked_trajectory_move`).
 
     """
 
@@ -103,7 +119,11 @@ class Rig:
                  velocity=MOVE_VELOCITY, log=None, startup_timeout=30.0, chunk_frames=60,
                  record_truth=False, camera_seed=1, rigging_length=0.0,
                  hook_mass=CraneParams.hook_mass, payload_mass=CraneParams.payload_mass,
-                 record=None, node_params=(), scene='clean'):
+                 record=None, node_params=(), scene='clean', interface='cmd_vel'):
+        if interface not in INTERFACES:
+            raise ExperimentError(f"interface must be one of {', '.join(INTERFACES)}, "
+                                  f'got {interface!r}')
+        self.interface = interface
         self.ns = namespace or f'/crane_experiment_{os.getpid()}'
         self.camera_rate_hz = float(camera_rate_hz)
         self.velocity = float(velocity)
@@ -123,6 +143,7 @@ class Rig:
         self.procs = []           # NodeProcess of each node (PROCESS_NAMES, then any added)
         self.node = None
         self.level = 0.0          # bridge velocity command held now
+        self.bridge = (0.0, 0.0)  # bridge position, velocity at the crane's last report
         self._crane_set = {}      # crane parameters as last set
         self.frames_tracked = 0
         self.refused_moves = 0    # moves refused (and run again) so far
@@ -147,7 +168,9 @@ class Rig:
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import Float64MultiArray
         from std_srvs.srv import Trigger
+        from trajectory_msgs.msg import JointTrajectory
 
+        topic_in, topic_out = INTERFACES[self.interface]
         self.add_node('crane_sim', 'crane_sim.crane_node',
                       'publish_clock:=true', 'use_sim_time:=false', 'clock_rate_hz:=5.0',
                       f'camera_rate_hz:={self.camera_rate_hz}',
@@ -156,7 +179,7 @@ class Rig:
                       'max_step_s:=0.005', 'event_timeout_s:=1.0', 'image_qos:=reliable',
                       f'rigging_length_m:={self.rigging_length}',
                       f'hook_mass_kg:={self.hook_mass}', f'payload_mass_kg:={self.payload_mass}',
-                      f'camera_scene:={self.scene}', remaps=['cmd_vel:=cmd_vel_shaped'])
+                      f'camera_scene:={self.scene}', remaps=[f'{topic_in}:={topic_out}'])
         # Lossless camera path: every frame of a move is measured. In the lab the
         # tracker reads the marker the crane's camera draws (its defaults match).
         self.add_node('payload_tracker', 'crane_sim.tracker_node',
@@ -167,7 +190,8 @@ class Rig:
                       'use_sim_time:=true', 'publish_rate_hz:=1000.0', 'input_timeout_s:=1000.0',
                       # retunes happen with the velocity held between runs; the crane samples
                       # the command at impulse times only, so no smooth travel pulse may be added
-                      'keep_travel:=false', command=self.shaper_command)
+                      'keep_travel:=false', *self._interface_params(),
+                      command=self.shaper_command)
 
         if not rclpy.ok():
             rclpy.init(args=['--ros-args', '-r', f'/clock:={self.ns}/clock'])
@@ -202,7 +226,17 @@ class Rig:
         node.create_subscription(Clock, 'clock', self._on_clock, 10)
         node.create_subscription(Float64MultiArray, 'sim/executed', self._on_executed,
                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
-        node.create_subscription(Twist, 'cmd_vel_shaped', self._on_shaped, 100)
+        self.trajectories = []    # joint_trajectory_shaped messages received
+        if self.interface == 'cmd_vel':
+            node.create_subscription(Twist, topic_out, self._on_shaped, 100)
+            self.cmd_pub = node.create_publisher(Twist, topic_in, 10)
+        elif self.interface == 'commands':
+            node.create_subscription(Float64MultiArray, topic_out, self._on_commands_shaped, 100)
+            self.cmd_pub = node.create_publisher(Float64MultiArray, topic_in, 10)
+        else:
+            node.create_subscription(JointTrajectory, topic_out, self.trajectories.append, 10)
+            self.trajectory_pub = node.create_publisher(JointTrajectory, topic_in, 10)
+            self.cmd_pub = None
         node.create_subscription(PointStamped, 'payload/position', self._on_position, reliable)
         node.create_subscription(PointStamped, 'hook/position', self._on_hook, reliable)
         if self.record_truth:
@@ -214,7 +248,6 @@ class Rig:
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         node.create_subscription(Float64MultiArray, 'input_shaper/active_shaper',
                                  self._on_active, latched)
-        self.cmd_pub = node.create_publisher(Twist, 'cmd_vel', 10)
         self.sched_pub = node.create_publisher(Float64MultiArray, 'sim/schedule', 10)
         self.shaper_params = node.create_client(SetParameters, 'input_shaper/set_parameters')
         self.crane_params = node.create_client(SetParameters, 'crane_sim/set_parameters')
@@ -228,8 +261,8 @@ class Rig:
                 self.executor.spin_once(timeout_sec=0.05)
         self.wait(lambda: (node.count_publishers('payload/position') > 0
                            and node.count_subscribers('camera/image_raw') > 0
-                           and node.count_subscribers('cmd_vel') > 0
-                           and node.count_publishers('cmd_vel_shaped') > 0),
+                           and node.count_subscribers(topic_in) > 0
+                           and node.count_publishers(topic_out) > 0),
                   'the tracker and shaper topics', self.startup_timeout)
         # The crane free-runs until its first schedule; hold it at its next tick.
         self.wait(lambda: self.t_clock is not None, 'the sim clock', self.startup_timeout)
@@ -238,7 +271,10 @@ class Rig:
                   self.startup_timeout)
         self.run_to_end()
         self._probe_camera_path(time.monotonic() + self.startup_timeout)
-        self._probe_command_path(time.monotonic() + self.startup_timeout)
+        if self.interface == 'trajectory':
+            self._probe_trajectory_path(time.monotonic() + self.startup_timeout)
+        else:
+            self._probe_command_path(time.monotonic() + self.startup_timeout)
         return self
 
     def _probe_camera_path(self, deadline):
@@ -290,6 +326,53 @@ class Rig:
             self.check_nodes()
             if time.monotonic() > deadline:
                 raise ExperimentError(f'the crane did not run the start-up probe: {why}')
+
+    def _interface_params(self):
+        """Return the shaper's settings for the interface: commands in the crane's joints."""
+        if self.interface == 'commands':
+            return [f"command_joints:=[{', '.join(AXES)}]", 'command_interface:=velocity']
+        return []
+
+    def _probe_trajectory_path(self, deadline):
+        """Send a small bridge move until the crane reports it followed to its end; reset."""
+        while True:
+            x0 = self.bridge[0]
+            t0 = self.t_clock
+            traj = self.send_trajectory(t0, [0.0, 0.2], [x0, x0 + PROBE_DISTANCE], [0.0, 0.0])
+            self.run_observed(t0, t0 + traj + 1.5, events=[t0])
+            self.run_to_end()
+            self.reset_crane()
+            del self.samples[:], self.hook_samples[:]
+            self.frames_tracked = 0
+            if abs(self.bridge[0] - (x0 + PROBE_DISTANCE)) < 1e-4:
+                return
+            self.check_nodes()
+            if time.monotonic() > deadline:
+                raise ExperimentError('the crane did not follow the start-up probe '
+                                      f'trajectory: bridge at {self.bridge[0]:.6f} m, '
+                                      f'not {x0 + PROBE_DISTANCE:.6f} m')
+
+    def send_trajectory(self, t0, times, positions, velocities):
+        """
+        Send a bridge trajectory starting at sim time `t0`; return its shaped duration, s.
+
+        `times` from `t0` (s), `positions` (m) and `velocities` (m/s) per
+        point. Waits for the shaper's joint_trajectory_shaped (the crane
+        takes the same message).
+        """
+        from builtin_interfaces.msg import Duration, Time
+        from input_shaper_ros.stamps import make_stamp
+        from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+        msg = JointTrajectory(joint_names=['bridge'])
+        msg.header.stamp = make_stamp(Time, round(t0 * 1e9))
+        msg.points = [JointTrajectoryPoint(positions=[float(p)], velocities=[float(v)],
+                                           time_from_start=make_stamp(Duration, round(t * 1e9)))
+                      for t, p, v in zip(times, positions, velocities)]
+        n0 = len(self.trajectories)
+        self.trajectory_pub.publish(msg)
+        self.wait(lambda: len(self.trajectories) > n0, "the shaper's joint_trajectory_shaped")
+        last = self.trajectories[-1].points[-1].time_from_start
+        return last.sec + 1e-9 * last.nanosec
 
     def why_not_as_planned(self, planned, events, t0):
         """'' if the crane's reports since `t0` show the `planned` commands run, else why not."""
@@ -375,8 +458,12 @@ class Rig:
         v = msg.vector
         self.swings.append((stamp_seconds(msg.header.stamp), v.x, v.y, v.z))
 
+    def _on_commands_shaped(self, msg):
+        self.shaped.append((time.monotonic(), tuple(msg.data[:3])))
+
     def _on_executed(self, msg):
         self.reports.append(report_sections(msg.layout.dim, msg.data))
+        self.bridge = tuple(self.reports[-1]['bridge'])
 
     def _on_active(self, msg):
         data = list(msg.data)
@@ -448,9 +535,12 @@ class Rig:
     def command(self, vx, expect):
         """Publish a bridge velocity step; wait for the shaper's pass-through, `expect`."""
         n0 = len(self.shaped)
-        msg = self._Twist()
-        msg.linear.x = float(vx)
-        self.cmd_pub.publish(msg)
+        if self.interface == 'commands':
+            self.cmd_pub.publish(self._F64(data=[float(vx), 0.0, 0.0]))
+        else:
+            msg = self._Twist()
+            msg.linear.x = float(vx)
+            self.cmd_pub.publish(msg)
         self.wait(lambda: any(abs(m[1][0] - expect) < 1e-9 for m in self.shaped[n0:]),
                   "the shaper's pass-through output")
 
@@ -494,7 +584,14 @@ class Rig:
         self._shaped_at_clock = -1      # (the last answer was already seen)
 
     def move(self, length, periods=1.5, whole=False):
-        """One checked move with the planned shaper (:func:`crane_sim.moves.checked_move`)."""
+        """
+        One checked move with the planned shaper (:func:`crane_sim.moves.checked_move`).
+
+        On the trajectory interface, a planned point-to-point move
+        (:func:`crane_sim.moves.checked_trajectory_move`).
+        """
+        if self.interface == 'trajectory':
+            return checked_trajectory_move(self, length, periods, whole)
         return checked_move(self, length, periods, whole)
 
     def run_observed(self, start, end, camera_from=None, events=()):

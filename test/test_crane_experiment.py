@@ -101,6 +101,9 @@ def test_aggregate_and_plot(tmp_path):
     (['--shaper', 'zv', '--lengths', '0.5', '--plot', 'out.pdf'], '.png'),
     (['--shaper', 'zv', '--lengths', '0.4', '--rigging-length', '0.2', '--scene', 'lab'],
      'draws no hook'),
+    (['--shaper', 'zv', '--lengths', '0.5', '--interface', 'ethercat'], 'invalid choice'),
+    (['--shaper', 'zv', '--lengths', '0.5', '--interface', 'trajectory', '--moves', '2'],
+     'runs single moves'),
 ])
 def test_bad_input_gives_one_line_error_and_nonzero_exit(argv, text, capsys):
     assert main(argv) != 0
@@ -209,6 +212,47 @@ def test_paper_sweep_one_trial_every_point_within_2_points_of_theory():
     # The sweep spans the paper's frequency range, both sides of the design.
     nf = sorted({r['normalized_frequency'] for r in rows})
     assert nf[0] < 0.55 and nf[-1] > 1.05
+
+
+INTERFACE_SHAPERS = ('zv', 'um_zv', 'sna_si:negative_amplitude=0.5,insensitivity=0.5')
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('interface, lengths', [
+    ('trajectory', PAPER_LENGTHS),                      # the paper's lengths, planned moves
+    ('commands', (PAPER_LENGTHS[0], DESIGN_LENGTH, PAPER_LENGTHS[-1]))])
+def test_moves_through_a_controller_interface_are_within_2_points_of_theory(interface, lengths):
+    """
+    The paper's moves through forward_command_controller arrays or planned trajectories.
+
+    trajectory: each move a trapezoidal point-to-point JointTrajectory,
+    shaped whole by the node and followed by the crane; every point within
+    2 points of theory, every move as planned the first time.
+    """
+    from crane_sim.experiment import run_experiment
+    from crane_sim.rig import Rig
+    specs = [parse_spec(s) for s in INTERFACE_SHAPERS]
+    log = []
+    with Rig(log=log.append, interface=interface) as rig:
+        rows = run_experiment(specs, list(lengths), 1, rig, progress=False)
+        if interface == 'trajectory':
+            # Shaped whole: each output lasts the planned move plus its shaper.
+            assert len(rig.trajectories) >= len(rows) + len(lengths)
+    assert len(rows) == len(specs) * len(lengths)
+    assert rig.refused_moves == 0, log
+    dev = max_deviation(rows)
+    assert set(dev) == set(INTERFACE_SHAPERS)
+    assert max(dev.values()) < 2.0, dev
+
+
+def test_a_planned_trajectory_is_a_trapezoid_through_its_corners():
+    from crane_sim.moves import planned_trajectory
+    times, x, v = planned_trajectory(0.5, 0.3, 0.15, 1.0)
+    assert times == pytest.approx([0.0, 0.15, 2.0, 2.15])
+    assert x == pytest.approx([0.5, 0.51125, 0.78875, 0.8])
+    assert v == [0.0, 0.15, 0.15, 0.0]
+    with pytest.raises(ExperimentError, match='shorter than its ramps'):
+        planned_trajectory(0.0, 0.01, 0.15, 1.0)
 
 
 @pytest.mark.slow          # every shaper of the demo (test_crane_node runs the demo with ZV)
