@@ -36,6 +36,13 @@ the motion over ``exposure_s`` (the swing interpolated from the previous
 frame's state), with noise, sent as ``encoding`` (bgr8 by default), the
 camera ``camera_offset_m`` beside the suspension point along x.
 
+With ``video_device`` or ``video_file`` it is a camera driver instead
+(OpenCV VideoCapture): every 1 / frame_rate_hz it publishes the next frame,
+stamped at capture, with the camera_info of ``camera_info_url`` (the YAML
+that ROS camera_calibration writes; without one, uncalibrated, K all
+zeros, as drivers send it). A file is played once, from when
+``camera/image_raw`` has a reader.
+
 A double pendulum's joint_states (``hook_swing_x``, ``hook_swing_y``) also
 draw the hook at the hoist length, in front of the payload, which then
 hangs ``payload_offset_m`` (the rigging) below the hook.
@@ -46,6 +53,7 @@ import sys
 from crane_sim.camera import (OPTICAL_FRAME, payload_below_hook, payload_in_camera,
                               PayloadRenderer, PinholeCamera)
 from crane_sim.image_formats import encode_image, ENCODINGS
+from crane_sim.lens import camera_info_from_yaml
 from crane_sim.marker_scene import LAB_LENS_DISTORTION, LabCamera
 from input_shaper_ros.parameter_table import Param, ParameterTable
 from input_shaper_ros.ros_main import declare_table, spin_node
@@ -123,6 +131,13 @@ CAMERA_PARAMETERS = ParameterTable((
           start_only=True),
     Param('exposure_s', 1.0 / 60.0, 'Exposure time, s (lab): the payload integrated over it, '
           'the frame stamped at its end.', 0.0, 0.5, start_only=True),
+    Param('video_device', '', "A real camera instead of the rendering, e.g. '/dev/video0' "
+          '(OpenCV VideoCapture).', kind='string', start_only=True),
+    Param('video_file', '', 'A video file instead of the rendering, played once from when '
+          'camera/image_raw has a reader.', kind='string', start_only=True),
+    Param('camera_info_url', '', "The source's calibration, file:///...yaml as ROS "
+          "camera_calibration writes it; '' = uncalibrated (K all zeros).", kind='string',
+          start_only=True),
 ), ints_as_doubles=True)
 
 
@@ -132,6 +147,10 @@ class PayloadCameraNode(Node):
     def __init__(self, **kwargs):
         super().__init__('payload_camera', **kwargs)
         p = declare_table(self, CAMERA_PARAMETERS)       # ValueError: a bad -p, one line
+        self._source = None
+        if p['video_device'] or p['video_file']:
+            self._open_source(p)        # a real source: nothing is rendered
+            return
         self.camera = PinholeCamera(p['width'], p['height'], p['fx'], p['fy'], p['cx'], p['cy'])
         seed = None if p['seed'] < 0 else p['seed']
         self._lab = p['scene'] == 'lab'
@@ -164,6 +183,65 @@ class PayloadCameraNode(Node):
         self._by_state = p['trigger'] == 'state'
         if not self._by_state:
             self.create_timer(1.0 / p['frame_rate_hz'], self._on_timer)
+
+    def _open_source(self, p):
+        """Publish what a camera driver would from a device or a file; ValueError if it cannot."""
+        import cv2
+        if p['video_device'] and p['video_file']:
+            raise ValueError('set video_device or video_file, not both')
+        name = p['video_device'] or p['video_file']
+        self._source = cv2.VideoCapture(name)
+        if not self._source.isOpened():
+            raise ValueError(f'could not open {name!r} with OpenCV VideoCapture')
+        width = int(self._source.get(cv2.CAP_PROP_FRAME_WIDTH))
+        height = int(self._source.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        if p['camera_info_url']:
+            info = camera_info_from_yaml(p['camera_info_url'])
+            if (info['width'], info['height']) != (width, height):
+                raise ValueError(f"{p['camera_info_url']} is for {info['width']}x"
+                                 f"{info['height']}, {name} gives {width}x{height}")
+        else:               # as a driver without a calibration: K all zeros
+            info = {'width': width, 'height': height, 'distortion_model': 'plumb_bob',
+                    'd': [0.0] * 5, 'k': [0.0] * 9, 'r': [0.0] * 9, 'p': [0.0] * 12}
+            self.get_logger().warn(f'{name}: no camera_info_url, camera_info uncalibrated')
+        self._info = CameraInfo(**info)
+        self._info.header.frame_id = self._frame_id = p['frame_id']
+        self._encoding = p['encoding'] or 'bgr8'
+        self._from_file = bool(p['video_file'])
+        self._played = 0
+        qos = image_qos(p['image_qos'])
+        self._image_pub = self.create_publisher(Image, 'camera/image_raw', qos)
+        self._info_pub = self.create_publisher(CameraInfo, 'camera/camera_info', qos)
+        self._source_timer = self.create_timer(1.0 / p['frame_rate_hz'], self._on_capture)
+
+    def _on_capture(self):
+        # A file waits for a reader (a matched one), so that it is seen whole.
+        if self._from_file and self._image_pub.get_subscription_count() == 0:
+            return
+        ok, frame = self._source.read()
+        stamp = self.get_clock().now().to_msg()         # at capture
+        if not ok:
+            self._source_timer.cancel()
+            self.get_logger().warn(f'video source ended after {self._played} frames'
+                                   if self._from_file else 'video device gave no frame')
+            return
+        self._played += 1
+        if frame.ndim == 2 or self._encoding != 'bgr8':
+            step, data = encode_image(frame, self._encoding)
+        else:
+            step, data = frame.shape[1] * 3, frame.tobytes()
+        msg = Image(height=frame.shape[0], width=frame.shape[1], encoding=self._encoding,
+                    is_bigendian=0, step=step)
+        msg.data = array.array('B', data)
+        msg.header.stamp = self._info.header.stamp = stamp
+        msg.header.frame_id = self._frame_id
+        self._info_pub.publish(self._info)
+        self._image_pub.publish(msg)
+
+    def close(self):
+        """Release the video source (spin_node calls it at the end)."""
+        if self._source is not None:
+            self._source.release()
 
     def _on_state(self, msg):
         try:

@@ -24,6 +24,8 @@ the camera's optical axis, so the tracker's pinhole geometry holds for
 any lens. A model that cannot be used (K all zeros, as usb_cam sends
 without a calibration; an unknown model; NaN) raises
 :class:`UnusableCameraModel` with a one-line reason.
+:func:`camera_info_from_yaml` reads the calibration file that ROS
+camera_calibration writes (camera_info_manager's ``file://`` URL).
 """
 from dataclasses import dataclass
 
@@ -31,7 +33,7 @@ import numpy as np
 
 from .camera import PinholeCamera
 
-__all__ = ['Lens', 'UnusableCameraModel', 'DISTORTION_MODELS']
+__all__ = ['Lens', 'UnusableCameraModel', 'DISTORTION_MODELS', 'camera_info_from_yaml']
 
 
 class UnusableCameraModel(ValueError):
@@ -202,3 +204,49 @@ class Lens:
                                       self.k, self.d)
             uv = uv[:, 0]
         return uv[:, 0].reshape(u.shape), uv[:, 1].reshape(u.shape)
+
+
+def camera_info_from_yaml(url):
+    """
+    Return sensor_msgs/CameraInfo fields from a camera_calibration YAML file.
+
+    Parameters
+    ----------
+    url : str
+        ``file:///path/to/camera.yaml`` (camera_info_manager's form) or a plain path.
+
+    Raises
+    ------
+    ValueError
+        With a one-line reason: an unreadable file, a missing or malformed field.
+
+    """
+    import yaml     # rclpy's own dependency
+    url = str(url)
+    if '://' in url and not url.startswith('file://'):
+        raise ValueError(f'camera_info_url {url!r}: only file:// URLs are read')
+    path = url[len('file://'):] if url.startswith('file://') else url
+    try:
+        with open(path) as f:
+            doc = yaml.safe_load(f)
+    except (OSError, yaml.YAMLError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ValueError(f'camera_info_url {url!r}: {first}') from None
+
+    def data(key, size):
+        try:
+            values = [float(v) for v in doc[key]['data']]
+        except (KeyError, TypeError, ValueError):
+            raise ValueError(f'camera_info_url {url!r}: no {key}.data of numbers') from None
+        if size is not None and len(values) != size:
+            raise ValueError(f'camera_info_url {url!r}: {key} has {len(values)} values, '
+                             f'not {size}')
+        return values
+    try:
+        width, height = int(doc['image_width']), int(doc['image_height'])
+    except (KeyError, TypeError, ValueError):
+        raise ValueError(f'camera_info_url {url!r}: no image_width and image_height') from None
+    return {'width': width, 'height': height,
+            'distortion_model': str(doc.get('distortion_model', 'plumb_bob')),
+            'd': data('distortion_coefficients', None), 'k': data('camera_matrix', 9),
+            'r': data('rectification_matrix', 9), 'p': data('projection_matrix', 12)}

@@ -174,3 +174,30 @@ def test_the_tracker_takes_the_lens_out(model):
         naive = max(naive, np.linalg.norm([res.x, res.y, res.z] - truth))
     assert worst < 0.5e-3
     assert naive > 4e-3     # without the lens: millimetres off
+
+
+def test_a_calibration_file_is_read_or_refused_with_the_reason(tmp_path):
+    from crane_sim.lens import camera_info_from_yaml
+    good = tmp_path / 'cam.yaml'
+    good.write_text(
+        'image_width: 640\nimage_height: 480\ncamera_name: webcam\n'
+        'camera_matrix: {rows: 3, cols: 3, data: [500, 0, 319.5, 0, 500, 239.5, 0, 0, 1]}\n'
+        'distortion_model: plumb_bob\n'
+        'distortion_coefficients: {rows: 1, cols: 5, data: [-0.25, 0.07, 0, 0, 0]}\n'
+        'rectification_matrix: {rows: 3, cols: 3, data: [1, 0, 0, 0, 1, 0, 0, 0, 1]}\n'
+        'projection_matrix: {rows: 3, cols: 4, data: [500, 0, 319.5, 0, 0, 500, 239.5, 0, '
+        '0, 0, 1, 0]}\n')
+    for url in (f'file://{good}', str(good)):
+        info = camera_info_from_yaml(url)
+        assert (info['width'], info['height'], info['distortion_model']) == \
+            (640, 480, 'plumb_bob')
+        assert info['k'] == WEBCAM.k.ravel().tolist() and info['d'][0] == -0.25
+        assert Lens.from_camera_info(**info).model == 'plumb_bob'
+    short = tmp_path / 'short.yaml'
+    short.write_text(good.read_text().replace('[500, 0, 319.5, 0, 500, 239.5, 0, 0, 1]',
+                                              '[500, 0, 319.5]'))
+    for url, reason in ((f'file://{tmp_path}/none.yaml', 'No such file'),
+                        ('package://cam/cam.yaml', 'only file:// URLs are read'),
+                        (f'file://{short}', 'camera_matrix has 3 values, not 9')):
+        with pytest.raises(ValueError, match=reason):
+            camera_info_from_yaml(url)

@@ -811,3 +811,86 @@ def test_lab_camera_and_marker_tracker_on_topics(harness):
         outs = stop(procs)
     for code, out in outs:
         assert code == 0 and 'Traceback' not in out, out
+
+
+def write_calibration_yaml(path, fields):
+    """Write `fields` (CameraInfo's) as ROS camera_calibration's YAML file."""
+    def matrix(rows, cols, data):
+        return {'rows': rows, 'cols': cols, 'data': [float(v) for v in data]}
+    import yaml
+    doc = {'image_width': fields['width'], 'image_height': fields['height'],
+           'camera_name': 'payload_camera',
+           'camera_matrix': matrix(3, 3, fields['k']),
+           'distortion_model': fields['distortion_model'],
+           'distortion_coefficients': matrix(1, len(fields['d']), fields['d']),
+           'rectification_matrix': matrix(3, 3, fields['r']),
+           'projection_matrix': matrix(3, 4, fields['p'])}
+    path.write_text(yaml.safe_dump(doc))
+
+
+def test_a_video_source_that_cannot_be_opened_is_a_one_line_start_error():
+    proc = start('crane_sim.camera_node', 'video_file:=/nonexistent/payload.avi')
+    out, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 2, out
+    assert "could not open '/nonexistent/payload.avi' with OpenCV VideoCapture" in out
+    assert 'Traceback' not in out
+
+
+@pytest.mark.slow          # a video written, played through payload_camera to the tracker
+@pytest.mark.opencv
+def test_a_video_file_plays_through_payload_camera_to_the_tracker(harness, tmp_path):
+    """
+    Rendered lab frames in a video file (FFV1), played with their calibration YAML.
+
+    The tracker gets the positions it gets from the frames themselves,
+    within the codec's loss.
+    """
+    import cv2
+
+    from crane_sim.lens import camera_info_from_yaml, Lens
+    from crane_sim.marker_scene import LAB_CAMERA, LAB_LENS_DISTORTION, LabCamera
+    from crane_sim.marker_tracker import MarkerTracker
+
+    lab = LabCamera(LAB_CAMERA, LAB_LENS_DISTORTION, seed=2, exposure_s=0.0)
+    frames = [lab.render(k / 30, 1.2, 0.15 * np.sin(0.4 * k), 0.1 * np.cos(0.3 * k))
+              for k in range(24)]
+    video = tmp_path / 'payload.avi'
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*'FFV1'), 30.0, (640, 480))
+    assert writer.isOpened()
+    for grey in frames:
+        writer.write(cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR))
+    writer.release()
+    calibration = tmp_path / 'payload_camera.yaml'
+    write_calibration_yaml(calibration, lab.info_fields)
+    info = camera_info_from_yaml(f'file://{calibration}')
+    assert info == dict(lab.info_fields, d=list(LAB_LENS_DISTORTION))
+    lens = Lens.from_camera_info(**{k: info[k] for k in ('width', 'height', 'd', 'k', 'r',
+                                                         'p')},
+                                 distortion_model=info['distortion_model'])
+    # The topic path's positions: the tracker on the frames as rendered.
+    tracker = MarkerTracker(LAB_CAMERA, 0.08, lens=lens)
+    expected = [tracker.locate(grey) for grey in frames]
+    assert all(r is not None for r in expected)
+
+    procs = [start('crane_sim.tracker_node', 'target:=marker', 'use_hoist_length:=false',
+                   'image_qos:=reliable')]
+    try:
+        assert harness.spin_until(
+            lambda: harness.node.count_publishers('payload/position') >= 1, 20.0)
+        procs.append(start('crane_sim.camera_node', f'video_file:={video}',
+                           f'camera_info_url:=file://{calibration}', 'image_qos:=reliable'))
+        # Frames come in order; a reader matched late may miss the first ones
+        # (the file plays from its first matched reader).
+        assert harness.spin_until(lambda: len(harness.positions) >= len(frames) - 3, 20.0), \
+            len(harness.positions)
+        harness.spin_until(lambda: len(harness.positions) == len(frames), 1.0)
+        seen = [harness.positions[t].point for t in sorted(harness.positions)]
+        worst = 0.0
+        for p, want in zip(reversed(seen), reversed(expected)):
+            worst = max(worst, np.linalg.norm([p.x - want.x, p.y - want.y, p.z - want.z]))
+        # FFV1 through OpenCV: measured 0.0000 mm, 24 of 24 frames (lossless on grey).
+        assert worst < 0.1e-3, worst
+    finally:
+        outs = stop(procs)
+    for code, out in outs:
+        assert code == 0 and 'Traceback' not in out, out
