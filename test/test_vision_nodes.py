@@ -872,15 +872,21 @@ def test_a_video_file_plays_through_payload_camera_to_the_tracker(harness, tmp_p
     expected = [tracker.locate(grey) for grey in frames]
     assert all(r is not None for r in expected)
 
-    procs = [start('crane_sim.tracker_node', 'target:=marker', 'use_hoist_length:=false',
-                   'image_qos:=reliable')]
+    # On topics of their own: the file plays from its first reader, the tracker.
+    video_topics = ['-r', 'camera/image_raw:=video/image_raw',
+                    '-r', 'camera/camera_info:=video/camera_info']
+    env = child_env(FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
+    procs = [start_node('crane_sim.tracker_node', '-p', 'target:=marker',
+                        '-p', 'use_hoist_length:=false', '-p', 'image_qos:=reliable',
+                        *video_topics, env=env, stdout=subprocess.PIPE, text=True)]
     try:
         assert harness.spin_until(
-            lambda: harness.node.count_publishers('payload/position') >= 1, 20.0)
-        procs.append(start('crane_sim.camera_node', f'video_file:={video}',
-                           f'camera_info_url:=file://{calibration}', 'image_qos:=reliable'))
-        # Frames come in order; a reader matched late may miss the first ones
-        # (the file plays from its first matched reader).
+            lambda: harness.node.count_subscribers('video/image_raw') >= 1, 20.0)
+        procs.append(start_node('crane_sim.camera_node', '-p', f'video_file:={video}',
+                                '-p', f'camera_info_url:=file://{calibration}',
+                                '-p', 'image_qos:=reliable', *video_topics, env=env,
+                                stdout=subprocess.PIPE, text=True))
+        # Frames come in order; a reader matched late may miss the first ones.
         assert harness.spin_until(lambda: len(harness.positions) >= len(frames) - 3, 20.0), \
             len(harness.positions)
         harness.spin_until(lambda: len(harness.positions) == len(frames), 1.0)
