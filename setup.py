@@ -48,6 +48,7 @@ setup(
     entry_points={
         'console_scripts': [
             'shaper_node = input_shaper_ros.shaper_node:main',
+            'managed_shaper_node = input_shaper_ros.managed_shaper_node:main',
             'shaper_tuner = input_shaper_ros.tuner_node:main',
             'shaper-design = input_shaper_ros.design_cli:main',
             'shaper-figures = input_shaper_ros.figures:main',

@@ -98,7 +98,22 @@ class ShaperNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('input_shaper', start_parameter_services=False, **kwargs)
-        values = declare_table(self, PARAMETERS, check=check_parameter)
+        self._setup(self.create_publisher)
+        self._params.start()             # last: a request may come at once
+
+    def _setup(self, create_output):
+        """
+        Make what the node runs by: parameters, design, worker, streams, topics, timers.
+
+        `create_output` makes the publishers of the shaped commands (the
+        managed node's are lifecycle publishers). Parameters declared before
+        (a managed node configured again) keep their values. Raises
+        ValueError or ShaperDesignError (one line) for a bad parameter file.
+        """
+        if self.has_parameter(PARAMETERS.rows[0].name):
+            values = {p.name: self.get_parameter(p.name).value for p in PARAMETERS}
+        else:
+            values = declare_table(self, PARAMETERS, check=check_parameter)
         self._request = shaper_request(values)           # ShaperDesignError: bad config
         self._designed = design_product(self._request)   # a parameter file: one design
         self._settings = node_settings(values)
@@ -128,11 +143,15 @@ class ShaperNode(Node):
         self._command_joints = list(values['command_joints'])
         self._command_field = values['command_interface']
 
+        self._accepting = True          # inputs taken and outputs published
         qos = QoSProfile(depth=10)
         # The command topics take QoS overrides from the parameter file
         # (qos_overrides./<topic>.publisher|subscription.reliability, ...).
-        pub, sub = self._overridable(self.create_publisher), self._overridable(
-            self.create_subscription)
+        self._input_subscriptions = []
+        pub = self._overridable(create_output)
+
+        def sub(*args):
+            self._input_subscriptions.append(self._overridable(self.create_subscription)(*args))
         self._pub_twist = pub(twist_type, 'cmd_vel_shaped', qos)
         self._pub_joints = pub(JointState, 'joint_command_shaped', qos)
         self._pub_active = self.create_publisher(
@@ -152,12 +171,12 @@ class ShaperNode(Node):
             self._pub_commands = pub(Float64MultiArray, 'commands_shaped', qos)
             sub(Float64MultiArray, 'commands', self._on_commands, inputs)
         self._timer = self.create_timer(1.0 / self._settings.publish_rate_hz, self._tick)
+        self._diag_timer_handle = self.create_timer(1.0 / DIAG_HZ, self._diag_timer)
         self._diag_count, self._diag_last_ns = 0, -math.inf
         # On the wall clock, the tick paces the services and the reports
         # (_after_tick, _diag_timer); on /clock the node time stands still
         # between the crane's steps, so neither waits for a tick there.
         self._paced = self.on_wall_clock()
-        self.create_timer(1.0 / DIAG_HZ, self._diag_timer)
         self._publish_active()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._params = ParameterHost(self, self._srv_set_parameters,
@@ -167,7 +186,26 @@ class ShaperNode(Node):
         self._throttled = Throttled(self.get_logger())
         bypassed = '' if self._settings.enabled else ' (bypassed: enabled is false)'
         self._log(_INFO, f'active shaper: {describe(self._designed)}{bypassed}')
-        self._params.start()             # last: a request may come at once
+
+    def _teardown(self, destroy_output):
+        """
+        Undo :meth:`_setup`: services, worker, topics and timers gone (parameters kept).
+
+        `destroy_output` destroys what `create_output` made.
+        """
+        self._accepting = False
+        self.remove_on_set_parameters_callback(self._on_set_parameters)
+        self.close()
+        for entity in self._input_subscriptions:
+            self.destroy_subscription(entity)
+        for entity in (self._pub_twist, self._pub_joints, self._pub_trajectory,
+                       self._pub_commands):
+            if entity is not None:
+                destroy_output(entity)
+        self.destroy_publisher(self._pub_active)
+        self.destroy_publisher(self._pub_diag)
+        for timer in (self._timer, self._diag_timer_handle):
+            self.destroy_timer(timer)
 
     @staticmethod
     def _overridable(create):
@@ -408,6 +446,8 @@ class ShaperNode(Node):
         return None if ns == 0 else self._seconds(ns)
 
     def _on_cmd_vel(self, msg):
+        if not self._accepting:
+            return
         twist = msg.twist if self._stamped else msg
         u = (twist.linear.x, twist.linear.y, twist.linear.z,
              twist.angular.x, twist.angular.y, twist.angular.z)
@@ -431,6 +471,8 @@ class ShaperNode(Node):
         self._pub_twist.publish(out)
 
     def _on_joint_command(self, msg):
+        if not self._accepting:
+            return
         with self._lock:
             ns = self._now()
             t = self._seconds(ns)
@@ -458,6 +500,8 @@ class ShaperNode(Node):
                              f'(command_interface {self._command_field})')
 
     def _on_commands(self, msg):
+        if not self._accepting:
+            return
         names, n = self._command_joints, len(self._command_joints)
         with self._lock:
             ns = self._now()
@@ -487,6 +531,8 @@ class ShaperNode(Node):
                 data=[float(values[index[n]]) for n in self._command_joints]))
 
     def _on_joint_trajectory(self, msg):
+        if not self._accepting:
+            return
         with self._lock:        # the clock and the settings; the shaping needs no lock
             ns = self._now()
             shaper, settings = self._shaper, self._settings
@@ -501,23 +547,11 @@ class ShaperNode(Node):
         self._diag_dirty = True
 
     def _tick(self):
-        timeout = self._settings.input_timeout_s
-        with self._lock:
-            ns = self._now()
-            t = self._seconds(ns)
-            y, stop1 = self._twist.tick(t, timeout)
-            j, stop2 = self._joints.tick(t, timeout)
-            twist = None if y is None else self._twist_msg(y, ns)
-            joints = None if j is None else self._joint_msg(j, ns)
-        if stop1 or stop2:
-            source = 'cmd_vel' if stop1 else 'joint_command'
-            self._log(_INFO, f'{source} silent for {timeout:g} s: velocity to zero '
-                             '(shaped stop), positions held')
-            self._diag_dirty = True
-        if twist is not None:
-            self._pub_twist.publish(twist)
-        if joints is not None:
-            self._publish_joints(joints)
+        if self._accepting:
+            ns = self._stream_tick(self._settings.input_timeout_s)
+        else:                       # inactive (the managed node): only the reports go on
+            with self._lock:
+                ns = self._now()
         if self._paced:
             with self._ticked:
                 self._ticks += 1
@@ -526,6 +560,31 @@ class ShaperNode(Node):
                 and ns - self._diag_last_ns >= DIAG_PERIOD_NS:
             self._diag_last_ns = ns
             self._diag_tick()
+
+    def _stream_tick(self, timeout, ns=None):
+        """
+        Publish the streams' outputs at node time `ns` (now if None); return `ns`.
+
+        A velocity input silent `timeout` seconds (0: never) is taken as zero
+        (the managed node's deactivation: a tiny timeout stops at once).
+        """
+        with self._lock:
+            ns = self._now() if ns is None else ns
+            t = self._seconds(ns)
+            y, stop1 = self._twist.tick(t, timeout)
+            j, stop2 = self._joints.tick(t, timeout)
+            twist = None if y is None else self._twist_msg(y, ns)
+            joints = None if j is None else self._joint_msg(j, ns)
+        if (stop1 or stop2) and timeout >= 1e-6:
+            source = 'cmd_vel' if stop1 else 'joint_command'
+            self._log(_INFO, f'{source} silent for {timeout:g} s: velocity to zero '
+                             '(shaped stop), positions held')
+            self._diag_dirty = True
+        if twist is not None:
+            self._pub_twist.publish(twist)
+        if joints is not None:
+            self._publish_joints(joints)
+        return ns
 
     def _fault(self, source, exc):
         self._stats[f'{source}_rejected'] = self._stats.get(f'{source}_rejected', 0) + 1

@@ -73,7 +73,7 @@ def test_install_tree_is_the_ament_layout(install):
     assert (prefix / 'share/input_shaper_ros/package.xml').is_file()
     configs = {p.name for p in (prefix / 'share/input_shaper_ros/config').glob('*.yaml')}
     assert configs == {p.name for p in (ROOT / 'config').glob('*.yaml')} and configs
-    for name in ('shaper_node', 'shaper_tuner'):
+    for name in ('shaper_node', 'managed_shaper_node', 'shaper_tuner'):
         exe = prefix / 'lib/input_shaper_ros' / name
         assert exe.is_file() and os.access(exe, os.X_OK)
 
