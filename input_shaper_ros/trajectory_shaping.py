@@ -15,8 +15,9 @@
 """
 Shaping whole joint trajectories, as joint_trajectory_controller executes them.
 
-No ROS here: :mod:`input_shaper_ros.trajectory_io` turns messages into
-:class:`Trajectory` and back, the node only passes them on.
+No ROS here: :mod:`input_shaper_ros.trajectory_channel` reads messages
+into :class:`Trajectory` and :mod:`input_shaper_ros.trajectory_cdr` writes
+the shaped one; the node only passes them on.
 
 The reference q(t) of a trajectory is what joint_trajectory_controller
 (JTC) commands: between two points a line (positions only), a cubic
