@@ -35,6 +35,10 @@ travels, blurred by
 the motion over ``exposure_s`` (the swing interpolated from the previous
 frame's state), with noise, sent as ``encoding`` (bgr8 by default), the
 camera ``camera_offset_m`` beside the suspension point along x.
+``scene: harsh`` is lab with the light changing by +-50 % over seconds and
+flickering, two markers of other ids on the floor, a hook block passing
+over the payload every 4 s, 2 % of frames dropped and stamps jittered
+(2 ms standard deviation).
 
 With ``video_device`` or ``video_file`` it is a camera driver instead
 (OpenCV VideoCapture): every 1 / frame_rate_hz it publishes the next frame,
@@ -57,7 +61,7 @@ from crane_sim.lens import camera_info_from_yaml
 from crane_sim.marker_scene import LAB_LENS_DISTORTION, LabCamera
 from input_shaper_ros.parameter_table import Param, ParameterTable
 from input_shaper_ros.ros_main import declare_table, spin_node
-from input_shaper_ros.stamps import stamp_ns
+from input_shaper_ros.stamps import make_stamp, stamp_ns
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -110,8 +114,9 @@ CAMERA_PARAMETERS = ParameterTable((
     Param('image_qos', 'sensor_data', IMAGE_QOS_HELP, kind='string',
           choices=tuple(sorted(IMAGE_QOS)), start_only=True, ros_range=False),
     Param('scene', 'clean', "'clean': the bright sphere, mono8; 'lab': a marker on the "
-          'payload through a real lens, in colour.', kind='string', choices=('clean', 'lab'),
-          start_only=True, ros_range=False),
+          "payload through a real lens, in colour; 'harsh': lab with changing light, other "
+          'markers, the hook across, dropped frames, stamp jitter.', kind='string',
+          choices=('clean', 'lab', 'harsh'), start_only=True, ros_range=False),
     Param('encoding', '', "Image encoding sent; '' = the scene's (clean mono8, lab bgr8).",
           kind='string', choices=('',) + tuple(ENCODINGS), start_only=True, ros_range=False),
     Param('marker_dictionary', 'DICT_4X4_50', 'OpenCV dictionary of the marker (lab).',
@@ -153,7 +158,7 @@ class PayloadCameraNode(Node):
             return
         self.camera = PinholeCamera(p['width'], p['height'], p['fx'], p['fy'], p['cx'], p['cy'])
         seed = None if p['seed'] < 0 else p['seed']
-        self._lab = p['scene'] == 'lab'
+        self._lab = p['scene'] in ('lab', 'harsh')
         self._encoding = p['encoding'] or ('bgr8' if self._lab else 'mono8')
         self._offset = p['payload_offset_m']
         if self._lab:
@@ -162,7 +167,7 @@ class PayloadCameraNode(Node):
                                       p['marker_id'], p['marker_dictionary'], p['noise_std'],
                                       seed, p['floor_depth_m'], p['exposure_s'],
                                       p['marker_turn_rate'], p['camera_offset_m'],
-                                      self._offset)
+                                      self._offset, harsh=p['scene'] == 'harsh')
             info = self.renderer.info_fields
         else:
             self.renderer = PayloadRenderer(self.camera, p['payload_radius_m'], p['noise_std'],
@@ -274,6 +279,11 @@ class PayloadCameraNode(Node):
         self._rendered_stamp = stamp
         if self._lab:
             img = self.renderer.render(stamp_ns(stamp) * 1e-9, hoist, sx, sy, self._travel)
+            if img is None:
+                return              # harsh: a dropped frame
+            jitter_ns = int(self.renderer.stamp_jitter_s() * 1e9)
+            if jitter_ns:
+                stamp = make_stamp(type(stamp), stamp_ns(stamp) + jitter_ns)
         elif hook_swing is None:
             img = self.renderer.render(payload_in_camera(hoist + self._offset, sx, sy))
         else:

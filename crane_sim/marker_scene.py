@@ -113,6 +113,9 @@ class MarkerRenderer:
     floor_depth_m : float or None
         A textured floor this far below the camera (seeded by `seed`):
         mottled concrete with boxes on it; None: a plain floor.
+    floor_markers : sequence of (id, x, y, side_m)
+        Other markers of the dictionary lying on that floor (x, y: floor
+        position under the camera, m).
 
     """
 
@@ -122,7 +125,7 @@ class MarkerRenderer:
     def __init__(self, camera, marker_size_m=0.06, marker_id=0, dictionary='DICT_4X4_50',
                  margin_cells=1, noise_std=2.0, seed=None, floor_level=60.0,
                  face_level=220.0, ink_level=25.0, psf_sigma_px=0.5, lens=None,
-                 floor_depth_m=None):
+                 floor_depth_m=None, floor_markers=()):
         import cv2
         self.camera = camera if lens is None else lens.pinhole
         self.marker_size_m = float(marker_size_m)
@@ -144,7 +147,16 @@ class MarkerRenderer:
                                             [n - 0.5, n - 0.5], [-0.5, n - 0.5]])
         self._floor = None
         if floor_depth_m is not None:
-            self._floor = (float(floor_depth_m), _floor_texture(self._rng, self.floor_level))
+            tex = _floor_texture(self._rng, self.floor_level)
+            for other, x, y, side in floor_markers:
+                n = int(round(side / FLOOR_TEXEL_M))
+                mark = cv2.aruco.generateImageMarker(d, int(other), n, borderBits=1)
+                u0 = int(round(x / FLOOR_TEXEL_M + (tex.shape[1] - n) / 2.0))
+                v0 = int(round(y / FLOOR_TEXEL_M + (tex.shape[0] - n) / 2.0))
+                pad = n // 6            # its white quiet zone
+                tex[v0 - pad:v0 + n + pad, u0 - pad:u0 + n + pad] = face_level
+                tex[v0:v0 + n, u0:u0 + n] = np.where(mark > 127, face_level, ink_level)
+            self._floor = (float(floor_depth_m), tex)
         self._maps = None
         if lens is not None and lens.model != 'none':
             # Each frame pixel shows what the ideal camera sees along its ray.
@@ -177,13 +189,15 @@ class MarkerRenderer:
                               flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                               borderMode=cv2.BORDER_REFLECT)
 
-    def scene(self, poses, travel=(0.0, 0.0)):
+    def scene(self, poses, travel=(0.0, 0.0), occluders=()):
         """
         Return the noise-free frame (float32), the face at each of `poses` averaged.
 
         `poses` is a list of (centre, rotation): several, over an exposure,
         draw its motion blur. `travel`: the crane's (bridge, trolley)
         position, m, which moves the textured floor under the camera.
+        `occluders`: (centre, radius_m, grey level) spheres nearer the
+        camera than the face (a hook block), drawn over it.
         """
         import cv2
         cam = self.camera
@@ -194,6 +208,8 @@ class MarkerRenderer:
             corners = self.face_corners(centre, rotation)
             if np.all(corners[:, 2] > 1e-3):
                 self._draw_face(img, cam.project(corners))
+            for centre, radius, level in occluders:
+                self._draw_ball(img, np.asarray(centre, float), radius, level)
             acc += img
         acc /= max(len(poses), 1)
         if self.psf_sigma_px > 0:
@@ -203,14 +219,33 @@ class MarkerRenderer:
                             borderMode=cv2.BORDER_CONSTANT, borderValue=self.floor_level)
         return acc
 
-    def render(self, poses, travel=(0.0, 0.0)):
-        """Return one uint8 frame of `poses` (see :meth:`scene`), with noise."""
-        img = self.scene(poses, travel)
+    def render(self, poses, travel=(0.0, 0.0), occluders=(), gain=1.0):
+        """Return one uint8 frame of `poses` (see :meth:`scene`), lit by `gain`, with noise."""
+        img = self.scene(poses, travel, occluders)
+        if gain != 1.0:
+            img *= gain
         if self.noise_std > 0:
             img += self._rng.standard_normal(img.shape, dtype=np.float32) * self.noise_std
         img += 0.5
         np.clip(img, 0.0, 255.0, out=img)
         return img.astype(np.uint8)
+
+    def _draw_ball(self, img, centre, radius_m, level):
+        """Draw a sphere's silhouette (pixel-area coverage) over `img`."""
+        if centre[2] <= radius_m:
+            return
+        cam = self.camera
+        (cu, cv), = cam.project(centre)
+        r = cam.fx * radius_m / np.sqrt(centre @ centre - radius_m ** 2)
+        h, w = img.shape
+        u0, u1 = max(int(cu - r - 2), 0), min(int(cu + r + 3), w)
+        v0, v1 = max(int(cv - r - 2), 0), min(int(cv + r + 3), h)
+        if u0 >= u1 or v0 >= v1:
+            return
+        vs, us = np.mgrid[v0:v1, u0:u1]
+        cover = np.clip(r + 0.5 - np.hypot(us - cu, vs - cv), 0.0, 1.0).astype(np.float32)
+        patch = img[v0:v1, u0:u1]
+        patch += cover * (level - patch)
 
     def _draw_face(self, img, corners_px):
         """Warp the face's texture onto `img` at `corners_px` (4, 2), supersampled."""
@@ -264,6 +299,11 @@ class LabCamera:
         The camera this far beside the suspension point, along +x.
     payload_offset_m : float
         The marker's distance beyond the hoist length.
+    harsh : bool
+        The harsh scene: light changing by +-50 % over seconds and
+        flickering, two markers of other ids on the floor, a hook block
+        passing over the payload now and then, 2 % of frames dropped
+        (:meth:`render` returns None) and stamps jittered (:meth:`stamp_jitter_s`).
 
     Raises
     ------
@@ -275,15 +315,21 @@ class LabCamera:
     def __init__(self, camera, lens_distortion, marker_size_m=0.08, marker_id=0,
                  dictionary='DICT_4X4_50', noise_std=2.0, seed=None, floor_depth_m=2.5,
                  exposure_s=1.0 / 60.0, turn_rate=0.2, camera_offset_m=0.0,
-                 payload_offset_m=0.0):
+                 payload_offset_m=0.0, harsh=False):
         info = camera.camera_info_fields()
         info['d'] = [float(x) for x in lens_distortion]
         self.info_fields = info
         lens = Lens.from_camera_info(info['width'], info['height'], info['distortion_model'],
                                      info['d'], info['k'], info['r'], info['p'])
+        others = ((marker_id + 1, 0.35, 0.25, 0.2), (marker_id + 2, -0.45, -0.2, 0.2)) \
+            if harsh else ()
+        self.renderer_lens = lens
         self.renderer = MarkerRenderer(camera, marker_size_m, marker_id, dictionary,
                                        noise_std=noise_std, seed=seed, lens=lens,
-                                       floor_depth_m=floor_depth_m or None)
+                                       floor_depth_m=floor_depth_m or None,
+                                       floor_markers=others)
+        self.harsh = bool(harsh)
+        self._rng = np.random.default_rng(None if seed is None else seed + 1)
         self.suspension_point = np.array([-float(camera_offset_m), 0.0, 0.0])
         self.exposure_s = float(exposure_s)
         self.turn_rate = float(turn_rate)
@@ -305,8 +351,36 @@ class LabCamera:
                                    self.turn_rate * (t - back), self.suspension_point))
         return out
 
+    #: The harsh scene's hook block: radius, grey level, how far above the
+    #: payload, and how often (s) it sweeps across it, taking HOOK_PASS_S.
+    HOOK = (0.04, 15.0, 0.3)
+    HOOK_EVERY_S, HOOK_PASS_S = 4.0, 0.6
+
     def render(self, t, hoist, swing_x, swing_y, travel=(0.0, 0.0)):
-        """Return the grey frame (uint8) of the exposure ending at `t`, the crane at `travel`."""
-        img = self.renderer.render(self.poses(t, hoist, swing_x, swing_y), travel)
+        """
+        Return the grey frame (uint8) of the exposure ending at `t`, the crane at `travel`.
+
+        None for a frame the harsh scene drops.
+        """
+        poses = self.poses(t, hoist, swing_x, swing_y)
         self._previous = (float(t), float(hoist), float(swing_x), float(swing_y))
-        return img
+        if not self.harsh:
+            return self.renderer.render(poses, travel)
+        if self._rng.random() < 0.02:
+            return None
+        # Light: +-50 % over 7 s, and a 5 % flicker from frame to frame.
+        gain = (1.0 + 0.5 * np.sin(2.0 * np.pi * t / 7.0)) * \
+            (1.0 + 0.05 * self._rng.standard_normal())
+        occluders = []
+        phase = t % self.HOOK_EVERY_S
+        if phase < self.HOOK_PASS_S:    # the hook block sweeps across, 0.3 m above the payload
+            radius, level, above = self.HOOK
+            centre = poses[-1][0]
+            sweep = 0.4 * (phase / self.HOOK_PASS_S - 0.5)
+            occluders.append((centre * (1.0 - above / np.linalg.norm(centre))
+                              + np.array([sweep, 0.02, 0.0]), radius, level))
+        return self.renderer.render(poses, travel, occluders, gain)
+
+    def stamp_jitter_s(self):
+        """Return how far the stamp of the next frame is off its exposure's end: 0 unless harsh."""
+        return float(self._rng.normal(0.0, 0.002)) if self.harsh else 0.0

@@ -168,3 +168,45 @@ def test_over_a_textured_floor_passing_under_the_trolley():
         assert res is not None, tracker.last_failure
         errors.append(angle_error_mrad([res.x, res.y, res.z], centre))
     assert max(errors) < 0.3, errors
+
+
+def harsh_run(frames, marker_id=0, seed=11):
+    """Track `frames` of the harsh scene (a swinging payload at 1.2 m); return the counts."""
+    from crane_sim.marker_scene import LAB_CAMERA, LAB_LENS_DISTORTION, LabCamera
+    from input_shaper_ros.pendulum import GRAVITY
+    lab = LabCamera(LAB_CAMERA, LAB_LENS_DISTORTION, seed=seed, harsh=True)
+    tracker = MarkerTracker(LAB_CAMERA, SIZE, marker_id=marker_id, lens=lab.renderer_lens)
+    w = np.sqrt(GRAVITY / 1.2)
+    counts = {'dropped': 0, 'found': 0, 'wrong': 0, 'worst_mrad': 0.0}
+    for k in range(frames):
+        t = k / 30
+        swing = (0.12 * np.cos(w * t), 0.06 * np.sin(w * t))
+        # The truth: the marker's mean position over the exposure about to be rendered.
+        truth = np.mean([c for c, _ in lab.poses(t, 1.2, *swing)], axis=0)
+        img = lab.render(t, 1.2, *swing)
+        if img is None:
+            counts['dropped'] += 1
+            continue
+        res = tracker.locate(img, range_m=1.2)
+        if res is None:
+            counts[tracker.last_failure] = counts.get(tracker.last_failure, 0) + 1
+            continue
+        err = angle_error_mrad([res.x, res.y, res.z], truth)
+        counts['found'] += 1
+        counts['wrong'] += err > 5.0
+        counts['worst_mrad'] = max(counts['worst_mrad'], err)
+    return counts
+
+
+@pytest.mark.slow          # 10 s of frames at 640x480
+def test_the_harsh_scene_gives_no_wrong_point():
+    """Light +-50 %, flicker, markers of other ids, the hook across, dropped frames."""
+    counts = harsh_run(300)
+    delivered = 300 - counts['dropped']
+    assert 0 < counts['dropped'] < 20, counts
+    assert counts['wrong'] == 0, counts                 # the issue's goal: none off by 5 mrad
+    assert counts['found'] >= 0.9 * delivered, counts   # and detection >= 90 %
+    # The hook did hide it at times: then only the floor's other ids are seen.
+    assert counts.get('other_ids', 0) > 0, counts
+    # The floor's markers are in view: taking "the one marker" is refused.
+    assert harsh_run(30, marker_id=-1).get('several_markers', 0) > 20

@@ -900,3 +900,39 @@ def test_a_video_file_plays_through_payload_camera_to_the_tracker(harness, tmp_p
         outs = stop(procs)
     for code, out in outs:
         assert code == 0 and 'Traceback' not in out, out
+
+
+@pytest.mark.slow          # 150 frames at 640x480
+@pytest.mark.opencv
+def test_the_harsh_camera_drops_frames_and_jitters_stamps_in_process():
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from crane_sim.camera_node import PayloadCameraNode
+    from sensor_msgs.msg import JointState
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        params = {'scene': 'harsh', 'trigger': 'state', 'seed': 4, 'width': 640, 'height': 480,
+                  'fx': 500.0, 'fy': 500.0, 'cx': 319.5, 'cy': 239.5}
+        node = PayloadCameraNode(context=ctx, parameter_overrides=[
+            Parameter(k, value=v) for k, v in params.items()])
+        sent = []
+        node._image_pub.publish = sent.append
+        stamps = []
+        for k in range(150):
+            t = 1_000_000_000 + k * PERIOD_NS
+            msg = JointState(name=['hoist', 'payload_swing_x', 'payload_swing_y'],
+                             position=[1.2, 0.1 * np.sin(0.2 * k), 0.0])
+            set_stamp(msg.header.stamp, t)
+            stamps.append(t)
+            node._on_state(msg)
+        # 2 % dropped (seeded: 3 of 150), every other stamp within a few ms of its state's.
+        assert 140 <= len(sent) < 150
+        offsets = [min(abs(stamp_ns(m.header.stamp) - t) for t in stamps) for m in sent]
+        assert 0 < np.median(offsets) and max(offsets) < 10_000_000
+        assert all(m.encoding == 'bgr8' and m.width == 640 for m in sent)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)

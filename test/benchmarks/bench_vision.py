@@ -148,6 +148,41 @@ def bench_marker(frames):
         print(f'  exposure {exposure * 1e3:5.1f} ms: detected {100 * len(errors) / frames:5.1f} %,'
               f' error p50 {p50:.3f} / p99 {p99:.3f} mrad, time per frame '
               f'{1e3 * np.median(times):.2f} / p95 {1e3 * np.percentile(times, 95):.2f} ms')
+    bench_harsh(3 * frames, length, amplitude, w)
+
+
+def bench_harsh(frames, length, amplitude, w):
+    """Time the marker tracker (marker_id 0) on the harsh scene: detection and wrong points."""
+    from crane_sim.marker_scene import LAB_CAMERA, LAB_LENS_DISTORTION, LabCamera
+    from crane_sim.marker_tracker import MarkerTracker
+
+    lab = LabCamera(LAB_CAMERA, LAB_LENS_DISTORTION, seed=5, harsh=True)
+    tracker = MarkerTracker(LAB_CAMERA, 0.08, marker_id=0, lens=lab.renderer_lens)
+    errors, times, dropped, misses = [], [], 0, {}
+    for k in range(frames):
+        t = k / FPS
+        swing = (amplitude * np.cos(w * t), 0.5 * amplitude * np.sin(w * t))
+        truth = np.mean([c for c, _ in lab.poses(t, length, *swing)], axis=0)
+        img = lab.render(t, length, *swing)
+        if img is None:
+            dropped += 1
+            continue
+        t0 = time.perf_counter()
+        res = tracker.locate(img, range_m=length)
+        times.append(time.perf_counter() - t0)
+        if res is None:
+            misses[tracker.last_failure] = misses.get(tracker.last_failure, 0) + 1
+            continue
+        seen = np.array([res.x, res.y, res.z])
+        errors.append(1e3 * np.arccos(min(1.0, seen @ truth / np.linalg.norm(seen)
+                                          / np.linalg.norm(truth))))
+    errors = np.array(errors)
+    delivered = frames - dropped
+    print(f'  harsh, 1/60 s, {frames} frames ({dropped} dropped): detected '
+          f'{100 * errors.size / delivered:.1f} % of {delivered} (missed: {misses}), '
+          f'wrong (> 5 mrad) {int(np.sum(errors > 5.0))}, error p50 {np.median(errors):.3f} / '
+          f'p99 {np.percentile(errors, 99):.3f} / max {errors.max():.3f} mrad, time per frame '
+          f'{1e3 * np.median(times):.2f} / p95 {1e3 * np.percentile(times, 95):.2f} ms')
 
 
 def _start(module, *params):
