@@ -30,7 +30,7 @@ import numpy as np
 from .analysis import (check_length, DESIGN_FREQUENCY_HZ, ExperimentError, parse_spec,
                        theoretical_vibration, UNSHAPED_PARAMETERS)
 from .dynamics import DESIGN_LENGTH
-from .rig import INTERFACES, Rig
+from .rig import add_rig_options, Rig
 
 #: The demo's shapers: a positive one, a unity-magnitude one, a robust SNA-SI.
 DEMO_SHAPERS = ('zv', 'um_zv', 'sna_si:negative_amplitude=0.5,insensitivity=0.5')
@@ -101,13 +101,7 @@ def main(argv=None):
                     help='ZV from 0.74 Hz with shaper_tuner on: the loop converging over '
                          '--moves moves (default length 1.2 m)')
     ap.add_argument('--moves', type=int, default=4, help='moves with --auto-tune (default 4)')
-    ap.add_argument('--scene', choices=('clean', 'lab'), default='clean',
-                    help="the camera's scene: clean (default) or lab (a marker on the payload "
-                         'through a real lens)')
-    ap.add_argument('--interface', choices=tuple(INTERFACES), default='cmd_vel',
-                    help='how moves reach the crane: cmd_vel (velocity steps), commands '
-                         '(forward_command_controller arrays) or trajectory (planned '
-                         'point-to-point moves, shaped whole); default cmd_vel')
+    add_rig_options(ap)
     try:
         args = ap.parse_args(argv)
     except SystemExit as exc:

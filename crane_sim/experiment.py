@@ -39,7 +39,7 @@ import numpy as np
 from .analysis import (aggregate, check_length, check_rigging, DESIGN_FREQUENCY_HZ,
                        ExperimentError, parse_spec, result_row, UNSHAPED_PARAMETERS)
 from .dynamics import CraneParams
-from .rig import INTERFACES, Rig
+from .rig import add_rig_options, Rig
 
 __all__ = ['run_experiment', 'plot_results', 'main']
 
@@ -199,14 +199,7 @@ def _parser():
     ap.add_argument('--hoist', type=float, metavar='TO',
                     help='each move hoists the cable from the length to TO m while it travels; '
                          'the residual is measured at TO')
-    ap.add_argument('--scene', choices=('clean', 'lab'), default='clean',
-                    help="the camera's scene: clean (default, the paper's sweep) or lab "
-                         '(a marker on the payload through a real lens, 640x480 colour)')
-    ap.add_argument('--interface', choices=tuple(INTERFACES), default='cmd_vel',
-                    help='how moves reach the crane: cmd_vel (a velocity step, Twist), '
-                         'commands (the step as a forward_command_controller array) or '
-                         'trajectory (a planned point-to-point JointTrajectory, shaped whole); '
-                         'default cmd_vel')
+    add_rig_options(ap)
     return ap
 
 

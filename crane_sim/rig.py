@@ -53,7 +53,7 @@ from .moves import checked_move, checked_trajectory_move, is_planned
 from .simclock import report_sections
 from .trajectory_follower import AXES
 
-__all__ = ['INTERFACES', 'PROCESS_NAMES', 'Rig']
+__all__ = ['add_rig_options', 'INTERFACES', 'PROCESS_NAMES', 'Rig']
 
 #: The node processes of a :class:`Rig`, in start order (the camera renders in crane_sim).
 PROCESS_NAMES = ('crane_sim', 'payload_tracker', 'input_shaper')
@@ -66,6 +66,18 @@ PROBE_DISTANCE = 0.002     # m: the start-up probe's bridge move (trajectory int
 INTERFACES = {'cmd_vel': ('cmd_vel', 'cmd_vel_shaped'),
               'commands': ('commands', 'commands_shaped'),
               'trajectory': ('joint_trajectory', 'joint_trajectory_shaped')}
+
+
+def add_rig_options(parser):
+    """Add the command-line options of a :class:`Rig` (``--scene``, ``--interface``)."""
+    parser.add_argument('--scene', choices=('clean', 'lab'), default='clean',
+                        help="the camera's scene: clean (default, the paper's sweep) or lab "
+                             '(a marker on the payload through a real lens, 640x480 colour)')
+    parser.add_argument('--interface', choices=tuple(INTERFACES), default='cmd_vel',
+                        help='how moves reach the crane: cmd_vel (a velocity step, Twist), '
+                             'commands (the step as a forward_command_controller array) or '
+                             'trajectory (a planned point-to-point JointTrajectory, shaped '
+                             'whole); default cmd_vel')
 
 
 class Rig:
