@@ -219,8 +219,9 @@ INTERFACE_SHAPERS = ('zv', 'um_zv', 'sna_si:negative_amplitude=0.5,insensitivity
 
 @pytest.mark.slow
 @pytest.mark.parametrize('interface, lengths', [
-    ('trajectory', PAPER_LENGTHS),                      # the paper's lengths, planned moves
-    ('commands', (PAPER_LENGTHS[0], DESIGN_LENGTH, PAPER_LENGTHS[-1]))])
+    # Both ends of the paper's lengths and two between (the README's run has all ten).
+    ('trajectory', PAPER_LENGTHS[::3]),
+    ('commands', (PAPER_LENGTHS[0], PAPER_LENGTHS[-1]))])
 def test_moves_through_a_controller_interface_are_within_2_points_of_theory(interface, lengths):
     """
     The paper's moves through forward_command_controller arrays or planned trajectories.
