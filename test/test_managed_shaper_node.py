@@ -14,6 +14,7 @@
 
 """The managed shaper node on topics, driven by its lifecycle services (wall clock)."""
 import sys
+import time
 
 from input_shaper_ros.node_processes import is_running
 from input_shaper_ros.shapers import design_shaper
@@ -35,6 +36,27 @@ class Lifecycle:
         self.c = client
         self.change = client.node.create_client(ChangeState, f'{client.fqn}/change_state')
         self.get = client.node.create_client(GetState, f'{client.fqn}/get_state')
+        self._until_answered()
+
+    def _until_answered(self, deadline_s=60.0):
+        """
+        Ask get_state until an answer comes: the node's replies then reach us.
+
+        A service seen as ready has matched our requests, not yet our reader
+        of its replies: a reply sent before that is lost (Fast DDS gives up
+        on it after a timeout), and a lost change_state reply could not be
+        asked again. get_state can.
+        """
+        deadline = time.monotonic() + deadline_s
+        while True:
+            self.c.spin_until(self.get.service_is_ready, self.get.srv_name, deadline_s)
+            future = self.get.call_async(GetState.Request())
+            try:
+                self.c.spin_until(future.done, self.get.srv_name, 5.0)
+                return
+            except AssertionError:
+                if time.monotonic() > deadline:
+                    raise
 
     def state(self):
         return self.c.call(self.get, GetState.Request()).current_state.label
