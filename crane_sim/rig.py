@@ -330,9 +330,7 @@ class Rig:
                 self.run_observed(t0, t0 + times[-1] + 0.05, events=events)
                 self.run_to_end()
                 why = why or self.why_not_as_planned(planned, events, t0)
-            self.reset_crane()
-            del self.samples[:], self.hook_samples[:]
-            self.frames_tracked = 0
+            self._end_probe()
             if not why:
                 return
             self.check_nodes()
@@ -345,6 +343,12 @@ class Rig:
             return [f"command_joints:=[{', '.join(AXES)}]", 'command_interface:=velocity']
         return []
 
+    def _end_probe(self):
+        """Reset the crane after a start-up probe and forget what the camera saw of it."""
+        self.reset_crane()
+        del self.samples[:], self.hook_samples[:]
+        self.frames_tracked = 0
+
     def _probe_trajectory_path(self, deadline):
         """Send a small bridge move until the crane reports it followed to its end; reset."""
         while True:
@@ -353,9 +357,7 @@ class Rig:
             traj = self.send_trajectory(t0, [0.0, 0.2], [x0, x0 + PROBE_DISTANCE], [0.0, 0.0])
             self.run_observed(t0, t0 + traj + 1.5, events=[t0])
             self.run_to_end()
-            self.reset_crane()
-            del self.samples[:], self.hook_samples[:]
-            self.frames_tracked = 0
+            self._end_probe()
             if abs(self.bridge[0] - (x0 + PROBE_DISTANCE)) < 1e-4:
                 return
             self.check_nodes()
