@@ -436,13 +436,17 @@ def test_qos_overrides_make_cmd_vel_best_effort_and_commands_stay_reliable(shape
                       '    command_joints: [bridge]\n')
     node = shaper_nodes.start(*remaps, '--params-file', str(params), ns=ns)
     client = node.client
-    infos = client.node.get_subscriptions_info_by_topic(f'{ns}/cmd_vel')
-    shaper_sub = [i for i in infos if i.node_name == 'input_shaper']
-    assert shaper_sub and shaper_sub[0].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
-    for topic in ('commands', 'joint_command', 'joint_trajectory'):
-        info = [i for i in client.node.get_subscriptions_info_by_topic(f'{ns}/{topic}')
-                if i.node_name == 'input_shaper']
-        assert info and info[0].qos_profile.reliability == ReliabilityPolicy.RELIABLE, topic
+    topics = ('cmd_vel', 'commands', 'joint_command', 'joint_trajectory')
+
+    def shaper_readers():
+        # The graph is learnt by discovery: the node's readers may not be known yet.
+        return {topic: [i for i in client.node.get_subscriptions_info_by_topic(f'{ns}/{topic}')
+                        if i.node_name == 'input_shaper'] for topic in topics}
+    client.spin_until(lambda: all(shaper_readers().values()), "the shaper's four readers")
+    readers = shaper_readers()
+    assert readers['cmd_vel'][0].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+    for topic in topics[1:]:
+        assert readers[topic][0].qos_profile.reliability == ReliabilityPolicy.RELIABLE, topic
     assert client.get_parameter(f'qos_overrides.{ns}/cmd_vel.subscription.reliability') \
         == 'best_effort'
     # A best-effort teleop reaches it (a reliable reader would not match it).
