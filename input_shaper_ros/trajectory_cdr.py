@@ -109,35 +109,35 @@ def encode_trajectory(stamp, frame_id, names, times_ns, fields):
         w.string(name)
     k = len(times_ns)
     w.u32(k)
-    head = bytes(w.buf)
     base = w.offset
     counts = [0 if f is None else f.shape[1] for f in fields]
     # A point's layout depends only on its start modulo 8 (it starts aligned to 4).
     layouts = {m: _point_layout(m, counts) for m in (0, 4)}
-    starts = np.empty(k, dtype=np.int64)
+    size = {m: layouts[m][0] for m in (0, 4)}
+    # After the first point, the starts modulo 8 repeat with period 1 or 2
+    # (the next one is a function of the last, on two values).
     kinds = np.empty(k, dtype=np.int64)
-    off = base
-    sizes = {m: layouts[m][0] for m in (0, 4)}
-    for i in range(k):              # integers only: cheap
-        m = off % 8
-        starts[i], kinds[i] = off, m
-        off += sizes[m]
-    out = np.zeros(off - base, dtype=np.uint8)
-    rel = starts - base
+    if k:
+        first = base % 8
+        second = (first + size[first]) % 8
+        kinds[0], kinds[1::2], kinds[2::2] = first, second, (second + size[second]) % 8
+    sizes = np.where(kinds == 0, size[0], size[4])
+    starts = base + np.concatenate([[0], np.cumsum(sizes[:-1])]).astype(np.int64)
+    end = base + int(sizes.sum())
+    # The data from offset 0, padded to 8: doubles and uint32s placed through typed views.
+    data = np.zeros(-(-end // 8) * 8, dtype=np.uint8)
+    data[:base] = np.frombuffer(w.buf, np.uint8, offset=len(_ENCAPSULATION))
+    doubles, words = data.view('<f8'), data.view('<u4')
     sec, nanosec = np.divmod(np.asarray(times_ns, dtype=np.int64), 1_000_000_000)
-    stamp_bytes = np.empty((k, 2), dtype='<u4')
-    stamp_bytes[:, 0] = sec.astype('<i4').view('<u4')
-    stamp_bytes[:, 1] = nanosec
-    stamp_bytes = stamp_bytes.view(np.uint8).reshape(k, 8)
     for m, (_, places, time_at) in layouts.items():
         rows = np.flatnonzero(kinds == m)
         if not rows.size:
             continue
-        at = rel[rows][:, None]
+        at = starts[rows]
         for f, n, (count_at, data_at) in zip(fields, counts, places):
-            out[at + count_at + np.arange(4)] = np.frombuffer(struct.pack('<I', n), np.uint8)
+            words[(at + count_at) // 4] = n
             if n:
-                values = np.ascontiguousarray(f[rows], dtype='<f8').view(np.uint8)
-                out[at + data_at + np.arange(8 * n)] = values.reshape(rows.size, 8 * n)
-        out[at + time_at + np.arange(8)] = stamp_bytes[rows]
-    return head + out.tobytes()
+                doubles[((at + data_at) // 8)[:, None] + np.arange(n)] = f[rows]
+        words[(at + time_at) // 4] = sec[rows].astype('<i4').view('<u4')
+        words[(at + time_at) // 4 + 1] = nanosec[rows]
+    return _ENCAPSULATION + data[:end].tobytes()

@@ -213,7 +213,7 @@ def check_trajectory(names, times, positions, velocities=None, accelerations=Non
 
 def _segment_coefficients(traj):
     """
-    Return the polynomial coefficients of each piece: (P + 1, degree + 1, J).
+    Return the polynomial coefficients of each piece: (degree + 1, P + 1, J).
 
     Piece 0 holds the first point (before its time), pieces 1..P-1 are the
     segments in their local time (from their first point), piece P holds
@@ -243,40 +243,47 @@ def _segment_coefficients(traj):
         seg[4] = (30.0 * (p0 - p1) + (14.0 * v1 + 16.0 * v0) * h
                   + (3.0 * a0 - 2.0 * a1) * h**2) / (2.0 * h**4)
         seg[5] = (12.0 * (p1 - p0) - 6.0 * (v1 + v0) * h - (a0 - a1) * h**2) / (2.0 * h**5)
-    return np.ascontiguousarray(c.transpose(1, 0, 2))   # (P + 1, degree + 1, J): one gather
+    return c
 
 
-def _derivatives(c, x):
+def _derivatives(c, piece, x, orders):
     """
-    Return (q, dq, ddq) of the polynomials c (M, degree + 1, J) at x (M,).
+    Return [d^r q / dt^r for r in `orders`] of polynomials `piece` (M,) of c at x (M,).
 
-    With the powers of x once: q = sum_k c_k x^k, dq = sum_k k c_k x^(k-1),
-    ddq = sum_k k (k - 1) c_k x^(k-2), each a single einsum.
+    c is (degree + 1, P + 1, J): each piece's coefficients of x^0 .. x^degree.
+
+    Horner's rule on each derivative's coefficients, q = c_0 + x (c_1 + x (...)),
+    dq the same on k c_k, ddq on k (k - 1) c_k; each coefficient gathered
+    once, contiguous (M, J).
     """
-    degree = c.shape[1] - 1
-    k = np.arange(degree + 1, dtype=float)
-    powers = np.empty((x.size, degree + 1))                     # x^0 .. x^degree
-    powers[:, 0] = 1.0
-    for i in range(1, degree + 1):
-        np.multiply(powers[:, i - 1], x, out=powers[:, i])
-    q = np.einsum('mkj,mk->mj', c, powers)
-    dq = np.einsum('mkj,mk->mj', c[:, 1:], powers[:, :-1] * k[1:])
-    if degree < 2:
-        return q, dq, np.zeros_like(q)
-    ddq = np.einsum('mkj,mk->mj', c[:, 2:], powers[:, :-2] * (k[2:] * (k[2:] - 1.0)))
-    return q, dq, ddq
+    degree = c.shape[0] - 1
+    gathered = [ck.take(piece, axis=0) for ck in c]
+    x = x[:, None]
+    out = []
+    for r in orders:
+        if r > degree:
+            out.append(np.zeros_like(gathered[0]))
+            continue
+        scale = [math.perm(k, r) for k in range(degree + 1)]   # d^r x^k = k!/(k-r)! x^(k-r)
+        acc = gathered[degree] * scale[degree]
+        for k in range(degree - 1, r - 1, -1):
+            acc *= x
+            acc += gathered[k] if scale[k] == 1 else gathered[k] * scale[k]
+        out.append(acc)
+    return out
 
 
-def sample(traj, t):
+def sample(traj, t, orders=(0, 1, 2)):
     """
     Return JTC's reference of `traj` at times `t` (s from its start): (q, dq, ddq), each (M, J).
 
     The first point's position is held before its time, the last's from its
-    time on, with zero velocity and acceleration.
+    time on, with zero velocity and acceleration. `orders` picks the
+    derivatives returned (``(0,)``: positions only).
     """
     t = np.asarray(t, dtype=float).ravel()
     piece = np.searchsorted(traj.times, t, side='right')    # 0 before, P after
-    return _derivatives(traj._coefficients[piece], t - traj._starts[piece])
+    return _derivatives(traj._coefficients, piece, t - traj._starts.take(piece), orders)
 
 
 # --------------------------------------------------------------------------
@@ -290,17 +297,17 @@ class _Piece:
     trajectory: Trajectory
 
 
-def _chain_sample(chain, origin_ns, t):
-    """Return (q, dq, ddq) of a commanded reference (a tuple of pieces) at origin + `t` s."""
+def _chain_sample(chain, origin_ns, t, orders=(0, 1, 2)):
+    """Return [q, dq, ddq][orders] of a commanded reference (tuple of pieces) at origin + `t`."""
     starts = np.array([(p.start_ns - origin_ns) / _NS for p in chain])
-    k = np.maximum(np.searchsorted(starts, t, side='right') - 1, 0)
     if len(chain) == 1:
-        return sample(chain[0].trajectory, t - starts[0])
+        return sample(chain[0].trajectory, t - starts[0], orders)
+    k = np.maximum(np.searchsorted(starts, t, side='right') - 1, 0)
     n = len(chain[0].trajectory.names)
-    out = [np.empty((t.size, n)) for _ in range(3)]
+    out = [np.empty((t.size, n)) for _ in orders]
     for j in np.unique(k):
         mask = k == j
-        for o, part in zip(out, sample(chain[j].trajectory, t[mask] - starts[j])):
+        for o, part in zip(out, sample(chain[j].trajectory, t[mask] - starts[j], orders)):
             o[mask] = part
     return out
 
@@ -528,7 +535,7 @@ class TrajectoryShaper:
         points_ns = _output_times(end_ns - start_ns, sample_s)
         t = points_ns / _NS
         y = [sum(parts) for parts in zip(*(term.evaluate(start_ns, t) for term in terms))]
-        reference = _chain_sample(chain, start_ns, t)[0]
+        reference = _chain_sample(chain, start_ns, t, orders=(0,))[0]
         # The end, exactly: the last point held (the sums of A_i differ from 1 by rounding).
         y[0][-1], y[1][-1], y[2][-1] = chain[-1].trajectory.positions[-1], 0.0, 0.0
         if limits:
