@@ -31,7 +31,7 @@ import numpy as np
 
 from .camera import payload_in_camera, PinholeCamera
 from .lens import Lens
-from .marker_tracker import marker_corners_3d, marker_dictionary
+from .marker_tracker import board_grid, board_object_points, marker_board, marker_dictionary
 
 __all__ = ['LabCamera', 'MarkerRenderer', 'marker_pose']
 
@@ -116,6 +116,12 @@ class MarkerRenderer:
     floor_markers : sequence of (id, x, y, side_m)
         Other markers of the dictionary lying on that floor (x, y: floor
         position under the camera, m).
+    board : str
+        ``''``: one marker; ``'COLSxROWS'``: a board of markers of side
+        `marker_size_m`, ids from `marker_id` upward, the face's centre at
+        the board's (as :class:`crane_sim.marker_tracker.MarkerTracker` takes it).
+    board_gap_m : float
+        Space between the board's markers.
 
     """
 
@@ -125,7 +131,7 @@ class MarkerRenderer:
     def __init__(self, camera, marker_size_m=0.06, marker_id=0, dictionary='DICT_4X4_50',
                  margin_cells=1, noise_std=2.0, seed=None, floor_level=60.0,
                  face_level=220.0, ink_level=25.0, psf_sigma_px=0.5, lens=None,
-                 floor_depth_m=None, floor_markers=()):
+                 floor_depth_m=None, floor_markers=(), board='', board_gap_m=0.02):
         import cv2
         self.camera = camera if lens is None else lens.pinhole
         self.marker_size_m = float(marker_size_m)
@@ -136,15 +142,21 @@ class MarkerRenderer:
         d = marker_dictionary(dictionary)
         cells = d.markerSize + 2                        # the black border is one cell
         side = cells * self._CELL_PX
-        marker = cv2.aruco.generateImageMarker(d, int(marker_id), side, borderBits=1)
         pad = int(margin_cells) * self._CELL_PX
-        tex = np.full((side + 2 * pad,) * 2, face_level, np.float32)
-        tex[pad:pad + side, pad:pad + side] = np.where(marker > 127, face_level, ink_level)
+        grid = marker_board(board, dictionary, marker_id, self.marker_size_m, board_gap_m)
+        if grid is None:
+            marker = cv2.aruco.generateImageMarker(d, int(marker_id), side, borderBits=1)
+            tex = np.full((side + 2 * pad,) * 2, face_level, np.float32)
+            tex[pad:pad + side, pad:pad + side] = np.where(marker > 127, face_level, ink_level)
+            half = (0.5 * (self.marker_size_m * (cells + 2 * int(margin_cells)) / cells),) * 2
+        else:
+            tex, half = self._board_texture(grid, side, pad, face_level, ink_level)
         self._texture = tex
-        self._face_m = self.marker_size_m * (cells + 2 * int(margin_cells)) / cells
-        n = tex.shape[0]
+        self._face_corners = np.array([[-half[0], half[1], 0.0], [half[0], half[1], 0.0],
+                                       [half[0], -half[1], 0.0], [-half[0], -half[1], 0.0]])
+        n_v, n = tex.shape
         self._texture_corners = np.float32([[-0.5, -0.5], [n - 0.5, -0.5],
-                                            [n - 0.5, n - 0.5], [-0.5, n - 0.5]])
+                                            [n - 0.5, n_v - 0.5], [-0.5, n_v - 0.5]])
         self._floor = None
         if floor_depth_m is not None:
             tex = _floor_texture(self._rng, self.floor_level)
@@ -167,10 +179,38 @@ class MarkerRenderer:
             self._maps = (np.nan_to_num(pu, nan=-1e4).astype(np.float32),
                           np.nan_to_num(pv, nan=-1e4).astype(np.float32))
 
+    def _board_texture(self, grid, side, pad, face_level, ink_level):
+        """
+        Return the face texture of board `grid` and the face's half width and height, m.
+
+        Each marker (`side` texels) is placed at its exact position by a
+        sub-texel shift (linear interpolation: a cut texel takes the ink's
+        share of its area), where ``GridBoard.generateImage`` rounds each
+        marker to whole pixels; `pad` texels of face around the board and
+        its fraction of a texel, split evenly, keep the board at the face's centre.
+        """
+        import cv2
+        texel = self.marker_size_m / side
+        points = board_object_points(grid)
+        corners = np.concatenate(list(points.values()))
+        extent = (corners[:, 0].max() - corners[:, 0].min()) / texel, \
+            (corners[:, 1].max() - corners[:, 1].min()) / texel
+        size = [int(np.ceil(e - 1e-9)) + 2 * pad for e in extent]       # texels: w, h
+        tex = np.full((size[1], size[0]), face_level, np.float32)
+        d = grid.getDictionary()
+        for marker, corner in points.items():
+            image = cv2.aruco.generateImageMarker(d, marker, side, borderBits=1)
+            ink = np.where(image > 127, 0.0, ink_level - face_level).astype(np.float32)
+            # Top-left corner (-x, +y) in texels from the texture's top-left edge.
+            shift = np.array([[1.0, 0.0, 0.5 * size[0] + corner[0, 0] / texel],
+                              [0.0, 1.0, 0.5 * size[1] - corner[0, 1] / texel]])
+            tex += cv2.warpAffine(ink, shift, tuple(size), flags=cv2.INTER_LINEAR,
+                                  borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
+        return tex, (0.5 * size[0] * texel, 0.5 * size[1] * texel)
+
     def face_corners(self, centre, rotation):
         """Return the face's corners (4, 3), camera frame, in the marker's corner order."""
-        return np.asarray(centre, float) + marker_corners_3d(self._face_m) @ \
-            np.asarray(rotation, float).T
+        return np.asarray(centre, float) + self._face_corners @ np.asarray(rotation, float).T
 
     def floor(self, travel=(0.0, 0.0)):
         """Return the floor the camera sees with the crane at `travel` (bridge, trolley, m)."""
@@ -299,9 +339,11 @@ class LabCamera:
         The camera this far beside the suspension point, along +x.
     payload_offset_m : float
         The marker's distance beyond the hoist length.
+    board, board_gap_m
+        A board of markers on the payload, as :class:`MarkerRenderer`.
     harsh : bool
         The harsh scene: light changing by +-50 % over seconds and
-        flickering, two markers of other ids on the floor, a hook block
+        flickering, two markers of other ids (past the board's) on the floor, a hook block
         passing over the payload now and then, 2 % of frames dropped
         (:meth:`render` returns None) and stamps jittered (:meth:`stamp_jitter_s`).
 
@@ -315,19 +357,21 @@ class LabCamera:
     def __init__(self, camera, lens_distortion, marker_size_m=0.08, marker_id=0,
                  dictionary='DICT_4X4_50', noise_std=2.0, seed=None, floor_depth_m=2.5,
                  exposure_s=1.0 / 60.0, turn_rate=0.2, camera_offset_m=0.0,
-                 payload_offset_m=0.0, harsh=False):
+                 payload_offset_m=0.0, harsh=False, board='', board_gap_m=0.02):
         info = camera.camera_info_fields()
         info['d'] = [float(x) for x in lens_distortion]
         self.info_fields = info
         lens = Lens.from_camera_info(info['width'], info['height'], info['distortion_model'],
                                      info['d'], info['k'], info['r'], info['p'])
-        others = ((marker_id + 1, 0.35, 0.25, 0.2), (marker_id + 2, -0.45, -0.2, 0.2)) \
-            if harsh else ()
+        grid = board_grid(board) or (1, 1)
+        first = marker_id + grid[0] * grid[1]       # the floor's ids are none of the payload's
+        others = ((first, 0.35, 0.25, 0.2), (first + 1, -0.45, -0.2, 0.2)) if harsh else ()
         self.renderer_lens = lens
         self.renderer = MarkerRenderer(camera, marker_size_m, marker_id, dictionary,
                                        noise_std=noise_std, seed=seed, lens=lens,
                                        floor_depth_m=floor_depth_m or None,
-                                       floor_markers=others)
+                                       floor_markers=others, board=board,
+                                       board_gap_m=board_gap_m)
         self.harsh = bool(harsh)
         self._rng = np.random.default_rng(None if seed is None else seed + 1)
         self.suspension_point = np.array([-float(camera_offset_m), 0.0, 0.0])

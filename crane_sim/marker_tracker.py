@@ -21,13 +21,20 @@ Marker tracker: an ArUco or AprilTag marker on the payload, located in one frame
 frame: on the ray through the image of the centre (where the image
 diagonals cross: a square's centre under any perspective) at a known
 distance from the suspension point, or, without one, from the marker's pose
-(``solvePnP`` with ``SOLVEPNP_IPPE_SQUARE``). Nothing here imports rclpy.
+(``solvePnP`` with ``SOLVEPNP_IPPE_SQUARE``). With a board of markers
+(:func:`marker_board`, a ``cv2.aruco.GridBoard``) the pose comes from the
+corners of every board marker in view at once, and the point is the board's
+centre: markers hidden by the hook or the rope leave the others to measure
+it. Nothing here imports rclpy.
 """
+import re
+
 import numpy as np
 
 from .tracker import TrackResult
 
-__all__ = ['MarkerTracker', 'MARKER_FAILURES', 'marker_dictionary', 'marker_corners_3d']
+__all__ = ['MarkerTracker', 'MARKER_FAILURES', 'board_grid', 'board_object_points',
+           'marker_board', 'marker_dictionary', 'marker_corners_3d']
 
 #: Reasons `MarkerTracker.last_failure` can hold after `locate` returns None.
 MARKER_FAILURES = ('no_marker', 'other_ids', 'several_markers', 'no_range')
@@ -62,6 +69,78 @@ def marker_corners_3d(size_m):
     return np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
 
 
+def board_grid(text):
+    """
+    Return the (columns, rows) of a board written ``'COLSxROWS'`` (``'2x2'``); None for ``''``.
+
+    Raises
+    ------
+    ValueError
+        With the one-line reason, for anything else.
+
+    """
+    text = str(text).strip()
+    if not text:
+        return None
+    grid = re.fullmatch(r'([0-9]{1,4})[xX]([0-9]{1,4})', text)
+    if grid is None or min(int(grid[1]), int(grid[2])) < 1:
+        raise ValueError(f"marker_board {text!r} is not '' (one marker) or 'COLSxROWS' "
+                         f"('2x2': columns x rows of markers, each at least 1)")
+    return int(grid[1]), int(grid[2])
+
+
+def marker_board(board, dictionary, marker_id, size_m, gap_m):
+    """
+    Return the ``cv2.aruco.GridBoard`` that `board` (``'COLSxROWS'``) names; None for ``''``.
+
+    Its markers have side `size_m`, are `gap_m` apart, and take the ids
+    from `marker_id` upward, row by row from the top left.
+
+    Raises
+    ------
+    ValueError
+        With the one-line reason: a bad `board` string, a `marker_id` below
+        0, ids beyond the dictionary, a gap that is negative or not finite.
+
+    """
+    import cv2
+    grid = board_grid(board)
+    if grid is None:
+        return None
+    d = marker_dictionary(dictionary)
+    n = grid[0] * grid[1]
+    if int(marker_id) < 0:
+        raise ValueError(f'marker_board {board!r} needs marker_id >= 0 (its first id), '
+                         f'got {marker_id}')
+    count = d.bytesList.shape[0]
+    if int(marker_id) + n > count:
+        raise ValueError(f'marker_board {board!r} from id {marker_id} needs ids up to '
+                         f'{int(marker_id) + n - 1}; {dictionary} has 0-{count - 1}')
+    if not (np.isfinite(gap_m) and 0.0 <= float(gap_m) <= 10.0 * float(size_m)):
+        raise ValueError(f'marker_board_gap_m must be from 0 to 10 marker sides, got {gap_m}')
+    return cv2.aruco.GridBoard(grid, float(size_m), float(gap_m), d,
+                               np.arange(int(marker_id), int(marker_id) + n))
+
+
+def board_object_points(board):
+    """
+    Return the corners of each marker of `board`, {id: (4, 3)}, about the board's centre.
+
+    In a marker's frame (x right, y up the board's top row, z towards the
+    viewer) and ArUco's corner order, as :func:`marker_corners_3d`; the
+    GridBoard's own points start at its top-left corner with y down.
+    """
+    cols, rows = board.getGridSize()
+    size, gap = float(board.getMarkerLength()), float(board.getMarkerSeparation())
+    width, height = cols * size + (cols - 1) * gap, rows * size + (rows - 1) * gap
+    out = {}
+    for marker, points in zip(board.getIds().ravel(), board.getObjPoints()):
+        p = np.asarray(points, dtype=np.float64).reshape(4, 3)
+        out[int(marker)] = np.stack([p[:, 0] - 0.5 * width, 0.5 * height - p[:, 1],
+                                     np.zeros(4)], axis=-1)
+    return out
+
+
 def diagonal_crossing(corners):
     """Return where the diagonals of the quadrilateral `corners` (4, 2) cross, (2,)."""
     p0, p1, p2, p3 = np.asarray(corners, dtype=float)
@@ -87,10 +166,22 @@ class MarkerTracker:
         The marker to track; -1: the one marker in view (several refused).
     lens : crane_sim.lens.Lens, optional
         The frame's lens.
+    board : str
+        ``''``: one marker; ``'COLSxROWS'``: a board of markers (see
+        :func:`marker_board`; ids from `marker_id` upward) whose centre is
+        tracked.
+    board_gap_m : float
+        Space between the board's markers.
+
+    Raises
+    ------
+    ValueError
+        A dictionary or a board that cannot be used, with the one-line reason.
 
     """
 
-    def __init__(self, camera, size_m, dictionary='DICT_4X4_50', marker_id=-1, lens=None):
+    def __init__(self, camera, size_m, dictionary='DICT_4X4_50', marker_id=-1, lens=None,
+                 board='', board_gap_m=0.02):
         import cv2
         self.camera = camera if lens is None else lens.pinhole
         self.lens = lens if lens is not None and lens.model != 'none' else None
@@ -104,6 +195,11 @@ class MarkerTracker:
         params.cornerRefinementWinSize = 10
         self._detector = cv2.aruco.ArucoDetector(marker_dictionary(dictionary), params)
         self._object = marker_corners_3d(self.size_m)
+        self.board = marker_board(board, dictionary, marker_id, self.size_m, board_gap_m)
+        if self.board is not None:
+            self._board_ids = self.board.getIds().ravel()
+            points = board_object_points(self.board)
+            self._board_points = np.concatenate([points[int(i)] for i in self._board_ids])
         self.last_failure = None
 
     def locate(self, image, range_m=None, suspension_point=None):
@@ -124,8 +220,11 @@ class MarkerTracker:
         -------
         TrackResult or None
             u, v: the marker's centre in the frame; radius_px: half its
-            side, area_px: its area in the frame. None when no marker is
-            taken; `last_failure` then says why (one of `MARKER_FAILURES`).
+            side, area_px: its area in the frame. With a board: its centre
+            (where no marker need be), half a seen marker's mean side, and
+            the seen markers' area. None when no marker is taken;
+            `last_failure` then says why (one of `MARKER_FAILURES`; with a
+            board, ``several_markers`` is a board id seen twice).
 
         """
         import cv2
@@ -134,6 +233,8 @@ class MarkerTracker:
         if ids is None or len(ids) == 0:
             return self._fail('no_marker')
         ids = ids.ravel()
+        if self.board is not None:
+            return self._locate_board(corners, ids, range_m, suspension_point)
         if self.marker_id >= 0:
             mine = np.flatnonzero(ids == self.marker_id)
             if mine.size == 0:
@@ -162,6 +263,46 @@ class MarkerTracker:
         area = 0.5 * abs(d1[0] * d2[1] - d1[1] * d2[0])     # a quadrilateral's, by its diagonals
         return TrackResult(float(u), float(v), float(xyz[0]), float(xyz[1]), float(xyz[2]),
                            float(np.sqrt(area) / 2.0), float(area))
+
+    def _locate_board(self, corners, ids, range_m, suspension_point):
+        """Locate the board's centre from every board marker in view (see `locate`)."""
+        import cv2
+        slot = np.searchsorted(self._board_ids, ids)
+        mine = np.flatnonzero((slot < self._board_ids.size)
+                              & (self._board_ids[np.minimum(slot, self._board_ids.size - 1)]
+                                 == ids))
+        if mine.size == 0:
+            return self._fail('other_ids')
+        if np.unique(ids[mine]).size < mine.size:
+            return self._fail('several_markers')      # a board id twice: which is the board's?
+        seen = np.concatenate([corners[int(i)].reshape(4, 2) for i in mine]).astype(np.float64)
+        rows = (4 * slot[mine][:, None] + np.arange(4)).ravel()
+        obj = self._board_points[rows]
+        ideal = np.stack(self._to_pinhole(seen[:, 0], seen[:, 1]), axis=-1)
+        cam = self.camera
+        # IPPE (any coplanar points) for the start, then the reprojection error's
+        # minimum over every corner (Levenberg-Marquardt).
+        ok, rvec, tvec = cv2.solvePnP(obj, ideal, cam.k, None, flags=cv2.SOLVEPNP_IPPE)
+        if ok:
+            ok, rvec, tvec = cv2.solvePnP(obj, ideal, cam.k, None, rvec, tvec,
+                                          useExtrinsicGuess=True, flags=cv2.SOLVEPNP_ITERATIVE)
+        tvec = tvec.ravel() if ok else np.full(3, np.nan)
+        if not ok or not np.all(np.isfinite(tvec)) or tvec[2] <= 0.0:
+            return self._fail('no_range')
+        # The board's centre in the ideal image: its ray.
+        cu, cv_ = cam.fx * tvec[0] / tvec[2] + cam.cx, cam.fy * tvec[1] / tvec[2] + cam.cy
+        if range_m is None:
+            xyz = tvec
+        else:
+            xyz = cam.pixel_to_range(cu, cv_, float(range_m), about=suspension_point)
+            if not np.all(np.isfinite(xyz)):
+                return self._fail('no_range')
+        u, v = (cu, cv_) if self.lens is None else self.lens.from_pinhole(cu, cv_)
+        quads = seen.reshape(-1, 4, 2)
+        d1, d2 = quads[:, 2] - quads[:, 0], quads[:, 3] - quads[:, 1]
+        areas = 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+        return TrackResult(float(u), float(v), float(xyz[0]), float(xyz[1]), float(xyz[2]),
+                           float(np.sqrt(areas.mean()) / 2.0), float(areas.sum()))
 
     def _to_pinhole(self, u, v):
         return (u, v) if self.lens is None else self.lens.to_pinhole(u, v)

@@ -28,7 +28,9 @@ camera_info it cannot use (``bad_camera_info``) publish nothing; they are
 counted on ``/diagnostics`` with the last reason.
 
 With ``target: marker`` it tracks an ArUco / AprilTag marker instead
-(`crane_sim.marker_tracker`): ``payload/position`` is the marker's centre.
+(`crane_sim.marker_tracker`): ``payload/position`` is the marker's centre,
+or with ``marker_board`` (``'2x2'``) the centre of a board of markers,
+measured from whichever of them the hook leaves in view.
 The range is the hoist length from ``suspension_point`` (the camera centre
 by default), and the swing is measured about it.
 
@@ -47,7 +49,8 @@ from crane_sim.camera_node import IMAGE_QOS, image_qos, IMAGE_QOS_HELP, QOS
 from crane_sim.image_formats import (colour_mask_image, compressed_array, image_array,
                                      UnreadableImage)
 from crane_sim.lens import Lens, UnusableCameraModel
-from crane_sim.marker_tracker import marker_dictionary, MARKER_FAILURES, MarkerTracker
+from crane_sim.marker_tracker import (board_grid, marker_board, marker_dictionary,
+                                      MARKER_FAILURES, MarkerTracker)
 from crane_sim.swing_gate import SwingGate
 from crane_sim.tracker import FAILURE_REASONS, PayloadTracker
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -65,6 +68,14 @@ from sensor_msgs.msg import CameraInfo, CompressedImage, Image, JointState
 def _check_dictionary(name, value):
     try:
         marker_dictionary(value)
+    except ValueError as exc:
+        return None, str(exc)
+    return value, None
+
+
+def _check_board(name, value):
+    try:
+        board_grid(value)
     except ValueError as exc:
         return None, str(exc)
     return value, None
@@ -96,6 +107,11 @@ TRACKER_PARAMETERS = ParameterTable((
     Param('marker_id', -1, 'Marker to track; -1: the one marker in view.', -1, 1 << 20,
           kind='int', start_only=True),
     Param('marker_size_m', 0.08, "Side of the marker's black square, m.", 1e-3, 10.0,
+          start_only=True),
+    Param('marker_board', '', "'': one marker; 'COLSxROWS' ('2x2'): a board of markers of "
+          'side marker_size_m, ids from marker_id up; payload/position is its centre.',
+          kind='string', check=_check_board, start_only=True),
+    Param('marker_board_gap_m', 0.02, "Space between the board's markers, m.", 0.0, 10.0,
           start_only=True),
     Param('blob_color', [0.0] * 6, 'Payload colour, OpenCV HSV: h_low s_low v_low h_high '
           's_high v_high (H 0-180; h_low > h_high wraps); all 0 = by brightness.',
@@ -145,6 +161,10 @@ class PayloadTrackerNode(Node):
     def __init__(self, **kwargs):
         super().__init__('payload_tracker', **kwargs)
         self.p = declare_table(self, TRACKER_PARAMETERS)   # ValueError: a bad -p, one line
+        if self.p['target'] == 'marker':    # the board's ids against the dictionary, one line
+            marker_board(self.p['marker_board'], self.p['marker_dictionary'],
+                         self.p['marker_id'], self.p['marker_size_m'],
+                         self.p['marker_board_gap_m'])
         self.tracker = None
         self._info_key = None
         self._model_refusal = ''            # why the newest camera_info is not used
@@ -202,7 +222,8 @@ class PayloadTrackerNode(Node):
         p = self.p
         if p['target'] == 'marker':
             return MarkerTracker(lens.pinhole, p['marker_size_m'], p['marker_dictionary'],
-                                 p['marker_id'], lens=lens)
+                                 p['marker_id'], lens=lens, board=p['marker_board'],
+                                 board_gap_m=p['marker_board_gap_m'])
         return PayloadTracker(lens.pinhole, p['payload_radius_m'],
                               min_contrast=p['min_contrast'], min_area_px=p['min_area_px'],
                               payload_level=p['payload_level'], hook_level=p['hook_level'],
