@@ -100,7 +100,8 @@ def marker_board(board, dictionary, marker_id, size_m, gap_m):
     ------
     ValueError
         With the one-line reason: a bad `board` string, a `marker_id` below
-        0, ids beyond the dictionary, a gap that is negative or not finite.
+        0, ids beyond the dictionary, a gap not above 0 (as OpenCV's boards
+        need) or past 10 marker sides.
 
     """
     import cv2
@@ -116,8 +117,9 @@ def marker_board(board, dictionary, marker_id, size_m, gap_m):
     if int(marker_id) + n > count:
         raise ValueError(f'marker_board {board!r} from id {marker_id} needs ids up to '
                          f'{int(marker_id) + n - 1}; {dictionary} has 0-{count - 1}')
-    if not (np.isfinite(gap_m) and 0.0 <= float(gap_m) <= 10.0 * float(size_m)):
-        raise ValueError(f'marker_board_gap_m must be from 0 to 10 marker sides, got {gap_m}')
+    if not (np.isfinite(gap_m) and 0.0 < float(gap_m) <= 10.0 * float(size_m)):
+        raise ValueError(f'marker_board_gap_m must be above 0 and at most 10 marker sides, '
+                         f'got {gap_m}')
     return cv2.aruco.GridBoard(grid, float(size_m), float(gap_m), d,
                                np.arange(int(marker_id), int(marker_id) + n))
 

@@ -19,7 +19,9 @@ Payload tracker: find the payload in a mono8 frame and measure residual swing.
 noise estimate, threshold, largest 8-connected component), takes a
 background-subtracted intensity-weighted centroid for sub-pixel accuracy and
 back-projects it through the lens (:class:`crane_sim.lens.Lens`; the pinhole
-model without one). `PayloadTracker.locate_with_hook`
+model without one). A blob that something darker than the floor (the hook
+block) partly hides is measured from its visible part: a circle fitted to
+the edge it shares with the floor. `PayloadTracker.locate_with_hook`
 also finds a double pendulum's hook, a sphere darker than the floor drawn in
 front of the payload, and takes each centroid with the other one removed.
 The fits of a tracked time series
@@ -191,6 +193,13 @@ class PayloadTracker:
         var = 0.5 * (wu @ (us - u) ** 2 + wv @ (vs - v) ** 2) / m00
         r2 = 4.0 * (var - self.psf_sigma_px ** 2 - 1.0 / 12.0)
         radius = float(np.sqrt(r2)) if r2 > 0 else float(np.sqrt(area / np.pi))
+        hidden = near & (roi < self._dark_threshold(bg, sigma))
+        if hidden.any():
+            # Something darker than the floor borders the blob (the hook block in
+            # front of it): the centroid of what is left is pulled away from it.
+            circle = self._visible_circle(roi, blob, hidden, u0, v0)
+            if circle is not None:
+                u, v, radius = circle
         if range_m is None and depth_m is None:
             # Silhouette cone: r_px = f R / sqrt(d^2 - R^2).
             range_m = self.payload_radius_m * np.sqrt(1.0 + (self.camera.fx / radius) ** 2)
@@ -198,7 +207,8 @@ class PayloadTracker:
         return TrackResult(u, v, float(xyz[0]), float(xyz[1]), float(xyz[2]),
                            radius, float(area))
 
-    def locate_with_hook(self, image, range_m=None, hook_range_m=None, expect_hook=False):
+    def locate_with_hook(self, image, range_m=None, hook_range_m=None, expect_hook=False,
+                         fit_pair=True):
         """
         Find the payload and, if in view, the hook (darker than the floor) in one frame.
 
@@ -223,6 +233,11 @@ class PayloadTracker:
             the floor (hanging straight, its small image lies wholly on the
             payload's and its blur never reaches the floor's threshold) both
             are fitted from the payload's centre (needs both ranges).
+        fit_pair : bool
+            The dark blob is a double pendulum's hook, of the calibrated size
+            at `hook_range_m`: both are fitted together. False for what
+            else may pass in front (a single pendulum's hook block): the
+            payload is then measured from its visible part (:meth:`locate`).
 
         Returns
         -------
@@ -235,10 +250,7 @@ class PayloadTracker:
         img = self._checked(image)
         bg, sigma = self._floor(img)
         contrast = max(self.noise_sigmas * sigma, self.min_contrast)
-        # The hook is less far below the floor than the payload is above it: its
-        # threshold is set by the noise (or a third of its contrast, without noise).
-        dark_contrast = max(self.noise_sigmas * sigma, (bg - self.hook_level) / 3.0)
-        dark = (img < bg - dark_contrast).astype(np.uint8)
+        dark = (img < self._dark_threshold(bg, sigma)).astype(np.uint8)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(dark, connectivity=8)
         if n < 2:
             payload = self.locate(img, range_m=range_m, floor=(bg, sigma))
@@ -263,9 +275,70 @@ class PayloadTracker:
         hook_res = self._hook_centroid(img, near, behind, hook_level, hook_range_m)
         repaired = np.where(hidden & (behind > bg + 0.5), np.rint(behind), img)
         payload = self.locate(repaired.astype(np.uint8), range_m=range_m, floor=(bg, sigma))
-        if payload is None or range_m is None or hook_range_m is None:
+        if payload is None or range_m is None or hook_range_m is None or not fit_pair:
             return payload, hook_res
         return self._refine_pair(img, payload, hook_res, range_m, hook_range_m, bg, near)
+
+    def _dark_threshold(self, bg, sigma):
+        """
+        Return the grey level below which a pixel is the hook's (darker than the floor).
+
+        The hook is less far below the floor than the payload is above it: its
+        threshold is set by the noise (or a third of its contrast, without noise).
+        """
+        return bg - max(self.noise_sigmas * sigma, (bg - self.hook_level) / 3.0)
+
+    def _visible_circle(self, roi, blob, hidden, u0, v0):
+        """
+        Fit a circle to the edge the blob shares with the floor: (u, v, radius) or None.
+
+        The edge points are where the grey level crosses halfway from the
+        floor to the payload between two neighbouring pixels (linear
+        interpolation: sub-pixel), leaving out those within reach of the
+        occluder's pixels `hidden`; an algebraic circle fit starts a
+        geometric one (scipy's ``least_squares``). None when the points seen
+        leave more than half the circle unseen (a fit that far from its data
+        could land anywhere): the caller keeps the centroid.
+        """
+        import cv2
+        inside = cv2.erode(blob, self._kernel).astype(bool)
+        floor = ~cv2.dilate(blob, self._kernel).astype(bool) & ~hidden
+        if not inside.any() or not floor.any():
+            return None
+        half = 0.5 * (float(np.median(roi[inside])) + float(np.median(roi[floor])))
+        keep = ~cv2.dilate(hidden.astype(np.uint8), self._kernel).astype(bool)
+        points = []
+        for axis in (0, 1):     # between vertical, then horizontal, neighbours
+            a, b = (roi[:-1], roi[1:]) if axis == 0 else (roi[:, :-1], roi[:, 1:])
+            ka, kb = (keep[:-1], keep[1:]) if axis == 0 else (keep[:, :-1], keep[:, 1:])
+            ba, bb = (blob[:-1], blob[1:]) if axis == 0 else (blob[:, :-1], blob[:, 1:])
+            cross = ((a - half) * (b - half) < 0.0) & ka & kb & ((ba | bb) > 0)
+            rows, cols = np.nonzero(cross)
+            step = (half - a[rows, cols]) / (b[rows, cols] - a[rows, cols])
+            if axis == 0:
+                points.append(np.stack([cols, rows + step], axis=-1))
+            else:
+                points.append(np.stack([cols + step, rows], axis=-1))
+        pts = np.concatenate(points)
+        if len(pts) < 8:
+            return None
+        x, y = pts[:, 0], pts[:, 1]
+        # Algebraic (Kasa): x^2 + y^2 + D x + E y + F = 0, linear in D, E, F.
+        (d, e, f), *_ = np.linalg.lstsq(np.stack([x, y, np.ones_like(x)], axis=-1),
+                                        -(x * x + y * y), rcond=None)
+        cu, cv = -0.5 * d, -0.5 * e
+        r2 = cu * cu + cv * cv - f
+        if not r2 > 0.0:
+            return None
+
+        def off_circle(q):
+            return np.hypot(x - q[0], y - q[1]) - q[2]
+        cu, cv, r = least_squares(off_circle, [cu, cv, np.sqrt(r2)], max_nfev=50).x
+        angles = np.sort(np.arctan2(y - cv, x - cu))
+        gaps = np.diff(np.concatenate([angles, angles[:1] + 2.0 * np.pi]))
+        if gaps.max() > np.pi or not r > 0.0:
+            return None
+        return float(cu + u0), float(cv + v0), float(r)
 
     def _hook_on_payload(self, img, payload, range_m, hook_range_m, bg):
         """Fit payload and hook, the hook starting on the payload's centre (no dark blob seen)."""

@@ -111,7 +111,7 @@ TRACKER_PARAMETERS = ParameterTable((
     Param('marker_board', '', "'': one marker; 'COLSxROWS' ('2x2'): a board of markers of "
           'side marker_size_m, ids from marker_id up; payload/position is its centre.',
           kind='string', check=_check_board, start_only=True),
-    Param('marker_board_gap_m', 0.02, "Space between the board's markers, m.", 0.0, 10.0,
+    Param('marker_board_gap_m', 0.02, "Space between the board's markers, m.", 1e-4, 10.0,
           start_only=True),
     Param('blob_color', [0.0] * 6, 'Payload colour, OpenCV HSV: h_low s_low v_low h_high '
           's_high v_high (H 0-180; h_low > h_high wraps); all 0 = by brightness.',
@@ -314,9 +314,9 @@ class PayloadTrackerNode(Node):
             res, hook = self.tracker.locate(img, range_m=dist,
                                             suspension_point=self._suspension), None
         else:
-            res, hook = self.tracker.locate_with_hook(
-                img, range_m=dist, hook_range_m=hoist,
-                expect_hook=self.p['payload_offset_m'] > 0.0)   # rigging: a double pendulum
+            double = self.p['payload_offset_m'] > 0.0     # rigging: a double pendulum
+            res, hook = self.tracker.locate_with_hook(img, range_m=dist, hook_range_m=hoist,
+                                                      expect_hook=double, fit_pair=double)
         if hook is not None:
             hook_msg = PointStamped(header=msg.header)
             hook_msg.point.x, hook_msg.point.y, hook_msg.point.z = hook.x, hook.y, hook.z
