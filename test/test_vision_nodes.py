@@ -546,6 +546,54 @@ def test_tracker_node_finds_a_coloured_payload_by_blob_color(in_process):
 
 
 @pytest.mark.opencv
+def test_tracker_node_tracks_a_marker_board_in_process(in_process):
+    """
+    ``marker_board: 2x2``: the board's centre, with the hook block over one of its markers.
+
+    A board the dictionary cannot hold, or a bad string, is refused at start in one line.
+    """
+    import rclpy
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import CameraInfo, Image
+
+    from crane_sim.marker_scene import LAB_CAMERA, LAB_LENS_DISTORTION, LabCamera, marker_pose
+    from crane_sim.marker_tracker import board_object_points, MarkerTracker
+    from crane_sim.tracker_node import PayloadTrackerNode
+    from driver_frames import image_fields
+
+    for bad, why in (({'marker_board': '2y2'}, "is not ''"),
+                     ({'marker_board': '2x2', 'marker_id': -1}, 'marker_id >= 0'),
+                     ({'marker_board': '2x2', 'marker_id': 48}, 'needs ids up to 51'),
+                     ({'marker_board': '2x2', 'marker_board_gap_m': 0.0}, 'marker_board_gap_m')):
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx)
+        try:
+            with pytest.raises(ValueError, match=why) as refused:
+                PayloadTrackerNode(context=ctx, parameter_overrides=[
+                    Parameter(k, value=v) for k, v in dict(bad, target='marker').items()])
+            assert '\n' not in str(refused.value)
+        finally:
+            rclpy.try_shutdown(context=ctx)
+    lab = LabCamera(LAB_CAMERA, LAB_LENS_DISTORTION, seed=3, board='2x2', board_gap_m=0.03)
+    node = in_process(target='marker', marker_board='2x2', marker_id=0, marker_board_gap_m=0.03)
+    node.node._on_info(CameraInfo(**lab.info_fields))
+    alone = MarkerTracker(LAB_CAMERA, 0.08, marker_id=0, lens=lab.renderer_lens, board='2x2',
+                          board_gap_m=0.03)
+    radius, level, above = LabCamera.HOOK
+    for k, hidden in enumerate((0, 3)):
+        centre, rot = marker_pose(DRIVER_RANGE, 0.1 - 0.2 * k, 0.05, 0.4 + k)
+        marker = centre + board_object_points(alone.board)[hidden].mean(axis=0) @ rot.T
+        hook = marker * (1.0 - above / np.linalg.norm(marker))
+        grey = lab.renderer.render([(centre, rot)], occluders=[(hook, radius, level)])
+        p = node.frame(Image(**image_fields(grey, 'mono8')), t_ns=(k + 1) * 10 ** 9)
+        assert p is not None, node.node._last_failure
+        want = alone.locate(grey, range_m=DRIVER_RANGE)
+        assert [p.x, p.y, p.z] == [want.x, want.y, want.z]
+        seen = np.array([p.x, p.y, p.z])
+        assert 1e3 * np.arccos(seen @ centre / np.linalg.norm(seen) / DRIVER_RANGE) < 1.0
+
+
+@pytest.mark.opencv
 def test_tracker_node_refuses_a_jump_off_the_swing_as_an_outlier(in_process):
     from sensor_msgs.msg import Image
 

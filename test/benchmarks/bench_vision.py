@@ -33,7 +33,8 @@ time the vision keeps up with a 30 fps camera. Medians over repeats.
 --marker: the lab scene's marker (640x480, f = 500, plumb_bob k1 = -0.25,
 textured floor, noise 2) on a payload swinging 0.15 rad at 1.2 m, per
 exposure: detection rate, angle error from the camera (p50 / p99, mrad)
-and the tracker's time per frame (median / p95, ms, one core).
+and the tracker's time per frame (median / p95, ms, one core); then the
+harsh scene with one marker and with a 2x2 board of them.
 """
 import argparse
 import os
@@ -148,16 +149,17 @@ def bench_marker(frames):
         print(f'  exposure {exposure * 1e3:5.1f} ms: detected {100 * len(errors) / frames:5.1f} %,'
               f' error p50 {p50:.3f} / p99 {p99:.3f} mrad, time per frame '
               f'{1e3 * np.median(times):.2f} / p95 {1e3 * np.percentile(times, 95):.2f} ms')
-    bench_harsh(3 * frames, length, amplitude, w)
+    for board in ('', '2x2'):
+        bench_harsh(3 * frames, length, amplitude, w, board)
 
 
-def bench_harsh(frames, length, amplitude, w):
-    """Time the marker tracker (marker_id 0) on the harsh scene: detection and wrong points."""
+def bench_harsh(frames, length, amplitude, w, board=''):
+    """Time the marker tracker (marker_id 0, or a board from id 0) on the harsh scene."""
     from crane_sim.marker_scene import LAB_CAMERA, LAB_LENS_DISTORTION, LabCamera
     from crane_sim.marker_tracker import MarkerTracker
 
-    lab = LabCamera(LAB_CAMERA, LAB_LENS_DISTORTION, seed=5, harsh=True)
-    tracker = MarkerTracker(LAB_CAMERA, 0.08, marker_id=0, lens=lab.renderer_lens)
+    lab = LabCamera(LAB_CAMERA, LAB_LENS_DISTORTION, seed=5, harsh=True, board=board)
+    tracker = MarkerTracker(LAB_CAMERA, 0.08, marker_id=0, lens=lab.renderer_lens, board=board)
     errors, times, dropped, misses = [], [], 0, {}
     for k in range(frames):
         t = k / FPS
@@ -178,7 +180,8 @@ def bench_harsh(frames, length, amplitude, w):
                                           / np.linalg.norm(truth))))
     errors = np.array(errors)
     delivered = frames - dropped
-    print(f'  harsh, 1/60 s, {frames} frames ({dropped} dropped): detected '
+    what = f'{board} board (gap 0.02 m)' if board else 'one marker'
+    print(f'  harsh, {what}, 1/60 s, {frames} frames ({dropped} dropped): detected '
           f'{100 * errors.size / delivered:.1f} % of {delivered} (missed: {misses}), '
           f'wrong (> 5 mrad) {int(np.sum(errors > 5.0))}, error p50 {np.median(errors):.3f} / '
           f'p99 {np.percentile(errors, 99):.3f} / max {errors.max():.3f} mrad, time per frame '
