@@ -17,7 +17,9 @@ A camera_info's lens model, as image_pipeline defines it (no ROS).
 
 :meth:`Lens.from_camera_info` reads K, D, R and P with the ``plumb_bob``,
 ``rational_polynomial`` and ``equidistant`` models, or, for a frame that
-image_proc has already rectified, P (and R) alone. :meth:`Lens.to_pinhole`
+image_proc has already rectified, P (and R) alone; binning and a region
+of interest shrink and shift the frame's camera as image_geometry does.
+:meth:`Lens.to_pinhole`
 maps pixels of the frame to the pixels of an ideal, distortion-free
 :class:`crane_sim.camera.PinholeCamera` (``Lens.pinhole``) looking along
 the camera's optical axis, so the tracker's pinhole geometry holds for
@@ -69,6 +71,46 @@ def _intrinsics(name, m):
     return float(fx), float(fy), float(cx), float(cy)
 
 
+def _frame_window(width, height, binning_x, binning_y, roi):
+    """
+    Return (x_offset, y_offset, roi_width, roi_height, binning_x, binning_y) of the frames.
+
+    camera_info's meaning: binning 0 is 1; a ROI of all zeros is the whole
+    calibrated frame, else a window inside it, in its (unbinned) pixels.
+    UnusableCameraModel if there is no such window or it has no pixels.
+    """
+    try:
+        values = [int(v) for v in (binning_x, binning_y, *roi)]
+        whole = len(values) == 6 and values == [binning_x, binning_y, *roi] and min(values) >= 0
+    except (TypeError, ValueError, OverflowError):
+        whole = False
+    if not whole:
+        raise UnusableCameraModel(f'camera_info binning ({binning_x!r}, {binning_y!r}) and roi '
+                                  f'{roi!r} (x_offset, y_offset, width, height) must be '
+                                  f'whole numbers >= 0')
+    bx, by, x0, y0, w, h = values
+    bx, by = max(bx, 1), max(by, 1)
+    if (x0, y0, w, h) == (0, 0, 0, 0):
+        w, h = width, height
+    elif w == 0 or h == 0 or x0 + w > width or y0 + h > height:
+        raise UnusableCameraModel(f'camera_info roi {w}x{h} at ({x0}, {y0}) is not a window '
+                                  f'of the {width}x{height} calibrated frame')
+    if w // bx == 0 or h // by == 0:
+        raise UnusableCameraModel(f'camera_info binning {bx}x{by} leaves no pixels of the '
+                                  f'{w}x{h} frame')
+    return x0, y0, w, h, bx, by
+
+
+def _in_window(m, x0, y0, bx, by):
+    """K or P of the full frame -> of its window (x0, y0) binned bx x by, as image_geometry."""
+    m = m.copy()
+    m[0] -= x0 * m[2]       # the principal point moves by the offset (full pixels) ...
+    m[1] -= y0 * m[2]
+    m[0] /= bx              # ... then every pixel of the row shrinks by the binning
+    m[1] /= by
+    return m
+
+
 @dataclass
 class Lens:
     """
@@ -85,6 +127,10 @@ class Lens:
         K (3x3) and D of the distorted frame (unused otherwise).
     rotation : ndarray
         Rotation from the rectified frame to the camera's (R transposed).
+    window : tuple or None
+        (full width, full height, x_offset, y_offset, roi width, roi
+        height, binning_x, binning_y) when the frames are a binned or
+        cropped window of the calibrated frame; None when they are it.
 
     """
 
@@ -93,16 +139,26 @@ class Lens:
     k: np.ndarray = None
     d: np.ndarray = None
     rotation: np.ndarray = None
+    window: tuple = None
 
     @classmethod
     def from_camera_info(cls, width, height, distortion_model, d, k, r, p,
-                         image_is_rectified=False):
+                         image_is_rectified=False, binning_x=0, binning_y=0, roi=(0, 0, 0, 0)):
         """
-        Read a sensor_msgs/CameraInfo's fields (binning and ROI are not used).
+        Read a sensor_msgs/CameraInfo's fields.
 
         `image_is_rectified`: the frames come from image_proc (``image_rect``):
         P is their camera, and R (a monocular camera's identity; all zeros
         is read as the identity) turns its rays into the camera's frame.
+
+        `binning_x`, `binning_y` (0 = 1) and `roi` (x_offset, y_offset,
+        width, height; all 0 = the whole frame) say the frames are a window
+        of the calibrated `width` x `height` frame, downsampled: as
+        image_geometry reads them, the principal point moves by the offset,
+        then fx, cx scale by 1 / binning_x and fy, cy by 1 / binning_y (full
+        pixel u is binned pixel u / binning_x). ``pinhole`` then has the
+        frames' size, ``roi width // binning_x`` x ``roi height // binning_y``.
+        D is unchanged: it acts on normalised coordinates.
 
         Raises
         ------
@@ -113,19 +169,26 @@ class Lens:
         width, height = int(width), int(height)
         if width <= 0 or height <= 0:
             raise UnusableCameraModel(f'camera_info size {width}x{height} has no pixels')
+        x0, y0, roi_w, roi_h, bx, by = _frame_window(width, height, binning_x, binning_y, roi)
+        window = None if (x0, y0, roi_w, roi_h, bx, by) == (0, 0, width, height, 1, 1) \
+            else (width, height, x0, y0, roi_w, roi_h, bx, by)
+        size = (roi_w // bx, roi_h // by)
         if image_is_rectified:
             pm = _matrix('P', p, (3, 4))
-            pinhole = PinholeCamera(width, height, *_intrinsics('P', pm[:, :3]))
+            _intrinsics('P', pm[:, :3])     # refused as sent, before it is moved
+            pinhole = PinholeCamera(*size, *_intrinsics('P', _in_window(pm, x0, y0, bx, by)))
             rot = _matrix('R', r, (3, 3))
             if not np.any(rot) or np.allclose(rot, np.eye(3), atol=1e-12):
-                return cls(pinhole)
+                return cls(pinhole, window=window)
             if not (np.allclose(rot @ rot.T, np.eye(3), atol=1e-6)
                     and np.linalg.det(rot) > 0):
                 raise UnusableCameraModel(f'camera_info R is not a rotation: '
                                           f'{rot.ravel().tolist()}')
-            return cls(pinhole, 'rectified', rotation=rot.T)
-        km = _matrix('K', k, (3, 3))
-        pinhole = PinholeCamera(width, height, *_intrinsics('K', km))
+            return cls(pinhole, 'rectified', rotation=rot.T, window=window)
+        full = _matrix('K', k, (3, 3))
+        _intrinsics('K', full)      # refused as sent, before it is moved
+        km = _in_window(full, x0, y0, bx, by)
+        pinhole = PinholeCamera(*size, *_intrinsics('K', km))
         model = str(distortion_model)
         if model not in DISTORTION_MODELS:
             raise UnusableCameraModel(f'camera_info distortion_model {model!r} is not one of '
@@ -138,8 +201,20 @@ class Lens:
         if not np.all(np.isfinite(coeffs)):
             raise UnusableCameraModel(f'camera_info D is not finite: {coeffs.tolist()}')
         if not np.any(coeffs):
-            return cls(pinhole)     # no distortion: the fast path
-        return cls(pinhole, model, k=km, d=coeffs)
+            return cls(pinhole, window=window)      # no distortion: the fast path
+        return cls(pinhole, model, k=km, d=coeffs, window=window)
+
+    def frame_refusal(self, width, height):
+        """Return why a `width` x `height` frame is not one this lens describes ('' if it is)."""
+        cam = self.pinhole
+        if (int(width), int(height)) == (cam.width, cam.height):
+            return ''
+        how = ''
+        if self.window is not None:
+            full_w, full_h, x0, y0, w, h, bx, by = self.window
+            how = (f' (the {w}x{h} window at ({x0}, {y0}) of {full_w}x{full_h}, binned '
+                   f'{bx}x{by})')
+        return f'a {width}x{height} frame under a {cam.width}x{cam.height} camera_info{how}'
 
     def to_pinhole(self, u, v):
         """

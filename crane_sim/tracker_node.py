@@ -18,7 +18,8 @@
 Thin rclpy adapter over `crane_sim.tracker`. Per ``camera/image_raw`` frame
 (any encoding of `crane_sim.image_formats`; with ``image_transport:
 compressed`` a CompressedImage on ``camera/image_raw/compressed``), through
-the lens of ``camera/camera_info`` (`crane_sim.lens`), it publishes ``payload/position``
+the lens of ``camera/camera_info`` (`crane_sim.lens`: its binning and ROI
+too; a frame of another size is refused), it publishes ``payload/position``
 (PointStamped, camera frame, metres) and ``payload/swing`` (Vector3Stamped:
 x, y = swing angles in rad, z = distance used, m), stamped with the frame's
 stamp. The only other input is the hoist length from ``joint_states``, the
@@ -166,6 +167,7 @@ class PayloadTrackerNode(Node):
                          self.p['marker_id'], self.p['marker_size_m'],
                          self.p['marker_board_gap_m'])
         self.tracker = None
+        self._lens = None                   # the newest usable camera_info's
         self._info_key = None
         self._model_refusal = ''            # why the newest camera_info is not used
         point = np.asarray(self.p['suspension_point'], dtype=float)
@@ -197,20 +199,22 @@ class PayloadTrackerNode(Node):
         self.create_timer(0.05, self._flush_waiting, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _on_info(self, msg):
+        roi = (msg.roi.x_offset, msg.roi.y_offset, msg.roi.width, msg.roi.height)
         key = (msg.width, msg.height, msg.distortion_model, tuple(msg.d), tuple(msg.k),
-               tuple(msg.r), tuple(msg.p))
+               tuple(msg.r), tuple(msg.p), msg.binning_x, msg.binning_y, roi)
         if key != self._info_key:
             self._info_key = key
             try:
                 lens = Lens.from_camera_info(msg.width, msg.height, msg.distortion_model,
                                              msg.d, msg.k, msg.r, msg.p,
-                                             self.p['image_is_rectified'])
+                                             self.p['image_is_rectified'], msg.binning_x,
+                                             msg.binning_y, roi)
             except UnusableCameraModel as exc:
                 # Frames under a model we cannot use give no positions at all.
-                self.tracker, self._model_refusal = None, str(exc)
+                self.tracker, self._lens, self._model_refusal = None, None, str(exc)
             else:
                 self._model_refusal = ''
-                self.tracker = self._make_tracker(lens)
+                self._lens, self.tracker = lens, self._make_tracker(lens)
         if self._model_refusal:
             self.counts['camera_info_refused'] += 1
             self.get_logger().warn(f'refused camera_info: {self._model_refusal}',
@@ -288,10 +292,9 @@ class PayloadTrackerNode(Node):
                               msg.is_bigendian, colour)
         if colour:
             img = colour_mask_image(img, self.p['blob_color'])
-        cam = self.tracker.camera
-        if img.shape != (cam.height, cam.width):
-            raise UnreadableImage(f'a {img.shape[1]}x{img.shape[0]} frame under a '
-                                  f'{cam.width}x{cam.height} camera_info')
+        wrong_size = self._lens.frame_refusal(img.shape[1], img.shape[0])
+        if wrong_size:
+            raise UnreadableImage(wrong_size)
         return img
 
     def _track(self, msg):

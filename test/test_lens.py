@@ -34,10 +34,10 @@ LENSES = {
 }
 
 
-def info(model, d, cam=WEBCAM, k=None, r=IDENTITY, p=None, rectified=False):
+def info(model, d, cam=WEBCAM, k=None, r=IDENTITY, p=None, rectified=False, **window):
     k = cam.k.ravel().tolist() if k is None else k
     p = cam.camera_info_fields()['p'] if p is None else p
-    return Lens.from_camera_info(cam.width, cam.height, model, d, k, r, p, rectified)
+    return Lens.from_camera_info(cam.width, cam.height, model, d, k, r, p, rectified, **window)
 
 
 def distort(model, d, points, cam=WEBCAM):
@@ -133,6 +133,15 @@ NAN = float('nan')
     ({'rectified': True, 'p': [0.0] * 12}, 'P is all zeros'),
     ({'rectified': True, 'r': [1.0, 0, 0, 0, 1, 0, 0, 0, 2]}, 'R is not a rotation'),
     ({'cam': PinholeCamera(0, 480)}, 'size 0x480 has no pixels'),
+    ({'roi': (600, 0, 41, 480)}, r'roi 41x480 at \(600, 0\) is not a window of the 640x480'),
+    ({'roi': (0, 1, 640, 480)}, 'is not a window of the 640x480 calibrated frame'),
+    ({'roi': (5, 5, 0, 0)}, r'roi 0x0 at \(5, 5\) is not a window'),
+    ({'binning_x': 641}, 'binning 641x1 leaves no pixels of the 640x480 frame'),
+    ({'binning_y': 2 ** 32 - 1, 'roi': (0, 0, 64, 48)}, 'leaves no pixels of the 64x48 frame'),
+    ({'binning_x': -2}, 'must be whole numbers >= 0'),
+    ({'binning_x': 1.5}, 'must be whole numbers >= 0'),
+    ({'roi': (0, 0, 64)}, 'must be whole numbers >= 0'),
+    ({'roi': (0, 0, NAN, 48)}, 'must be whole numbers >= 0'),
 ])
 def test_unusable_models_are_refused_with_the_reason(kw, reason):
     kw = dict({'model': 'plumb_bob', 'd': [0.0] * 5}, **kw)
@@ -155,6 +164,111 @@ def test_fuzz_any_camera_model_is_usable_or_refused(model, d, k, rectified):
     with np.errstate(all='ignore'):
         u, v = lens.to_pinhole(np.array([0.0, 320.0]), np.array([0.0, 240.0]))
     assert np.shape(u) == (2,)
+
+
+def window_pixels(lens, model, d, points, rectified=False):
+    """
+    Pixels of `points` in the binned / cropped frame: the full frame's, moved and scaled.
+
+    The full-resolution model projects them; image_geometry's reading of a
+    window at (x0, y0) binned (bx, by) takes full pixel u to (u - x0) / bx.
+    """
+    full = WEBCAM.project(points) if rectified else distort(model, d, points)
+    _, _, x0, y0, _, _, bx, by = lens.window
+    return (full[:, 0] - x0) / bx, (full[:, 1] - y0) / by
+
+
+def unit(rays):
+    return rays / np.linalg.norm(rays, axis=-1, keepdims=True)
+
+
+WINDOWS = [{'binning_x': 2, 'binning_y': 2},
+           {'roi': (100, 60, 400, 300)},
+           {'binning_x': 2, 'binning_y': 3, 'roi': (101, 33, 500, 421)},
+           {'binning_x': 4, 'binning_y': 0, 'roi': (0, 0, 640, 480)}]
+
+
+@pytest.mark.parametrize('window', WINDOWS)
+@pytest.mark.parametrize('model', list(LENSES) + ['rectified'])
+def test_a_binned_or_cropped_frame_sees_the_rays_of_the_full_frame(model, window):
+    """Full-resolution pixels moved into the window come back to their rays within 1e-6."""
+    rectified = model == 'rectified'
+    d = [] if rectified else LENSES[model]
+    lens = info('plumb_bob' if rectified else model, d, rectified=rectified, **window)
+    full_w, full_h, x0, y0, w, h, bx, by = lens.window
+    assert (lens.pinhole.width, lens.pinhole.height) == (w // bx, h // by)
+    points = grid_points()
+    u, v = window_pixels(lens, model, d, points, rectified)
+    pu, pv = lens.to_pinhole(u, v)
+    np.testing.assert_allclose(unit(lens.pinhole.ray(pu, pv)), unit(points), atol=1e-6)
+    # And back: the renderer's direction, pinhole pixel -> window pixel.
+    ideal = lens.pinhole.project(points)
+    fu, fv = lens.from_pinhole(ideal[:, 0], ideal[:, 1])
+    np.testing.assert_allclose(np.stack([fu, fv], -1), np.stack([u, v], -1), atol=1e-6)
+    # Read without its window, the same frame pixels are other rays.
+    plain = info('plumb_bob' if rectified else model, d, rectified=rectified)
+    pu, pv = plain.to_pinhole(u, v)
+    assert np.abs(unit(plain.pinhole.ray(pu, pv)) - unit(points)).max() > 1e-2
+
+
+def test_the_whole_frame_unbinned_is_no_window_and_sizes_are_checked():
+    for window in ({}, {'binning_x': 1, 'binning_y': 0}, {'roi': (0, 0, 640, 480)}):
+        lens = info('plumb_bob', LENSES['plumb_bob'], **window)
+        assert lens.window is None and lens.pinhole == WEBCAM
+        assert lens.frame_refusal(640, 480) == ''
+        assert lens.frame_refusal(320, 240) == 'a 320x240 frame under a 640x480 camera_info'
+    lens = info('plumb_bob', [], binning_x=2, binning_y=2, roi=(0, 40, 640, 400))
+    assert lens.frame_refusal(320, 200) == ''
+    assert lens.frame_refusal(640, 400) == (
+        'a 640x400 frame under a 320x200 camera_info (the 640x400 window at (0, 40) of '
+        '640x480, binned 2x2)')
+
+
+def _inside(size):
+    """Draw an offset and a length that stay inside `size` pixels."""
+    return st.integers(0, size - 1).flatmap(lambda at: st.tuples(st.just(at),
+                                                                 st.integers(1, size - at)))
+
+
+#: Windows inside the 640x480 frame, the whole frame, and any uint32 values at all.
+ROIS = st.one_of(
+    st.tuples(_inside(640), _inside(480)).map(lambda xy: [xy[0][0], xy[1][0], xy[0][1],
+                                                          xy[1][1]]),
+    st.just([0, 0, 0, 0]),
+    st.lists(st.one_of(st.integers(0, 700), st.sampled_from([2 ** 31, 2 ** 32 - 1])),
+             min_size=4, max_size=4))
+
+
+@settings(max_examples=size(300, 60), deadline=None)
+@given(binning=st.lists(st.one_of(st.integers(0, 8), st.integers(0, 8),
+                                  st.integers(0, 2 ** 32 - 1)), min_size=2, max_size=2),
+       roi=ROIS,
+       model=st.sampled_from(['plumb_bob', 'equidistant', 'rectified']))
+def test_fuzz_any_binning_and_roi_is_a_window_or_refused(binning, roi, model):
+    """Zero, huge and out-of-frame values: a one-line refusal, or a window whose rays hold."""
+    rectified = model == 'rectified'
+    d = [] if rectified else LENSES[model]
+    try:
+        lens = info('plumb_bob' if rectified else model, d, rectified=rectified,
+                    binning_x=binning[0], binning_y=binning[1], roi=tuple(roi))
+    except UnusableCameraModel as exc:
+        assert str(exc) and '\n' not in str(exc)
+        x0, y0, w, h = roi
+        bx, by = max(binning[0], 1), max(binning[1], 1)
+        if roi == [0, 0, 0, 0]:
+            w, h = 640, 480
+        assert not (0 < w and 0 < h and x0 + w <= 640 and y0 + h <= 480
+                    and w // bx > 0 and h // by > 0), (binning, roi, str(exc))
+        return
+    width, height = lens.pinhole.width, lens.pinhole.height
+    assert width >= 1 and height >= 1 and lens.frame_refusal(width, height) == ''
+    assert '\n' not in lens.frame_refusal(width + 1, height) != ''
+    if lens.window is None:
+        return
+    points = grid_points(margin=0.5)
+    u, v = window_pixels(lens, model, d, points, rectified)
+    pu, pv = lens.to_pinhole(u, v)
+    np.testing.assert_allclose(unit(lens.pinhole.ray(pu, pv)), unit(points), atol=1e-6)
 
 
 @pytest.mark.parametrize('model', ['plumb_bob', 'equidistant'])

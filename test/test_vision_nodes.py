@@ -660,10 +660,52 @@ def test_tracker_node_takes_a_rectified_frame_through_p(in_process):
 
 
 @pytest.mark.opencv
+def test_tracker_node_reads_a_cropped_or_binned_frame_by_camera_info(in_process):
+    """camera_info ROI and binning: the window's pixels are the full frame's rays."""
+    from sensor_msgs.msg import Image, RegionOfInterest
+
+    from crane_sim.camera import PayloadRenderer
+    from driver_frames import image_fields
+
+    full = PinholeCamera(320, 240, 150.0, 150.0, 159.5, 119.5)
+    grey = PayloadRenderer(full, seed=3).render(DRIVER_TRUTH)
+    crop = Image(**image_fields(np.ascontiguousarray(grey[40:200, 60:300]), 'mono8'))
+    # Binned 2x2 as image_geometry reads it (full pixel u is binned pixel u / 2).
+    binned_cam = PinholeCamera(160, 120, 75.0, 75.0, 79.75, 59.75)
+    binned = Image(**image_fields(PayloadRenderer(binned_cam, seed=3).render(DRIVER_TRUTH),
+                                  'mono8'))
+    roi = RegionOfInterest(x_offset=60, y_offset=40, width=240, height=160)
+
+    def error(p):
+        return np.linalg.norm([p.x - DRIVER_TRUTH[0], p.y - DRIVER_TRUTH[1],
+                               p.z - DRIVER_TRUTH[2]])
+    tracker = in_process()
+    tracker.info(full, roi=roi)
+    assert error(tracker.frame(crop)) < 0.3e-3, tracker.node._frame_refusal
+    assert tracker.frame(Image(**image_fields(grey, 'mono8'))) is None     # the full frame
+    assert tracker.node._frame_refusal == ('a 320x240 frame under a 240x160 camera_info (the '
+                                           '240x160 window at (60, 40) of 320x240, binned 1x1)')
+    tracker.info(full, binning_x=2, binning_y=2)
+    assert error(tracker.frame(binned)) < 0.3e-3, tracker.node._frame_refusal
+    assert tracker.node.counts['tracked'] == 2 and tracker.node.counts['bad_image'] == 1
+    # The crop read as a camera of its own size, the offset ignored: centimetres off.
+    tracker.info(PinholeCamera(240, 160, 150.0, 150.0, 159.5, 119.5))
+    assert error(tracker.frame(crop)) > 0.02
+    # A window beyond the calibrated frame: the camera_info is refused, nothing published.
+    tracker.info(full, roi=RegionOfInterest(x_offset=100, y_offset=0, width=240, height=160))
+    assert 'not a window of the 320x240 calibrated frame' in tracker.node._model_refusal
+    assert tracker.frame(crop) is None and tracker.node.counts['bad_camera_info'] == 1
+
+
+@pytest.mark.opencv
 @settings(max_examples=size(200, 40), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_fuzz_tracker_node_answers_bad_frames_and_models(data):
-    """Random encodings, sizes, steps, truncated data, corrupt JPEG, NaN and zero models."""
+    """
+    Random encodings, sizes, steps, truncated data, corrupt JPEG, NaN and zero models.
+
+    And camera_info binning and ROI of any value (zero, huge, beyond the frame).
+    """
     grey = driver_frame()
     compressed = data.draw(st.booleans())
     node = InProcessTracker(image_transport='compressed' if compressed else 'raw')
@@ -676,13 +718,19 @@ def test_fuzz_tracker_node_answers_bad_frames_and_models(data):
 def _fuzz_one(node, data, grey, compressed):
     from crane_sim.image_formats import ENCODINGS
     from driver_frames import compressed_bytes, image_fields
-    from sensor_msgs.msg import CompressedImage, Image
+    from sensor_msgs.msg import CompressedImage, Image, RegionOfInterest
     nan = float('nan')
     k = data.draw(st.sampled_from([CAM.k.ravel().tolist(), [0.0] * 9, [nan] * 9,
                                    [75.0, 0, 79.5, 0, nan, 59.5, 0, 0, 1]]))
     d = data.draw(st.sampled_from([[0.0] * 5, [-0.2, 0.05, 0, 0, 0], [nan] * 5, [0.1]]))
     model = data.draw(st.sampled_from(['plumb_bob', 'equidistant', 'rational_polynomial', '']))
-    node.info(k=k, d=d, distortion_model=model)
+    binning = data.draw(st.lists(st.sampled_from([0, 0, 1, 2, 3, 2 ** 32 - 1]),
+                                 min_size=2, max_size=2))
+    roi = RegionOfInterest(**dict(zip(('x_offset', 'y_offset', 'width', 'height'), data.draw(
+        st.sampled_from([[0, 0, 0, 0], [0, 0, 0, 0], [10, 5, 80, 60], [100, 0, 80, 60],
+                         [0, 0, 2 ** 32 - 1, 1], [3, 3, 0, 0]])))))
+    node.info(k=k, d=d, distortion_model=model, binning_x=binning[0], binning_y=binning[1],
+              roi=roi)
     for _ in range(3):
         if compressed:
             blob = bytearray(compressed_bytes(grey, data.draw(st.sampled_from(['.jpg', '.png']))))
