@@ -229,14 +229,18 @@ class Row:
         # mm at the true depth: where the seen ray crosses the truth's z plane.
         self.mm.append(1e3 * np.linalg.norm(seen * truth[2] / seen[2] - truth))
 
+    def missed(self):
+        """Return why frames were not found ('not_found 3, ...'), '' if none were."""
+        return ', '.join(f'{k} {v}' for k, v in self.misses.most_common())
+
     def verdict(self):
         """Return '' if the target tracks the scene, else why not (one line)."""
         good = sum(e <= WRONG_MRAD for e in self.mrad)
         if good >= 0.5 * self.delivered:
             return ''
         if self.detected < 0.5 * self.delivered:
-            why = ', '.join(f'{k} {v}' for k, v in self.misses.most_common())
-            return f'cannot track: found in {100 * self.detected / self.delivered:.0f} % ({why})'
+            return (f'cannot track: found in {100 * self.detected / self.delivered:.0f} % '
+                    f'({self.missed()})')
         return (f'cannot track: {len(self.mrad) - good} of {len(self.mrad)} points published '
                 f'are > {WRONG_MRAD:g} mrad off (median {np.median(self.mm):.0f} mm): it '
                 f'locks onto something else as bright')
@@ -249,7 +253,8 @@ class Row:
                 f'{self.refused} | {sum(e > WRONG_MRAD for e in self.mrad)} | '
                 f'{pct(self.mrad, 50):.3f} / {pct(self.mrad, 99):.3f} | '
                 f'{pct(self.mm, 50):.2f} / {pct(self.mm, 99):.2f} | '
-                f'{_times(self.wall)} (CPU {_times(self.cpu)}) | {self.verdict()} |')
+                f'{_times(self.wall)} (CPU {_times(self.cpu)}) | '
+                f'{self.verdict() or self.missed()} |')
 
 
 def bench_grid(frames, gate_rad, blob_contrast):
@@ -265,7 +270,7 @@ def bench_grid(frames, gate_rad, blob_contrast):
           f'the exposure')
     print('| scene | target | exposure | detected | outliers refused | wrong (> 5 mrad) '
           'published | error p50 / p99 (mrad) | error p50 / p99 (mm at the true depth) | '
-          'time per frame median / p95, wall (CPU), ms | |')
+          'time per frame median / p95, wall (CPU), ms | why not found |')
     print('|---|---|---|---|---|---|---|---|---|---|')
     for name in ('clean', 'lab', 'harsh'):
         for exposure in EXPOSURES:
