@@ -299,6 +299,8 @@ class PayloadTrackerNode(Node):
 
     def _track(self, msg):
         self.counts['frames'] += 1
+        if self.tracker is None:    # its camera_info was refused while it waited for its state
+            return self._fail('bad_camera_info', msg.header.stamp)
         try:
             img = self._pixels(msg)
         except UnreadableImage as exc:

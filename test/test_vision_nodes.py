@@ -697,6 +697,26 @@ def test_tracker_node_reads_a_cropped_or_binned_frame_by_camera_info(in_process)
     assert tracker.frame(crop) is None and tracker.node.counts['bad_camera_info'] == 1
 
 
+def test_a_frame_waiting_for_its_state_under_a_camera_info_refused_meanwhile(in_process):
+    """The frame is counted as bad_camera_info when its state comes; nothing raises."""
+    from sensor_msgs.msg import Image, JointState
+
+    from driver_frames import image_fields
+
+    tracker = in_process()
+    tracker.info()
+    frame = Image(**image_fields(driver_frame(), 'mono8'))
+    set_stamp(frame.header.stamp, 2_000_000_000)
+    tracker.node._on_image(frame)               # no hoist length yet: it waits
+    tracker.info(binning_x=1000)                # refused: no pixels left
+    state = JointState(name=['hoist'], position=[DRIVER_RANGE])
+    set_stamp(state.header.stamp, 2_000_000_000)
+    tracker.node._on_state(state)
+    counts = tracker.node.counts
+    assert counts['bad_camera_info'] == 1 and counts['frames'] == 1 and not tracker.published
+    assert 'binning 1000x1 leaves no pixels' in tracker.node._model_refusal
+
+
 @pytest.mark.opencv
 @settings(max_examples=size(200, 40), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
