@@ -158,7 +158,9 @@ class Lens:
         then fx, cx scale by 1 / binning_x and fy, cy by 1 / binning_y (full
         pixel u is binned pixel u / binning_x). ``pinhole`` then has the
         frames' size, ``roi width // binning_x`` x ``roi height // binning_y``.
-        D is unchanged: it acts on normalised coordinates.
+        D is unchanged: it acts on normalised coordinates. The ROI's
+        ``do_rectify`` (derive a rectified ROI) does not change the frame's
+        rays and is not read.
 
         Raises
         ------
