@@ -31,7 +31,8 @@ fed pre-rendered frames, as the crane node's embedded camera does. The
 speed factor is frames per wall second / 30: how much faster than real
 time the vision keeps up with a 30 fps camera. Medians over repeats.
 
---grid: per scene (clean, lab, harsh), target (marker, blob) and exposure
+--grid: per scene (clean, lab, harsh; harsh with a 2x2 board of markers on
+the payload, marker_board 2x2), target (marker, blob) and exposure
 (1/250, 1/60, 1/30 s), --frames frames of a payload at 1.2 m swinging
 0.15 rad: the detection rate, the outliers the swing gate refused
 (outlier_gate_rad --gate, as payload_tracker gates), the wrong points
@@ -159,11 +160,11 @@ class CleanScene:
 class LabScene:
     """The lab (or harsh) scene's camera, as payload_camera embeds it."""
 
-    def __init__(self, exposure_s, seed, harsh):
+    def __init__(self, exposure_s, seed, harsh, board=''):
         from crane_sim.marker_scene import LAB_CAMERA, LAB_LENS_DISTORTION, LabCamera
-        self.camera = LAB_CAMERA
+        self.camera, self.board = LAB_CAMERA, board
         self._lab = LabCamera(LAB_CAMERA, LAB_LENS_DISTORTION, seed=seed, exposure_s=exposure_s,
-                              harsh=harsh)
+                              harsh=harsh, board=board)
         self.lens = self._lab.renderer_lens
 
     def frame(self, t):
@@ -182,10 +183,12 @@ def _trackers(scene_name, scene, blob_contrast):
         # The lab frames are grey (bgr8 of grey: no hue for blob_color); the
         # light face stands out of the floor by brightness alone.
         blob = PayloadTracker(scene.camera, lens=scene.lens, min_contrast=blob_contrast)
-        marker = MarkerTracker(scene.camera, 0.08, marker_id=0, lens=scene.lens)
+        marker = MarkerTracker(scene.camera, 0.08, marker_id=0, lens=scene.lens,
+                               board=scene.board)
         marker = (lambda img, tr=marker: tr.locate(img, range_m=LENGTH), marker)
-    # As payload_tracker calls it (no rigging: no hook expected).
-    blob = (lambda img, tr=blob: tr.locate_with_hook(img, range_m=LENGTH, hook_range_m=LENGTH)[0],
+    # As payload_tracker calls it (no rigging: no hook expected, no pair fitted).
+    blob = (lambda img, tr=blob: tr.locate_with_hook(img, range_m=LENGTH, hook_range_m=LENGTH,
+                                                     expect_hook=False, fit_pair=False)[0],
             blob)
     return {'marker': marker, 'blob': blob}
 
@@ -272,10 +275,11 @@ def bench_grid(frames, gate_rad, blob_contrast):
           'published | error p50 / p99 (mrad) | error p50 / p99 (mm at the true depth) | '
           'time per frame median / p95, wall (CPU), ms | why not found |')
     print('|---|---|---|---|---|---|---|---|---|---|')
-    for name in ('clean', 'lab', 'harsh'):
+    for name in ('clean', 'lab', 'harsh', 'harsh, 2x2 board'):
         for exposure in EXPOSURES:
             scene = CleanScene(exposure, seed=3) if name == 'clean' else \
-                LabScene(exposure, seed=5, harsh=name == 'harsh')
+                LabScene(exposure, seed=5, harsh=name.startswith('harsh'),
+                         board='2x2' if 'board' in name else '')
             targets = _trackers(name, scene, blob_contrast)
             rows = {k: Row(gate_rad) for k, v in targets.items() if not isinstance(v, str)}
             for k in range(frames):
