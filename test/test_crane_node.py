@@ -150,7 +150,7 @@ class ScheduledCrane:
             pytest.fail(f'crane_sim did not stop on SIGINT: {err}')
         assert self.proc.returncode == 0 and 'Traceback' not in err, err
 
-    def spin_until(self, cond, what, timeout=20.0):
+    def spin_until(self, cond, what, timeout=60.0):
         deadline = time.monotonic() + timeout
         while not cond():
             assert self.proc.poll() is None, self.proc.stderr.read()

@@ -21,7 +21,7 @@ move only on its own commands.
 """
 import os
 
-from input_shaper_ros.node_processes import check_alive, start_node, stop_nodes
+from input_shaper_ros.node_processes import check_alive, log_tail, start_node, stop_nodes
 from node_harness import active, make_twist
 import pytest
 from sensor_msgs.msg import JointState
@@ -96,4 +96,4 @@ def test_two_cranes_in_namespaces_are_shaped_and_retuned_independently(shaper_no
         assert max(abs(m.velocity[0]) for m in states[1]) < (SPEEDS[1] + SPEEDS[2]) / 2
     finally:
         codes = stop_nodes(list(cranes.values()))
-    assert codes == [0] * len(cranes)
+    assert codes == [0] * len(cranes), {k: log_tail(tmp_path / f'crane_{k}.log') for k in cranes}

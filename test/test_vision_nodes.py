@@ -111,7 +111,7 @@ class Harness:
                 store[t] = msg
         return keep
 
-    def spin_until(self, cond, timeout=10.0):
+    def spin_until(self, cond, timeout=30.0):
         end = time.monotonic() + timeout
         while not cond():
             if time.monotonic() > end:
@@ -136,9 +136,11 @@ class Harness:
         matched, and reliable delivery only reaches matched readers, so feed
         frames until one comes all the way through.
         """
-        assert self.spin_until(lambda: self.connected(procs), 20.0), [p.poll() for p in procs]
+        # Deadlines, not expected times: on a loaded machine (load 12 on the 2
+        # cores) three nodes took 18 s to be seen and 20 s more to deliver.
+        assert self.spin_until(lambda: self.connected(procs), 60.0), [p.poll() for p in procs]
         t = 0
-        end = time.monotonic() + 20.0
+        end = time.monotonic() + 60.0
 
         # Through, and with the hoist length: joint_states reach the tracker too.
         def through():
@@ -148,6 +150,11 @@ class Harness:
             t += PERIOD_NS
             self.publish_state(t, 0.6, 0.0, 0.0, clock)
             self.spin_until(through, 0.2)
+        # Under load the tracker may still have a backlog of warm-up frames (a
+        # reliable reader keeps 200): the test's frames would queue behind it.
+        # It answers in order, so the last one answered means none is left (a
+        # best-effort link may have dropped that one: then the wait just ends).
+        self.spin_until(lambda: t in self.swings, 30.0)
         self.min_stamp = t + PERIOD_NS
         self.images.clear()
         self.positions.clear()
@@ -206,12 +213,12 @@ def test_tracker_matches_ground_truth_and_skips_lost_frames(harness):
                 sy = 1.0
             harness.publish_state(t, length, sx, sy)
             truth[t] = (length, sx, sy, payload_in_camera(length, sx, sy))
-            assert harness.spin_until(lambda: t in harness.images, 10.0), k
+            assert harness.spin_until(lambda: t in harness.images, 30.0), k
             if k == 30:
                 # Between frame times: no frame in 'state' trigger mode.
                 harness.publish_state(t + PERIOD_NS // 3, length, sx, sy)
         assert harness.spin_until(lambda: len(harness.positions) >= n - len(lost)
-                                  and len(harness.swings) >= n - len(lost), 10.0), \
+                                  and len(harness.swings) >= n - len(lost), 30.0), \
             (len(harness.positions), len(harness.swings), harness.diag_values())
         assert len(harness.images) == n
         lost_stamps = {t0 + k * PERIOD_NS for k in lost}
@@ -231,10 +238,10 @@ def test_tracker_matches_ground_truth_and_skips_lost_frames(harness):
         assert worst_mm < 3.0
         # The lost frames were reported, and the tracker kept going.
         # (Counts include the warm-up frames, all of them in view.)
-        assert harness.spin_until(lambda: harness.diag_values().get('lost') == '2', 10.0), \
+        assert harness.spin_until(lambda: harness.diag_values().get('lost') == '2', 30.0), \
             harness.diag_values()
         assert harness.spin_until(
-            lambda: int(harness.diag_values()['tracked']) >= n - 2 + 1, 10.0)
+            lambda: int(harness.diag_values()['tracked']) >= n - 2 + 1, 30.0)
         d = harness.diag_values()
         assert int(d['frames']) == int(d['tracked']) + 2 and d['not_found'] == '2'
         assert d['last_failure'] == 'not_found'
@@ -305,9 +312,9 @@ def test_camera_draws_the_hook_and_the_tracker_reports_both(harness):
             _, sx, sy = swing_from_payload(payload)
             harness.publish_state(t, 0.4, sx, sy, hook=hook_swing)
             truth[t] = (hook, payload_below_hook(hook, rigging, sx, sy))
-            assert harness.spin_until(lambda: t in harness.images, 10.0), k
+            assert harness.spin_until(lambda: t in harness.images, 30.0), k
         assert harness.spin_until(lambda: len(harness.hooks) == len(truth)
-                                  and len(harness.positions) == len(truth), 10.0), \
+                                  and len(harness.positions) == len(truth), 30.0), \
             (len(harness.hooks), len(harness.positions))
         for t, (hook, payload) in truth.items():
             for msg, point in ((harness.hooks[t], hook), (harness.positions[t], payload)):
@@ -336,7 +343,7 @@ def test_timer_trigger_runs_on_sim_time(harness):
         # Timer frames render whichever state is newest when /clock ticks,
         # so a frame may be a step late or (rarely) skipped, never invented.
         assert harness.spin_until(lambda: len(harness.positions) >= len(harness.images)
-                                  and len(harness.swings) >= len(harness.images), 5.0)
+                                  and len(harness.swings) >= len(harness.images), 30.0)
         assert len(harness.images) >= n // 2
         assert set(harness.images) <= set(truth)
         for t, pos in harness.positions.items():
@@ -826,8 +833,8 @@ def test_tracker_reads_a_compressed_camera_on_topics_and_reports_bad_input(harne
         assert harness.spin_until(lambda: jpeg_pub.get_subscription_count() >= 1
                                   and info_pub.get_subscription_count() >= 1
                                   and harness.node.count_publishers('payload/position') >= 1
-                                  and tracker.poll() is None, 20.0), tracker.poll()
-        t, end = 0, time.monotonic() + 20.0
+                                  and tracker.poll() is None, 60.0), tracker.poll()
+        t, end = 0, time.monotonic() + 60.0
         while not harness.positions:        # until one frame made it through
             assert time.monotonic() < end, 'no compressed frame made it through the tracker'
             t += PERIOD_NS
@@ -840,7 +847,7 @@ def test_tracker_reads_a_compressed_camera_on_topics_and_reports_bad_input(harne
             sx, sy = 0.1 * np.sin(0.6 * k), 0.05 * np.cos(0.4 * k)
             send(t + k * PERIOD_NS, 0.8, sx, sy)
             truth[t + k * PERIOD_NS] = payload_in_camera(0.8, sx, sy)
-        assert harness.spin_until(lambda: len(harness.positions) == len(truth), 10.0), \
+        assert harness.spin_until(lambda: len(harness.positions) == len(truth), 30.0), \
             (len(harness.positions), harness.diag_values())
         for stamp, pos in harness.positions.items():
             assert error_px(pos, truth[stamp]) < 0.3      # JPEG at quality 90
@@ -852,26 +859,26 @@ def test_tracker_reads_a_compressed_camera_on_topics_and_reports_bad_input(harne
                                          (small, 'png'))):
             send(t + k * PERIOD_NS, 0.8, 0.0, 0.0, data, fmt)
         send(t + 3 * PERIOD_NS, 0.8, 0.0, 0.0)
-        assert harness.spin_until(lambda: t + 3 * PERIOD_NS in harness.positions, 10.0)
+        assert harness.spin_until(lambda: t + 3 * PERIOD_NS in harness.positions, 30.0)
         assert not {t, t + PERIOD_NS, t + 2 * PERIOD_NS} & set(harness.positions)
-        assert harness.spin_until(diag_is('bad_image', '3'), 10.0), harness.diag_values()
+        assert harness.spin_until(diag_is('bad_image', '3'), 30.0), harness.diag_values()
         assert harness.diag_values()['frame_refusal'] == \
             'a 80x60 frame under a 160x120 camera_info'
         # usb_cam's camera_info without a calibration (K all zeros): nothing published.
         t += 10 * PERIOD_NS
         send_info(t, dict(good_info, k=[0.0] * 9))
         assert harness.spin_until(lambda: 'K is all zeros' in
-                                  harness.diag_values().get('camera_info_refusal', ''), 10.0)
+                                  harness.diag_values().get('camera_info_refusal', ''), 30.0)
         assert harness.diags[-1].status[0].level == harness.ERROR
         harness.publish_state(t, 0.8, 0.0, 0.0)
         msg = CompressedImage(format='jpeg', data=jpeg)
         set_stamp(msg.header.stamp, t)
         jpeg_pub.publish(msg)
-        assert harness.spin_until(diag_is('bad_camera_info', '1'), 10.0), harness.diag_values()
+        assert harness.spin_until(diag_is('bad_camera_info', '1'), 30.0), harness.diag_values()
         send_info(t, good_info)
-        assert harness.spin_until(diag_is('camera_info_refusal', ''), 10.0)
+        assert harness.spin_until(diag_is('camera_info_refusal', ''), 30.0)
         send(t + PERIOD_NS, 0.8, 0.0, 0.0)
-        assert harness.spin_until(lambda: t + PERIOD_NS in harness.positions, 10.0)
+        assert harness.spin_until(lambda: t + PERIOD_NS in harness.positions, 30.0)
         assert t not in harness.positions
         assert harness.diag_values()['internal_error'] == '0'
         assert tracker.poll() is None
@@ -908,8 +915,8 @@ def test_lab_camera_and_marker_tracker_on_topics(harness):
             length, sx, sy = 1.0 + 0.02 * k, 0.15 * np.sin(0.5 * k), 0.1 * np.cos(0.3 * k)
             harness.publish_state(t, length, sx, sy)
             truth[t] = (length, sx, sy, marker_pose(length, sx, sy, suspension_point=hang)[0])
-            assert harness.spin_until(lambda: t in harness.images, 10.0), k
-        assert harness.spin_until(lambda: len(harness.swings) == len(truth), 10.0), \
+            assert harness.spin_until(lambda: t in harness.images, 30.0), k
+        assert harness.spin_until(lambda: len(harness.swings) == len(truth), 30.0), \
             harness.diag_values()
         image = harness.images[t0]
         assert (image.encoding, image.width, image.height) == ('bgr8', 640, 480)
@@ -997,13 +1004,13 @@ def test_a_video_file_plays_through_payload_camera_to_the_tracker(harness, tmp_p
                         *video_topics, env=env, stdout=subprocess.PIPE, text=True)]
     try:
         assert harness.spin_until(
-            lambda: harness.node.count_subscribers('video/image_raw') >= 1, 20.0)
+            lambda: harness.node.count_subscribers('video/image_raw') >= 1, 60.0)
         procs.append(start_node('crane_sim.camera_node', '-p', f'video_file:={video}',
                                 '-p', f'camera_info_url:=file://{calibration}',
                                 '-p', 'image_qos:=reliable', *video_topics, env=env,
                                 stdout=subprocess.PIPE, text=True))
         # Frames come in order; a reader matched late may miss the first ones.
-        assert harness.spin_until(lambda: len(harness.positions) >= len(frames) - 3, 20.0), \
+        assert harness.spin_until(lambda: len(harness.positions) >= len(frames) - 3, 60.0), \
             len(harness.positions)
         harness.spin_until(lambda: len(harness.positions) == len(frames), 1.0)
         seen = [harness.positions[t].point for t in sorted(harness.positions)]
