@@ -66,20 +66,15 @@ from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image, JointState
 
 
-def _check_dictionary(name, value):
-    try:
-        marker_dictionary(value)
-    except ValueError as exc:
-        return None, str(exc)
-    return value, None
-
-
-def _check_board(name, value):
-    try:
-        board_grid(value)
-    except ValueError as exc:
-        return None, str(exc)
-    return value, None
+def _read_by(parse):
+    """Return a Param check taking a value `parse` reads (its ValueError is the refusal)."""
+    def check(name, value):
+        try:
+            parse(value)
+        except ValueError as exc:
+            return None, str(exc)
+        return value, None
+    return check
 
 
 def _check_colour(name, value):
@@ -104,14 +99,14 @@ TRACKER_PARAMETERS = ParameterTable((
           'on it.', kind='string', choices=('blob', 'marker'), start_only=True,
           ros_range=False),
     Param('marker_dictionary', 'DICT_4X4_50', 'OpenCV marker dictionary (target marker).',
-          kind='string', check=_check_dictionary, start_only=True),
+          kind='string', check=_read_by(marker_dictionary), start_only=True),
     Param('marker_id', -1, 'Marker to track; -1: the one marker in view.', -1, 1 << 20,
           kind='int', start_only=True),
     Param('marker_size_m', 0.08, "Side of the marker's black square, m.", 1e-3, 10.0,
           start_only=True),
     Param('marker_board', '', "'': one marker; 'COLSxROWS' ('2x2'): a board of markers of "
           'side marker_size_m, ids from marker_id up; payload/position is its centre.',
-          kind='string', check=_check_board, start_only=True),
+          kind='string', check=_read_by(board_grid), start_only=True),
     Param('marker_board_gap_m', 0.02, "Space between the board's markers, m.", 1e-4, 10.0,
           start_only=True),
     Param('blob_color', [0.0] * 6, 'Payload colour, OpenCV HSV: h_low s_low v_low h_high '
