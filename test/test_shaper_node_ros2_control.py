@@ -454,8 +454,12 @@ def test_qos_overrides_make_cmd_vel_best_effort_and_commands_stay_reliable(shape
         Twist, 'cmd_vel', QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT))
     client.spin_until(lambda: teleop.get_subscription_count() > 0, 'the best-effort match')
     n = len(client.twists)
-    teleop.publish(make_twist([0.3, 0, 0, 0, 0, 0]))
+    # As a teleop does, at a rate: one best-effort sample can be lost (the
+    # writer matched the reader before the reader matched the writer).
+    command = make_twist([0.3, 0, 0, 0, 0, 0])
+    resend = client.node.create_timer(0.2, lambda: teleop.publish(command))
     client.spin_until(lambda: len(client.twists) > n, 'the shaped teleop command')
+    client.node.destroy_timer(resend)
 
 
 @pytest.mark.slow
