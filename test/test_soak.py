@@ -89,7 +89,8 @@ def test_soak_loses_nothing(soak):
 
 
 def test_soak_every_output_is_the_librarys_at_its_stamp(soak):
-    assert soak['replay_ok'], soak.get('replay_skipped', soak.get('replay_worst_abs'))
+    off = (soak.get('replay_worst_abs'), soak.get('replay_worst_at'))
+    assert soak['replay_ok'], soak.get('replay_skipped', off)
     assert soak['replay_worst_abs'] <= 1e-12 * 0.4, soak['replay_worst_abs']
     # Every retune the node latched was placed and replayed, none hidden.
     assert soak['retunes_replayed'] == soak['designs_accepted'] >= soak['retunes']['accepted']

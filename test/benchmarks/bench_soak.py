@@ -402,7 +402,19 @@ def replay_node(outputs, kinds, stamps, diagnostics, active, plan, starts, syncs
     ys, at_bounds = replay(start, events, timeout=INPUT_TIMEOUT_S, keep_travel=True,
                            boundaries=[float(t[i]) for i in boundary_idx] + [t_end])
     replay_s = time.monotonic() - clock
-    diff = float(np.max(np.abs(ys - np.array([o[4] for o in outputs]))))
+    errors = np.abs(ys - np.array([o[4] for o in outputs]))
+    diff = float(np.max(errors))
+    off_at = int(np.argmax(errors))
+    # Where the node and the replay part: the output, its neighbours' kinds and the
+    # nearest retune (a misplaced event shows here).
+    nearest = min(((ns - int(stamps[off_at])) for ns, _ in retunes), key=abs, default=None)
+    where = {'output': off_at, 'of': len(outputs), 'kind': kinds[off_at],
+             'frame': frames[off_at], 'stamp_ns': int(stamps[off_at]),
+             'node': outputs[off_at][4], 'replay': float(ys[off_at]),
+             'kinds_around': ''.join(k[0] for k in kinds[max(0, off_at - 5):off_at + 6]),
+             'stamp_steps_ns': [int(x) for x in np.diff(stamps[max(0, off_at - 3):off_at + 4])],
+             'nearest_retune_ns': nearest,
+             'outputs_off': int(np.sum(errors > REPLAY_ATOL * SPEED))}
     # The input as the node held it: each answer's value from its node time to the next.
     t_in = t[answers]
     u_in = np.array([value(frames[i]) for i in answers])
@@ -426,7 +438,8 @@ def replay_node(outputs, kinds, stamps, diagnostics, active, plan, starts, syncs
     tail.update(node_debts(diagnostics, [int(stamps[i]) for i in boundary_idx],
                            [debt for _, debt in at_bounds], [abs(mv[2]) for mv in moves], args))
     return dict(tail, **{
-        'replay_s': replay_s, 'replay_worst_abs': diff, 'retunes_replayed': len(retunes),
+        'replay_s': replay_s, 'replay_worst_abs': diff, 'replay_worst_at': where,
+        'retunes_replayed': len(retunes),
         'designs_accepted': count, 'activation_ties': ties,
         'replay_ok': diff <= REPLAY_ATOL * SPEED and ties == 0,
         'travel': moves, 'travel_worst_rel': worst, 'travel_debt_free_moves': len(free),
