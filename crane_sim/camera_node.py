@@ -35,8 +35,11 @@ travels, blurred by
 the motion over ``exposure_s`` (the swing interpolated from the previous
 frame's state), with noise, sent as ``encoding`` (bgr8 by default), the
 camera ``camera_offset_m`` beside the suspension point along x.
+With the camera beside the suspension point the rope shows, a thin dark
+line from the frame's edge to the payload.
 ``scene: harsh`` is lab with the light changing by +-50 % over seconds and
-flickering, two markers of other ids on the floor, a hook block passing
+flickering, two markers of other ids and three light patches of the
+payload face's grey and apparent size on the floor, a hook block passing
 over the payload every 4 s, 2 % of frames dropped and stamps jittered
 (2 ms standard deviation).
 
@@ -58,7 +61,7 @@ from crane_sim.camera import (OPTICAL_FRAME, payload_below_hook, payload_in_came
                               PayloadRenderer, PinholeCamera)
 from crane_sim.image_formats import encode_image, ENCODINGS
 from crane_sim.lens import camera_info_from_yaml
-from crane_sim.marker_scene import LAB_LENS_DISTORTION, LabCamera
+from crane_sim.marker_scene import LAB_LENS_DISTORTION, LabCamera, MARKER_SCENES
 from input_shaper_ros.parameter_table import Param, ParameterTable
 from input_shaper_ros.ros_main import declare_table, spin_node
 from input_shaper_ros.stamps import make_stamp, stamp_ns
@@ -81,6 +84,18 @@ IMAGE_QOS = {'sensor_data': qos_profile_sensor_data,
              'reliable': QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
                                     reliability=ReliabilityPolicy.RELIABLE)}
 IMAGE_QOS_HELP = ("Camera topics' QoS: 'sensor_data' (best effort) or 'reliable' (lossless)")
+
+
+def scene_encoding(scene, encoding=''):
+    """Return the encoding frames of `scene` are sent in: `encoding`, or the scene's own."""
+    return encoding or ('bgr8' if scene in MARKER_SCENES else 'mono8')
+
+
+def frame_data(img, encoding):
+    """Return (step, bytes) of the uint8 frame `img` (grey or BGR) sent in `encoding`."""
+    if encoding == 'mono8' and img.ndim == 2:
+        return img.shape[1], img.tobytes()
+    return encode_image(img, encoding)
 
 
 def image_qos(kind):
@@ -115,7 +130,8 @@ CAMERA_PARAMETERS = ParameterTable((
           choices=tuple(sorted(IMAGE_QOS)), start_only=True, ros_range=False),
     Param('scene', 'clean', "'clean': the bright sphere, mono8; 'lab': a marker on the "
           "payload through a real lens, in colour; 'harsh': lab with changing light, other "
-          'markers, the hook across, dropped frames, stamp jitter.', kind='string',
+          "markers and patches of the payload's grey on the floor, the hook across, dropped "
+          'frames, stamp jitter.', kind='string',
           choices=('clean', 'lab', 'harsh'), start_only=True, ros_range=False),
     Param('encoding', '', "Image encoding sent; '' = the scene's (clean mono8, lab bgr8).",
           kind='string', choices=('',) + tuple(ENCODINGS), start_only=True, ros_range=False),
@@ -130,7 +146,8 @@ CAMERA_PARAMETERS = ParameterTable((
     Param('lens_distortion', list(LAB_LENS_DISTORTION), 'plumb_bob D of the lens (lab): '
           'k1 k2 p1 p2 k3.', kind='double_array', start_only=True),
     Param('camera_offset_m', 0.0, 'The camera this far beside the suspension point, along '
-          '+x, m (lab).', -5.0, 5.0, start_only=True),
+          '+x, m (lab): the rope then shows as a line to the payload.', -5.0, 5.0,
+          start_only=True),
     Param('floor_depth_m', 2.5, 'A textured floor with boxes this far below the camera, m, '
           'passing under as the crane travels (lab); 0 = a plain floor.', 0.0, 100.0,
           start_only=True),
@@ -158,8 +175,8 @@ class PayloadCameraNode(Node):
             return
         self.camera = PinholeCamera(p['width'], p['height'], p['fx'], p['fy'], p['cx'], p['cy'])
         seed = None if p['seed'] < 0 else p['seed']
-        self._lab = p['scene'] in ('lab', 'harsh')
-        self._encoding = p['encoding'] or ('bgr8' if self._lab else 'mono8')
+        self._lab = p['scene'] in MARKER_SCENES
+        self._encoding = scene_encoding(p['scene'], p['encoding'])
         self._offset = p['payload_offset_m']
         if self._lab:
             # A bad D or dictionary raises ValueError: the start's one-line refusal.
@@ -289,10 +306,7 @@ class PayloadCameraNode(Node):
         else:
             hook = payload_in_camera(hoist, *hook_swing)
             img = self.renderer.render(payload_below_hook(hook, self._offset, sx, sy), hook)
-        if self._encoding == 'mono8':
-            step, data = img.shape[1], img.tobytes()
-        else:
-            step, data = encode_image(img, self._encoding)
+        step, data = frame_data(img, self._encoding)
         msg = Image(height=img.shape[0], width=img.shape[1], encoding=self._encoding,
                     is_bigendian=0, step=step)
         msg.data = array.array('B', data)  # array.array skips per-byte checks

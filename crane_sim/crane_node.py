@@ -34,7 +34,8 @@ in      ``sim/schedule``         std_msgs/Float64MultiArray      [run_until, cam
 out     ``joint_states``         sensor_msgs/JointState          bridge, trolley (m), hoist
                                                                  (cable m), payload_swing_x/y
                                                                  (rad) [+ hook_swing_x/y]
-out     ``camera/image_raw``     sensor_msgs/Image (mono8, bgr8) embedded camera
+out     ``camera/image_raw``     sensor_msgs/Image               embedded camera: ``scene``,
+                                                                 ``encoding`` (below)
 out     ``camera/camera_info``   sensor_msgs/CameraInfo
 out     ``/clock``               rosgraph_msgs/Clock             when ``publish_clock``
 out     ``sim/executed``         std_msgs/Float64MultiArray      what a schedule ran (below)
@@ -68,6 +69,15 @@ order: ``run_until`` (1 value), ``events`` (the event ticks it ticked, s),
 hoist command it applied then) with every command change applied since the
 previous report. A client compares this with the move it planned.
 
+The embedded camera takes payload_camera's ``scene`` (``clean``: the
+bright sphere, 160x120 mono8, the paper's sweep; ``lab``: a marker on the
+payload through a real lens, 640x480 colour, the rope a line to it when
+``camera_offset_m`` puts the camera beside the suspension point; ``harsh``:
+lab with changing light, distractors, the hook across the payload, 2 % of
+frames dropped, stamps jittered), ``encoding`` (default: the scene's),
+``exposure_s`` and ``camera_offset_m``, with their meaning
+(:mod:`crane_sim.camera_node`).
+
 Parameters (:data:`CRANE_PARAMETERS`) are checked (type, range, finite)
 before anything is set; a refused set says why and changes nothing. No
 callback raises.
@@ -92,13 +102,18 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from .camera_node import IMAGE_QOS, image_qos, IMAGE_QOS_HELP
+from .camera_node import (CAMERA_PARAMETERS, frame_data, IMAGE_QOS, image_qos, IMAGE_QOS_HELP,
+                          scene_encoding)
 from .dynamics import Crane, CraneParams, DESIGN_LENGTH
+from .marker_scene import MARKER_SCENES
 from .simclock import COMMAND_TOLERANCE, NOW_TOLERANCE_S, plan_ticks, tick_ns
 from .trajectory_follower import AXES, FOLLOW_RATE_HZ, TrajectoryFollower
 
 #: Wall seconds between re-sends of the current /clock while the crane waits.
 CLOCK_RESEND_S = 0.02
+
+#: payload_camera's parameters that crane_sim's embedded camera takes as they are.
+CAMERA_SCENE_PARAMETERS = ('scene', 'encoding', 'exposure_s', 'camera_offset_m')
 
 
 CRANE_PARAMETERS = ParameterTable((
@@ -131,9 +146,8 @@ CRANE_PARAMETERS = ParameterTable((
           ros_range=False),
     Param('image_qos', 'sensor_data', IMAGE_QOS_HELP, kind='string',
           choices=tuple(sorted(IMAGE_QOS)), start_only=True),
-    Param('camera_scene', 'clean', "'clean': payload_camera's clean scene (160x120 mono8); "
-          "'lab': its lab scene (640x480 bgr8, a marker on the payload, a real lens).",
-          kind='string', choices=('clean', 'lab'), start_only=True, ros_range=False),
+    # The embedded camera's scene, as payload_camera's (the same rows: one meaning).
+    *(CAMERA_PARAMETERS[name] for name in CAMERA_SCENE_PARAMETERS),
     Param('event_timeout_s', 0.5, 'Wall time to wait at an event tick for the command', 0.0,
           60.0),
 ), ints_as_doubles=True, others=())
@@ -194,7 +208,9 @@ class CraneNode(Node):
     # -------------------------------------------------------------- callbacks
     def _make_camera(self):
         self.renderer = None
-        self._lab = self.p('camera_scene') == 'lab'
+        scene = self.p('scene')
+        self._lab = scene in MARKER_SCENES
+        self._encoding = scene_encoding(scene, self.p('encoding'))
         if not self.p('camera_enabled'):
             return
         from .camera import PayloadRenderer, PinholeCamera, OPTICAL_FRAME
@@ -205,7 +221,9 @@ class CraneNode(Node):
             from .marker_scene import LabCamera, LAB_CAMERA, LAB_LENS_DISTORTION
             self.camera = LAB_CAMERA
             self.renderer = LabCamera(LAB_CAMERA, LAB_LENS_DISTORTION, noise_std=noise,
-                                      seed=seed)
+                                      seed=seed, exposure_s=self.p('exposure_s'),
+                                      camera_offset_m=self.p('camera_offset_m'),
+                                      harsh=scene == 'harsh')
             fields = self.renderer.info_fields
         else:
             self.camera = PinholeCamera()
@@ -345,22 +363,23 @@ class CraneNode(Node):
 
     def _publish_frame(self, t):
         msg = Image()
+        jitter = 0.0
         if not self._lab:
             # A double pendulum's hook hangs in view, in front of the payload.
             hook = self.crane.hook_offset() if self.crane.params.double else None
             img = self.renderer.render(self.crane.payload_offset(), hook)
-            msg.encoding, msg.step, data = 'mono8', img.shape[1], img.tobytes()
         else:           # the lab: the marker on the payload (the hook is not drawn)
             s = self.crane.state
             img = self.renderer.render(t, *self.crane.payload_swing(), travel=(s.x, s.y))
-            from .image_formats import encode_image
-            msg.encoding = 'bgr8'
-            msg.step, data = encode_image(img, 'bgr8')
-        msg.header.stamp = self._stamp(t)
+            if img is None:
+                return              # harsh: a dropped frame, nothing sent
+            jitter = self.renderer.stamp_jitter_s()     # harsh: stamps off the exposure
+        msg.encoding = self._encoding
+        msg.step, msg.data = frame_data(img, self._encoding)
+        msg.header.stamp = self._stamp(t + jitter)
         msg.header.frame_id = self.frame_id
         msg.height, msg.width = img.shape
         msg.is_bigendian = 0
-        msg.data = data
         self.img_pub.publish(msg)
         self.info.header.stamp = msg.header.stamp
         self.info_pub.publish(self.info)

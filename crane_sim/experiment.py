@@ -228,8 +228,8 @@ def main(argv=None):
             raise ExperimentError('--rigging-length runs single moves: it does not '
                                   'combine with --moves, --auto-tune or --hoist')
         if args.rigging_length > 0 and args.scene != 'clean':
-            raise ExperimentError('--scene lab draws no hook: a double pendulum needs '
-                                  '--scene clean')
+            raise ExperimentError(f'--scene {args.scene} draws no hook: a double pendulum '
+                                  'needs --scene clean')
         if args.interface != 'cmd_vel' and (args.auto_tune or args.moves > 1
                                             or args.hoist is not None):
             raise ExperimentError(f'--interface {args.interface} runs single moves: it does '

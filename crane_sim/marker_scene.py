@@ -22,6 +22,8 @@ rope (tilting with the swing) and turned by ``yaw`` about it
 (:func:`marker_pose`). :class:`MarkerRenderer` draws it by a supersampled
 perspective warp of the marker's image (OpenCV) over a floor (plain, or a
 textured one with objects on it, passing under the travelling trolley),
+the rope from the suspension point to the face's centre (a thin dark line
+when the camera sits beside the suspension point),
 blurs it by the lens PSF, takes it through the lens
 (:class:`crane_sim.lens.Lens`, by remap) and adds noise: a real image for
 the marker tracker to read. :class:`LabCamera` is the lab scene's camera
@@ -33,7 +35,10 @@ from .camera import payload_in_camera, PinholeCamera
 from .lens import Lens
 from .marker_tracker import board_grid, board_object_points, marker_board, marker_dictionary
 
-__all__ = ['LabCamera', 'MarkerRenderer', 'marker_pose']
+__all__ = ['LabCamera', 'MARKER_SCENES', 'MarkerRenderer', 'marker_pose']
+
+#: The scenes :class:`LabCamera` draws (a marker on the payload); ``clean`` is not one.
+MARKER_SCENES = ('lab', 'harsh')
 
 #: Sub-frames an exposure is integrated from.
 EXPOSURE_STEPS = 8
@@ -61,6 +66,18 @@ def _floor_texture(rng, level):
         x, y = rng.integers(0, n - 160, 2)
         tex[y:y + h, x:x + w] = rng.uniform(max(level - 40, 5), min(level + 80, 250))
     return np.clip(tex, 0.0, 255.0)
+
+
+def face_side_m(marker_size_m, dictionary='DICT_4X4_50', margin_cells=1):
+    """Return the side of the payload's face: the marker's black square and its quiet zone."""
+    cells = marker_dictionary(dictionary).markerSize + 2     # the black border is one cell
+    return float(marker_size_m) * (cells + 2 * int(margin_cells)) / cells
+
+
+def _texel_span(centre_m, side_m, texels):
+    """Return the texels [first, end) of a square's side centred `centre_m` off the middle."""
+    first = int(round((centre_m - side_m / 2.0) / FLOOR_TEXEL_M + texels / 2.0))
+    return max(first, 0), min(first + int(round(side_m / FLOOR_TEXEL_M)), texels)
 
 
 def marker_pose(length, swing_x, swing_y, yaw=0.0, suspension_point=None):
@@ -122,6 +139,11 @@ class MarkerRenderer:
         the board's (as :class:`crane_sim.marker_tracker.MarkerTracker` takes it).
     board_gap_m : float
         Space between the board's markers.
+    floor_patches : sequence of (x, y, side_m)
+        Light squares of the face's grey level lying on that floor, centred
+        at (x, y): distractors of the payload's colour.
+    rope_diameter_m, rope_level : float
+        The rope :meth:`scene` draws to the payload: its thickness and grey.
 
     """
 
@@ -131,9 +153,11 @@ class MarkerRenderer:
     def __init__(self, camera, marker_size_m=0.06, marker_id=0, dictionary='DICT_4X4_50',
                  margin_cells=1, noise_std=2.0, seed=None, floor_level=60.0,
                  face_level=220.0, ink_level=25.0, psf_sigma_px=0.5, lens=None,
-                 floor_depth_m=None, floor_markers=(), board='', board_gap_m=0.02):
+                 floor_depth_m=None, floor_markers=(), floor_patches=(), board='',
+                 board_gap_m=0.02, rope_diameter_m=0.004, rope_level=30.0):
         import cv2
         self.camera = camera if lens is None else lens.pinhole
+        self.rope_diameter_m, self.rope_level = float(rope_diameter_m), float(rope_level)
         self.marker_size_m = float(marker_size_m)
         self.noise_std = float(noise_std)
         self.floor_level = float(floor_level)
@@ -148,7 +172,7 @@ class MarkerRenderer:
             marker = cv2.aruco.generateImageMarker(d, int(marker_id), side, borderBits=1)
             tex = np.full((side + 2 * pad,) * 2, face_level, np.float32)
             tex[pad:pad + side, pad:pad + side] = np.where(marker > 127, face_level, ink_level)
-            half = (0.5 * (self.marker_size_m * (cells + 2 * int(margin_cells)) / cells),) * 2
+            half = (0.5 * face_side_m(self.marker_size_m, dictionary, margin_cells),) * 2
         else:
             tex, half = self._board_texture(grid, side, pad, face_level, ink_level)
         self._texture = tex
@@ -168,6 +192,10 @@ class MarkerRenderer:
                 pad = n // 6            # its white quiet zone
                 tex[v0 - pad:v0 + n + pad, u0 - pad:u0 + n + pad] = face_level
                 tex[v0:v0 + n, u0:u0 + n] = np.where(mark > 127, face_level, ink_level)
+            for x, y, side in floor_patches:
+                (u0, u1), (v0, v1) = (_texel_span(c, side, n_texels)
+                                      for c, n_texels in ((x, tex.shape[1]), (y, tex.shape[0])))
+                tex[v0:v1, u0:u1] = face_level
             self._floor = (float(floor_depth_m), tex)
         self._maps = None
         if lens is not None and lens.model != 'none':
@@ -229,7 +257,7 @@ class MarkerRenderer:
                               flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                               borderMode=cv2.BORDER_REFLECT)
 
-    def scene(self, poses, travel=(0.0, 0.0), occluders=()):
+    def scene(self, poses, travel=(0.0, 0.0), occluders=(), rope_from=None):
         """
         Return the noise-free frame (float32), the face at each of `poses` averaged.
 
@@ -238,6 +266,8 @@ class MarkerRenderer:
         position, m, which moves the textured floor under the camera.
         `occluders`: (centre, radius_m, grey level) spheres nearer the
         camera than the face (a hook block), drawn over it.
+        `rope_from`: the suspension point (camera frame); the rope is drawn
+        from it to the face's centre, over the floor and the face.
         """
         import cv2
         cam = self.camera
@@ -248,6 +278,8 @@ class MarkerRenderer:
             corners = self.face_corners(centre, rotation)
             if np.all(corners[:, 2] > 1e-3):
                 self._draw_face(img, cam.project(corners))
+            if rope_from is not None:
+                self._draw_rope(img, np.asarray(rope_from, float), np.asarray(centre, float))
             for centre, radius, level in occluders:
                 self._draw_ball(img, np.asarray(centre, float), radius, level)
             acc += img
@@ -259,9 +291,9 @@ class MarkerRenderer:
                             borderMode=cv2.BORDER_CONSTANT, borderValue=self.floor_level)
         return acc
 
-    def render(self, poses, travel=(0.0, 0.0), occluders=(), gain=1.0):
+    def render(self, poses, travel=(0.0, 0.0), occluders=(), gain=1.0, rope_from=None):
         """Return one uint8 frame of `poses` (see :meth:`scene`), lit by `gain`, with noise."""
-        img = self.scene(poses, travel, occluders)
+        img = self.scene(poses, travel, occluders, rope_from)
         if gain != 1.0:
             img *= gain
         if self.noise_std > 0:
@@ -286,6 +318,66 @@ class MarkerRenderer:
         cover = np.clip(r + 0.5 - np.hypot(us - cu, vs - cv), 0.0, 1.0).astype(np.float32)
         patch = img[v0:v1, u0:u1]
         patch += cover * (level - patch)
+
+    def rope_in_image(self, top, end, near_m=0.02):
+        """
+        Return the rope from `top` to `end` (camera frame) in the ideal image, or None.
+
+        ((u0, v0), (u1, v1), 1 / z0, 1 / z1): its image from `end` up to
+        where it leaves the frame (or comes within `near_m` of the camera
+        plane), with the inverse depths there (linear along the image line).
+        None if none of it is in view or it projects to a point (the camera
+        on the rope).
+        """
+        cam = self.camera
+        if end[2] <= near_m:
+            return None
+        if top[2] < near_m:         # only the part below near_m can be seen
+            top = end + (top - end) * (end[2] - near_m) / (end[2] - top[2])
+        (p0, p1) = cam.project(np.stack([end, top]))
+        d = p1 - p0
+        if np.hypot(*d) < 1e-6:
+            return None
+        # Liang-Barsky: the part within the frame (and a pixel around it).
+        lo, hi = 0.0, 1.0
+        for k, size in ((0, cam.width), (1, cam.height)):
+            for q, dq in ((p0[k] + 1.0, -d[k]), (size - p0[k], d[k])):
+                if abs(dq) < 1e-12:
+                    if q < 0:
+                        return None
+                    continue
+                t = q / dq
+                if dq > 0:
+                    hi = min(hi, t)
+                else:
+                    lo = max(lo, t)
+        if lo >= hi:
+            return None
+        iz0, iz1 = 1.0 / end[2], 1.0 / top[2]
+        return (p0 + lo * d, p0 + hi * d, iz0 + lo * (iz1 - iz0), iz0 + hi * (iz1 - iz0))
+
+    def _draw_rope(self, img, top, end):
+        """Draw the rope from `top` to `end` (camera frame) over `img`, pixel-area coverage."""
+        line = self.rope_in_image(top, end)
+        if line is None:
+            return
+        (a, b, iz_a, iz_b), cam = line, self.camera
+        half = 0.5 * cam.fx * self.rope_diameter_m * max(iz_a, iz_b)    # widest, px
+        h, w = img.shape
+        u0, u1 = max(int(min(a[0], b[0]) - half - 2), 0), min(int(max(a[0], b[0]) + half + 3), w)
+        v0, v1 = max(int(min(a[1], b[1]) - half - 2), 0), min(int(max(a[1], b[1]) + half + 3), h)
+        if u0 >= u1 or v0 >= v1:
+            return
+        vs, us = np.mgrid[v0:v1, u0:u1].astype(np.float32)
+        d = b - a
+        t = np.clip(((us - a[0]) * d[0] + (vs - a[1]) * d[1]) / float(d @ d), 0.0, 1.0)
+        dist = np.hypot(us - (a[0] + t * d[0]), vs - (a[1] + t * d[1]))
+        # Its width there (perspective: 1 / z is linear along the image line);
+        # a pixel's share of it is the overlap of the pixel's span with the width.
+        r = 0.5 * cam.fx * self.rope_diameter_m * (iz_a + t * (iz_b - iz_a))
+        cover = np.clip(np.minimum(dist + 0.5, r) - np.maximum(dist - 0.5, -r), 0.0, 1.0)
+        patch = img[v0:v1, u0:u1]
+        patch += cover.astype(np.float32) * (self.rope_level - patch)
 
     def _draw_face(self, img, corners_px):
         """Warp the face's texture onto `img` at `corners_px` (4, 2), supersampled."""
@@ -336,14 +428,17 @@ class LabCamera:
     turn_rate : float
         The payload turns about the rope at this rate, rad/s.
     camera_offset_m : float
-        The camera this far beside the suspension point, along +x.
+        The camera this far beside the suspension point, along +x: the rope
+        is then seen, a line from the frame's edge to the payload (0: a point).
     payload_offset_m : float
         The marker's distance beyond the hoist length.
     board, board_gap_m
         A board of markers on the payload, as :class:`MarkerRenderer`.
     harsh : bool
         The harsh scene: light changing by +-50 % over seconds and
-        flickering, two markers of other ids (past the board's) on the floor, a hook block
+        flickering, two markers of other ids (past the board's) and three
+        light patches of the face's grey and apparent size (:attr:`DISTRACTORS`)
+        on the floor, a hook block
         passing over the payload now and then, 2 % of frames dropped
         (:meth:`render` returns None) and stamps jittered (:meth:`stamp_jitter_s`).
 
@@ -366,12 +461,19 @@ class LabCamera:
         grid = board_grid(board) or (1, 1)
         first = marker_id + grid[0] * grid[1]       # the floor's ids are none of the payload's
         others = ((first, 0.35, 0.25, 0.2), (first + 1, -0.45, -0.2, 0.2)) if harsh else ()
+        patches = ()
+        if harsh and floor_depth_m:
+            # As big in the image as the face at 0.5, 1 and 1.5 m (the paper's
+            # lengths span 0.38-1.57 m): a brightness blob of the payload's size.
+            face = face_side_m(marker_size_m, dictionary)
+            patches = tuple((x, y, face * floor_depth_m / length)
+                            for x, y, length in self.DISTRACTORS)
         self.renderer_lens = lens
         self.renderer = MarkerRenderer(camera, marker_size_m, marker_id, dictionary,
                                        noise_std=noise_std, seed=seed, lens=lens,
                                        floor_depth_m=floor_depth_m or None,
-                                       floor_markers=others, board=board,
-                                       board_gap_m=board_gap_m)
+                                       floor_markers=others, floor_patches=patches,
+                                       board=board, board_gap_m=board_gap_m)
         self.harsh = bool(harsh)
         self._rng = np.random.default_rng(None if seed is None else seed + 1)
         self.suspension_point = np.array([-float(camera_offset_m), 0.0, 0.0])
@@ -395,6 +497,10 @@ class LabCamera:
                                    self.turn_rate * (t - back), self.suspension_point))
         return out
 
+    #: The harsh scene's distractors on the floor: (x, y) under the camera, m,
+    #: and the cable length at which the face looks as big.
+    DISTRACTORS = ((0.9, -0.6, 0.5), (-0.85, 0.6, 1.0), (0.15, -0.75, 1.5))
+
     #: The harsh scene's hook block: radius, grey level, how far above the
     #: payload, and how often (s) it sweeps across it, taking HOOK_PASS_S.
     HOOK = (0.04, 15.0, 0.3)
@@ -409,7 +515,7 @@ class LabCamera:
         poses = self.poses(t, hoist, swing_x, swing_y)
         self._previous = (float(t), float(hoist), float(swing_x), float(swing_y))
         if not self.harsh:
-            return self.renderer.render(poses, travel)
+            return self.renderer.render(poses, travel, rope_from=self.suspension_point)
         if self._rng.random() < 0.02:
             return None
         # Light: +-50 % over 7 s, and a 5 % flicker from frame to frame.
@@ -423,7 +529,7 @@ class LabCamera:
             sweep = 0.4 * (phase / self.HOOK_PASS_S - 0.5)
             occluders.append((centre * (1.0 - above / np.linalg.norm(centre))
                               + np.array([sweep, 0.02, 0.0]), radius, level))
-        return self.renderer.render(poses, travel, occluders, gain)
+        return self.renderer.render(poses, travel, occluders, gain, self.suspension_point)
 
     def stamp_jitter_s(self):
         """Return how far the stamp of the next frame is off its exposure's end: 0 unless harsh."""

@@ -182,6 +182,9 @@ class MarkerTracker:
 
     """
 
+    #: The closing's structuring element, see :meth:`locate`.
+    _ROPE_KERNEL = np.ones((3, 3), np.uint8)
+
     def __init__(self, camera, size_m, dictionary='DICT_4X4_50', marker_id=-1, lens=None,
                  board='', board_gap_m=0.02):
         import cv2
@@ -196,6 +199,10 @@ class MarkerTracker:
         params.relativeCornerRefinmentWinSize = 0.5
         params.cornerRefinementWinSize = 10
         self._detector = cv2.aruco.ArucoDetector(marker_dictionary(dictionary), params)
+        coarse = cv2.aruco.DetectorParameters()
+        coarse.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE
+        self._coarse = cv2.aruco.ArucoDetector(marker_dictionary(dictionary), coarse)
+        self._cells = marker_dictionary(dictionary).markerSize + 2
         self._object = marker_corners_3d(self.size_m)
         self.board = marker_board(board, dictionary, marker_id, self.size_m, board_gap_m)
         if self.board is not None:
@@ -232,6 +239,13 @@ class MarkerTracker:
         import cv2
         self.last_failure = None
         corners, ids, _ = self._detector.detectMarkers(image)
+        if not self._seen(ids):
+            # A thin dark line (the rope) across the quiet zone joins the marker's
+            # border to the floor: a closing that removes lines under 3 px parts
+            # them. It blunts the corners too: they are refined on the frame.
+            closed = cv2.morphologyEx(image, cv2.MORPH_CLOSE, self._ROPE_KERNEL)
+            corners, ids, _ = self._coarse.detectMarkers(closed)
+            corners = tuple(self._refined(image, c) for c in corners)
         if ids is None or len(ids) == 0:
             return self._fail('no_marker')
         ids = ids.ravel()
@@ -305,6 +319,24 @@ class MarkerTracker:
         areas = 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
         return TrackResult(float(u), float(v), float(xyz[0]), float(xyz[1]), float(xyz[2]),
                            float(np.sqrt(areas.mean()) / 2.0), float(areas.sum()))
+
+    def _refined(self, image, corners):
+        """Return `corners` (1, 4, 2) refined to sub-pixel on `image`, as the detector does."""
+        import cv2
+        c = np.ascontiguousarray(corners, np.float32).reshape(4, 1, 2)
+        side = np.sqrt(cv2.contourArea(c))
+        half = int(max(2, min(10, round(0.5 * side / self._cells))))
+        cv2.cornerSubPix(image, c, (half, half), (-1, -1),
+                         (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 0.1))
+        return c.reshape(1, 4, 2)
+
+    def _seen(self, ids):
+        """Whether `ids` (detectMarkers') hold the marker tracked (any one, with id -1)."""
+        if ids is None or len(ids) == 0:
+            return False
+        if self.board is not None:
+            return bool(np.any(np.isin(ids, self._board_ids)))
+        return self.marker_id < 0 or bool(np.any(ids == self.marker_id))
 
     def _to_pinhole(self, u, v):
         return (u, v) if self.lens is None else self.lens.to_pinhole(u, v)

@@ -46,11 +46,13 @@ from input_shaper_ros.shapers import ShaperDesignError
 from input_shaper_ros.stamps import stamp_seconds
 import numpy as np
 
-from .analysis import (check_executed, ExperimentError, MODE2_PREFIX, MOVE_VELOCITY,
-                       NOW_TOLERANCE_S, planned_commands, planned_shaper)
+from .analysis import (check_executed, ExperimentError, LENGTH_RANGE_M, MODE2_PREFIX,
+                       MOVE_VELOCITY, NOW_TOLERANCE_S, planned_commands, planned_shaper)
 from .dynamics import CraneParams
+from .marker_scene import MARKER_SCENES
 from .moves import checked_move, checked_trajectory_move, is_planned
 from .simclock import report_sections
+from .swing_gate import gate_for
 from .trajectory_follower import AXES
 
 __all__ = ['add_rig_options', 'INTERFACES', 'PROCESS_NAMES', 'Rig']
@@ -70,9 +72,11 @@ INTERFACES = {'cmd_vel': ('cmd_vel', 'cmd_vel_shaped'),
 
 def add_rig_options(parser):
     """Add the command-line options of a :class:`Rig` (``--scene``, ``--interface``)."""
-    parser.add_argument('--scene', choices=('clean', 'lab'), default='clean',
-                        help="the camera's scene: clean (default, the paper's sweep) or lab "
-                             '(a marker on the payload through a real lens, 640x480 colour)')
+    parser.add_argument('--scene', choices=('clean', 'lab', 'harsh'), default='clean',
+                        help="the camera's scene: clean (default, the paper's sweep), lab "
+                             '(a marker on the payload through a real lens, 640x480 colour) '
+                             'or harsh (lab with changing light, distractors, the hook across '
+                             'the payload, dropped frames, stamp jitter)')
     parser.add_argument('--interface', choices=tuple(INTERFACES), default='cmd_vel',
                         help='how moves reach the crane: cmd_vel (a velocity step, Twist), '
                              'commands (the step as a forward_command_controller array) or '
@@ -114,9 +118,11 @@ class Rig:
         ``name:=value`` settings given to every node process (after its own);
         a node ignores one it does not declare.
     scene : str
-        The camera's scene: ``clean`` (the bright sphere) or ``lab`` (a
-        marker on the payload, a real lens; the tracker then tracks the
-        marker). See :mod:`crane_sim.camera_node`.
+        The camera's scene: ``clean`` (the bright sphere), ``lab`` (a
+        marker on the payload, a real lens) or ``harsh`` (lab with changing
+        light, distractors, the hook across, dropped frames). In lab and
+        harsh the tracker tracks the crane's marker (id 0) and refuses
+        outliers (:meth:`outlier_gate_rad`). See :mod:`crane_sim.camera_node`.
     interface : str
         How moves go through the shaper to the crane (:data:`INTERFACES`):
         ``cmd_vel`` (Twist), ``commands`` (Float64MultiArray in the crane's
@@ -161,6 +167,19 @@ class Rig:
         self.refused_moves = 0    # moves refused (and run again) so far
 
     # ------------------------------------------------------------ lifecycle
+    def outlier_gate_rad(self):
+        """
+        Return the tracker's outlier gate for this rig, rad.
+
+        The narrowest the true swing passes (:func:`crane_sim.swing_gate.gate_for`)
+        at the rig's frame rate on the shortest cable it runs, a frame lost
+        in between, when a move's velocity step starts: the servo's first
+        acceleration is its gain times the step, within the axis limit.
+        """
+        crane = CraneParams()
+        acceleration = min(crane.kp * abs(self.velocity), crane.accel_limit)
+        return gate_for(self.camera_rate_hz, LENGTH_RANGE_M[0], acceleration)
+
     def ros_args(self, *params):
         """Return ``--ros-args`` putting a node in the rig's namespace and clock, `params` set."""
         args = ['--ros-args', '-r', f'__ns:={self.ns}', '-r', f'/clock:={self.ns}/clock',
@@ -191,13 +210,16 @@ class Rig:
                       'max_step_s:=0.005', 'event_timeout_s:=1.0', 'image_qos:=reliable',
                       f'rigging_length_m:={self.rigging_length}',
                       f'hook_mass_kg:={self.hook_mass}', f'payload_mass_kg:={self.payload_mass}',
-                      f'camera_scene:={self.scene}', remaps=[f'{topic_in}:={topic_out}'])
+                      f'scene:={self.scene}', remaps=[f'{topic_in}:={topic_out}'])
         # Lossless camera path: every frame of a move is measured. In the lab the
-        # tracker reads the marker the crane's camera draws (its defaults match).
+        # tracker reads the marker the crane's camera draws (its size and
+        # dictionary are the defaults of both) and no other.
+        marker = ['target:=marker', 'marker_id:=0',
+                  f'outlier_gate_rad:={self.outlier_gate_rad():.6f}']
         self.add_node('payload_tracker', 'crane_sim.tracker_node',
                       'use_sim_time:=true', 'image_qos:=reliable',
                       f'payload_offset_m:={self.rigging_length}',
-                      *(['target:=marker'] if self.scene == 'lab' else []))
+                      *(marker if self.scene in MARKER_SCENES else []))
         self.add_node('input_shaper', 'input_shaper_ros.shaper_node',
                       'use_sim_time:=true', 'publish_rate_hz:=1000.0', 'input_timeout_s:=1000.0',
                       # retunes happen with the velocity held between runs; the crane samples

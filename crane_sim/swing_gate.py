@@ -25,7 +25,40 @@ import math
 
 from input_shaper_ros.pendulum import GRAVITY
 
-__all__ = ['SwingGate']
+__all__ = ['gate_for', 'SwingGate']
+
+
+def gate_for(frame_rate_hz, length_m, acceleration, noise_rad=1e-3, frames_lost=1):
+    """
+    Return the narrowest gate (rad) that the true swing always passes.
+
+    The prediction is made ``h = frames_lost + 1`` frame periods ``dt``
+    past the newer of its two samples (a frame lost in between). A trolley
+    acceleration `acceleration` (m/s^2) that starts just after it, which the
+    free pendulum does not model, moves the swing ``a (h dt)^2 / (2 L)`` off
+    the prediction by then; the samples' noise `noise_rad` (per axis)
+    reaches it amplified by the two-point fit, ``sqrt(h^2 + (h + 1)^2)``
+    (the weights -h and h + 1 of a short extrapolation), beside the new
+    measurement's own.
+
+    Parameters
+    ----------
+    frame_rate_hz : float
+        Camera frames per second.
+    length_m : float
+        The shortest pendulum the gate must pass (the swing moves fastest).
+    acceleration : float
+        The largest trolley acceleration, m/s^2.
+    noise_rad : float
+        The tracker's swing-angle noise per axis, rad.
+    frames_lost : int
+        Frames the gate must bridge.
+
+    """
+    dt = (frames_lost + 1) / float(frame_rate_hz)
+    h = frames_lost + 1
+    fit = math.sqrt(h * h + (h + 1) ** 2 + 1.0)
+    return acceleration * dt * dt / (2.0 * length_m) + fit * noise_rad
 
 
 class SwingGate:

@@ -101,6 +101,9 @@ def test_aggregate_and_plot(tmp_path):
     (['--shaper', 'zv', '--lengths', '0.5', '--plot', 'out.pdf'], '.png'),
     (['--shaper', 'zv', '--lengths', '0.4', '--rigging-length', '0.2', '--scene', 'lab'],
      'draws no hook'),
+    (['--shaper', 'zv', '--lengths', '0.4', '--rigging-length', '0.2', '--scene', 'harsh'],
+     '--scene harsh draws no hook'),
+    (['--shaper', 'zv', '--lengths', '0.5', '--scene', 'foggy'], 'invalid choice'),
     (['--shaper', 'zv', '--lengths', '0.5', '--interface', 'ethercat'], 'invalid choice'),
     (['--shaper', 'zv', '--lengths', '0.5', '--interface', 'trajectory', '--moves', '2'],
      'runs single moves'),
@@ -148,6 +151,22 @@ def test_cli_lab_scene_measures_through_the_marker():
     assert len(rows) == 2
     for r in rows:
         assert abs(r['measured_vibration'] - r['theoretical_vibration']) < 2.0, r
+
+
+@pytest.mark.slow          # the harsh camera: 2 shapers at 0.38 m (the gate's hardest), 640x480
+def test_cli_harsh_scene_measures_through_the_marker_and_its_gate():
+    """Changing light, distractors, the hook across, dropped frames: still 2 points of theory."""
+    res = subprocess.run(
+        [sys.executable, '-m', 'crane_sim.experiment', '--scene', 'harsh', '--shaper', 'zv',
+         '--shaper', 'um_zv', '--lengths', '0.38', '--trials', '1', '--json'],
+        cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    rows = json.loads(res.stdout)
+    assert len(rows) == 2
+    for r in rows:
+        assert abs(r['measured_vibration'] - r['theoretical_vibration']) < 2.0, r
+    # The scene did drop frames and hide the marker: the tracker said so.
+    assert 'not tracked' in res.stderr
 
 
 @pytest.mark.slow

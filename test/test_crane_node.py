@@ -22,7 +22,8 @@ import time
 
 from geometry_msgs.msg import Vector3
 from input_shaper_ros.node_processes import start_node
-from input_shaper_ros.stamps import stamp_seconds
+from input_shaper_ros.stamps import stamp_ns, stamp_seconds
+import numpy as np
 import pytest
 import rclpy
 from rclpy.node import Node
@@ -285,7 +286,8 @@ def test_an_event_tick_waits_for_its_command_not_for_a_rounding_of_the_held_one(
     ('cable_length_m:=abc', 'cable_length_m must be a number'),
     ('clock_rate_hz:=0.0', 'clock_rate_hz must be in [1, 1000]'),
     ('camera_enabled:=3', 'camera_enabled'),
-    ('camera_seed:=-5', 'camera_seed must be in [-1, 4294967295]')])
+    ('camera_seed:=-5', 'camera_seed must be in [-1, 4294967295]'),
+    ('scene:=foggy', 'scene must be one of'), ('exposure_s:=2.0', 'exposure_s must be in')])
 def test_a_bad_start_up_parameter_is_a_one_line_error(arg, text):
     res = subprocess.run([sys.executable, '-m', 'crane_sim.crane_node', '--ros-args', '-p', arg],
                          cwd=ROOT, capture_output=True, text=True, timeout=60)
@@ -347,3 +349,93 @@ def test_the_crane_follows_a_joint_trajectory_and_takes_controller_commands():
         report = crane.run_to(t_end + 2.0, events=[t_end])
         assert [row[1:] for row in report['applied']] == [(0.05, 0.0, 0.0)]
         assert report['bridge'][1] == pytest.approx(0.05, abs=1e-3)
+
+
+def _in_process_crane(ctx, **params):
+    """Start a CraneNode in this process (context `ctx`), capturing its frames and states."""
+    from rclpy.parameter import Parameter
+
+    from crane_sim.crane_node import CraneNode
+    node = CraneNode(context=ctx, parameter_overrides=[
+        Parameter(k, value=v) for k, v in params.items()])
+    frames, states = [], []
+    node.img_pub.publish = frames.append
+    node.js_pub.publish = states.append
+    return node, frames, states
+
+
+def test_the_clean_scene_sends_the_renderer_s_frames_as_they_are():
+    """The paper's sweep runs on it: mono8 160x120, the rendered bytes, stamps on the frame."""
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        node, frames, _ = _in_process_crane(ctx, camera_seed=3)
+        rendered = []
+        render = node.renderer.render
+        node.renderer.render = lambda *a: rendered.append(render(*a)) or rendered[-1]
+        node.crane.set_command(0.1, 0.0)
+        node.integrate_to(0.5)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    assert len(frames) == len(rendered) == 16
+    for k, (msg, img) in enumerate(zip(frames, rendered)):
+        assert (msg.encoding, msg.width, msg.height, msg.step) == ('mono8', 160, 120, 160)
+        assert bytes(msg.data) == img.tobytes()
+        dt = stamp_ns(msg.header.stamp) - stamp_ns(frames[0].header.stamp)
+        assert abs(dt - k * 1e9 / 30.0) <= 1.0       # on the frame times: no jitter
+
+
+@pytest.mark.slow           # 90 harsh 640x480 frames, rendered and tracked
+@pytest.mark.opencv
+def test_the_harsh_scene_drops_frames_and_the_tracker_reads_the_others():
+    """Harsh scene, rgb8, a 10 ms exposure, the camera 0.1 m beside the rope."""
+    from crane_sim.image_formats import image_array
+    from crane_sim.lens import Lens
+    from crane_sim.marker_tracker import MarkerTracker
+    from crane_sim.camera import payload_in_camera
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        node, frames, states = _in_process_crane(
+            ctx, scene='harsh', encoding='rgb8', exposure_s=0.01, camera_offset_m=0.1,
+            camera_seed=4, cable_length_m=1.0)
+        info = node.info
+        node.crane.set_command(0.15, 0.0)       # a swing to follow
+        node.integrate_to(0.6)
+        node.crane.set_command(0.0, 0.0)
+        node.integrate_to(3.0)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    assert (info.width, info.height, info.distortion_model) == (640, 480, 'plumb_bob')
+    assert info.d[0] == pytest.approx(-0.25)
+    rendered = 91                               # 0, 1/30, ..., 3 s
+    assert rendered - 6 < len(frames) < rendered, len(frames)      # 2 % dropped
+    lens = Lens.from_camera_info(info.width, info.height, info.distortion_model, info.d,
+                                 info.k, info.r, info.p)
+    tracker = MarkerTracker(lens.pinhole, 0.08, marker_id=0, lens=lens)
+    top = np.array([-0.1, 0.0, 0.0])
+    truth = {round(stamp_seconds(m.header.stamp) * 60): dict(zip(m.name, m.position))
+             for m in states}
+    found, jitter = 0, []
+    for msg in frames:
+        assert msg.encoding == 'rgb8' and msg.step == 3 * 640
+        t = stamp_seconds(msg.header.stamp)
+        k = round(t * 30)
+        jitter.append(t - k / 30.0)
+        img = image_array(msg.encoding, msg.width, msg.height, msg.step, msg.data)
+        res = tracker.locate(img, range_m=1.0, suspension_point=top)
+        if res is None:
+            continue
+        found += 1
+        # The middle of the exposure: between this frame's state and the one 1/60 s before.
+        now, before = truth[2 * k], truth.get(2 * k - 1, truth[2 * k])
+        swing = [(now[j] + before[j]) / 2.0 for j in ('payload_swing_x', 'payload_swing_y')]
+        centre = payload_in_camera(now['hoist'], *swing) + top
+        seen = np.array([res.x, res.y, res.z])
+        error = np.arccos(min(1.0, seen @ centre / np.linalg.norm(seen) / np.linalg.norm(centre)))
+        assert error < 5e-3, (t, error)
+    assert found >= 0.85 * len(frames), (found, len(frames))
+    assert 0.0 < np.std(jitter) < 0.005         # stamps jittered by about 2 ms

@@ -13,9 +13,12 @@
 # limitations under the License.
 
 """Gating measured swings against the pendulum: what a crane's swing does passes, jumps do not."""
+import math
+
 from crane_sim.swing_gate import SwingGate
 from input_shaper_ros.pendulum import GRAVITY
 import numpy as np
+import pytest
 
 
 def crane_swing(length=1.0, fps=30.0, duration=6.0):
@@ -61,3 +64,35 @@ def test_the_gate_starts_again_after_a_real_jump_or_a_gap():
         [False, False, False, True, True]
     # After a gap of frames there is no prediction to gate with.
     assert gate.accept(2.0, 1.0, -0.3, 0.1)
+
+
+@pytest.mark.parametrize('length', [0.2, 0.38, 1.57])
+def test_the_gate_for_a_rig_passes_every_true_swing_of_its_moves(length):
+    """
+    The crane's own swing at 30 fps over an unshaped move, a frame lost now and then.
+
+    The gate the formula gives passes all of it, the frame after the stop
+    lost too (no true point is refused), and refuses one off by twice it.
+    """
+    from crane_sim.dynamics import Crane, CraneParams
+    from crane_sim.swing_gate import gate_for
+    params = CraneParams(length=length)
+    velocity = 0.15
+    gate = gate_for(30.0, 0.2, min(params.kp * velocity, params.accel_limit))
+    crane = Crane(params)
+    crane.reset(length)
+    period = 2 * math.pi * math.sqrt(length / 9.81)
+    kept = SwingGate(gate)
+    stop = math.ceil(1.5 * period * 30.0)
+    for k in range(int(8 * 30)):
+        t = k / 30.0
+        crane.set_command(velocity if k < stop else 0.0, 0.0)
+        crane.advance_to(t)
+        if k % 7 == 3 or k == stop + 1:
+            continue                    # a lost frame
+        _, sx, sy = crane.payload_swing()
+        assert kept.accept(t, length, sx, sy), t
+    t += 1.0 / 30.0
+    crane.advance_to(t)
+    _, sx, sy = crane.payload_swing()
+    assert not kept.accept(t, length, sx, sy + 2.0 * gate)

@@ -498,6 +498,36 @@ def bench_marker_node(frames, repeats, window):
         feeder.close()
 
 
+def bench_rope(frames, offset_m=0.1, exposure_s=1 / 60):
+    """The lab marker with the camera `offset_m` beside the suspension point, rope off / on."""
+    from crane_sim.marker_scene import LAB_CAMERA, LAB_LENS_DISTORTION, LabCamera
+    from crane_sim.marker_tracker import MarkerTracker
+    for rope in (False, True):
+        lab = LabCamera(LAB_CAMERA, LAB_LENS_DISTORTION, seed=3, exposure_s=exposure_s,
+                        camera_offset_m=offset_m)
+        diameter = lab.renderer.rope_diameter_m
+        if not rope:
+            lab.renderer.rope_diameter_m = 0.0      # the same frames, no rope
+        tracker = MarkerTracker(LAB_CAMERA, 0.08, marker_id=0, lens=lab.renderer_lens)
+        errors, times = [], []
+        for k in range(frames):
+            t = k / FPS
+            truth = np.mean([c for c, _ in lab.poses(t, LENGTH, *_swing(t))], axis=0)
+            img = lab.render(t, LENGTH, *_swing(t))
+            t0 = time.perf_counter()
+            res = tracker.locate(img, range_m=LENGTH, suspension_point=lab.suspension_point)
+            times.append(time.perf_counter() - t0)
+            if res is not None:
+                seen = np.array([res.x, res.y, res.z])
+                errors.append(1e3 * np.arccos(min(1.0, seen @ truth / np.linalg.norm(seen)
+                                                  / np.linalg.norm(truth))))
+        print(f'  lab, camera {offset_m} m aside, rope '
+              f"{f'{1e3 * diameter:.1f} mm' if rope else 'not drawn'}: detected "
+              f'{100 * len(errors) / frames:5.1f} %, error p50 {np.median(errors):.3f} / p99 '
+              f'{np.percentile(errors, 99):.3f} / max {max(errors):.3f} mrad, time per frame '
+              f'{_times(times)} ms')
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('--frames', type=int, default=300)
@@ -509,12 +539,17 @@ def main():
     ap.add_argument('--marker-node', action='store_true',
                     help='payload_tracker (target marker) fed 640x480 lab frames, beside the '
                     'library (no clean throughput run)')
+    ap.add_argument('--rope', action='store_true',
+                    help='the lab marker with the camera 0.1 m beside the suspension point, '
+                    'without and with the rope drawn')
     ap.add_argument('--gate', type=float, default=0.02, help='outlier_gate_rad of the grid')
     ap.add_argument('--blob-contrast', type=float, default=120.0,
                     help='blob min_contrast on the lab scenes')
     a = ap.parse_args()
     print(f'load average {" ".join(f"{x:.2f}" for x in os.getloadavg())}, '
           f'{os.cpu_count()} cores')
+    if a.rope:
+        return bench_rope(a.frames)
     if a.grid or a.marker_node:
         if a.grid:
             bench_grid(a.frames, a.gate, a.blob_contrast)
