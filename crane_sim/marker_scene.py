@@ -143,7 +143,8 @@ class MarkerRenderer:
         Light squares of the face's grey level lying on that floor, centred
         at (x, y): distractors of the payload's colour.
     rope_diameter_m, rope_level : float
-        The rope :meth:`scene` draws to the payload: its thickness and grey.
+        The rope :meth:`scene` draws to the payload: its thickness (a lab
+        crane's 1.5 mm wire rope) and grey.
 
     """
 
@@ -154,7 +155,7 @@ class MarkerRenderer:
                  margin_cells=1, noise_std=2.0, seed=None, floor_level=60.0,
                  face_level=220.0, ink_level=25.0, psf_sigma_px=0.5, lens=None,
                  floor_depth_m=None, floor_markers=(), floor_patches=(), board='',
-                 board_gap_m=0.02, rope_diameter_m=0.004, rope_level=30.0):
+                 board_gap_m=0.02, rope_diameter_m=0.0015, rope_level=30.0):
         import cv2
         self.camera = camera if lens is None else lens.pinhole
         self.rope_diameter_m, self.rope_level = float(rope_diameter_m), float(rope_level)

@@ -499,7 +499,7 @@ def bench_marker_node(frames, repeats, window):
 
 
 def bench_rope(frames, offset_m=0.1, exposure_s=1 / 60):
-    """The lab marker with the camera `offset_m` beside the suspension point, rope off / on."""
+    """Track the lab marker, the camera `offset_m` beside the suspension point, rope off / on."""
     from crane_sim.marker_scene import LAB_CAMERA, LAB_LENS_DISTORTION, LabCamera
     from crane_sim.marker_tracker import MarkerTracker
     for rope in (False, True):
