@@ -15,8 +15,11 @@
 """
 Marker tracker: an ArUco or AprilTag marker on the payload, located in one frame.
 
-`MarkerTracker.locate` finds the marker with OpenCV's ``ArucoDetector``
-(corners refined to sub-pixel), takes its corners through the lens
+`MarkerTracker.locate` finds the marker with OpenCV's ``ArucoDetector``,
+refines its corners to sub-pixel where its four edges cross
+(:func:`edge_fitted_corners`: straight lines fitted, through the lens, to
+the dark-to-light edge between the black square and its quiet zone, the
+stretches a rope or hook hides left out), takes its corners through the lens
 (:class:`crane_sim.lens.Lens`) and returns its centre in the camera optical
 frame: on the ray through the image of the centre (where the image
 diagonals cross: a square's centre under any perspective) at a known
@@ -34,7 +37,7 @@ import numpy as np
 from .tracker import TrackResult
 
 __all__ = ['MarkerTracker', 'MARKER_FAILURES', 'board_grid', 'board_object_points',
-           'marker_board', 'marker_dictionary', 'marker_corners_3d']
+           'edge_fitted_corners', 'marker_board', 'marker_dictionary', 'marker_corners_3d']
 
 #: Reasons `MarkerTracker.last_failure` can hold after `locate` returns None.
 MARKER_FAILURES = ('no_marker', 'other_ids', 'several_markers', 'no_range')
@@ -152,6 +155,148 @@ def diagonal_crossing(corners):
     return p0 + t * a
 
 
+def _edge_lines(points, usable):
+    """
+    Fit a line to each side's points by total least squares, trimming outliers.
+
+    Parameters
+    ----------
+    points : ndarray (4, m, 2)
+        Edge points of the four sides.
+    usable : ndarray of bool (4, m)
+        Which of them to fit.
+
+    Returns
+    -------
+    (ndarray (4, 2), ndarray (4, 2))
+        A point on each line and its unit normal. Points farther from their
+        line than three robust deviations (1.4826 MAD, at least 0.1 px) are
+        left out and the lines refitted, until the kept sets settle.
+
+    """
+    keep = usable.copy()
+    for _ in range(4):
+        w = keep / keep.sum(axis=1, keepdims=True)
+        centre = np.einsum('km,kmi->ki', w, points)
+        d = points - centre[:, None, :]
+        sxx = np.einsum('km,km->k', w, d[..., 0] ** 2)
+        syy = np.einsum('km,km->k', w, d[..., 1] ** 2)
+        sxy = np.einsum('km,km->k', w, d[..., 0] * d[..., 1])
+        along = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)      # the principal axis
+        normal = np.stack([-np.sin(along), np.cos(along)], axis=-1)
+        r = np.where(usable, np.einsum('kmi,ki->km', d, normal), np.nan)
+        kept_r = np.where(keep, r, np.nan)
+        centre_r = np.nanmedian(kept_r, axis=1, keepdims=True)
+        spread = 1.4826 * np.nanmedian(np.abs(kept_r - centre_r), axis=1, keepdims=True)
+        kept = usable & (np.abs(r - centre_r) <= np.maximum(3.0 * spread, 0.1))
+        if np.any(kept.sum(axis=1) < 4) or np.array_equal(kept, keep):
+            break
+        keep = kept
+    return centre, normal
+
+
+def edge_fitted_corners(image, corners, cells, lens=None, reach=0.7, samples=15):
+    """
+    Refine a marker's corners to where lines fitted to its four edges cross.
+
+    Along each side of the detected quadrilateral, profiles across the side
+    (`reach` cells inside and out, `samples` points) find the edge between
+    the black border and the light quiet zone to sub-pixel: where each
+    profile crosses the midpoint of its dark and light ends. A profile whose
+    ends are not the marker's dark and light (a rope, the hook or glare over
+    the quiet zone) is left out. The edge points go through the lens to the
+    ideal pinhole image, where the edges are straight; a line is fitted to
+    each side (outliers trimmed, :func:`_edge_lines`) and adjacent lines
+    intersected. Unlike a corner search, a corner is found from the whole
+    length of its two edges: a thin line across the quiet zone near a corner
+    costs a few profiles, not the corner.
+
+    Parameters
+    ----------
+    image : ndarray, uint8
+        Grey frame.
+    corners : array_like (4, 2)
+        The marker's corners in the frame, as the detector orders them,
+        within about a pixel.
+    cells : int
+        Cells across the marker, its border included.
+    lens : crane_sim.lens.Lens, optional
+        The frame's lens (None: a pinhole frame).
+    reach : float
+        How far each profile reaches either side of the edge, cells.
+    samples : int
+        Points per profile.
+
+    Returns
+    -------
+    ndarray (4, 2) or None
+        The corners in the frame; None when a side has fewer than a quarter
+        of its profiles (or four) usable.
+
+    """
+    import cv2
+    quad = np.asarray(corners, dtype=np.float64).reshape(4, 2)
+    ends = np.roll(quad, -1, axis=0)
+    along = ends - quad
+    length = np.hypot(along[:, 0], along[:, 1])
+    if not np.all(length > 2.0):
+        return None
+    along /= length[:, None]
+    normal = np.stack([-along[:, 1], along[:, 0]], axis=-1)
+    outward = np.sign(np.einsum('ij,ij->i', normal, 0.5 * (quad + ends) - quad.mean(axis=0)))
+    normal *= outward[:, None]
+    cell = np.sqrt(abs(cv2.contourArea(quad.astype(np.float32)))) / cells
+    m = max(8, int(0.7 * length.max()))
+    t = np.linspace(0.15, 0.85, m)[None, :] * length[:, None]            # (4, m)
+    offsets = np.linspace(-reach, reach, samples) * cell                  # (samples,)
+    points = (quad[:, None, None, :] + t[:, :, None, None] * along[:, None, None, :]
+              + offsets[None, None, :, None] * normal[:, None, None, :])  # (4, m, samples, 2)
+    lo = np.maximum(np.floor(points.reshape(-1, 2).min(axis=0)).astype(int) - 1, 0)
+    hi = np.ceil(points.reshape(-1, 2).max(axis=0)).astype(int) + 2
+    crop = np.asarray(image[lo[1]:hi[1], lo[0]:hi[0]], dtype=np.float32)
+    if crop.size == 0:
+        return None
+    shifted = (points - lo).astype(np.float32).reshape(4 * m, samples, 2)
+    profile = cv2.remap(crop, shifted[..., 0], shifted[..., 1], cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_REPLICATE).astype(np.float64)
+    dark, light = profile[:, :2].mean(axis=1), profile[:, -2:].mean(axis=1)
+    contrast = light - dark
+    typical = np.median(contrast)
+    mid = 0.5 * (dark + light)
+    above = profile >= mid[:, None]
+    first = np.argmax(above, axis=1)
+    usable = ((first > 0) & (contrast > 0.6 * typical)
+              & (light > np.median(light) - 0.3 * typical)
+              & (dark < np.median(dark) + 0.3 * typical))
+    first = np.maximum(first, 1)
+    rows = np.arange(4 * m)
+    a, b = profile[rows, first - 1], profile[rows, first]
+    crossing = offsets[first - 1] + np.clip((mid - a) / np.where(b > a, b - a, 1.0), 0.0, 1.0) \
+        * (offsets[1] - offsets[0])
+    edge = (quad[:, None, :] + t[:, :, None] * along[:, None, :]).reshape(-1, 2) \
+        + crossing[:, None] * np.repeat(normal, m, axis=0)
+    usable = usable.reshape(4, m)
+    if np.any(usable.sum(axis=1) < max(4, m // 4)):
+        return None
+    if lens is not None:
+        edge = np.stack(lens.to_pinhole(edge[:, 0], edge[:, 1]), axis=-1)
+    centre, normal = _edge_lines(edge.reshape(4, m, 2), usable)
+    # Corner k: where side k - 1 (ending at it) meets side k.
+    n1, n2 = np.roll(normal, 1, axis=0), normal
+    c1 = np.einsum('ki,ki->k', n1, np.roll(centre, 1, axis=0))
+    c2 = np.einsum('ki,ki->k', n2, centre)
+    det = n1[:, 0] * n2[:, 1] - n1[:, 1] * n2[:, 0]
+    if np.any(np.abs(det) < 1e-6):
+        return None
+    ideal = np.stack([(c1 * n2[:, 1] - c2 * n1[:, 1]) / det,
+                      (n1[:, 0] * c2 - n2[:, 0] * c1) / det], axis=-1)
+    if lens is not None:
+        ideal = np.stack(lens.from_pinhole(ideal[:, 0], ideal[:, 1]), axis=-1)
+    if not np.all(np.isfinite(ideal)) or np.max(np.abs(ideal - quad)) > cell:
+        return None
+    return ideal
+
+
 class MarkerTracker:
     """
     Locates one marker of a dictionary in frames of a camera.
@@ -192,16 +337,10 @@ class MarkerTracker:
         self.lens = lens if lens is not None and lens.model != 'none' else None
         self.size_m = float(size_m)
         self.marker_id = int(marker_id)
+        # Corners are refined by edge_fitted_corners, only the markers used.
         params = cv2.aruco.DetectorParameters()
-        params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
-        # A window of half a cell: the default (5 px, 0.3 cell) left 1 mrad on a
-        # 25 px marker; half a cell (up to 10 px) 0.46 mrad at worst.
-        params.relativeCornerRefinmentWinSize = 0.5
-        params.cornerRefinementWinSize = 10
+        params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE
         self._detector = cv2.aruco.ArucoDetector(marker_dictionary(dictionary), params)
-        coarse = cv2.aruco.DetectorParameters()
-        coarse.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE
-        self._coarse = cv2.aruco.ArucoDetector(marker_dictionary(dictionary), coarse)
         self._cells = marker_dictionary(dictionary).markerSize + 2
         self._object = marker_corners_3d(self.size_m)
         self.board = marker_board(board, dictionary, marker_id, self.size_m, board_gap_m)
@@ -244,13 +383,12 @@ class MarkerTracker:
             # border to the floor: a closing that removes lines under 3 px parts
             # them. It blunts the corners too: they are refined on the frame.
             closed = cv2.morphologyEx(image, cv2.MORPH_CLOSE, self._ROPE_KERNEL)
-            corners, ids, _ = self._coarse.detectMarkers(closed)
-            corners = tuple(self._refined(image, c) for c in corners)
+            corners, ids, _ = self._detector.detectMarkers(closed)
         if ids is None or len(ids) == 0:
             return self._fail('no_marker')
         ids = ids.ravel()
         if self.board is not None:
-            return self._locate_board(corners, ids, range_m, suspension_point)
+            return self._locate_board(image, corners, ids, range_m, suspension_point)
         if self.marker_id >= 0:
             mine = np.flatnonzero(ids == self.marker_id)
             if mine.size == 0:
@@ -259,7 +397,7 @@ class MarkerTracker:
             mine = np.arange(ids.size)
         if mine.size > 1:
             return self._fail('several_markers')
-        seen = corners[int(mine[0])].reshape(4, 2).astype(np.float64)
+        seen = self._refined(image, corners[int(mine[0])])
         ideal = np.stack(self._to_pinhole(seen[:, 0], seen[:, 1]), axis=-1)
         cam = self.camera
         u, v = diagonal_crossing(seen)
@@ -280,7 +418,7 @@ class MarkerTracker:
         return TrackResult(float(u), float(v), float(xyz[0]), float(xyz[1]), float(xyz[2]),
                            float(np.sqrt(area) / 2.0), float(area))
 
-    def _locate_board(self, corners, ids, range_m, suspension_point):
+    def _locate_board(self, image, corners, ids, range_m, suspension_point):
         """Locate the board's centre from every board marker in view (see `locate`)."""
         import cv2
         slot = np.searchsorted(self._board_ids, ids)
@@ -291,7 +429,7 @@ class MarkerTracker:
             return self._fail('other_ids')
         if np.unique(ids[mine]).size < mine.size:
             return self._fail('several_markers')      # a board id twice: which is the board's?
-        seen = np.concatenate([corners[int(i)].reshape(4, 2) for i in mine]).astype(np.float64)
+        seen = np.concatenate([self._refined(image, corners[int(i)]) for i in mine])
         rows = (4 * slot[mine][:, None] + np.arange(4)).ravel()
         obj = self._board_points[rows]
         ideal = np.stack(self._to_pinhole(seen[:, 0], seen[:, 1]), axis=-1)
@@ -321,14 +459,27 @@ class MarkerTracker:
                            float(np.sqrt(areas.mean()) / 2.0), float(areas.sum()))
 
     def _refined(self, image, corners):
-        """Return `corners` (1, 4, 2) refined to sub-pixel on `image`, as the detector does."""
+        """
+        Return a marker's detected `corners` refined to sub-pixel on `image`, (4, 2).
+
+        Where its edges cross (:func:`edge_fitted_corners`); when a side is
+        too hidden for that, by a corner search in a window of half a cell
+        (OpenCV's default, 0.3 cell, left 1 mrad on a 25 px marker).
+        """
+        fitted = edge_fitted_corners(image, corners, self._cells, self.lens)
+        if fitted is not None:
+            # Again from the fitted corners: profiles centred on the edge whose
+            # light end stays in the quiet zone, not the floor beyond it.
+            again = edge_fitted_corners(image, fitted, self._cells, self.lens)
+            if again is not None:
+                return again
         import cv2
         c = np.ascontiguousarray(corners, np.float32).reshape(4, 1, 2)
         side = np.sqrt(cv2.contourArea(c))
         half = int(max(2, min(10, round(0.5 * side / self._cells))))
         cv2.cornerSubPix(image, c, (half, half), (-1, -1),
                          (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 0.1))
-        return c.reshape(1, 4, 2)
+        return c.reshape(4, 2).astype(np.float64)
 
     def _seen(self, ids):
         """Whether `ids` (detectMarkers') hold the marker tracked (any one, with id -1)."""
