@@ -60,6 +60,10 @@ __all__ = ['add_rig_options', 'INTERFACES', 'PROCESS_NAMES', 'Rig']
 #: The node processes of a :class:`Rig`, in start order (the camera renders in crane_sim).
 PROCESS_NAMES = ('crane_sim', 'payload_tracker', 'input_shaper')
 
+#: In the lab and harsh scenes the trolley's camera sits this far beside the
+#: suspension point (along +x, m): the rope shows as a line to the payload.
+LAB_CAMERA_OFFSET_M = 0.1
+
 
 PROBE_VELOCITY = 0.01      # m/s: the start-up probe's bridge step
 PROBE_DISTANCE = 0.002     # m: the start-up probe's bridge move (trajectory interface)
@@ -121,8 +125,10 @@ class Rig:
         The camera's scene: ``clean`` (the bright sphere), ``lab`` (a
         marker on the payload, a real lens) or ``harsh`` (lab with changing
         light, distractors, the hook across, dropped frames). In lab and
-        harsh the tracker tracks the crane's marker (id 0) and refuses
-        outliers (:meth:`outlier_gate_rad`). See :mod:`crane_sim.camera_node`.
+        harsh the camera sits :data:`LAB_CAMERA_OFFSET_M` beside the
+        suspension point (the rope in view), and the tracker tracks the
+        crane's marker (id 0) about that point and refuses outliers
+        (:meth:`outlier_gate_rad`). See :mod:`crane_sim.camera_node`.
     interface : str
         How moves go through the shaper to the crane (:data:`INTERFACES`):
         ``cmd_vel`` (Twist), ``commands`` (Float64MultiArray in the crane's
@@ -202,6 +208,7 @@ class Rig:
         from trajectory_msgs.msg import JointTrajectory
 
         topic_in, topic_out = INTERFACES[self.interface]
+        lab = self.scene in MARKER_SCENES
         self.add_node('crane_sim', 'crane_sim.crane_node',
                       'publish_clock:=true', 'use_sim_time:=false', 'clock_rate_hz:=5.0',
                       f'camera_rate_hz:={self.camera_rate_hz}',
@@ -210,16 +217,20 @@ class Rig:
                       'max_step_s:=0.005', 'event_timeout_s:=1.0', 'image_qos:=reliable',
                       f'rigging_length_m:={self.rigging_length}',
                       f'hook_mass_kg:={self.hook_mass}', f'payload_mass_kg:={self.payload_mass}',
-                      f'scene:={self.scene}', remaps=[f'{topic_in}:={topic_out}'])
+                      f'scene:={self.scene}',
+                      *([f'camera_offset_m:={LAB_CAMERA_OFFSET_M}'] if lab else []),
+                      remaps=[f'{topic_in}:={topic_out}'])
         # Lossless camera path: every frame of a move is measured. In the lab the
         # tracker reads the marker the crane's camera draws (its size and
-        # dictionary are the defaults of both) and no other.
+        # dictionary are the defaults of both) and no other, about the
+        # suspension point beside the camera.
         marker = ['target:=marker', 'marker_id:=0',
-                  f'outlier_gate_rad:={self.outlier_gate_rad():.6f}']
+                  f'outlier_gate_rad:={self.outlier_gate_rad():.6f}',
+                  f'suspension_point:=[{-LAB_CAMERA_OFFSET_M}, 0.0, 0.0]']
         self.add_node('payload_tracker', 'crane_sim.tracker_node',
                       'use_sim_time:=true', 'image_qos:=reliable',
                       f'payload_offset_m:={self.rigging_length}',
-                      *(marker if self.scene in MARKER_SCENES else []))
+                      *(marker if lab else []))
         self.add_node('input_shaper', 'input_shaper_ros.shaper_node',
                       'use_sim_time:=true', 'publish_rate_hz:=1000.0', 'input_timeout_s:=1000.0',
                       # retunes happen with the velocity held between runs; the crane samples

@@ -16,7 +16,7 @@
 from crane_sim.camera import PinholeCamera
 from crane_sim.marker_scene import (face_side_m, LAB_CAMERA, LAB_LENS_DISTORTION, LabCamera,
                                     marker_pose, MarkerRenderer)
-from crane_sim.marker_tracker import MarkerTracker
+from crane_sim.marker_tracker import edge_fitted_corners, MarkerTracker
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
@@ -25,6 +25,7 @@ pytestmark = pytest.mark.opencv
 
 WEBCAM = PinholeCamera(640, 480, 500.0, 500.0, 319.5, 239.5)
 SIZE = 0.08
+LAB_LENS = LabCamera(LAB_CAMERA, LAB_LENS_DISTORTION, seed=0).renderer_lens
 
 
 def _plain(**kwargs):
@@ -130,7 +131,9 @@ def test_the_lab_camera_beside_the_suspension_point_draws_the_rope_and_reads_the
         seen = np.array([res.x, res.y, res.z])
         errors.append(1e3 * np.arccos(min(1.0, seen @ truth / np.linalg.norm(seen)
                                           / np.linalg.norm(truth))))
-    assert np.median(errors) < 0.5 and max(errors) < 5.0, errors
+    # The corners come from the marker's edges, the stretches under the rope
+    # left out: the rope costs nothing (a corner search: up to 2 mrad).
+    assert np.median(errors) < 0.15 and max(errors) < 0.5, errors
 
 
 def test_the_harsh_floor_carries_light_patches_of_the_face_s_grey_and_apparent_size():
@@ -178,3 +181,17 @@ def test_a_brightness_threshold_would_take_a_distractor_the_marker_tracker_does_
     centre = np.mean([c for c, _ in lab.poses(t, 1.0, 0.1, -0.05)], axis=0)
     assert res is not None
     assert np.linalg.norm(np.array([res.x, res.y, res.z]) - centre) < 0.005
+
+
+@settings(max_examples=200, deadline=None)
+@given(corners=st.lists(st.tuples(st.floats(-50.0, 700.0), st.floats(-50.0, 530.0)),
+                        min_size=4, max_size=4),
+       level=st.integers(0, 255), seed=st.integers(0, 2**32 - 1),
+       lens=st.booleans())
+def test_edge_fitted_corners_answer_any_quadrilateral_on_any_frame(corners, level, seed, lens):
+    """Degenerate, crossed, off-frame or featureless: the corners or None, never a raise."""
+    rng = np.random.default_rng(seed)
+    img = np.clip(level + rng.normal(0.0, 40.0, (480, 640)), 0, 255).astype(np.uint8)
+    out = edge_fitted_corners(img, np.array(corners), 6, LAB_LENS if lens else None)
+    if out is not None:
+        assert out.shape == (4, 2) and np.all(np.isfinite(out))
