@@ -155,6 +155,14 @@ def diagonal_crossing(corners):
     return p0 + t * a
 
 
+def _row_medians(values, mask):
+    """Return the median of each row of `values` (k, m) over its `mask`ed entries, (k, 1)."""
+    ordered = np.sort(np.where(mask, values, np.inf), axis=1)
+    n = mask.sum(axis=1)[:, None]
+    return 0.5 * (np.take_along_axis(ordered, (n - 1) // 2, axis=1)
+                  + np.take_along_axis(ordered, n // 2, axis=1))
+
+
 def _edge_lines(points, usable):
     """
     Fit a line to each side's points by total least squares, trimming outliers.
@@ -184,10 +192,9 @@ def _edge_lines(points, usable):
         sxy = np.einsum('km,km->k', w, d[..., 0] * d[..., 1])
         along = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)      # the principal axis
         normal = np.stack([-np.sin(along), np.cos(along)], axis=-1)
-        r = np.where(usable, np.einsum('kmi,ki->km', d, normal), np.nan)
-        kept_r = np.where(keep, r, np.nan)
-        centre_r = np.nanmedian(kept_r, axis=1, keepdims=True)
-        spread = 1.4826 * np.nanmedian(np.abs(kept_r - centre_r), axis=1, keepdims=True)
+        r = np.einsum('kmi,ki->km', d, normal)
+        centre_r = _row_medians(r, keep)
+        spread = 1.4826 * _row_medians(np.abs(r - centre_r), keep)
         kept = usable & (np.abs(r - centre_r) <= np.maximum(3.0 * spread, 0.1))
         if np.any(kept.sum(axis=1) < 4) or np.array_equal(kept, keep):
             break
