@@ -140,33 +140,33 @@ def test_cli_json_contract_on_a_small_sweep(tmp_path):
     assert 'moves' in res.stderr                    # progress on stderr
 
 
-@pytest.mark.slow          # the lab camera: 640x480 colour frames, a lens, the marker
-def test_cli_lab_scene_measures_through_the_marker():
+def _scene_rows(scene, *args, timeout):
+    """Run the experiment CLI with `--scene scene`; return its rows, each checked to 2 points."""
     res = subprocess.run(
-        [sys.executable, '-m', 'crane_sim.experiment', '--scene', 'lab', '--shaper', 'zv',
-         '--lengths', str(DESIGN_LENGTH), '1.2', '--trials', '1', '--json'],
-        cwd=ROOT, capture_output=True, text=True, timeout=400)
+        [sys.executable, '-m', 'crane_sim.experiment', '--scene', scene, *args,
+         '--trials', '1', '--json'], cwd=ROOT, capture_output=True, text=True, timeout=timeout)
     assert res.returncode == 0, res.stderr[-2000:]
     rows = json.loads(res.stdout)
-    assert len(rows) == 2
     for r in rows:
         assert abs(r['measured_vibration'] - r['theoretical_vibration']) < 2.0, r
+    return rows, res.stderr
+
+
+@pytest.mark.slow          # the lab camera: 640x480 colour frames, a lens, the marker, the rope
+def test_cli_lab_scene_measures_through_the_marker():
+    rows, _ = _scene_rows('lab', '--shaper', 'zv', '--lengths', str(DESIGN_LENGTH), '1.2',
+                          timeout=400)
+    assert len(rows) == 2
 
 
 @pytest.mark.slow          # the harsh camera: 2 shapers at 0.38 m (the gate's hardest), 640x480
 def test_cli_harsh_scene_measures_through_the_marker_and_its_gate():
     """Changing light, distractors, the hook across, dropped frames: still 2 points of theory."""
-    res = subprocess.run(
-        [sys.executable, '-m', 'crane_sim.experiment', '--scene', 'harsh', '--shaper', 'zv',
-         '--shaper', 'um_zv', '--lengths', '0.38', '--trials', '1', '--json'],
-        cwd=ROOT, capture_output=True, text=True, timeout=600)
-    assert res.returncode == 0, res.stderr[-2000:]
-    rows = json.loads(res.stdout)
+    rows, stderr = _scene_rows('harsh', '--shaper', 'zv', '--shaper', 'um_zv',
+                               '--lengths', '0.38', timeout=600)
     assert len(rows) == 2
-    for r in rows:
-        assert abs(r['measured_vibration'] - r['theoretical_vibration']) < 2.0, r
     # The scene did drop frames and hide the marker: the tracker said so.
-    assert 'not tracked' in res.stderr
+    assert 'not tracked' in stderr
 
 
 @pytest.mark.slow
