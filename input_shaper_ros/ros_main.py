@@ -112,10 +112,12 @@ def spin_node(node_class, args=None, config_errors=(), name=None, run=None,
         print(f'{name or node_class.__name__}: {exc}', file=sys.stderr)
         return 2
     except Exception:
-        if rclpy.ok():
+        # SIGINT/SIGTERM shut the context down under us: mid start-up or
+        # mid-publish (an RCLError), or mid-take, a RuntimeError ("Unable to
+        # convert call argument") while rclpy's signal thread is still at it,
+        # the context not yet down: a clean stop.
+        if not (stop or shut_down_within(SHUTDOWN_GRACE_S)):
             raise
-        # SIGINT/SIGTERM shut the context down under us (mid start-up or
-        # mid-publish, an RCLError): a clean stop.
     finally:
         if node is not None:
             if hasattr(node, 'close'):
@@ -123,6 +125,25 @@ def spin_node(node_class, args=None, config_errors=(), name=None, run=None,
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+#: How long an exception in the spin waits for a signal's shutdown to show, s.
+SHUTDOWN_GRACE_S = 2.0
+
+
+def shut_down_within(timeout_s, context=None):
+    """
+    Return whether the context is shut down, or is within `timeout_s` seconds.
+
+    A signal's shutdown runs on rclpy's signal thread: an executor woken by
+    it can fail a take before the context reads as shut down.
+    """
+    deadline = time.monotonic() + timeout_s
+    while rclpy.ok(context=context):
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.01)
+    return True
 
 
 #: Free heap glibc keeps before it gives memory back to the system, bytes.

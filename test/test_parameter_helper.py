@@ -131,3 +131,18 @@ def test_random_sets_never_raise_and_a_refused_set_changes_nothing(context):
         assert 50 < refused < 390          # both paths taken
     finally:
         node.destroy_node()
+
+
+def test_a_shutdown_is_waited_for_within_the_grace_and_no_longer():
+    """spin_node's check after an exception: a signal's shutdown lands on another thread."""
+    import threading
+    import time
+    from input_shaper_ros.ros_main import shut_down_within
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    started = time.monotonic()
+    assert not shut_down_within(0.2, ctx)           # up: an exception then is a real one
+    assert time.monotonic() - started >= 0.2
+    threading.Timer(0.1, ctx.shutdown).start()      # as rclpy's signal thread does
+    assert shut_down_within(30.0, ctx)
+    assert shut_down_within(0.0, ctx)
