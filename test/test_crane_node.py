@@ -398,9 +398,11 @@ def test_the_harsh_scene_drops_frames_and_the_tracker_reads_the_others():
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     try:
+        # Its own clock: stamps are the sim's times. On the wall clock they carry
+        # the start's offset, and frame k (1/30 s) need not land on state 2k (1/60 s).
         node, frames, states = _in_process_crane(
             ctx, scene='harsh', encoding='rgb8', exposure_s=0.01, camera_offset_m=0.1,
-            camera_seed=4, cable_length_m=1.0)
+            camera_seed=4, cable_length_m=1.0, publish_clock=True)
         info = node.info
         node.crane.set_command(0.15, 0.0)       # a swing to follow
         node.integrate_to(0.6)
